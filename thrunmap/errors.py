@@ -1,0 +1,31 @@
+"""The one exception hierarchy of thrunmap.
+
+Every expected failure raises a subclass of :class:`ThrunmapError`; the CLI turns it into a
+one-line ``Error: ...`` message and exit code 1. Messages say what failed, the bad value, and
+what was expected or what to do.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "LogError",
+    "LogFormatError",
+    "ThrunmapError",
+    "WorldError",
+]
+
+
+class ThrunmapError(Exception):
+    """Base class of all expected failures."""
+
+
+class WorldError(ThrunmapError):
+    """A world file or world name is invalid."""
+
+
+class LogError(ThrunmapError):
+    """A log cannot be opened or lacks what a stage needs."""
+
+
+class LogFormatError(LogError):
+    """A log's bytes or messages are malformed (truncated, corrupt, wrong types)."""

@@ -1,0 +1,116 @@
+"""Small geometric records and the frame conventions shared by every stage.
+
+Conventions (docs/architecture.md): world points are (x, y) in metres in the ``map`` frame,
+headings in radians counter-clockwise from +x. Grids are indexed (row, col); row 0 is the
+lowest y, column 0 the lowest x; cell (r, c) covers
+``[x0 + c*res, x0 + (c+1)*res) x [y0 + r*res, y0 + (r+1)*res)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+_A = TypeVar("_A", float, NDArray[np.float64])
+
+__all__ = [
+    "GridSpec",
+    "Pose",
+    "quaternion_from_yaw",
+    "wrap_angle",
+    "yaw_from_quaternion",
+]
+
+
+def wrap_angle(a: _A) -> _A:
+    """Wrap an angle or an array of angles (radians) into [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi  # type: ignore[return-value]
+
+
+def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
+    """Heading (rotation about z) of a unit quaternion, radians."""
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w) of a rotation by ``yaw`` radians about z."""
+    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+@dataclass(frozen=True, slots=True)
+class Pose:
+    """A planar pose: position in metres and heading in radians (frame given by context)."""
+
+    x: float
+    y: float
+    theta: float
+
+    def compose(self, other: Pose) -> Pose:
+        """``self ⊕ other``: ``other`` expressed in this pose's frame, returned in the parent frame."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        return Pose(
+            self.x + c * other.x - s * other.y,
+            self.y + s * other.x + c * other.y,
+            float(wrap_angle(self.theta + other.theta)),
+        )
+
+    def inverse(self) -> Pose:
+        """The pose that undoes this one: ``p.compose(p.inverse())`` is the identity."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        return Pose(-c * self.x - s * self.y, s * self.x - c * self.y, float(wrap_angle(-self.theta)))
+
+    def relative_to(self, base: Pose) -> Pose:
+        """This pose expressed in ``base``'s frame."""
+        return base.inverse().compose(self)
+
+
+@dataclass(frozen=True, slots=True)
+class GridSpec:
+    """Geometry of a regular grid: resolution (m/cell), origin of cell (0, 0)'s lower-left
+    corner (metres, world frame) and shape (rows, cols)."""
+
+    resolution: float
+    origin_x: float
+    origin_y: float
+    rows: int
+    cols: int
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.rows, self.cols)
+
+    @classmethod
+    def covering(
+        cls, xmin: float, ymin: float, xmax: float, ymax: float, resolution: float
+    ) -> GridSpec:
+        """The smallest grid at ``resolution`` whose cells cover the box, origin on the box corner."""
+        cols = max(1, math.ceil((xmax - xmin) / resolution - 1e-9))
+        rows = max(1, math.ceil((ymax - ymin) / resolution - 1e-9))
+        return cls(resolution, xmin, ymin, rows, cols)
+
+    def cell_centres(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World coordinates (x, y) of every cell centre, each an array of shape (rows, cols)."""
+        xs = self.origin_x + (np.arange(self.cols) + 0.5) * self.resolution
+        ys = self.origin_y + (np.arange(self.rows) + 0.5) * self.resolution
+        return np.meshgrid(xs, ys)
+
+    def cell_from_point(self, x: float, y: float) -> tuple[int, int]:
+        """(row, col) of the cell containing the point (may lie outside the grid)."""
+        return (
+            math.floor((y - self.origin_y) / self.resolution),
+            math.floor((x - self.origin_x) / self.resolution),
+        )
+
+    def point_from_cell(self, row: int, col: int) -> tuple[float, float]:
+        """World (x, y) of the centre of cell (row, col)."""
+        return (
+            self.origin_x + (col + 0.5) * self.resolution,
+            self.origin_y + (row + 0.5) * self.resolution,
+        )
+
+    def contains(self, row: int, col: int) -> bool:
+        return 0 <= row < self.rows and 0 <= col < self.cols

@@ -1,0 +1,67 @@
+"""Pictures for people: worlds and grids as PNG images (row 0 at the bottom, as in the map)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image, ImageDraw
+
+from .geometry import GridSpec
+from .raster import cspace_grid, obstacle_grid, world_grid_spec
+from .world import World
+
+__all__ = ["atomic_save_image", "render_world"]
+
+
+def atomic_save_image(image: Image.Image, path: Path) -> None:
+    """Save a PIL image through a temporary name, so a failure leaves no partial file."""
+    tmp = path.with_name(path.name + ".part")
+    image.save(tmp, format="PNG", optimize=False)
+    os.replace(tmp, path)
+
+
+def _scale_for(spec: GridSpec, target: int = 1200) -> int:
+    return max(1, min(8, target // max(spec.rows, spec.cols)))
+
+
+def render_world(world: World, *, resolution: float = 0.05, t: float = 0.0) -> Image.Image:
+    """The world at time ``t``: obstacles black, C-space margin grey, free white, slip patches
+    tinted, open doors green, closed doors red, people's routes blue, the start pose orange."""
+    spec = world_grid_spec(world, resolution)
+    obst = obstacle_grid(world, spec, t=t)
+    cspace = cspace_grid(world, spec, t=t)
+    rgb: NDArray[np.uint8] = np.full((*spec.shape, 3), 255, dtype=np.uint8)
+    xs, ys = spec.cell_centres()
+    for patch in world.floor:
+        inside = (xs >= patch.xmin) & (xs <= patch.xmax) & (ys >= patch.ymin) & (ys <= patch.ymax)
+        rgb[inside] = (255, 236, 200)
+    rgb[cspace & ~obst] = (200, 200, 200)
+    rgb[obst] = (0, 0, 0)
+    scale = _scale_for(spec)
+    img = Image.fromarray(rgb[::-1]).resize(
+        (spec.cols * scale, spec.rows * scale), Image.Resampling.NEAREST
+    )
+    draw = ImageDraw.Draw(img)
+
+    def px(x: float, y: float) -> tuple[float, float]:
+        return ((x - spec.origin_x) / resolution * scale,
+                (spec.rows - (y - spec.origin_y) / resolution) * scale)
+
+    for door in world.doors:
+        colour = (0, 170, 0) if door.is_open(t) else (220, 0, 0)
+        draw.line([px(*door.a), px(*door.b)], fill=colour, width=max(2, scale))
+    for person in world.people:
+        pts = [px(*p) for p in person.waypoints]
+        if person.loop:
+            pts.append(pts[0])
+        draw.line(pts, fill=(40, 90, 230), width=max(1, scale // 2))
+    sx, sy = px(world.start.x, world.start.y)
+    r = world.robot_radius / resolution * scale
+    draw.ellipse([sx - r, sy - r, sx + r, sy + r], outline=(255, 120, 0), width=max(2, scale // 2))
+    hx = sx + r * 1.6 * np.cos(world.start.theta)
+    hy = sy - r * 1.6 * np.sin(world.start.theta)
+    draw.line([(sx, sy), (hx, hy)], fill=(255, 120, 0), width=max(2, scale // 2))
+    return img
