@@ -91,8 +91,9 @@ def cast_rays(
         j = np.argmin(tc, axis=1)
         rows = np.arange(n)
         tbest = tc[rows, j]
-        hx = dx * tbest - cx[rows, j]
-        hy = dy * tbest - cy[rows, j]
+        tf = np.where(np.isfinite(tbest), tbest, 0.0)
+        hx = dx * tf - cx[rows, j]
+        hy = dy * tf - cy[rows, j]
         with np.errstate(invalid="ignore"):
             cos_c = np.abs(hx * dx + hy * dy) / obstacles.circle_radius[j]
         better = tbest < best

@@ -87,6 +87,21 @@ class Obstacles:
     circle_centre: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
     circle_radius: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
+    def distance(self, x: float, y: float) -> float:
+        """Exact distance (m) from the point to the nearest obstacle; 0 inside one."""
+        best = math.inf
+        b = self.boxes
+        if len(b):
+            px, py = x - b.centre[:, 0], y - b.centre[:, 1]
+            c, s = np.cos(b.yaw), np.sin(b.yaw)
+            lx = np.maximum(np.abs(c * px + s * py) - b.half[:, 0], 0.0)
+            ly = np.maximum(np.abs(-s * px + c * py) - b.half[:, 1], 0.0)
+            best = float(np.min(np.hypot(lx, ly)))
+        if len(self.circle_radius):
+            d = np.hypot(x - self.circle_centre[:, 0], y - self.circle_centre[:, 1])
+            best = min(best, float(np.min(np.maximum(d - self.circle_radius, 0.0))))
+        return best
+
 
 @dataclass(frozen=True)
 class Door:

@@ -1,0 +1,352 @@
+"""The simulation loop: a differential-drive robot driving a route through a world, with people,
+doors that change, sonar (and optionally laser) scans and noisy odometry, streamed to a log.
+
+The loop asks a :class:`Driver` for the next place to go and follows a planned path there with
+pure pursuit. A safety layer refuses any step that would bring the robot within its radius of an
+obstacle or a person (it stops and, if blocked for long, replans), so the robot never collides;
+the run's smallest clearance is reported so that tests can check it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import __version__
+from .errors import ThrunmapError
+from .geometry import Pose, wrap_angle
+from .logs import OdomRecord, PeopleRecord, Record, ScanRecord
+from .robot import DriveLimits, Odometer, OdometryModel, integrate_arc
+from .route import PlanningGrid, plan_tour
+from .sonar import LaserModel, SonarModel, simulate_laser, simulate_sonar
+from .world import Person, World
+
+__all__ = ["Driver", "SimConfig", "SimSummary", "TourDriver", "run_simulation"]
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything that shapes a run besides the world. ``duration`` None: one tour, then stop."""
+
+    seed: int = 0
+    duration: float | None = None
+    max_duration: float = 7200.0
+    sonar: SonarModel | None = field(default_factory=SonarModel)
+    laser: LaserModel | None = None
+    odometry: OdometryModel = field(default_factory=OdometryModel)
+    limits: DriveLimits = field(default_factory=DriveLimits)
+    dt: float = 0.05
+    scan_rate: float = 5.0
+    odom_rate: float = 10.0
+    plan_resolution: float = 0.1
+
+    def metadata(self, world: World) -> dict[str, str]:
+        """The log's ``thrunmap`` metadata record (all values strings, JSON where structured)."""
+        return {
+            "simulator": f"thrunmap {__version__}",
+            "world": world.name,
+            "seed": str(self.seed),
+            "robot_radius": repr(world.robot_radius),
+            "sonar": json.dumps(self.sonar.as_dict() if self.sonar else None, sort_keys=True),
+            "laser": json.dumps(self.laser.as_dict() if self.laser else None, sort_keys=True),
+            "odometry": json.dumps(self.odometry.as_dict(), sort_keys=True),
+            "start_pose": json.dumps([world.start.x, world.start.y, world.start.theta]),
+            "rates": json.dumps({"dt": self.dt, "scan": self.scan_rate, "odom": self.odom_rate}),
+        }
+
+
+@dataclass
+class SimSummary:
+    """What happened in a run."""
+
+    duration: float = 0.0
+    distance: float = 0.0
+    scans: int = 0
+    waypoints_reached: int = 0
+    waypoints_skipped: int = 0
+    safety_stops: int = 0
+    replans: int = 0
+    min_clearance: float = math.inf
+    min_person_gap: float = math.inf
+    final_error: float = 0.0
+    final_heading_error: float = 0.0
+
+    def as_dict(self) -> dict[str, float | int]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+class Driver(Protocol):
+    """Chooses where the robot goes next. ``next_goal`` returns a point (world frame) or None
+    when the run is over; exploration plugs in here."""
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None: ...
+
+
+class TourDriver:
+    """Visits the tour's waypoints in order; with ``repeat`` it goes back and forth forever."""
+
+    def __init__(self, points: NDArray[np.float64], *, repeat: bool) -> None:
+        self.points = [tuple(map(float, p)) for p in points[1:]] if len(points) > 1 else []
+        self.order = list(range(len(self.points)))
+        self.i = 0
+        self.repeat = repeat
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        if not self.points:
+            return None
+        if self.i >= len(self.order):
+            if not self.repeat:
+                return None
+            self.order = self.order[::-1][1:] + [self.order[0]] if len(self.order) > 1 else self.order
+            self.i = 0
+        goal = self.points[self.order[self.i]]
+        self.i += 1
+        return (goal[0], goal[1])
+
+
+class _Crowd:
+    """People walking their waypoints; a person waits while the robot is in the way and turns
+    back after waiting too long."""
+
+    def __init__(self, people: tuple[Person, ...]) -> None:
+        self.people = people
+        self.xy = np.array([p.waypoints[0] for p in people], dtype=float).reshape(-1, 2)
+        self.target = [1 % len(p.waypoints) for p in people]
+        self.step_dir = [1] * len(people)
+        self.pause = [0.0] * len(people)
+        self.blocked = [0.0] * len(people)
+
+    def update(self, dt: float, robot_xy: tuple[float, float], robot_radius: float) -> None:
+        for i, p in enumerate(self.people):
+            if self.pause[i] > 0:
+                self.pause[i] -= dt
+                continue
+            goal = np.asarray(p.waypoints[self.target[i]])
+            delta = goal - self.xy[i]
+            dist = float(np.hypot(*delta))
+            step = min(dist, p.speed * dt)
+            new = self.xy[i] + (delta / dist * step if dist > 0 else 0.0)
+            gap = math.hypot(new[0] - robot_xy[0], new[1] - robot_xy[1])
+            if gap < p.radius + robot_radius + 0.25:
+                self.blocked[i] += dt
+                if self.blocked[i] > 4.0:
+                    self._advance(i, reverse=True)
+                    self.blocked[i] = 0.0
+                continue
+            self.blocked[i] = 0.0
+            self.xy[i] = new
+            if dist <= p.speed * dt:
+                self.pause[i] = p.pause
+                self._advance(i)
+
+    def _advance(self, i: int, *, reverse: bool = False) -> None:
+        p = self.people[i]
+        n = len(p.waypoints)
+        if reverse:
+            self.step_dir[i] = -self.step_dir[i]
+        if p.loop:
+            self.target[i] = (self.target[i] + self.step_dir[i]) % n
+            return
+        nxt = self.target[i] + self.step_dir[i]
+        if not 0 <= nxt < n:
+            self.step_dir[i] = -self.step_dir[i]
+            nxt = self.target[i] + self.step_dir[i]
+        self.target[i] = nxt
+
+
+class _Follower:
+    """Pure pursuit along a polyline with a lookahead, turning in place for large errors."""
+
+    def __init__(self, path: NDArray[np.float64], lookahead: float = 0.5) -> None:
+        self.path = path
+        self.lookahead = lookahead
+        self.k = 0
+
+    def command(self, pose: Pose, limits: DriveLimits) -> tuple[float, float, bool]:
+        """(v, omega, arrived) for the current pose."""
+        pts = self.path
+        window = pts[self.k:self.k + 40]
+        d = np.hypot(window[:, 0] - pose.x, window[:, 1] - pose.y)
+        self.k += int(np.argmin(d))
+        end = pts[-1]
+        to_end = math.hypot(end[0] - pose.x, end[1] - pose.y)
+        if self.k >= len(pts) - 1 and to_end < 0.15:
+            return 0.0, 0.0, True
+        seg = np.hypot(*np.diff(pts[self.k:], axis=0).T)
+        along = np.concatenate([[0.0], np.cumsum(seg)])
+        j = self.k + int(np.searchsorted(along, self.lookahead))
+        target = pts[min(j, len(pts) - 1)]
+        alpha = float(wrap_angle(math.atan2(target[1] - pose.y, target[0] - pose.x) - pose.theta))
+        if abs(alpha) > math.radians(50):
+            return 0.0, math.copysign(limits.max_turn_rate * 0.8, alpha), False
+        dist = max(math.hypot(target[0] - pose.x, target[1] - pose.y), 1e-6)
+        v = limits.max_speed * (1.0 - abs(alpha) / math.radians(75)) * min(1.0, to_end / 0.6 + 0.25)
+        omega = 2.0 * v * math.sin(alpha) / dist
+        if abs(omega) > limits.max_turn_rate:
+            v *= limits.max_turn_rate / abs(omega)
+            omega = math.copysign(limits.max_turn_rate, omega)
+        return v, omega, False
+
+
+def _door_state(world: World, t: float) -> tuple[bool, ...]:
+    return tuple(d.is_open(t) for d in world.doors)
+
+
+def run_simulation(
+    world: World,
+    config: SimConfig,
+    sink: Callable[[Record], None],
+    *,
+    driver: Driver | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimSummary:
+    """Run the robot in ``world`` and pass every record to ``sink`` in time order.
+
+    The default driver tours the world (planned on ground truth); with ``config.duration`` set
+    the tour repeats until that many seconds have passed.
+    """
+    # Strategy: fixed-step integration (dt) of the true motion; odometry integrates the same
+    # increments through the encoder error model; sensors fire every 1/rate seconds from the
+    # true pose against the obstacles of that instant (doors, people).
+    rng = np.random.default_rng(config.seed)
+    sensor_rng = np.random.default_rng(rng.integers(2**63))
+    odom_rng = np.random.default_rng(rng.integers(2**63))
+    limits = config.limits
+    grid, tour = plan_tour(world, resolution=config.plan_resolution)
+    grids: dict[tuple[bool, ...], PlanningGrid] = {_door_state(world, 0.0): grid}
+    if driver is None:
+        repeat = config.duration is not None
+        driver = TourDriver(grid.xy(np.array(tour, dtype=np.int64)), repeat=repeat)
+    limit = config.duration if config.duration is not None else config.max_duration
+    crowd = _Crowd(world.people)
+    odo = Odometer(config.odometry, limits, odom_rng)
+    pose = world.start
+    v = omega = 0.0
+    summary = SimSummary()
+    scan_every = max(1, round(1.0 / (config.scan_rate * config.dt)))
+    odom_every = max(1, round(1.0 / (config.odom_rate * config.dt)))
+    follower: _Follower | None = None
+    goal: tuple[float, float] | None = None
+    blocked = 0.0
+    leg_time = 0.0
+    step = 0
+    r = world.robot_radius
+
+    def plan_to(target: tuple[float, float], t: float) -> _Follower | None:
+        state = _door_state(world, t)
+        if state not in grids:
+            grids[state] = PlanningGrid.build(world, world.obstacles(t),
+                                              resolution=grid.spec.resolution)
+        g = grids[state]
+        a = g.node_near(pose.x, pose.y, within=0.6)
+        b = g.node_near(target[0], target[1], within=1.0)
+        if a < 0 or b < 0:
+            return None
+        path = g.path(a, b)
+        if path is None:
+            return None
+        return _Follower(np.vstack([[pose.x, pose.y], path]))
+
+    doors_now = _door_state(world, 0.0)
+    while True:
+        t = step * config.dt
+        if step % odom_every == 0:
+            sink(OdomRecord(t, "truth", pose, v, omega))
+            sink(OdomRecord(t, "odom", odo.pose, v, omega))
+            if world.people:
+                sink(PeopleRecord(t, crowd.xy.copy()))
+        if step % scan_every == 0:
+            obstacles = world.obstacles(t, people_xy=crowd.xy if world.people else None)
+            if config.sonar is not None:
+                ranges = simulate_sonar(config.sonar, obstacles, pose, sensor_rng)
+                sink(ScanRecord(t, "sonar", ranges, 0.0, 2 * math.pi / config.sonar.count,
+                                config.sonar.min_range, config.sonar.max_range))
+                summary.scans += 1
+            if config.laser is not None:
+                lz = config.laser
+                ranges = simulate_laser(lz, obstacles, pose, sensor_rng)
+                inc = float(lz.angles[1] - lz.angles[0]) if lz.beams > 1 else 0.0
+                sink(ScanRecord(t, "laser", ranges, float(lz.angles[0]), inc, lz.min_range,
+                                lz.max_range))
+            if progress is not None:
+                progress(t)
+        if t >= limit - 1e-9:
+            break
+
+        if _door_state(world, t) != doors_now:
+            doors_now = _door_state(world, t)
+            if goal is not None:
+                follower = plan_to(goal, t)
+                summary.replans += 1
+        while follower is None:
+            goal = driver.next_goal(pose, t)
+            if goal is None:
+                break
+            follower = plan_to(goal, t)
+            leg_time = 0.0
+            if follower is None:
+                summary.waypoints_skipped += 1
+        if follower is None:
+            break  # the route is done
+
+        cmd_v, cmd_w, arrived = follower.command(pose, limits)
+        if arrived or leg_time > 240.0:
+            if arrived:
+                summary.waypoints_reached += 1
+            else:
+                summary.waypoints_skipped += 1
+            follower = None
+            cmd_v = cmd_w = 0.0
+        dv = limits.max_accel * config.dt
+        dw = limits.max_turn_accel * config.dt
+        v = float(np.clip(cmd_v, v - dv, v + dv))
+        omega = float(np.clip(cmd_w, omega - dw, omega + dw))
+
+        crowd.update(config.dt, (pose.x, pose.y), r)
+        obstacles = world.obstacles(t + config.dt, people_xy=crowd.xy if world.people else None)
+        nxt = integrate_arc(pose, v * config.dt, omega * config.dt)
+        clearance = obstacles.distance(nxt.x, nxt.y)
+        if v != 0.0 and clearance < r + 0.02:
+            # Safety layer: refuse the translation, keep turning on the spot (always safe for a
+            # round robot).
+            summary.safety_stops += 1
+            v = 0.0
+            nxt = integrate_arc(pose, 0.0, omega * config.dt)
+            blocked += config.dt
+            if blocked > 2.0 and goal is not None:
+                follower = plan_to(goal, t)
+                summary.replans += 1
+                blocked = 0.0
+        else:
+            blocked = 0.0
+        static_clear = world.obstacles(t + config.dt).distance(nxt.x, nxt.y)
+        summary.min_clearance = min(summary.min_clearance, static_clear)
+        if world.people:
+            gaps = np.hypot(crowd.xy[:, 0] - nxt.x, crowd.xy[:, 1] - nxt.y)
+            gaps -= np.array([p.radius for p in world.people])
+            summary.min_person_gap = min(summary.min_person_gap, float(gaps.min()))
+        ds = v * config.dt
+        dth = float(wrap_angle(nxt.theta - pose.theta))
+        odo.step(ds, dth, world.slip_at(pose.x, pose.y))
+        summary.distance += abs(ds)
+        pose = nxt
+        leg_time += config.dt
+        step += 1
+
+    summary.duration = step * config.dt
+    start = world.start
+    est = start.compose(odo.pose)
+    summary.final_error = math.hypot(est.x - pose.x, est.y - pose.y)
+    summary.final_heading_error = abs(float(wrap_angle(est.theta - pose.theta)))
+    if summary.min_clearance < r:
+        raise ThrunmapError(
+            f"Simulation in '{world.name}' brought the robot within {summary.min_clearance:.3f} m "
+            f"of an obstacle (radius {r} m); this is a simulator bug, please report it."
+        )
+    return summary
