@@ -19,11 +19,13 @@ World's ``source`` can be stored in a log and read back with :func:`world_from_t
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
 import yaml
 
+from .errors import WorldError
 from .world import FORMAT, World, world_from_dict
 
 __all__ = ["office_world"]
@@ -176,7 +178,14 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
         Named ``office:SEED``, with ``source`` holding its world YAML. Building 15-35 m by
         12-25 m; one corridor (two when the short side is 17 m or more), 1.6-2.4 m wide;
         rooms 3-8 m wide; doors 0.9-1.2 m; the robot starts in a corridor.
+
+    Raises
+    ------
+    WorldError
+        When ``seed`` is negative.
     """
+    if seed < 0:
+        raise WorldError(f"World 'office:{seed}': the seed must be 0 or more, as in office:7.")
     rng = np.random.default_rng(seed)
     bw = round(float(rng.uniform(15.0, 35.0)) * 2) / 2
     bh = round(float(rng.uniform(12.0, 25.0)) * 2) / 2
@@ -226,14 +235,14 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
 
     row_cuts = [_cuts(rng, xa, xb) for _, _, _, xa, xb in rows]
     single_cycles = want_cycles and not two
-    if single_cycles and max(b - a for c in row_cuts for a, b in zip(c[:-1], c[1:])) < 4.0:
+    if single_cycles and max(b - a for c in row_cuts for a, b in pairwise(c)) < 4.0:
         # no room is wide enough for two doors: merge the first two rooms of the first row
         del row_cuts[0][1]
 
     rooms: list[tuple[_Room, str]] = []  # room and its back wall side
     spans_on: dict[float, tuple[float, float]] = {}
     for (ys, yn, side, xa, xb), cuts in zip(rows, row_cuts, strict=True):
-        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        for a, b in pairwise(cuts):
             room = _Room(a + floor.face(a, length), ys + floor.face(ys, width),
                          b - floor.face(b, length), yn - floor.face(yn, width))
             door_side = side

@@ -41,8 +41,8 @@ class OdometryModel:
     ``scaled(f)`` multiplies every error by ``f`` (0 gives perfect odometry).
     """
 
-    scale_left: float = 0.0008
-    scale_right: float = -0.0008
+    scale_left: float = 0.00025
+    scale_right: float = -0.00025
     base_error: float = 0.004
     sigma: float = 0.006
 

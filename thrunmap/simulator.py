@@ -133,7 +133,8 @@ class _Crowd:
             step = min(dist, p.speed * dt)
             new = self.xy[i] + (delta / dist * step if dist > 0 else 0.0)
             gap = math.hypot(new[0] - robot_xy[0], new[1] - robot_xy[1])
-            if gap < p.radius + robot_radius + 0.25:
+            now = math.hypot(self.xy[i, 0] - robot_xy[0], self.xy[i, 1] - robot_xy[1])
+            if gap < p.radius + robot_radius + 0.25 and gap < now:
                 self.blocked[i] += dt
                 if self.blocked[i] > 4.0:
                     self._advance(i, reverse=True)
@@ -192,6 +193,16 @@ class _Follower:
             v *= limits.max_turn_rate / abs(omega)
             omega = math.copysign(limits.max_turn_rate, omega)
         return v, omega, False
+
+
+def _crowding(crowd: _Crowd, pose: Pose, nxt: Pose, radius: float) -> bool:
+    """True when the step brings the robot closer to a person already within a polite gap."""
+    if not crowd.people:
+        return False
+    reach = radius + np.array([p.radius for p in crowd.people]) + 0.3
+    before = np.hypot(crowd.xy[:, 0] - pose.x, crowd.xy[:, 1] - pose.y)
+    after = np.hypot(crowd.xy[:, 0] - nxt.x, crowd.xy[:, 1] - nxt.y)
+    return bool(np.any((after < reach) & (after < before)))
 
 
 def _door_state(world: World, t: float) -> tuple[bool, ...]:
@@ -312,7 +323,7 @@ def run_simulation(
         obstacles = world.obstacles(t + config.dt, people_xy=crowd.xy if world.people else None)
         nxt = integrate_arc(pose, v * config.dt, omega * config.dt)
         clearance = obstacles.distance(nxt.x, nxt.y)
-        if v != 0.0 and clearance < r + 0.02:
+        if v != 0.0 and (clearance < r + 0.02 or _crowding(crowd, pose, nxt, r)):
             # Safety layer: refuse the translation, keep turning on the spot (always safe for a
             # round robot).
             summary.safety_stops += 1

@@ -14,6 +14,7 @@ measured grid statistics of each world.
 from __future__ import annotations
 
 import sys
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -180,13 +181,13 @@ def map2() -> Plan:
     for x in north[1:-1]:
         p.vwall(x, y1, H)
     # Furniture: a desk against the back wall, a cabinet in the far corner, shelves.
-    for i, (a, b) in enumerate(zip(south[:-1], south[1:], strict=True)):
+    for i, (a, b) in enumerate(pairwise(south)):
         w = b - a
         p.box(a + w / 2 + 0.3, against(fo, 0.8, +1), min(1.8, w - 1.2), 0.8)
         p.box(against(b - (fo if b == W else fi), 0.5, -1), against(y0 - fi, 1.0, -1), 0.5, 1.0)
         if i % 2 == 0:
             p.box(against(a + (fo if a == 0 else fi), 0.4, +1), 1.8, 0.4, 1.6)
-    for i, (a, b) in enumerate(zip(north[:-1], north[1:], strict=True)):
+    for i, (a, b) in enumerate(pairwise(north)):
         w = b - a
         p.box(a + w / 2 - 0.3, against(H - fo, 0.8, -1), min(1.8, w - 1.2), 0.8)
         p.box(against(a + (fo if a == 0 else fi), 0.5, +1), against(y1 + fi, 1.0, +1), 0.5, 1.0)
@@ -282,10 +283,10 @@ def campus() -> Plan:
     for y in ys[1:-1]:
         p.hwall(y, 0, ring_out)
         p.hwall(y, W - ring_out, W)
-    for a, b in zip(xs[:-1], xs[1:], strict=True):
+    for a, b in pairwise(xs):
         p.box((a + b) / 2 + 0.5, against(fo, 0.8, +1), 1.6, 0.8)
         p.box((a + b) / 2 + 0.5, against(H - fo, 0.8, -1), 1.6, 0.8)
-    for a, b in zip(ys[:-1], ys[1:], strict=True):
+    for a, b in pairwise(ys):
         p.box(against(fo, 0.8, +1), (a + b) / 2 + 0.5, 0.8, 1.6)
         p.box(against(W - fo, 0.8, -1), (a + b) / 2 + 0.5, 0.8, 1.6)
     # --- inner blocks: 4 x 3 blocks between 2.2 m corridors --------------------------------
@@ -318,7 +319,7 @@ def campus() -> Plan:
             p.hwall(ym, bx0, bx1)
             for x in rx[1:-1]:
                 p.vwall(x, by0, by1)
-            for a, b in zip(rx[:-1], rx[1:], strict=True):
+            for a, b in pairwise(rx):
                 p.box((a + b) / 2 + 0.4, against(ym - fi, 0.8, -1), 1.6, 0.8)
                 p.box((a + b) / 2 - 0.4, against(ym + fi, 0.8, +1), 1.6, 0.8)
     p.slip(W / 2, ring_out + cw / 2, 20.0, cw, 3.0)
@@ -347,7 +348,8 @@ PLANS = [map1, map2, map3, loop, campus, door]
 
 
 def main(argv: list[str]) -> int:
-    out = Path(argv[1]) if len(argv) > 1 else Path(__file__).resolve().parents[1] / "thrunmap" / "worlds"
+    root = Path(__file__).resolve().parents[1]
+    out = Path(argv[1]) if len(argv) > 1 else root / "thrunmap" / "worlds"
     out.mkdir(parents=True, exist_ok=True)
     for make in PLANS:
         plan = make()

@@ -1,0 +1,44 @@
+# One entry point per task. `make test` and `make demo` work from a fresh clone: they create
+# .venv and install everything first (torch through constraints.txt, the CPU build).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-stamp
+SAMPLE_SEED := 7
+
+.PHONY: install test lint demo bench sample-logs clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev]'
+	touch $(STAMP)
+
+test: install
+	$(BIN)/python -m pytest -q
+
+lint: install
+	$(BIN)/ruff check cli thrunmap tests bench tools
+	$(BIN)/mypy
+
+# The main job on the bundled default world: a 5-minute mapping run in map1, its summary and a
+# picture of the world. Later stages extend this target.
+demo: install
+	mkdir -p out/demo
+	$(BIN)/thrunmap simulate --world map1 --duration 300 --seed 1 --out out/demo/map1.mcap
+	$(BIN)/thrunmap info out/demo/map1.mcap
+	$(BIN)/thrunmap worlds map1 --png out/demo/map1_world.png --resolution 0.05
+
+bench: install
+	$(BIN)/python bench/bench_logs.py
+
+# The committed logs in sample_logs/ (see sample_logs/README.md); fixed seeds, so a rerun
+# reproduces them byte for byte.
+sample-logs: install
+	$(BIN)/thrunmap simulate -q --world map1 --duration 120 --seed $(SAMPLE_SEED) --out sample_logs/map1_sonar.mcap
+	$(BIN)/thrunmap simulate -q --world loop --duration 120 --seed $(SAMPLE_SEED) --laser 180 --out sample_logs/loop_sonar_laser.mcap
+	$(BIN)/thrunmap simulate -q --world door --duration 150 --seed $(SAMPLE_SEED) --sonars 16 --out sample_logs/door_sonar16.mcap
+
+clean:
+	rm -rf out .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,187 @@
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from thrunmap.errors import LogError, LogFormatError
+from thrunmap.geometry import Pose
+from thrunmap.logs import LogReader, LogWriter, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+
+
+def _records() -> list:
+    rng = np.random.default_rng(0)
+    out: list = []
+    for i in range(20):
+        t = i * 0.1
+        out.append(OdomRecord(t, "truth", Pose(i * 0.1, -i * 0.05, 0.1 * i - 1.0), 0.5, 0.1))
+        out.append(OdomRecord(t, "odom", Pose(i * 0.1, 0.0, -0.05 * i), 0.5, 0.1))
+        out.append(PeopleRecord(t, rng.random((2, 2))))
+        if i % 2 == 0:
+            out.append(ScanRecord(t, "sonar", rng.random(24).astype(np.float32) * 6, 0.0,
+                                  2 * math.pi / 24, 0.3, 6.5))
+            out.append(ScanRecord(t, "laser", rng.random(180).astype(np.float32) * 30,
+                                  -math.pi / 2, math.pi / 179, 0.05, 30.0))
+    return out
+
+
+def write(path: Path, records: list, **kwargs) -> Path:
+    with LogWriter(path, **kwargs) as w:
+        for r in records:
+            w.write(r)
+    return path
+
+
+def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
+    recs = _records()
+    path = write(tmp_path / "a.mcap", recs, metadata={"world": "x"}, world_text="format: x\n")
+    reader = LogReader(path)
+    back = list(reader.records())
+    key = {OdomRecord: 0, PeopleRecord: 1, ScanRecord: 2}
+    assert len(back) == len(recs)
+    for a, b in zip(sorted(recs, key=lambda r: (r.t, key[type(r)], getattr(r, "source", getattr(r, "kind", "")))),
+                    sorted(back, key=lambda r: (r.t, key[type(r)], getattr(r, "source", getattr(r, "kind", "")))), strict=True):
+        assert type(a) is type(b) and a.t == pytest.approx(b.t, abs=1e-9)
+        if isinstance(a, ScanRecord):
+            np.testing.assert_array_equal(a.ranges, b.ranges)
+            assert (a.kind, a.range_max) == (b.kind, pytest.approx(b.range_max))
+            assert a.angle_increment == pytest.approx(b.angle_increment, rel=1e-6)
+        elif isinstance(a, OdomRecord):
+            assert a.source == b.source
+            assert (a.pose.x, a.pose.y, a.pose.theta) == pytest.approx((b.pose.x, b.pose.y, b.pose.theta))
+            assert (a.v, a.omega) == pytest.approx((b.v, b.omega))
+        else:
+            np.testing.assert_allclose(a.xy, b.xy)
+    assert reader.metadata() == {"world": "x"}
+    assert reader.world_text() == "format: x\n"
+    times = [r.t for r in back]
+    assert times == sorted(times)
+    assert reader.topic_info["/sonar"].count == 10
+    assert not (tmp_path / "a.mcap.part").exists()
+
+
+def test_logs_decode_with_rosbags_and_mcap_ros2(small_log: Path) -> None:
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    seen: dict[str, int] = {}
+    with Reader(small_log) as reader:
+        for conn, _, raw in reader.messages():
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            seen[conn.topic] = seen.get(conn.topic, 0) + 1
+            if conn.topic == "/sonar":
+                assert len(msg.ranges) == 24
+    assert set(seen) == {"/sonar", "/scan", "/odom", "/tf", "/ground_truth", "/people"}
+    with open(small_log, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        n = 0
+        for schema, channel, _, decoded in reader.iter_decoded_messages():
+            n += 1
+            if channel.topic == "/odom":
+                assert schema.name == "nav_msgs/msg/Odometry"
+                assert decoded.header.frame_id == "odom" and decoded.child_frame_id == "base_link"
+            if channel.topic == "/tf":
+                assert decoded.transforms[0].child_frame_id == "base_link"
+    assert n == sum(seen.values())
+
+
+def test_missing_truncated_and_corrupt_logs(tmp_path: Path, small_log: Path) -> None:
+    with pytest.raises(LogError, match="does not exist"):
+        LogReader(tmp_path / "none.mcap")
+    data = small_log.read_bytes()
+    (tmp_path / "trunc.mcap").write_bytes(data[: len(data) // 2])
+    with pytest.raises(LogFormatError, match="truncated"):
+        LogReader(tmp_path / "trunc.mcap")
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    with pytest.raises(LogFormatError, match="empty"):
+        LogReader(tmp_path / "empty.mcap")
+    (tmp_path / "text.mcap").write_text("not a log\n")
+    with pytest.raises(LogFormatError, match="magic"):
+        LogReader(tmp_path / "text.mcap")
+    corrupt = bytearray(data)
+    mid = len(corrupt) // 3
+    corrupt[mid:mid + 64] = bytes(64)
+    (tmp_path / "corrupt.mcap").write_bytes(bytes(corrupt))
+    with pytest.raises(LogFormatError, match="not a valid MCAP log"):
+        reader = LogReader(tmp_path / "corrupt.mcap")
+        list(reader.records())
+
+
+def test_missing_topic_and_wrong_type(tmp_path: Path) -> None:
+    recs = [r for r in _records() if isinstance(r, OdomRecord)]
+    path = write(tmp_path / "odom_only.mcap", recs)
+    reader = LogReader(path)
+    with pytest.raises(LogError, match=r"no topic '/sonar' \(found: /ground_truth, /odom, /tf\)"):
+        reader.require("/sonar", "sensor_msgs/msg/LaserScan", option="--sonar-topic", what="sonar")
+    # A LaserScan recorded on the odometry topic.
+    scans = [r for r in _records() if isinstance(r, ScanRecord) and r.kind == "sonar"]
+    path = write(tmp_path / "wrong.mcap", scans, topics=TopicNames(sonar="/odom"))
+    with pytest.raises(LogError, match="'/odom' has type 'sensor_msgs/msg/LaserScan', expected 'nav_msgs/msg/Odometry'"):
+        list(LogReader(path).records())
+
+
+def test_invalid_ranges_are_skipped_and_counted(tmp_path: Path) -> None:
+    r = np.full(24, 2.0, dtype=np.float32)
+    r[[1, 5]] = np.nan
+    r[7] = -1.0
+    r[9] = np.inf
+    path = write(tmp_path / "nan.mcap", [ScanRecord(0.0, "sonar", r, 0.0, 0.26, 0.3, 6.5)])
+    reader = LogReader(path)
+    (scan,) = list(reader.records())
+    assert np.isnan(scan.ranges[[1, 5, 7, 9]]).all()
+    assert np.isfinite(np.delete(scan.ranges, [1, 5, 7, 9])).all()
+    assert reader.invalid_ranges == {"/sonar": 4}
+
+
+def test_time_going_backwards_is_an_error(tmp_path: Path) -> None:
+    # Header stamps that go backwards while the log times advance (a clock reset upstream).
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    T = store.types
+    text, _ = store.generate_msgdef("nav_msgs/msg/Odometry", ros_version=2)
+    path = tmp_path / "back.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2")
+        sid = w.register_schema("nav_msgs/msg/Odometry", "ros2msg", text.encode())
+        cid = w.register_channel("/odom", "cdr", sid)
+        for i, stamp in enumerate([5, 6, 3]):
+            msg = T["nav_msgs/msg/Odometry"](
+                header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=stamp, nanosec=0), frame_id="odom"),
+                child_frame_id="base_link",
+                pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                    pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
+                                                     orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)),
+                    covariance=np.zeros(36)),
+                twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                    twist=T["geometry_msgs/msg/Twist"](linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                                                       angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)),
+                    covariance=np.zeros(36)),
+            )
+            w.add_message(cid, log_time=i * 10**9, data=store.serialize_cdr(msg, "nav_msgs/msg/Odometry"), publish_time=i * 10**9)
+        w.finish()
+    with pytest.raises(LogFormatError, match=r"time goes backwards on '/odom' \(3.000 s after 6.000 s\)"):
+        list(LogReader(path).records())
+
+
+def test_other_topic_names(tmp_path: Path) -> None:
+    names = TopicNames(sonar="/ring", odom="/wheel_odom", truth="/gt")
+    path = write(tmp_path / "named.mcap", _records(), topics=names)
+    assert not list(LogReader(path).records(include=("sonar",)))  # default names: nothing
+    kinds = {type(r).__name__ for r in LogReader(path, names).records(include=("sonar", "odom"))}
+    assert kinds == {"ScanRecord", "OdomRecord"}
+
+
+def test_interrupted_write_leaves_nothing(tmp_path: Path) -> None:
+    target = tmp_path / "x.mcap"
+    with pytest.raises(RuntimeError), LogWriter(target) as w:
+        w.write(_records()[0])
+        raise RuntimeError("boom")
+    assert not target.exists() and not (tmp_path / "x.mcap.part").exists()
