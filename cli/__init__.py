@@ -1,1 +1,1 @@
-"""The ``thrunmap`` command line: click commands that translate between the shell and the library."""
+"""The ``thrunmap`` command line: click commands that translate between shell and library."""

@@ -35,7 +35,9 @@ class _Group(click.Group):
         except ThrunmapError as err:
             raise click.ClickException(str(err)) from err
         except OSError as err:  # disk full, permissions: expected outside our control
-            raise click.ClickException(f"{err.strerror or err}: {err.filename or ''}".rstrip(": ")) from err
+            raise click.ClickException(
+                f"{err.strerror or err}: {err.filename or ''}".rstrip(": ")
+            ) from err
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -55,33 +57,89 @@ def _emit_json(data: Any) -> None:
 
 
 @main.command()
-@click.option("--world", "-w", default="map1", show_default=True,
-              help="Bundled world name, office:SEED (procedural office), or a world file.")
+@click.option(
+    "--world",
+    "-w",
+    default="map1",
+    show_default=True,
+    help="Bundled world name, office:SEED (procedural office), or a world file.",
+)
 @out_option(help_text="Log to write (.mcap).")
 @seed_option
-@click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Seconds to drive (the tour repeats); default: one tour of the world.")
-@click.option("--sonars", type=click.Choice(["24", "16"]), default="24", show_default=True,
-              help="Transducers in the sonar ring.")
-@click.option("--laser", type=click.Choice(["none", "180", "360"]), default="none",
-              show_default=True, help="Also simulate a laser range finder with this many beams "
-              "(180 over 180 degrees, 360 over 360 degrees) on /scan.")
+@click.option(
+    "--duration",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Seconds to drive (the tour repeats); default: one tour of the world.",
+)
+@click.option(
+    "--sonars",
+    type=click.Choice(["24", "16"]),
+    default="24",
+    show_default=True,
+    help="Transducers in the sonar ring.",
+)
+@click.option(
+    "--laser",
+    type=click.Choice(["none", "180", "360"]),
+    default="none",
+    show_default=True,
+    help="Also simulate a laser range finder with this many beams "
+    "(180 over 180 degrees, 360 over 360 degrees) on /scan.",
+)
 @click.option("--no-sonar", is_flag=True, help="Leave the sonar out (laser-only logs).")
-@click.option("--odom-noise", type=click.FloatRange(min=0), default=1.0, show_default=True,
-              help="Multiplier of every odometry error (0: perfect dead reckoning).")
-@click.option("--max-speed", type=click.FloatRange(min=0.05, max=2.0), default=0.9,
-              show_default=True, help="Top speed, m/s.")
-@click.option("--scan-rate", type=click.FloatRange(min=0.5, max=50), default=5.0,
-              show_default=True, help="Scans per second.")
-@click.option("--odom-rate", type=click.FloatRange(min=1, max=100), default=10.0,
-              show_default=True, help="Odometry, /tf and ground-truth messages per second.")
-@click.option("--robot-radius", type=click.FloatRange(min=0.1, max=1.0), default=None,
-              help="Override the world's robot radius (m).")
+@click.option(
+    "--odom-noise",
+    type=click.FloatRange(min=0),
+    default=1.0,
+    show_default=True,
+    help="Multiplier of every odometry error (0: perfect dead reckoning).",
+)
+@click.option(
+    "--max-speed",
+    type=click.FloatRange(min=0.05, max=2.0),
+    default=0.9,
+    show_default=True,
+    help="Top speed, m/s.",
+)
+@click.option(
+    "--scan-rate",
+    type=click.FloatRange(min=0.5, max=50),
+    default=5.0,
+    show_default=True,
+    help="Scans per second.",
+)
+@click.option(
+    "--odom-rate",
+    type=click.FloatRange(min=1, max=100),
+    default=10.0,
+    show_default=True,
+    help="Odometry, /tf and ground-truth messages per second.",
+)
+@click.option(
+    "--robot-radius",
+    type=click.FloatRange(min=0.1, max=1.0),
+    default=None,
+    help="Override the world's robot radius (m).",
+)
 @quiet_option
 @json_option
-def simulate(world: str, out: Path, seed: int, duration: float | None, sonars: str, laser: str,
-             no_sonar: bool, odom_noise: float, max_speed: float, scan_rate: float,
-             odom_rate: float, robot_radius: float | None, quiet: bool, as_json: bool) -> None:
+def simulate(
+    world: str,
+    out: Path,
+    seed: int,
+    duration: float | None,
+    sonars: str,
+    laser: str,
+    no_sonar: bool,
+    odom_noise: float,
+    max_speed: float,
+    scan_rate: float,
+    odom_rate: float,
+    robot_radius: float | None,
+    quiet: bool,
+    as_json: bool,
+) -> None:
     """Drive the simulated robot through a world and record an MCAP log.
 
     The robot tours the world on a route planned on the ground-truth configuration space,
@@ -109,18 +167,25 @@ def simulate(world: str, out: Path, seed: int, duration: float | None, sonars: s
     if robot_radius is not None:
         w = replace(w, robot_radius=robot_radius)
     config = SimConfig(
-        seed=seed, duration=duration,
+        seed=seed,
+        duration=duration,
         sonar=None if no_sonar else SonarModel(count=int(sonars)),
         laser=None if laser == "none" else LaserModel(beams=int(laser), fov_deg=float(laser)),
         odometry=OdometryModel().scaled(odom_noise),
         limits=DriveLimits(max_speed=max_speed),
-        scan_rate=scan_rate, odom_rate=odom_rate,
+        scan_rate=scan_rate,
+        odom_rate=odom_rate,
     )
     console = err_console(quiet or as_json)
     with progress_bar(duration or 0, f"simulating {w.name}", quiet=quiet or not duration) as tick:
         w, summary, count = simulate_to_log(w, out, config, progress=tick)
-    result = {"log": str(out), "world": w.name, "seed": seed, "messages": count,
-              **summary.as_dict()}
+    result = {
+        "log": str(out),
+        "world": w.name,
+        "seed": seed,
+        "messages": count,
+        **summary.as_dict(),
+    }
     if as_json:
         _emit_json(result)
         return
@@ -139,11 +204,21 @@ def simulate(world: str, out: Path, seed: int, duration: float | None, sonars: s
 @main.command()
 @click.argument("log", type=click.Path(path_type=Path))
 @topic_options
-@click.option("--no-sonar-stats", is_flag=True,
-              help="Skip comparing sonar readings with the true ranges (faster).")
+@click.option(
+    "--no-sonar-stats",
+    is_flag=True,
+    help="Skip comparing sonar readings with the true ranges (faster).",
+)
 @json_option
-def info(log: Path, sonar_topic: str, laser_topic: str, odom_topic: str, truth_topic: str,
-         no_sonar_stats: bool, as_json: bool) -> None:
+def info(
+    log: Path,
+    sonar_topic: str,
+    laser_topic: str,
+    odom_topic: str,
+    truth_topic: str,
+    no_sonar_stats: bool,
+    as_json: bool,
+) -> None:
     """Summarise a log: topics, counts, duration, distance, drift and sonar quality.
 
     With ground truth in the log, prints the dead-reckoning position and heading error (final
@@ -165,12 +240,16 @@ def info(log: Path, sonar_topic: str, laser_topic: str, odom_topic: str, truth_t
         _emit_json(result.as_dict())
         return
     console = out_console()
-    console.print(f"[bold]{log}[/]  {result.size_bytes / 1e6:.2f} MB, "
-                  f"{result.duration:.1f} s ({result.start:.1f} .. {result.end:.1f})")
+    console.print(
+        f"[bold]{log}[/]  {result.size_bytes / 1e6:.2f} MB, "
+        f"{result.duration:.1f} s ({result.start:.1f} .. {result.end:.1f})"
+    )
     if result.metadata:
         md = result.metadata
-        console.print(f"recorded by {md.get('simulator', '?')} in world "
-                      f"'{md.get('world', '?')}', seed {md.get('seed', '?')}")
+        console.print(
+            f"recorded by {md.get('simulator', '?')} in world "
+            f"'{md.get('world', '?')}', seed {md.get('seed', '?')}"
+        )
     table = Table("topic", "type", "messages", box=None, pad_edge=False)
     for topic, t in result.topics.items():
         table.add_row(topic, t["type"], str(t["count"]))
@@ -181,30 +260,58 @@ def info(log: Path, sonar_topic: str, laser_topic: str, odom_topic: str, truth_t
         console.print(f"[yellow]skipped {n} NaN, infinite or negative ranges on {topic}[/]")
     dr = result.dead_reckoning
     if dr:
-        console.print(f"dead reckoning vs truth: final {dr['final_position']:.2f} m / "
-                      f"{dr['final_heading_deg']:.1f} deg, max {dr['max_position']:.2f} m / "
-                      f"{dr['max_heading_deg']:.1f} deg")
+        console.print(
+            f"dead reckoning vs truth: final {dr['final_position']:.2f} m / "
+            f"{dr['final_heading_deg']:.1f} deg, max {dr['max_position']:.2f} m / "
+            f"{dr['max_heading_deg']:.1f} deg"
+        )
     if result.sonar is not None and result.sonar.readings:
         f = result.sonar.fractions()
-        console.print(f"sonar ({result.sonar.readings} readings with a surface in range): "
-                      f"{f['correct']:.1%} within {result.sonar.tolerance * 100:.0f} cm, "
-                      f"{f['short']:.1%} too short, {f['long']:.1%} too long, "
-                      f"{f['no_echo']:.1%} no echo")
+        console.print(
+            f"sonar ({result.sonar.readings} readings with a surface in range): "
+            f"{f['correct']:.1%} within {result.sonar.tolerance * 100:.0f} cm, "
+            f"{f['short']:.1%} too short, {f['long']:.1%} too long, "
+            f"{f['no_echo']:.1%} no echo"
+        )
 
 
 @main.command()
 @click.argument("names", nargs=-1)
-@click.option("--png", type=click.Path(path_type=Path), default=None,
-              help="Render to this PNG file (one world) or into this folder (several).")
-@click.option("--resolution", type=click.FloatRange(min=0.01, max=1.0), default=0.1,
-              show_default=True, help="Grid resolution (m) for --stats and --png.")
-@click.option("--stats", is_flag=True,
-              help="Free C-space cells reachable from the start and independent cycles.")
-@click.option("--at", "at_time", type=float, default=0.0, show_default=True,
-              help="Time (s) at which to show doors.")
+@click.option(
+    "--png",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Render to this PNG file (one world) or into this folder (several).",
+)
+@click.option(
+    "--resolution",
+    type=click.FloatRange(min=0.01, max=1.0),
+    default=0.1,
+    show_default=True,
+    help="Grid resolution (m) for --stats and --png.",
+)
+@click.option(
+    "--stats",
+    is_flag=True,
+    help="Free C-space cells reachable from the start and independent cycles.",
+)
+@click.option(
+    "--at",
+    "at_time",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="Time (s) at which to show doors.",
+)
 @json_option
-def worlds(names: tuple[str, ...], png: Path | None, resolution: float, stats: bool,
-           at_time: float, as_json: bool) -> None:
+def worlds(
+    names: tuple[str, ...],
+    png: Path | None,
+    resolution: float,
+    stats: bool,
+    at_time: float,
+    as_json: bool,
+) -> None:
     """List the bundled worlds, or show and render the named ones.
 
     NAMES are bundled world names, office:SEED, or world files; none means every bundled world.
@@ -228,9 +335,13 @@ def worlds(names: tuple[str, ...], png: Path | None, resolution: float, stats: b
     for name in selected:
         w = load_world(name)
         xmin, ymin, xmax, ymax = w.bounds()
-        row: dict[str, Any] = {"name": w.name, "size_m": [round(xmax - xmin, 2), round(ymax - ymin, 2)],
-                               "doors": len(w.doors), "people": len(w.people),
-                               "description": w.description}
+        row: dict[str, Any] = {
+            "name": w.name,
+            "size_m": [round(xmax - xmin, 2), round(ymax - ymin, 2)],
+            "doors": len(w.doors),
+            "people": len(w.people),
+            "description": w.description,
+        }
         if stats:
             row.update(grid_stats(w, resolution).as_dict())
         if png is not None:
@@ -241,12 +352,19 @@ def worlds(names: tuple[str, ...], png: Path | None, resolution: float, stats: b
     if as_json:
         _emit_json(rows)
         return
-    table = Table("world", "size (m)", *(["free cells", "cycles"] if stats else []), "description",
-                  box=None, pad_edge=False)
+    table = Table(
+        "world",
+        "size (m)",
+        *(["free cells", "cycles"] if stats else []),
+        "description",
+        box=None,
+        pad_edge=False,
+    )
     for row in rows:
         extra = [f"{row['free_cells']:,} @ {resolution:g} m", str(row["cycles"])] if stats else []
-        table.add_row(row["name"], f"{row['size_m'][0]:g} x {row['size_m'][1]:g}", *extra,
-                      row["description"])
+        table.add_row(
+            row["name"], f"{row['size_m'][0]:g} x {row['size_m'][1]:g}", *extra, row["description"]
+        )
     console = out_console()
     console.print(table)
     for row in rows:

@@ -14,24 +14,45 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-seed_option = click.option("--seed", type=int, default=0, show_default=True,
-                           help="Seed of every random choice; same seed, same output bytes.")
+seed_option = click.option(
+    "--seed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Seed of every random choice; same seed, same output bytes.",
+)
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="No summary or progress on stderr.")
-json_option = click.option("--json", "as_json", is_flag=True,
-                           help="Print machine-readable results as JSON on stdout.")
+json_option = click.option(
+    "--json", "as_json", is_flag=True, help="Print machine-readable results as JSON on stdout."
+)
 
 
 def out_option(default: str | None = None, help_text: str = "Output file.") -> Callable[[F], F]:
-    return click.option("--out", "-o", type=click.Path(path_type=Path, dir_okay=False),
-                        default=default, required=default is None, show_default=True, help=help_text)
+    return click.option(
+        "--out",
+        "-o",
+        type=click.Path(path_type=Path, dir_okay=False),
+        default=default,
+        required=default is None,
+        show_default=True,
+        help=help_text,
+    )
 
 
 def topic_options(func: F) -> F:
     """--sonar-topic, --laser-topic, --odom-topic, --truth-topic for logs from other tools."""
-    for name, default in (("truth", "/ground_truth"), ("odom", "/odom"),
-                          ("laser", "/scan"), ("sonar", "/sonar")):
-        func = click.option(f"--{name}-topic", default=default, show_default=True,
-                            help=f"Topic of the {name} messages.")(func)
+    for name, default in (
+        ("truth", "/ground_truth"),
+        ("odom", "/odom"),
+        ("laser", "/scan"),
+        ("sonar", "/sonar"),
+    ):
+        func = click.option(
+            f"--{name}-topic",
+            default=default,
+            show_default=True,
+            help=f"Topic of the {name} messages.",
+        )(func)
     return func
 
 
@@ -46,13 +67,21 @@ def out_console() -> Console:
 
 
 @contextmanager
-def progress_bar(total: float, description: str, *, quiet: bool) -> Iterator[Callable[[float], None]]:
+def progress_bar(
+    total: float, description: str, *, quiet: bool
+) -> Iterator[Callable[[float], None]]:
     """A rich progress bar on stderr, shown only on a terminal and without --quiet; yields a
     callback taking the amount done so far."""
     if quiet or not sys.stderr.isatty():
         yield lambda done: None
         return
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
-                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    ) as bar:
         task = bar.add_task(description, total=total)
         yield lambda done: bar.update(task, completed=min(done, total))

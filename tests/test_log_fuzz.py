@@ -27,12 +27,17 @@ def _read_all(path: Path) -> None:
         assert message and "\n" not in message and str(path) in message
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(data=st.data())
 def test_mutated_logs_fail_cleanly(small_log: Path, tmp_path: Path, data: st.DataObject) -> None:
     raw = bytearray(small_log.read_bytes())
-    edits = data.draw(st.lists(st.tuples(st.integers(0, len(raw) - 1), st.integers(0, 255)),
-                               min_size=1, max_size=8))
+    edits = data.draw(
+        st.lists(
+            st.tuples(st.integers(0, len(raw) - 1), st.integers(0, 255)), min_size=1, max_size=8
+        )
+    )
     for pos, value in edits:
         raw[pos] = value
     path = tmp_path / "mutated.mcap"
@@ -40,7 +45,9 @@ def test_mutated_logs_fail_cleanly(small_log: Path, tmp_path: Path, data: st.Dat
     _read_all(path)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(data=st.data())
 def test_truncated_logs_fail_cleanly(small_log: Path, tmp_path: Path, data: st.DataObject) -> None:
     raw = small_log.read_bytes()

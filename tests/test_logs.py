@@ -22,10 +22,28 @@ def _records() -> list:
         out.append(OdomRecord(t, "odom", Pose(i * 0.1, 0.0, -0.05 * i), 0.5, 0.1))
         out.append(PeopleRecord(t, rng.random((2, 2))))
         if i % 2 == 0:
-            out.append(ScanRecord(t, "sonar", rng.random(24).astype(np.float32) * 6, 0.0,
-                                  2 * math.pi / 24, 0.3, 6.5))
-            out.append(ScanRecord(t, "laser", rng.random(180).astype(np.float32) * 30,
-                                  -math.pi / 2, math.pi / 179, 0.05, 30.0))
+            out.append(
+                ScanRecord(
+                    t,
+                    "sonar",
+                    rng.random(24).astype(np.float32) * 6,
+                    0.0,
+                    2 * math.pi / 24,
+                    0.3,
+                    6.5,
+                )
+            )
+            out.append(
+                ScanRecord(
+                    t,
+                    "laser",
+                    rng.random(180).astype(np.float32) * 30,
+                    -math.pi / 2,
+                    math.pi / 179,
+                    0.05,
+                    30.0,
+                )
+            )
     return out
 
 
@@ -43,8 +61,15 @@ def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
     back = list(reader.records())
     key = {OdomRecord: 0, PeopleRecord: 1, ScanRecord: 2}
     assert len(back) == len(recs)
-    for a, b in zip(sorted(recs, key=lambda r: (r.t, key[type(r)], getattr(r, "source", getattr(r, "kind", "")))),
-                    sorted(back, key=lambda r: (r.t, key[type(r)], getattr(r, "source", getattr(r, "kind", "")))), strict=True):
+    for a, b in zip(
+        sorted(
+            recs, key=lambda r: (r.t, key[type(r)], getattr(r, "source", getattr(r, "kind", "")))
+        ),
+        sorted(
+            back, key=lambda r: (r.t, key[type(r)], getattr(r, "source", getattr(r, "kind", "")))
+        ),
+        strict=True,
+    ):
         assert type(a) is type(b) and a.t == pytest.approx(b.t, abs=1e-9)
         if isinstance(a, ScanRecord):
             np.testing.assert_array_equal(a.ranges, b.ranges)
@@ -52,7 +77,9 @@ def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
             assert a.angle_increment == pytest.approx(b.angle_increment, rel=1e-6)
         elif isinstance(a, OdomRecord):
             assert a.source == b.source
-            assert (a.pose.x, a.pose.y, a.pose.theta) == pytest.approx((b.pose.x, b.pose.y, b.pose.theta))
+            assert (a.pose.x, a.pose.y, a.pose.theta) == pytest.approx(
+                (b.pose.x, b.pose.y, b.pose.theta)
+            )
             assert (a.v, a.omega) == pytest.approx((b.v, b.omega))
         else:
             np.testing.assert_allclose(a.xy, b.xy)
@@ -106,7 +133,7 @@ def test_missing_truncated_and_corrupt_logs(tmp_path: Path, small_log: Path) -> 
         LogReader(tmp_path / "text.mcap")
     corrupt = bytearray(data)
     mid = len(corrupt) // 3
-    corrupt[mid:mid + 64] = bytes(64)
+    corrupt[mid : mid + 64] = bytes(64)
     (tmp_path / "corrupt.mcap").write_bytes(bytes(corrupt))
     with pytest.raises(LogFormatError, match="not a valid MCAP log"):
         reader = LogReader(tmp_path / "corrupt.mcap")
@@ -122,7 +149,10 @@ def test_missing_topic_and_wrong_type(tmp_path: Path) -> None:
     # A LaserScan recorded on the odometry topic.
     scans = [r for r in _records() if isinstance(r, ScanRecord) and r.kind == "sonar"]
     path = write(tmp_path / "wrong.mcap", scans, topics=TopicNames(sonar="/odom"))
-    with pytest.raises(LogError, match="'/odom' has type 'sensor_msgs/msg/LaserScan', expected 'nav_msgs/msg/Odometry'"):
+    with pytest.raises(
+        LogError,
+        match="'/odom' has type 'sensor_msgs/msg/LaserScan', expected 'nav_msgs/msg/Odometry'",
+    ):
         list(LogReader(path).records())
 
 
@@ -154,20 +184,35 @@ def test_time_going_backwards_is_an_error(tmp_path: Path) -> None:
         cid = w.register_channel("/odom", "cdr", sid)
         for i, stamp in enumerate([5, 6, 3]):
             msg = T["nav_msgs/msg/Odometry"](
-                header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=stamp, nanosec=0), frame_id="odom"),
+                header=T["std_msgs/msg/Header"](
+                    stamp=T["builtin_interfaces/msg/Time"](sec=stamp, nanosec=0), frame_id="odom"
+                ),
                 child_frame_id="base_link",
                 pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                    pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
-                                                     orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)),
-                    covariance=np.zeros(36)),
+                    pose=T["geometry_msgs/msg/Pose"](
+                        position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
+                        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                    ),
+                    covariance=np.zeros(36),
+                ),
                 twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                    twist=T["geometry_msgs/msg/Twist"](linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
-                                                       angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)),
-                    covariance=np.zeros(36)),
+                    twist=T["geometry_msgs/msg/Twist"](
+                        linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                        angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                    ),
+                    covariance=np.zeros(36),
+                ),
             )
-            w.add_message(cid, log_time=i * 10**9, data=store.serialize_cdr(msg, "nav_msgs/msg/Odometry"), publish_time=i * 10**9)
+            w.add_message(
+                cid,
+                log_time=i * 10**9,
+                data=store.serialize_cdr(msg, "nav_msgs/msg/Odometry"),
+                publish_time=i * 10**9,
+            )
         w.finish()
-    with pytest.raises(LogFormatError, match=r"time goes backwards on '/odom' \(3.000 s after 6.000 s\)"):
+    with pytest.raises(
+        LogFormatError, match=r"time goes backwards on '/odom' \(3.000 s after 6.000 s\)"
+    ):
         list(LogReader(path).records())
 
 

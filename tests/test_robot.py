@@ -39,8 +39,10 @@ def test_wheel_base_error_scales_rotation() -> None:
 
 def test_random_error_variance_grows_linearly_with_distance() -> None:
     model = OdometryModel(0, 0, 0, 0.01)
+
     def heading_var(metres: float) -> float:
         return float(np.var([drive(model, metres=metres, seed=s).pose.theta for s in range(300)]))
+
     v10, v40 = heading_var(10.0), heading_var(40.0)
     # Per wheel variance sigma^2 * |travel|; heading variance 2 sigma^2 d / b^2.
     assert v10 == pytest.approx(2 * 0.01**2 * 10 / 0.25, rel=0.25)

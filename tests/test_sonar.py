@@ -19,8 +19,9 @@ WALL = world_from_text(
 
 def test_ray_cast_distance_and_incidence() -> None:
     obstacles = WALL.obstacles()
-    d, cos_inc = cast_rays(obstacles, np.zeros((3, 2)), np.radians([0.0, 60.0, 180.0]),
-                           max_range=10.0)
+    d, cos_inc = cast_rays(
+        obstacles, np.zeros((3, 2)), np.radians([0.0, 60.0, 180.0]), max_range=10.0
+    )
     assert d[0] == pytest.approx(2.9)
     assert cos_inc[0] == pytest.approx(1.0)
     assert d[1] == pytest.approx(2.9 / math.cos(math.radians(60)))
@@ -68,7 +69,8 @@ def test_first_echo_is_the_minimum_over_the_cone() -> None:
     r = simulate_sonar(model, WALL.obstacles(), pose, np.random.default_rng(1))[0]
     # The ray nearest the wall normal (30 - 7.5 degrees) echoes first.
     expected = (2.9 - model.ring_radius * math.cos(math.radians(30))) / math.cos(
-        math.radians(22.5)) + model.ring_radius
+        math.radians(22.5)
+    ) + model.ring_radius
     assert r == pytest.approx(expected, abs=1e-4)
 
 
@@ -83,8 +85,9 @@ def test_no_surface_in_range_reads_max_range() -> None:
 def test_laser_noise_and_dropouts() -> None:
     model = LaserModel(beams=1, fov_deg=1.0, sigma=0.02, p_dropout=0.05)
     rng = np.random.default_rng(5)
-    reads = np.array([simulate_laser(model, WALL.obstacles(), Pose(0, 0, 0), rng)[0]
-                      for _ in range(4000)])
+    reads = np.array(
+        [simulate_laser(model, WALL.obstacles(), Pose(0, 0, 0), rng)[0] for _ in range(4000)]
+    )
     drop = reads == model.max_range
     assert drop.mean() == pytest.approx(0.05, abs=0.015)
     assert reads[~drop].mean() == pytest.approx(2.9, abs=0.003)

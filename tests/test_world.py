@@ -22,7 +22,7 @@ def test_box_rasterises_to_the_cells_it_covers() -> None:
     spec = GridSpec(0.1, 0.0, 0.0, 20, 20)
     grid = obstacle_grid(w, spec)
     rows, cols = np.nonzero(grid)
-    # Cell centres within half a cell of the box [0.8, 1.2] x [0.9, 1.1]: x in 0.75..1.25, y 0.85..1.15.
+    # Centres within half a cell of the box [0.8, 1.2] x [0.9, 1.1]: x 0.75..1.25, y 0.85..1.15.
     assert set(cols) == set(range(8, 12)) and set(rows) == set(range(9, 11))
     assert grid.sum() == 8
 
@@ -98,7 +98,7 @@ def test_bad_world_specs(tmp_path) -> None:
         world_from_text("name: x\n", origin="x.yaml")
     with pytest.raises(WorldError, match="not valid YAML"):
         world_from_text("a: [1,\n", origin="x.yaml")
-    with pytest.raises(WorldError, match="Unknown world 'nowhere'.*bundled"):
+    with pytest.raises(WorldError, match=r"Unknown world 'nowhere'.*bundled"):
         load_world("nowhere")
     with pytest.raises(WorldError, match="does not exist"):
         load_world(tmp_path / "missing.yaml")

@@ -33,8 +33,9 @@ def clearance(world: World, x: float, y: float, t: float = 0.0) -> float:
     return float(distance_field(spec, world.obstacles(t), max_distance=1.0)[0, 0])
 
 
-def start_component(world: World, res: float, t: float = 0.0
-                    ) -> tuple[GridSpec, np.ndarray, np.ndarray]:
+def start_component(
+    world: World, res: float, t: float = 0.0
+) -> tuple[GridSpec, np.ndarray, np.ndarray]:
     """Grid spec, C-space free mask and the mask of the free component holding the start."""
     spec = world_grid_spec(world, res)
     free = ~cspace_grid(world, spec, t=t)

@@ -76,8 +76,9 @@ class _Floor:
         """Half the thickness of the wall at ``coord`` (outer walls at 0 and ``axis_max``)."""
         return T_OUT / 2 if coord in (0.0, axis_max) else T_IN / 2
 
-    def run(self, horizontal: bool, at: float, a: float, b: float,
-            gaps: list[tuple[float, float]]) -> None:
+    def run(
+        self, horizontal: bool, at: float, a: float, b: float, gaps: list[tuple[float, float]]
+    ) -> None:
         """A partition from ``a`` to ``b`` at ``at``, with clear openings ``gaps``."""
         cur = a
         for g0, g1 in sorted(gaps):
@@ -106,7 +107,7 @@ def _cuts(rng: np.random.Generator, a: float, b: float) -> list[float]:
 
 
 def _overlaps(a: Rect, b: Rect, pad: float = 0.0) -> bool:
-    return (a[0] < b[2] + pad and b[0] < a[2] + pad and a[1] < b[3] + pad and b[1] < a[3] + pad)
+    return a[0] < b[2] + pad and b[0] < a[2] + pad and a[1] < b[3] + pad and b[1] < a[3] + pad
 
 
 def _furnish(rng: np.random.Generator, room: _Room, back: str) -> list[Rect]:
@@ -243,8 +244,12 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
     spans_on: dict[float, tuple[float, float]] = {}
     for (ys, yn, side, xa, xb), cuts in zip(rows, row_cuts, strict=True):
         for a, b in pairwise(cuts):
-            room = _Room(a + floor.face(a, length), ys + floor.face(ys, width),
-                         b - floor.face(b, length), yn - floor.face(yn, width))
+            room = _Room(
+                a + floor.face(a, length),
+                ys + floor.face(ys, width),
+                b - floor.face(b, length),
+                yn - floor.face(yn, width),
+            )
             door_side = side
             if side == "either":
                 door_side = "south" if rng.random() < 0.5 else "north"
@@ -287,8 +292,15 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
     return world_from_dict(doc, origin=name, source=yaml.safe_dump(doc, sort_keys=False))
 
 
-def _document(name: str, floor: _Floor, start: tuple[float, float, float], transpose: bool,
-              n_rooms: int, n_corridors: int, with_cycles: bool) -> dict[str, Any]:
+def _document(
+    name: str,
+    floor: _Floor,
+    start: tuple[float, float, float],
+    transpose: bool,
+    n_rooms: int,
+    n_corridors: int,
+    with_cycles: bool,
+) -> dict[str, Any]:
     """The world document, x and y swapped when ``transpose``."""
 
     def pt(x: float, y: float) -> list[float]:
@@ -307,14 +319,18 @@ def _document(name: str, floor: _Floor, start: tuple[float, float, float], trans
     sx, sy = pt(start[0], start[1])
     w, h = (floor.width, floor.length) if transpose else (floor.length, floor.width)
     corridor_text = "one corridor" if n_corridors == 1 else "two corridors"
-    description = (f"Procedural office floor {name}: {w:g} x {h:g} m, {corridor_text}, "
-                   f"{n_rooms} rooms{', with cycles' if with_cycles else ', no cycles'}.")
+    description = (
+        f"Procedural office floor {name}: {w:g} x {h:g} m, {corridor_text}, "
+        f"{n_rooms} rooms{', with cycles' if with_cycles else ', no cycles'}."
+    )
     return {
         "format": FORMAT,
         "name": name,
         "description": description,
-        "robot": {"start": {"x": sx, "y": sy, "heading_deg": 90.0 if transpose else 0.0},
-                  "radius": 0.25},
+        "robot": {
+            "start": {"x": sx, "y": sy, "heading_deg": 90.0 if transpose else 0.0},
+            "radius": 0.25,
+        },
         "walls": walls,
         "boxes": boxes,
     }

@@ -28,7 +28,7 @@ __all__ = [
 
 def wrap_angle(a: _A) -> _A:
     """Wrap an angle or an array of angles (radians) into [-pi, pi)."""
-    return (a + math.pi) % (2 * math.pi) - math.pi  # type: ignore[return-value]
+    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
@@ -50,7 +50,7 @@ class Pose:
     theta: float
 
     def compose(self, other: Pose) -> Pose:
-        """``self ⊕ other``: ``other`` expressed in this pose's frame, returned in the parent frame."""
+        """``self ⊕ other``: ``other`` given in this pose's frame, returned in the parent frame."""
         c, s = math.cos(self.theta), math.sin(self.theta)
         return Pose(
             self.x + c * other.x - s * other.y,
@@ -61,7 +61,9 @@ class Pose:
     def inverse(self) -> Pose:
         """The pose that undoes this one: ``p.compose(p.inverse())`` is the identity."""
         c, s = math.cos(self.theta), math.sin(self.theta)
-        return Pose(-c * self.x - s * self.y, s * self.x - c * self.y, float(wrap_angle(-self.theta)))
+        return Pose(
+            -c * self.x - s * self.y, s * self.x - c * self.y, float(wrap_angle(-self.theta))
+        )
 
     def relative_to(self, base: Pose) -> Pose:
         """This pose expressed in ``base``'s frame."""
@@ -87,7 +89,7 @@ class GridSpec:
     def covering(
         cls, xmin: float, ymin: float, xmax: float, ymax: float, resolution: float
     ) -> GridSpec:
-        """The smallest grid at ``resolution`` whose cells cover the box, origin on the box corner."""
+        """The smallest grid at ``resolution`` covering the box, origin on the box corner."""
         cols = max(1, math.ceil((xmax - xmin) / resolution - 1e-9))
         rows = max(1, math.ceil((ymax - ymin) / resolution - 1e-9))
         return cls(resolution, xmin, ymin, rows, cols)

@@ -38,8 +38,12 @@ class SonarStats:
 
     def fractions(self) -> dict[str, float]:
         n = max(self.readings, 1)
-        return {"correct": self.correct / n, "short": self.short / n, "long": self.long / n,
-                "no_echo": self.no_echo / n}
+        return {
+            "correct": self.correct / n,
+            "short": self.short / n,
+            "long": self.long / n,
+            "no_echo": self.no_echo / n,
+        }
 
 
 @dataclass
@@ -65,15 +69,26 @@ class LogInfo:
 
     def as_dict(self) -> dict[str, Any]:
         out = {
-            "path": self.path, "size_bytes": self.size_bytes, "topics": self.topics,
-            "start": self.start, "end": self.end, "duration": self.duration,
-            "metadata": self.metadata, "has_world": self.has_world, "scans": self.scans,
-            "invalid_ranges": self.invalid_ranges, "distance": self.distance,
+            "path": self.path,
+            "size_bytes": self.size_bytes,
+            "topics": self.topics,
+            "start": self.start,
+            "end": self.end,
+            "duration": self.duration,
+            "metadata": self.metadata,
+            "has_world": self.has_world,
+            "scans": self.scans,
+            "invalid_ranges": self.invalid_ranges,
+            "distance": self.distance,
             "dead_reckoning": self.dead_reckoning,
         }
         if self.sonar is not None:
-            out["sonar"] = {"readings": self.sonar.readings, "out_of_range": self.sonar.out_of_range,
-                            "tolerance": self.sonar.tolerance, **self.sonar.fractions()}
+            out["sonar"] = {
+                "readings": self.sonar.readings,
+                "out_of_range": self.sonar.out_of_range,
+                "tolerance": self.sonar.tolerance,
+                **self.sonar.fractions(),
+            }
         return out
 
 
@@ -88,17 +103,25 @@ def _interpolate(times: list[float], poses: list[Pose], t: float) -> Pose | None
     t0, t1 = times[i - 1], times[i]
     a = 0.0 if t1 == t0 else (t - t0) / (t1 - t0)
     p0, p1 = poses[i - 1], poses[i]
-    return Pose(p0.x + a * (p1.x - p0.x), p0.y + a * (p1.y - p0.y),
-                float(wrap_angle(p0.theta + a * float(wrap_angle(p1.theta - p0.theta)))))
+    return Pose(
+        p0.x + a * (p1.x - p0.x),
+        p0.y + a * (p1.y - p0.y),
+        float(wrap_angle(p0.theta + a * float(wrap_angle(p1.theta - p0.theta)))),
+    )
 
 
 def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool = True) -> LogInfo:
     """Read the whole log and summarise it (see module docstring)."""
     reader = LogReader(path, topics or TopicNames())
     info = LogInfo(
-        path=str(path), size_bytes=Path(path).stat().st_size,
-        topics={k: {"type": v.msgtype, "count": v.count} for k, v in sorted(reader.topic_info.items())},
-        start=reader.start_time, end=reader.end_time, metadata=reader.metadata(),
+        path=str(path),
+        size_bytes=Path(path).stat().st_size,
+        topics={
+            k: {"type": v.msgtype, "count": v.count} for k, v in sorted(reader.topic_info.items())
+        },
+        start=reader.start_time,
+        end=reader.end_time,
+        metadata=reader.metadata(),
         has_world=False,
     )
     world_text = reader.world_text()
@@ -141,8 +164,9 @@ def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool 
     return info
 
 
-def _drift(odom_t: list[float], odom_p: list[Pose], truth_t: list[float],
-           truth_p: list[Pose]) -> dict[str, float]:
+def _drift(
+    odom_t: list[float], odom_p: list[Pose], truth_t: list[float], truth_p: list[Pose]
+) -> dict[str, float]:
     """Dead-reckoning error: odometry anchored at the first true pose, against the truth."""
     anchor = _interpolate(truth_t, truth_p, odom_t[0]) or truth_p[0]
     base = anchor.compose(odom_p[0].inverse())
@@ -156,16 +180,28 @@ def _drift(odom_t: list[float], odom_p: list[Pose], truth_t: list[float],
         heads.append(abs(float(wrap_angle(est.theta - truth.theta))))
     if not errs:
         return {}
-    return {"final_position": errs[-1], "max_position": max(errs),
-            "final_heading_deg": math.degrees(heads[-1]), "max_heading_deg": math.degrees(max(heads))}
+    return {
+        "final_position": errs[-1],
+        "max_position": max(errs),
+        "final_heading_deg": math.degrees(heads[-1]),
+        "max_heading_deg": math.degrees(max(heads)),
+    }
 
 
-def _sonar_stats(world: Any, metadata: dict[str, str], scans: list[ScanRecord], truth_t: list[float],
-                 truth_p: list[Pose], people: list[PeopleRecord]) -> SonarStats:
+def _sonar_stats(
+    world: Any,
+    metadata: dict[str, str],
+    scans: list[ScanRecord],
+    truth_t: list[float],
+    truth_p: list[Pose],
+    people: list[PeopleRecord],
+) -> SonarStats:
     from .sonar import SonarModel, sonar_true_ranges  # evaluation reads ground truth as data
 
     params = json.loads(metadata.get("sonar", "null") or "null")
-    model = SonarModel(**params) if isinstance(params, dict) else SonarModel(count=len(scans[0].ranges))
+    model = (
+        SonarModel(**params) if isinstance(params, dict) else SonarModel(count=len(scans[0].ranges))
+    )
     stats = SonarStats()
     people_t = [p.t for p in people]
     for scan in scans:

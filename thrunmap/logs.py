@@ -90,7 +90,7 @@ class ScanRecord:
 
     @property
     def angles(self) -> NDArray[np.float64]:
-        return self.angle_min + np.arange(len(self.ranges)) * self.angle_increment
+        return self.angle_min + np.arange(len(self.ranges), dtype=np.float64) * self.angle_increment
 
 
 @dataclass(frozen=True)
@@ -159,7 +159,7 @@ class LogWriter:
 
     def __enter__(self) -> LogWriter:
         try:
-            self._file = open(self.part, "wb")  # noqa: SIM115 - closed in __exit__
+            self._file = open(self.part, "wb")
         except OSError as err:
             raise LogError(f"Cannot write log '{self.path}': {err.strerror}.") from err
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
@@ -178,8 +178,9 @@ class LogWriter:
                 if self.metadata:
                     self._writer.add_metadata(METADATA_NAME, self.metadata)
                 if self.world_text is not None:
-                    self._writer.add_attachment(0, 0, WORLD_ATTACHMENT, "application/yaml",
-                                                self.world_text.encode())
+                    self._writer.add_attachment(
+                        0, 0, WORLD_ATTACHMENT, "application/yaml", self.world_text.encode()
+                    )
                 self._writer.finish()
             self._file.close()
             if exc_type is None:
@@ -197,16 +198,22 @@ class LogWriter:
             self._schemas[msgtype] = self._writer.register_schema(
                 name=msgtype, encoding="ros2msg", data=text.encode()
             )
-        cid = self._writer.register_channel(topic=topic, message_encoding="cdr",
-                                            schema_id=self._schemas[msgtype])
+        cid = self._writer.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype]
+        )
         self._channels[topic] = cid
         return cid
 
     def _write(self, topic: str, msgtype: str, t: float, data: bytes) -> None:
         assert self._writer is not None
         ns = _ns(t)
-        self._writer.add_message(self._channel(topic, msgtype), log_time=ns, data=data,
-                                 publish_time=ns, sequence=self.count)
+        self._writer.add_message(
+            self._channel(topic, msgtype),
+            log_time=ns,
+            data=data,
+            publish_time=ns,
+            sequence=self.count,
+        )
         self.count += 1
 
     def _header(self, t: float, frame: str) -> Any:
@@ -241,18 +248,20 @@ class LogWriter:
         )
 
     def odometry(self, rec: OdomRecord) -> None:
-        """Write odometry (frame odom, with its /tf) or truth (frame map) as nav_msgs/msg/Odometry."""
+        """Write odometry (frame odom, plus its /tf) or truth (frame map) as nav_msgs/Odometry."""
         T = self._T
         frame = "odom" if rec.source == "odom" else "map"
         vec = T["geometry_msgs/msg/Vector3"]
         msg = T[ODOMETRY](
             header=self._header(rec.t, frame),
             child_frame_id="base_link",
-            pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=self._pose_msg(rec.pose),
-                                                           covariance=self._cov),
+            pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                pose=self._pose_msg(rec.pose), covariance=self._cov
+            ),
             twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                twist=T["geometry_msgs/msg/Twist"](linear=vec(x=rec.v, y=0.0, z=0.0),
-                                                   angular=vec(x=0.0, y=0.0, z=rec.omega)),
+                twist=T["geometry_msgs/msg/Twist"](
+                    linear=vec(x=rec.v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=rec.omega)
+                ),
                 covariance=self._cov,
             ),
         )
@@ -268,8 +277,12 @@ class LogWriter:
                     rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
                 ),
             )
-            self._write(self.topics.tf, TF_MESSAGE, rec.t,
-                        self._ser(T[TF_MESSAGE](transforms=[tf]), TF_MESSAGE))
+            self._write(
+                self.topics.tf,
+                TF_MESSAGE,
+                rec.t,
+                self._ser(T[TF_MESSAGE](transforms=[tf]), TF_MESSAGE),
+            )
 
     def people(self, rec: PeopleRecord) -> None:
         """Write people's positions as geometry_msgs/msg/PoseArray (frame map)."""
@@ -343,13 +356,19 @@ class LogReader:
         if size == 0:
             raise self._format_error("the file is empty")
         if head != MCAP_MAGIC:
-            raise self._format_error("it does not start with the MCAP magic bytes (not an MCAP file)")
+            raise self._format_error(
+                "it does not start with the MCAP magic bytes (not an MCAP file)"
+            )
         if tail != MCAP_MAGIC:
-            raise self._format_error("it does not end with the MCAP magic bytes (the file is truncated)")
+            raise self._format_error(
+                "it does not end with the MCAP magic bytes (the file is truncated)"
+            )
 
     def _format_error(self, what: str) -> LogFormatError:
-        return LogFormatError(f"Log '{self.path}' is not a valid MCAP log: {what}; "
-                              "re-record it or run 'thrunmap simulate' again.")
+        return LogFormatError(
+            f"Log '{self.path}' is not a valid MCAP log: {what}; "
+            "re-record it or run 'thrunmap simulate' again."
+        )
 
     def _guard(self, fn: Any, *args: Any, **kwargs: Any) -> Any:
         try:
@@ -392,12 +411,16 @@ class LogReader:
         """Fail unless ``topic`` exists with messages of ``msgtype``."""
         if topic not in self._info:
             found = ", ".join(sorted(self._info)) or "none"
-            raise LogError(f"Log '{self.path}' has no topic '{topic}' (found: {found}); "
-                           f"record {what} or pass {option}.")
+            raise LogError(
+                f"Log '{self.path}' has no topic '{topic}' (found: {found}); "
+                f"record {what} or pass {option}."
+            )
         got = self._info[topic].msgtype
         if got != msgtype:
-            raise LogError(f"Log '{self.path}': topic '{topic}' has type '{got}', expected "
-                           f"'{msgtype}'; pass {option} to name the right topic.")
+            raise LogError(
+                f"Log '{self.path}': topic '{topic}' has type '{got}', expected "
+                f"'{msgtype}'; pass {option} to name the right topic."
+            )
 
     def metadata(self) -> dict[str, str]:
         """The ``thrunmap`` metadata record, or {} for logs from other tools."""
@@ -418,24 +441,31 @@ class LogReader:
                         raise self._format_error("the world attachment is not UTF-8 text") from err
         return None
 
-    def records(self, *, include: tuple[str, ...] = ("sonar", "laser", "odom", "truth", "people")
-                ) -> Iterator[Record]:
+    def records(
+        self, *, include: tuple[str, ...] = ("sonar", "laser", "odom", "truth", "people")
+    ) -> Iterator[Record]:
         """Time-ordered records of the selected streams present in the log.
 
         Raises :class:`LogFormatError` for damaged bytes, wrong message types, non-finite poses,
         or time going backwards within a topic.
         """
         wanted: dict[str, tuple[str, str]] = {}
-        names = {"sonar": (self.topics.sonar, LASER_SCAN), "laser": (self.topics.laser, LASER_SCAN),
-                 "odom": (self.topics.odom, ODOMETRY), "truth": (self.topics.truth, ODOMETRY),
-                 "people": (self.topics.people, POSE_ARRAY)}
+        names = {
+            "sonar": (self.topics.sonar, LASER_SCAN),
+            "laser": (self.topics.laser, LASER_SCAN),
+            "odom": (self.topics.odom, ODOMETRY),
+            "truth": (self.topics.truth, ODOMETRY),
+            "people": (self.topics.people, POSE_ARRAY),
+        }
         for key in include:
             topic, msgtype = names[key]
             if topic in self._info:
                 if self._info[topic].msgtype != msgtype:
                     got = self._info[topic].msgtype
-                    raise LogError(f"Log '{self.path}': topic '{topic}' has type '{got}', "
-                                   f"expected '{msgtype}'; name the right topic with its option.")
+                    raise LogError(
+                        f"Log '{self.path}': topic '{topic}' has type '{got}', "
+                        f"expected '{msgtype}'; name the right topic with its option."
+                    )
                 wanted[topic] = (key, msgtype)
         if not wanted:
             return
@@ -472,22 +502,40 @@ class LogReader:
                 self.invalid_ranges[topic] = self.invalid_ranges.get(topic, 0) + nbad
             geometry = (msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
             if not all(math.isfinite(v) for v in geometry) or msg.range_max <= 0:
-                raise LogFormatError(f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has "
-                                     "non-finite angles or range limits; the log is damaged.")
+                raise LogFormatError(
+                    f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has "
+                    "non-finite angles or range limits; the log is damaged."
+                )
             kind: ScanKind = "sonar" if key == "sonar" else "laser"
-            return ScanRecord(t, kind, ranges, float(msg.angle_min), float(msg.angle_increment),
-                              float(msg.range_min), float(msg.range_max))
+            return ScanRecord(
+                t,
+                kind,
+                ranges,
+                float(msg.angle_min),
+                float(msg.angle_increment),
+                float(msg.range_min),
+                float(msg.range_max),
+            )
         if key == "people":
-            xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
+            xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(
+                -1, 2
+            )
             return PeopleRecord(t, xy)
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         values = (p.x, p.y, q.x, q.y, q.z, q.w, msg.twist.twist.linear.x, msg.twist.twist.angular.z)
         if not all(math.isfinite(v) for v in values):
-            raise LogFormatError(f"Log '{self.path}': an odometry message on '{topic}' at "
-                                 f"{t:.3f} s has a non-finite pose or velocity; the log is damaged.")
+            raise LogFormatError(
+                f"Log '{self.path}': an odometry message on '{topic}' at "
+                f"{t:.3f} s has a non-finite pose or velocity; the log is damaged."
+            )
         source: Literal["odom", "truth"] = "odom" if key == "odom" else "truth"
-        return OdomRecord(t, source, Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)),
-                          float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z))
+        return OdomRecord(
+            t,
+            source,
+            Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)),
+            float(msg.twist.twist.linear.x),
+            float(msg.twist.twist.angular.z),
+        )
 
 
 def _normalise_type(name: str) -> str:

@@ -43,7 +43,7 @@ def world_grid_spec(world: World, resolution: float, *, margin: float = 0.5) -> 
 def distance_field(
     spec: GridSpec, obstacles: Obstacles, *, max_distance: float
 ) -> NDArray[np.float64]:
-    """Exact distance (m) from every cell centre to the nearest obstacle, capped at ``max_distance``.
+    """Exact distance (m) from each cell centre to the nearest obstacle, capped at ``max_distance``.
 
     Returns (rows, cols) float64; 0 inside obstacles.
     """
@@ -54,9 +54,7 @@ def distance_field(
     ys = spec.origin_y + (np.arange(spec.rows) + 0.5) * spec.resolution
     boxes = obstacles.boxes
     reach = np.hypot(boxes.half[:, 0], boxes.half[:, 1]) + max_distance
-    items = [
-        (boxes.centre[i], reach[i], ("box", i)) for i in range(len(boxes))
-    ] + [
+    items = [(boxes.centre[i], reach[i], ("box", i)) for i in range(len(boxes))] + [
         (obstacles.circle_centre[j], obstacles.circle_radius[j] + max_distance, ("circle", j))
         for j in range(len(obstacles.circle_radius))
     ]
@@ -95,7 +93,7 @@ def obstacle_grid(world: World, spec: GridSpec, *, t: float = 0.0) -> NDArray[np
 def cspace_grid(
     world: World, spec: GridSpec, *, radius: float | None = None, t: float = 0.0
 ) -> NDArray[np.bool_]:
-    """True where the robot (``radius`` m, the world's by default) cannot stand: C-space occupied."""
+    """True where the robot (``radius`` m, default the world's) cannot stand: C-space occupied."""
     r = world.robot_radius if radius is None else radius
     return distance_field(spec, world.obstacles(t), max_distance=r + spec.resolution) < r - _EPS
 
@@ -134,6 +132,15 @@ def grid_stats(world: World, resolution: float, *, radius: float | None = None) 
     free = ~cspace_grid(world, spec, radius=radius)
     labels, n = ndimage.label(free, structure=_FOUR)
     r, c = spec.cell_from_point(world.start.x, world.start.y)
-    reachable = labels == labels[r, c] if spec.contains(r, c) and labels[r, c] else np.zeros_like(free)
-    return GridStats(resolution, spec.rows, spec.cols, int(reachable.sum()), int(free.sum()), int(n),
-                     independent_cycles(reachable))
+    reachable = (
+        labels == labels[r, c] if spec.contains(r, c) and labels[r, c] else np.zeros_like(free)
+    )
+    return GridStats(
+        resolution,
+        spec.rows,
+        spec.cols,
+        int(reachable.sum()),
+        int(free.sum()),
+        int(n),
+        independent_cycles(reachable),
+    )

@@ -47,8 +47,10 @@ def render_world(world: World, *, resolution: float = 0.05, t: float = 0.0) -> I
     draw = ImageDraw.Draw(img)
 
     def px(x: float, y: float) -> tuple[float, float]:
-        return ((x - spec.origin_x) / resolution * scale,
-                (spec.rows - (y - spec.origin_y) / resolution) * scale)
+        return (
+            (x - spec.origin_x) / resolution * scale,
+            (spec.rows - (y - spec.origin_y) / resolution) * scale,
+        )
 
     for door in world.doors:
         colour = (0, 170, 0) if door.is_open(t) else (220, 0, 0)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .geometry import Pose, wrap_angle
 
-__all__ = ["DriveLimits", "OdometryModel", "Odometer", "integrate_arc"]
+__all__ = ["DriveLimits", "Odometer", "OdometryModel", "integrate_arc"]
 
 
 @dataclass(frozen=True)
@@ -47,8 +47,12 @@ class OdometryModel:
     sigma: float = 0.006
 
     def scaled(self, factor: float) -> OdometryModel:
-        return OdometryModel(self.scale_left * factor, self.scale_right * factor,
-                             self.base_error * factor, self.sigma * factor)
+        return OdometryModel(
+            self.scale_left * factor,
+            self.scale_right * factor,
+            self.base_error * factor,
+            self.sigma * factor,
+        )
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -58,13 +62,18 @@ def integrate_arc(pose: Pose, ds: float, dtheta: float) -> Pose:
     """Move along an arc of length ``ds`` metres turning ``dtheta`` radians, exactly."""
     if abs(dtheta) < 1e-9:
         mid = pose.theta + dtheta / 2
-        return Pose(pose.x + ds * math.cos(mid), pose.y + ds * math.sin(mid),
-                    float(wrap_angle(pose.theta + dtheta)))
+        return Pose(
+            pose.x + ds * math.cos(mid),
+            pose.y + ds * math.sin(mid),
+            float(wrap_angle(pose.theta + dtheta)),
+        )
     r = ds / dtheta
     th1 = pose.theta + dtheta
-    return Pose(pose.x + r * (math.sin(th1) - math.sin(pose.theta)),
-                pose.y - r * (math.cos(th1) - math.cos(pose.theta)),
-                float(wrap_angle(th1)))
+    return Pose(
+        pose.x + r * (math.sin(th1) - math.sin(pose.theta)),
+        pose.y - r * (math.cos(th1) - math.cos(pose.theta)),
+        float(wrap_angle(th1)),
+    )
 
 
 class Odometer:

@@ -99,7 +99,7 @@ class PlanningGrid:
     def node_near(self, x: float, y: float, *, within: float = 1.0) -> int:
         """The drivable node nearest to the point, within ``within`` metres; -1 if none."""
         r, c = self.spec.cell_from_point(x, y)
-        k = int(math.ceil(within / self.spec.resolution))
+        k = math.ceil(within / self.spec.resolution)
         r0, r1 = max(0, r - k), min(self.spec.rows, r + k + 1)
         c0, c1 = max(0, c - k), min(self.spec.cols, c + k + 1)
         window = self.index[r0:r1, c0:c1]
@@ -114,13 +114,26 @@ class PlanningGrid:
         """(K, 2) world coordinates of node centres."""
         flat = self.cells[nodes]
         rows, cols = np.divmod(flat, self.spec.cols)
-        return np.stack([self.spec.origin_x + (cols + 0.5) * self.spec.resolution,
-                         self.spec.origin_y + (rows + 0.5) * self.spec.resolution], axis=1)
+        return np.stack(
+            [
+                self.spec.origin_x + (cols + 0.5) * self.spec.resolution,
+                self.spec.origin_y + (rows + 0.5) * self.spec.resolution,
+            ],
+            axis=1,
+        )
 
     def path(self, start: int, goal: int) -> NDArray[np.float64] | None:
         """Cheapest path between two nodes as (K, 2) points, or None if unreachable."""
-        _, pred = dijkstra(self.cost, directed=False, indices=start, return_predecessors=True)
-        if start != goal and pred[goal] < 0:
+        # A search bounded by a few times the straight-line distance settles most legs in a
+        # small part of a large grid; only when that fails does the search cover everything.
+        a, b = self.xy(np.array([start, goal], dtype=np.int64))
+        bound = 5.0 * (3.0 + float(np.hypot(*(a - b))))
+        for limit in (bound, np.inf):
+            _, pred = dijkstra(self.cost, directed=False, indices=start,
+                               return_predecessors=True, limit=limit)
+            if start == goal or pred[goal] >= 0:
+                break
+        else:
             return None
         nodes = [goal]
         while nodes[-1] != start:
@@ -129,7 +142,7 @@ class PlanningGrid:
 
 
 def _tour_order(dist: NDArray[np.float64]) -> list[int]:
-    """Visit order over waypoints from waypoint 0: nearest neighbour, then 2-opt on the open path."""
+    """Visiting order from waypoint 0: nearest neighbour, then 2-opt on the open path."""
     k = len(dist)
     order = [0]
     left = set(range(1, k))
@@ -156,7 +169,7 @@ def _tour_order(dist: NDArray[np.float64]) -> list[int]:
             best = int(np.argmax(gain))
             if gain[best] > 1e-9:
                 bb = b[best]
-                route[a:bb + 1] = route[a:bb + 1][::-1].copy()
+                route[a : bb + 1] = route[a : bb + 1][::-1].copy()
                 improved = True
     return [int(v) for v in route]
 
@@ -200,6 +213,10 @@ def plan_tour(
     candidates = reachable & clear
     if not candidates.any():
         candidates = reachable
+    # Searches from new waypoints stop at `horizon`: beyond it they cannot change which cells are
+    # covered, and waypoint pairs farther apart than that get a straight-line estimate, which is
+    # all the visiting order needs.
+    horizon = 4.0 * cover
     chosen = [start]
     to_earlier: list[NDArray[np.float64]] = [np.zeros(0)]
     nearest = reach.copy()
@@ -208,7 +225,7 @@ def plan_tour(
         far = int(np.argmax(masked))
         if masked[far] <= cover:
             break
-        d = dijkstra(grid.length, directed=False, indices=far)
+        d = dijkstra(grid.length, directed=False, indices=far, limit=horizon)
         to_earlier.append(d[np.array(chosen)])
         chosen.append(far)
         np.minimum(nearest, d, out=nearest)
@@ -217,5 +234,8 @@ def plan_tour(
     for i in range(1, k):
         dist[i, :i] = to_earlier[i]
     dist = dist + dist.T
+    xy = grid.xy(np.array(chosen, dtype=np.int64))
+    straight = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    dist = np.where(np.isfinite(dist), dist, np.maximum(horizon, 1.4 * straight))
     order = _tour_order(dist)
     return grid, [chosen[i] for i in order]

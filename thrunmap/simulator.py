@@ -103,7 +103,8 @@ class TourDriver:
         if self.i >= len(self.order):
             if not self.repeat:
                 return None
-            self.order = self.order[::-1][1:] + [self.order[0]] if len(self.order) > 1 else self.order
+            # Back the way it came: the reversed order, ending where this pass began.
+            self.order = [*self.order[::-1][1:], self.order[0]]
             self.i = 0
         goal = self.points[self.order[self.i]]
         self.i += 1
@@ -172,14 +173,14 @@ class _Follower:
     def command(self, pose: Pose, limits: DriveLimits) -> tuple[float, float, bool]:
         """(v, omega, arrived) for the current pose."""
         pts = self.path
-        window = pts[self.k:self.k + 40]
+        window = pts[self.k : self.k + 40]
         d = np.hypot(window[:, 0] - pose.x, window[:, 1] - pose.y)
         self.k += int(np.argmin(d))
         end = pts[-1]
         to_end = math.hypot(end[0] - pose.x, end[1] - pose.y)
         if self.k >= len(pts) - 1 and to_end < 0.15:
             return 0.0, 0.0, True
-        seg = np.hypot(*np.diff(pts[self.k:], axis=0).T)
+        seg = np.hypot(*np.diff(pts[self.k :], axis=0).T)
         along = np.concatenate([[0.0], np.cumsum(seg)])
         j = self.k + int(np.searchsorted(along, self.lookahead))
         target = pts[min(j, len(pts) - 1)]
@@ -252,8 +253,9 @@ def run_simulation(
     def plan_to(target: tuple[float, float], t: float) -> _Follower | None:
         state = _door_state(world, t)
         if state not in grids:
-            grids[state] = PlanningGrid.build(world, world.obstacles(t),
-                                              resolution=grid.spec.resolution)
+            grids[state] = PlanningGrid.build(
+                world, world.obstacles(t), resolution=grid.spec.resolution
+            )
         g = grids[state]
         a = g.node_near(pose.x, pose.y, within=0.6)
         b = g.node_near(target[0], target[1], within=1.0)
@@ -276,15 +278,27 @@ def run_simulation(
             obstacles = world.obstacles(t, people_xy=crowd.xy if world.people else None)
             if config.sonar is not None:
                 ranges = simulate_sonar(config.sonar, obstacles, pose, sensor_rng)
-                sink(ScanRecord(t, "sonar", ranges, 0.0, 2 * math.pi / config.sonar.count,
-                                config.sonar.min_range, config.sonar.max_range))
+                sink(
+                    ScanRecord(
+                        t,
+                        "sonar",
+                        ranges,
+                        0.0,
+                        2 * math.pi / config.sonar.count,
+                        config.sonar.min_range,
+                        config.sonar.max_range,
+                    )
+                )
                 summary.scans += 1
             if config.laser is not None:
                 lz = config.laser
                 ranges = simulate_laser(lz, obstacles, pose, sensor_rng)
                 inc = float(lz.angles[1] - lz.angles[0]) if lz.beams > 1 else 0.0
-                sink(ScanRecord(t, "laser", ranges, float(lz.angles[0]), inc, lz.min_range,
-                                lz.max_range))
+                sink(
+                    ScanRecord(
+                        t, "laser", ranges, float(lz.angles[0]), inc, lz.min_range, lz.max_range
+                    )
+                )
             if progress is not None:
                 progress(t)
         if t >= limit - 1e-9:

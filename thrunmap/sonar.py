@@ -32,7 +32,7 @@ class SonarModel:
     ``max_range`` (also from the centre) means "no echo".
 
     Per ray, with incidence angle ``a`` (between the ray and the surface normal):
-    ``p_long(a) = p_long_min + (p_long_max - p_long_min) / (1 + exp(-(a - critical_deg) / width_deg))``
+    ``p_long(a) = p_long_min + (p_long_max - p_long_min) * sigmoid((a - critical_deg) / width_deg)``
     (specular reflection: the echo misses the transducer), ``p_short`` (a spurious early echo:
     cross-talk, noise), and the rest is the correct distance plus Gaussian noise ``sigma``.
     A long outcome is "no echo" with probability ``p_no_echo`` and otherwise uniform between the
@@ -62,7 +62,7 @@ class SonarModel:
     @property
     def angles(self) -> NDArray[np.float64]:
         """(count,) transducer directions relative to the heading, radians."""
-        return np.arange(self.count) * (2 * math.pi / self.count)
+        return np.arange(self.count, dtype=np.float64) * (2 * math.pi / self.count)
 
     @property
     def ray_offsets(self) -> NDArray[np.float64]:
@@ -79,9 +79,7 @@ class SonarModel:
         return asdict(self)
 
 
-def _ray_geometry(
-    model: SonarModel, pose: Pose
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _ray_geometry(model: SonarModel, pose: Pose) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     heading = pose.theta + model.angles
     ox = pose.x + model.ring_radius * np.cos(heading)
     oy = pose.y + model.ring_radius * np.sin(heading)
@@ -121,7 +119,9 @@ def simulate_sonar(
     short = hit & (u < model.p_short)
     long_ = ~hit | (~short & (u < model.p_short + p_long))
     short_value = nearest + u_value * np.maximum(d - nearest, 0.0)
-    long_value = np.where(u_echo < model.p_no_echo, np.inf, d + u_value * np.maximum(reach - d, 0.0))
+    long_value = np.where(
+        u_echo < model.p_no_echo, np.inf, d + u_value * np.maximum(reach - d, 0.0)
+    )
     value = np.where(short, short_value, np.where(long_, long_value, d + noise))
     first = value.reshape(model.count, model.rays).min(axis=1) + model.ring_radius
     first = np.clip(first, model.min_range, model.max_range)
@@ -146,8 +146,8 @@ class LaserModel:
         """(beams,) beam directions relative to the heading, radians."""
         fov = math.radians(self.fov_deg)
         if self.fov_deg >= 360.0:
-            return -math.pi + np.arange(self.beams) * (fov / self.beams)
-        return -fov / 2 + np.arange(self.beams) * (fov / max(self.beams - 1, 1))
+            return -math.pi + np.arange(self.beams, dtype=np.float64) * (fov / self.beams)
+        return -fov / 2 + np.arange(self.beams, dtype=np.float64) * (fov / max(self.beams - 1, 1))
 
     def as_dict(self) -> dict[str, float | int]:
         return asdict(self)

@@ -231,7 +231,11 @@ class _Fields:
         value = self.data.get(key, default)
         if value is None:
             raise self.fail(f"missing '{key}'.")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             raise self.fail(f"'{key}' must be a finite number, got {value!r}.")
         if positive and value <= 0:
             raise self.fail(f"'{key}' must be positive, got {value!r}.")
@@ -250,7 +254,9 @@ class _Fields:
         value = self.data.get(key)
         if not isinstance(value, list) or len(value) < minimum:
             raise self.fail(f"'{key}' must be a list of at least {minimum} [x, y] points.")
-        return tuple(_point(v, f"{self.where}.{key}[{i}]", self.origin) for i, v in enumerate(value))
+        return tuple(
+            _point(v, f"{self.where}.{key}[{i}]", self.origin) for i, v in enumerate(value)
+        )
 
     def items(self, key: str) -> list[Any]:
         value = self.data.get(key, [])
@@ -271,8 +277,18 @@ def _point(value: Any, where: str, origin: str) -> tuple[float, float]:
     return (float(value[0]), float(value[1]))
 
 
-_TOP_KEYS = {"format", "name", "description", "robot", "walls", "boxes", "doors", "people",
-             "floor", "tour"}
+_TOP_KEYS = {
+    "format",
+    "name",
+    "description",
+    "robot",
+    "walls",
+    "boxes",
+    "doors",
+    "people",
+    "floor",
+    "tour",
+}
 
 
 def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> World:
@@ -292,8 +308,9 @@ def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> 
     robot = _Fields(data.get("robot", {}), "robot", origin)
     radius = robot.number("radius", DEFAULT_ROBOT_RADIUS, positive=True)
     start_f = _Fields(robot.data.get("start"), "robot.start", origin)
-    start = Pose(start_f.number("x"), start_f.number("y"),
-                 math.radians(start_f.number("heading_deg", 0.0)))
+    start = Pose(
+        start_f.number("x"), start_f.number("y"), math.radians(start_f.number("heading_deg", 0.0))
+    )
 
     parts: list[Boxes] = []
     for i, w in enumerate(top.items("walls")):
@@ -309,8 +326,13 @@ def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> 
         size = bf.point("size")
         if min(size) <= 0:
             raise bf.fail(f"'size' must be positive, got {list(size)}.")
-        parts.append(Boxes(np.array([[cx, cy]]), np.array([size]) / 2.0,
-                           np.array([math.radians(bf.number("yaw_deg", 0.0))])))
+        parts.append(
+            Boxes(
+                np.array([[cx, cy]]),
+                np.array([size]) / 2.0,
+                np.array([math.radians(bf.number("yaw_deg", 0.0))]),
+            )
+        )
 
     doors = []
     for i, d in enumerate(top.items("doors")):
@@ -322,29 +344,56 @@ def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> 
         times = [s[0] for s in schedule]
         if times != sorted(times):
             raise df.fail("'schedule' times must increase.")
-        doors.append(Door(df.point("from"), df.point("to"), df.number("thickness", 0.05, positive=True),
-                          df.flag("open", True), tuple(schedule)))
+        doors.append(
+            Door(
+                df.point("from"),
+                df.point("to"),
+                df.number("thickness", 0.05, positive=True),
+                df.flag("open", True),
+                tuple(schedule),
+            )
+        )
 
     people = []
     for i, p in enumerate(top.items("people")):
         pf = _Fields(p, f"people[{i}]", origin)
-        people.append(Person(pf.points("waypoints", 2), pf.number("radius", 0.25, positive=True),
-                             pf.number("speed", 0.7, positive=True), pf.number("pause", 1.0),
-                             pf.flag("loop", False)))
+        people.append(
+            Person(
+                pf.points("waypoints", 2),
+                pf.number("radius", 0.25, positive=True),
+                pf.number("speed", 0.7, positive=True),
+                pf.number("pause", 1.0),
+                pf.flag("loop", False),
+            )
+        )
 
     floor = []
     for i, f in enumerate(top.items("floor")):
         ff = _Fields(f, f"floor[{i}]", origin)
         (cx, cy), (sx, sy) = ff.point("center"), ff.point("size")
-        floor.append(FloorPatch(cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2,
-                                ff.number("slip", positive=True)))
+        floor.append(
+            FloorPatch(
+                cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2, ff.number("slip", positive=True)
+            )
+        )
 
     tour = top.points("tour", 1) if "tour" in data else ()
     static = Boxes.concat(parts)
     if len(static) == 0:
         raise top.fail("the world has no walls or boxes; add at least one wall.")
-    return World(name, str(data.get("description", "")), static, tuple(doors), tuple(people),
-                 tuple(floor), start, radius, tuple(tour), source, len(furniture))
+    return World(
+        name,
+        str(data.get("description", "")),
+        static,
+        tuple(doors),
+        tuple(people),
+        tuple(floor),
+        start,
+        radius,
+        tuple(tour),
+        source,
+        len(furniture),
+    )
 
 
 def world_from_text(text: str, *, origin: str = "<world>") -> World:
@@ -373,7 +422,9 @@ def load_world(spec: str | Path) -> World:
         try:
             seed = int(seed_text)
         except ValueError:
-            raise WorldError(f"World '{text_spec}': the seed must be an integer, as in office:7.") from None
+            raise WorldError(
+                f"World '{text_spec}': the seed must be an integer, as in office:7."
+            ) from None
         return office_world(seed)
     path = Path(text_spec)
     if path.suffix in (".yaml", ".yml") or path.exists():

@@ -61,14 +61,16 @@ class Plan:
             pieces.append((cur, b))
         return pieces
 
-    def hwall(self, y: float, x0: float, x1: float, gaps: list[Gap] | None = None,
-              t: float = T_IN) -> None:
+    def hwall(
+        self, y: float, x0: float, x1: float, gaps: list[Gap] | None = None, t: float = T_IN
+    ) -> None:
         """A horizontal wall at ``y`` from ``x0`` to ``x1`` with clear openings ``gaps``."""
         for a, b in self._run(x0, x1, gaps or [], t):
             self.wall([(a, y), (b, y)], t)
 
-    def vwall(self, x: float, y0: float, y1: float, gaps: list[Gap] | None = None,
-              t: float = T_IN) -> None:
+    def vwall(
+        self, x: float, y0: float, y1: float, gaps: list[Gap] | None = None, t: float = T_IN
+    ) -> None:
         """A vertical wall at ``x`` from ``y0`` to ``y1`` with clear openings ``gaps``."""
         for a, b in self._run(y0, y1, gaps or [], t):
             self.wall([(x, a), (x, b)], t)
@@ -79,18 +81,42 @@ class Plan:
             entry["yaw_deg"] = _r(yaw)
         self.boxes.append(entry)
 
-    def door(self, a: tuple[float, float], b: tuple[float, float], *, open_: bool = True,
-             schedule: list[tuple[float, bool]] | None = None, t: float = 0.05) -> None:
-        entry: dict[str, Any] = {"from": [_r(a[0]), _r(a[1])], "to": [_r(b[0]), _r(b[1])],
-                                 "thickness": t, "open": open_}
+    def door(
+        self,
+        a: tuple[float, float],
+        b: tuple[float, float],
+        *,
+        open_: bool = True,
+        schedule: list[tuple[float, bool]] | None = None,
+        t: float = 0.05,
+    ) -> None:
+        entry: dict[str, Any] = {
+            "from": [_r(a[0]), _r(a[1])],
+            "to": [_r(b[0]), _r(b[1])],
+            "thickness": t,
+            "open": open_,
+        }
         if schedule:
             entry["schedule"] = [{"t": _r(w), "open": o} for w, o in schedule]
         self.doors.append(entry)
 
-    def person(self, waypoints: list[tuple[float, float]], *, speed: float = 0.7,
-               pause: float = 2.0, loop: bool = False) -> None:
-        self.people.append({"waypoints": [[_r(x), _r(y)] for x, y in waypoints],
-                            "radius": 0.25, "speed": speed, "pause": pause, "loop": loop})
+    def person(
+        self,
+        waypoints: list[tuple[float, float]],
+        *,
+        speed: float = 0.7,
+        pause: float = 2.0,
+        loop: bool = False,
+    ) -> None:
+        self.people.append(
+            {
+                "waypoints": [[_r(x), _r(y)] for x, y in waypoints],
+                "radius": 0.25,
+                "speed": speed,
+                "pause": pause,
+                "loop": loop,
+            }
+        )
 
     def slip(self, cx: float, cy: float, sx: float, sy: float, slip: float) -> None:
         self.floor.append({"center": [_r(cx), _r(cy)], "size": [_r(sx), _r(sy)], "slip": slip})
@@ -118,9 +144,12 @@ def against(face: float, depth: float, side: int) -> float:
 
 # --------------------------------------------------------------------------------------------
 def map1() -> Plan:
-    p = Plan("map1", "Analogue of the 1994 AAAI mobile robot competition arena (Thrun 1998, "
-             "map 1): a 32 x 23 m hall with an open area, partition walls forming rooms and a "
-             "corridor, and free-standing partitions and tables that make about eight cycles.")
+    p = Plan(
+        "map1",
+        "Analogue of the 1994 AAAI mobile robot competition arena (Thrun 1998, "
+        "map 1): a 32 x 23 m hall with an open area, partition walls forming rooms and a "
+        "corridor, and free-standing partitions and tables that make about eight cycles.",
+    )
     W, H = 32.0, 23.0
     p.wall([(0, 0), (W, 0), (W, H), (0, H)], T_OUT, closed=True)
     fo = T_OUT / 2  # inner face offset of the outer wall
@@ -162,9 +191,12 @@ def map1() -> Plan:
 
 
 def map2() -> Plan:
-    p = Plan("map2", "Analogue of the office wing of Thrun 1998, map 2: a 2 m corridor with "
-             "offices on both sides, each with one 0.9-1.0 m door and furniture against the "
-             "walls, so the free space has no cycles.")
+    p = Plan(
+        "map2",
+        "Analogue of the office wing of Thrun 1998, map 2: a 2 m corridor with "
+        "offices on both sides, each with one 0.9-1.0 m door and furniture against the "
+        "walls, so the free space has no cycles.",
+    )
     W, H = 27.5, 12.0
     y0, y1 = 5.0, 7.0  # corridor walls
     fo = T_OUT / 2
@@ -200,9 +232,12 @@ def map2() -> Plan:
 
 
 def map3() -> Plan:
-    p = Plan("map3", "Analogue of the lab floor of Thrun 1998, map 3: a large open lab with "
-             "one free-standing bench island (the single cycle), a corridor and four rooms "
-             "off it, benches and cabinets along the walls.")
+    p = Plan(
+        "map3",
+        "Analogue of the lab floor of Thrun 1998, map 3: a large open lab with "
+        "one free-standing bench island (the single cycle), a corridor and four rooms "
+        "off it, benches and cabinets along the walls.",
+    )
     W, H = 28.0, 20.0
     fo, fi = T_OUT / 2, T_IN / 2
     p.wall([(0, 0), (W, 0), (W, H), (0, H)], T_OUT, closed=True)
@@ -232,9 +267,12 @@ def map3() -> Plan:
 
 
 def loop() -> Plan:
-    p = Plan("loop", "Analogue of the 60 x 20 m corridor loop of Thrun 1998 (section 4): a "
-             "2 m wide featureless corridor round a closed block, 156 m along its centreline, "
-             "with a few shallow door recesses; one cycle.")
+    p = Plan(
+        "loop",
+        "Analogue of the 60 x 20 m corridor loop of Thrun 1998 (section 4): a "
+        "2 m wide featureless corridor round a closed block, 156 m along its centreline, "
+        "with a few shallow door recesses; one cycle.",
+    )
     W, H = 61.0, 21.0
     d = 2.0  # corridor width between wall centres
     depth, width = 0.5, 1.2
@@ -243,12 +281,22 @@ def loop() -> Plan:
     def notched_edge(y: float, out: float) -> list[tuple[float, float]]:
         pts: list[tuple[float, float]] = []
         for x in recess_x:
-            pts += [(x - width / 2, y), (x - width / 2, y + out), (x + width / 2, y + out),
-                    (x + width / 2, y)]
+            pts += [
+                (x - width / 2, y),
+                (x - width / 2, y + out),
+                (x + width / 2, y + out),
+                (x + width / 2, y),
+            ]
         return pts
 
-    outer = [(0.0, 0.0), *notched_edge(0.0, -depth), (W, 0.0), (W, H),
-             *reversed(notched_edge(H, depth)), (0.0, H)]
+    outer = [
+        (0.0, 0.0),
+        *notched_edge(0.0, -depth),
+        (W, 0.0),
+        (W, H),
+        *reversed(notched_edge(H, depth)),
+        (0.0, H),
+    ]
     p.wall(outer, T_OUT, closed=True)
     p.wall([(d, d), (W - d, d), (W - d, H - d), (d, H - d)], T_OUT, closed=True)
     p.start = (5.0, 1.0, 0.0)
@@ -256,14 +304,18 @@ def loop() -> Plan:
 
 
 def campus() -> Plan:
-    p = Plan("campus", "Analogue of the large building floor of Thrun 1998 (Fig. 4): a "
-             "105 x 63 m floor with a ring corridor, rooms along the outside walls and a grid "
-             "of corridors between blocks of offices.")
+    p = Plan(
+        "campus",
+        "Analogue of the large building floor of Thrun 1998 (Fig. 4): a "
+        "105 x 63 m floor with a ring corridor, rooms along the outside walls and a grid "
+        "of corridors between blocks of offices.",
+    )
     W, H = 105.0, 63.0
     fo, fi = T_OUT / 2, T_IN / 2
     p.wall([(0, 0), (W, 0), (W, H), (0, H)], T_OUT, closed=True)
     ring_out, cw = 6.0, 2.5  # rooms 6 m deep along the outside, ring corridor 2.5 m
     ri = ring_out + cw
+
     # --- outer rooms: partitions every ~4.5 m, door near each room's left end ------------
     def spans(a: float, b: float, target: float) -> list[float]:
         n = max(1, round((b - a) / target))
@@ -328,9 +380,12 @@ def campus() -> Plan:
 
 
 def door() -> Plan:
-    p = Plan("door", "A lab (8 x 6 m) and a corridor (12 x 2 m) joined by one 1 m door that "
-             "closes at t = 120 s, and a longer way round through a side corridor; tests "
-             "re-planning when a door closes (Thrun 1998, section 3.2).")
+    p = Plan(
+        "door",
+        "A lab (8 x 6 m) and a corridor (12 x 2 m) joined by one 1 m door that "
+        "closes at t = 120 s, and a longer way round through a side corridor; tests "
+        "re-planning when a door closes (Thrun 1998, section 3.2).",
+    )
     fo, fi = T_OUT / 2, T_IN / 2
     p.wall([(0, 0), (9.6, 0), (9.6, 6), (12, 6), (12, 8), (0, 8)], T_OUT, closed=True)
     door_gap = (2.5, 3.5)

@@ -1,0 +1,101 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from cli.main import main
+from tests.conftest import DATA
+
+
+@pytest.fixture()
+def runner() -> CliRunner:
+    return CliRunner()
+
+
+def test_help_and_version(runner: CliRunner) -> None:
+    result = runner.invoke(main, ["--help"])
+    assert result.exit_code == 0 and "simulate" in result.output and "info" in result.output
+    for command in ("simulate", "info", "worlds"):
+        result = runner.invoke(main, [command, "--help"])
+        assert result.exit_code == 0, result.output
+        assert "Examples:" in result.output
+    result = runner.invoke(main, ["--version"])
+    assert result.exit_code == 0 and "0.1.0" in result.output
+
+
+def test_simulate_then_info(runner: CliRunner, tmp_path: Path) -> None:
+    log = tmp_path / "run.mcap"
+    world = str(DATA / "two_rooms.yaml")
+    result = runner.invoke(main, ["simulate", "-w", world, "-o", str(log), "--duration", "20",
+                                  "--laser", "180", "--json"])
+    assert result.exit_code == 0, result.output
+    sim = json.loads(result.output)
+    assert sim["scans"] == 101 and log.exists() and not (tmp_path / "run.mcap.part").exists()
+    result = runner.invoke(main, ["info", str(log), "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.output)
+    assert info["topics"]["/sonar"]["count"] == 101
+    assert info["topics"]["/scan"]["type"] == "sensor_msgs/msg/LaserScan"
+    assert info["duration"] == pytest.approx(20.0)
+    assert info["distance"] == pytest.approx(sim["distance"], rel=0.02)
+    assert info["dead_reckoning"]["final_position"] == pytest.approx(sim["final_error"], abs=0.02)
+    fractions = info["sonar"]
+    assert sum(fractions[k] for k in ("correct", "short", "long", "no_echo")) == pytest.approx(1.0)
+    assert 0.4 < fractions["correct"] < 0.9
+    text = runner.invoke(main, ["info", str(log)])
+    assert text.exit_code == 0 and "dead reckoning vs truth" in text.output
+
+
+def test_same_seed_same_bytes(runner: CliRunner, tmp_path: Path) -> None:
+    world = str(DATA / "two_rooms.yaml")
+    for name in ("a", "b"):
+        result = runner.invoke(main, ["simulate", "-q", "-w", world, "-o", str(tmp_path / f"{name}.mcap"),
+                                      "--duration", "5", "--seed", "9"])
+        assert result.exit_code == 0, result.output
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "message"),
+    [
+        (["info", "missing.mcap"], 1, "Error: Log 'missing.mcap' does not exist"),
+        (["simulate", "-w", "atlantis", "-o", "x.mcap"], 1, "Error: Unknown world 'atlantis'"),
+        (["simulate", "-o", "x.txt"], 2, "must end in .mcap"),
+        (["simulate", "--no-sonar", "-o", "x.mcap"], 2, "--no-sonar needs --laser"),
+        (["simulate", "-o", "x.mcap", "--duration", "-3"], 2, "Invalid value"),
+        (["frobnicate"], 2, "No such command"),
+    ],
+)
+def test_errors_are_one_line_with_exit_codes(runner: CliRunner, tmp_path: Path, monkeypatch,
+                                            args: list[str], code: int, message: str) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(main, args)
+    assert result.exit_code == code, result.output
+    assert message in result.output
+    assert "Traceback" not in result.output
+    assert not list(tmp_path.glob("*.part")) and not (tmp_path / "x.mcap").exists()
+
+
+def test_info_on_damaged_log(runner: CliRunner, tmp_path: Path, small_log: Path) -> None:
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(small_log.read_bytes()[:5000])
+    result = runner.invoke(main, ["info", str(bad)])
+    assert result.exit_code == 1
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("Error: Log") and "truncated" in lines[0]
+
+
+def test_worlds_list_stats_and_render(runner: CliRunner, tmp_path: Path) -> None:
+    result = runner.invoke(main, ["worlds", "--json"])
+    assert result.exit_code == 0
+    names = [row["name"] for row in json.loads(result.output)]
+    assert {"map1", "map2", "map3", "loop", "campus", "door"} <= set(names)
+    result = runner.invoke(main, ["worlds", str(DATA / "two_rooms.yaml"), "--stats", "--json",
+                                  "--png", str(tmp_path / "w.png")])
+    assert result.exit_code == 0, result.output
+    (row,) = json.loads(result.output)
+    assert row["cycles"] == 1 and row["free_cells"] > 5000
+    assert (tmp_path / "w.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

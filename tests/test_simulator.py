@@ -1,0 +1,75 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from thrunmap.generator import office_world
+from thrunmap.geometry import Pose
+from thrunmap.logs import OdomRecord, PeopleRecord, ScanRecord
+from thrunmap.robot import OdometryModel
+from thrunmap.simulator import SimConfig, run_simulation
+from thrunmap.world import World
+
+
+def run(world: World, config: SimConfig) -> tuple[list, object]:
+    records: list = []
+    summary = run_simulation(world, config, records.append)
+    return records, summary
+
+
+def test_robot_never_collides_with_walls_doors_or_people(two_rooms: World) -> None:
+    records, summary = run(two_rooms, SimConfig(seed=2, duration=60.0, sonar=None))
+    truth = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"]
+    people = {r.t: r.xy for r in records if isinstance(r, PeopleRecord)}
+    r = two_rooms.robot_radius
+    for rec in truth:
+        obstacles = two_rooms.obstacles(rec.t, people_xy=people[rec.t])
+        assert obstacles.distance(rec.pose.x, rec.pose.y) >= r, rec
+    assert summary.min_clearance >= r
+    assert summary.min_person_gap >= r
+    assert summary.distance > 10.0
+
+
+def test_records_are_time_ordered_at_the_configured_rates(two_rooms: World) -> None:
+    records, summary = run(two_rooms, SimConfig(seed=1, duration=10.0, scan_rate=4.0, odom_rate=10.0))
+    times = [r.t for r in records]
+    assert times == sorted(times)
+    scans = [r for r in records if isinstance(r, ScanRecord)]
+    odom = [r for r in records if isinstance(r, OdomRecord) and r.source == "odom"]
+    assert len(scans) == 41 and len(odom) == 101
+    assert np.diff([s.t for s in scans]) == pytest.approx(0.25)
+
+
+def test_same_seed_same_run_and_other_seed_other_noise(two_rooms: World) -> None:
+    def sonar(seed: int) -> np.ndarray:
+        recs, _ = run(two_rooms, SimConfig(seed=seed, duration=5.0))
+        return np.concatenate([r.ranges for r in recs if isinstance(r, ScanRecord)])
+
+    a, b, c = sonar(4), sonar(4), sonar(5)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_perfect_odometry_tracks_the_truth(two_rooms: World) -> None:
+    records, summary = run(two_rooms, SimConfig(seed=0, duration=30.0, sonar=None,
+                                                odometry=OdometryModel().scaled(0.0)))
+    assert summary.final_error < 1e-6
+    noisy = run(two_rooms, SimConfig(seed=0, duration=30.0, sonar=None))[1]
+    assert noisy.final_error > 1e-3
+
+
+def test_one_tour_visits_every_waypoint_and_stops() -> None:
+    world = office_world(3)
+    _, summary = run(world, SimConfig(seed=0, sonar=None, max_duration=3000.0))
+    assert summary.waypoints_skipped == 0 and summary.waypoints_reached > 5
+    assert summary.duration < 3000.0  # ended because the tour was done
+
+
+def test_closed_door_forces_a_replan(two_rooms: World) -> None:
+    _, summary = run(two_rooms, SimConfig(seed=0, duration=60.0, sonar=None))
+    assert summary.replans >= 1
+    start = two_rooms.start
+    assert Pose(start.x, start.y, start.theta) == two_rooms.start
+    assert math.isfinite(summary.min_clearance)
