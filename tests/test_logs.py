@@ -230,3 +230,54 @@ def test_interrupted_write_leaves_nothing(tmp_path: Path) -> None:
         w.write(_records()[0])
         raise RuntimeError("boom")
     assert not target.exists() and not (tmp_path / "x.mcap.part").exists()
+
+
+def test_reads_a_bag_written_by_rosbags_under_other_topic_names(tmp_path: Path) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    T = store.types
+    bag = tmp_path / "bag"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/robot/sonar", "sensor_msgs/msg/LaserScan", typestore=store)
+        for i in range(5):
+            msg = T["sensor_msgs/msg/LaserScan"](
+                header=T["std_msgs/msg/Header"](
+                    stamp=T["builtin_interfaces/msg/Time"](sec=100 + i, nanosec=0), frame_id="base"),
+                angle_min=0.0, angle_max=6.0, angle_increment=0.2618, time_increment=0.0,
+                scan_time=0.0, range_min=0.1, range_max=6.5,
+                ranges=np.full(24, 1.5 + i, dtype=np.float32), intensities=np.zeros(0, np.float32))
+            writer.write(conn, (100 + i) * 10**9, store.serialize_cdr(msg, conn.msgtype))
+    (mcap_file,) = bag.glob("*.mcap")
+    reader = LogReader(mcap_file, TopicNames(sonar="/robot/sonar"))
+    scans = list(reader.records())
+    assert [s.t for s in scans] == [100.0, 101.0, 102.0, 103.0, 104.0]
+    assert scans[2].ranges[0] == pytest.approx(3.5) and scans[0].kind == "sonar"
+
+
+def test_chunks_out_of_time_order_are_merged(tmp_path: Path) -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    T = store.types
+    text, _ = store.generate_msgdef("sensor_msgs/msg/LaserScan", ros_version=2)
+    path = tmp_path / "merged.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, chunk_size=300)
+        w.start(profile="ros2")
+        sid = w.register_schema("sensor_msgs/msg/LaserScan", "ros2msg", text.encode())
+        channels = {t: w.register_channel(t, "cdr", sid) for t in ("/sonar", "/scan")}
+        for topic in ("/sonar", "/scan"):  # all of one topic, then all of the other
+            for i in range(10):
+                msg = T["sensor_msgs/msg/LaserScan"](
+                    header=T["std_msgs/msg/Header"](
+                        stamp=T["builtin_interfaces/msg/Time"](sec=i, nanosec=0), frame_id="b"),
+                    angle_min=0.0, angle_max=1.0, angle_increment=0.1, time_increment=0.0,
+                    scan_time=0.0, range_min=0.1, range_max=6.5,
+                    ranges=np.ones(11, np.float32), intensities=np.zeros(0, np.float32))
+                w.add_message(channels[topic], log_time=i * 10**9, publish_time=i * 10**9,
+                              data=store.serialize_cdr(msg, "sensor_msgs/msg/LaserScan"))
+        w.finish()
+    recs = list(LogReader(path).records())
+    assert [r.t for r in recs] == sorted(r.t for r in recs) and len(recs) == 20

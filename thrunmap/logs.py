@@ -327,6 +327,7 @@ class LogReader:
             raise LogError(f"Log '{self.path}' is a folder; give the .mcap file inside it.")
         self._info: dict[str, TopicInfo] = {}
         self._start = self._end = 0
+        self._sequential = False
         self._check_magic()
         with self._open() as reader:
             summary = self._guard(reader.get_summary)
@@ -339,6 +340,9 @@ class LogReader:
                 if channel.message_encoding != "cdr":  # not decodable as CDR: never matches
                     msgtype = f"{msgtype} ({channel.message_encoding})"
                 self._info[channel.topic] = TopicInfo(channel.topic, msgtype, counts.get(cid, 0))
+            chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+            self._sequential = all(a.message_end_time <= b.message_start_time
+                                   for a, b in zip(chunks, chunks[1:]))
             if summary.statistics:
                 self._start = summary.statistics.message_start_time
                 self._end = summary.statistics.message_end_time
@@ -473,15 +477,24 @@ class LogReader:
         deserialize = _typestore().deserialize_cdr
         last: dict[str, float] = {}
         with self._open() as reader:
-            it = self._guard(reader.iter_messages, topics=list(wanted), log_time_order=True)
+            # Merging chunks by log time costs a heap operation per message; when the chunks
+            # follow each other in time (as every sequential recorder writes them), file order
+            # already is time order.
+            it = self._guard(reader.iter_messages, topics=list(wanted),
+                             log_time_order=not self._sequential)
             while True:
-                item = self._guard(next, it, None)
-                if item is None:
-                    return
-                _, channel, message = item
-                key, msgtype = wanted[channel.topic]
-                msg = self._guard(deserialize, message.data, msgtype)
-                rec = self._convert(key, msg, channel.topic)
+                # One guard around the decoding of a message (not around the yield).
+                try:
+                    item = next(it, None)
+                    if item is None:
+                        return
+                    _, channel, message = item
+                    key, msgtype = wanted[channel.topic]
+                    rec = self._convert(key, deserialize(message.data, msgtype), channel.topic)
+                except LogError:
+                    raise
+                except Exception as err:
+                    raise self._format_error(_describe(err)) from err
                 if rec.t < last.get(channel.topic, -math.inf):
                     raise LogFormatError(
                         f"Log '{self.path}': time goes backwards on '{channel.topic}' "
