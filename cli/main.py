@@ -209,6 +209,12 @@ def simulate(
     is_flag=True,
     help="Skip comparing sonar readings with the true ranges (faster).",
 )
+@click.option(
+    "--png",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    help="Draw the true path, dead reckoning and sonar echoes over the world.",
+)
 @json_option
 def info(
     log: Path,
@@ -217,6 +223,7 @@ def info(
     odom_topic: str,
     truth_topic: str,
     no_sonar_stats: bool,
+    png: Path | None,
     as_json: bool,
 ) -> None:
     """Summarise a log: topics, counts, duration, distance, drift and sonar quality.
@@ -227,7 +234,8 @@ def info(
 
     \b
     Examples:
-      thrunmap info sample_logs/map1_tour.mcap
+      thrunmap info sample_logs/map1_sonar.mcap
+      thrunmap info run.mcap --png run.png
       thrunmap info run.mcap --json | jq .dead_reckoning
       thrunmap info other.mcap --odom-topic /wheel_odom --sonar-topic /sonar_ring
     """
@@ -236,6 +244,16 @@ def info(
 
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     result = log_info(log, topics=topics, sonar_stats=not no_sonar_stats)
+    if png is not None:
+        from thrunmap.render import atomic_save_image, render_run
+
+        picture = render_run(
+            result.world,
+            truth_xy=result.truth_xy,
+            odom_xy=result.odom_xy,
+            scan_points=result.sonar_points,
+        )
+        atomic_save_image(picture, png)
     if as_json:
         _emit_json(result.as_dict())
         return

@@ -62,6 +62,12 @@ class LogInfo:
     distance: float | None = None
     dead_reckoning: dict[str, float] | None = None
     sonar: SonarStats | None = None
+    world: Any = None
+    # Paths for pictures (not part of the JSON): truth, and odometry anchored at the first
+    # true pose, (N, 2) metres in the map frame; the first sonar scans' end points.
+    truth_xy: np.ndarray | None = None
+    odom_xy: np.ndarray | None = None
+    sonar_points: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -157,35 +163,57 @@ def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool 
     if len(track) > 1:
         xy = np.array([[p.x, p.y] for p in track])
         info.distance = float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    info.world = world
+    if truth_p:
+        info.truth_xy = np.array([[p.x, p.y] for p in truth_p])
+        info.sonar_points = _scan_points(sonar_scans[::10], truth_t, truth_p)
     if truth_p and odom_p:
-        info.dead_reckoning = _drift(odom_t, odom_p, truth_t, truth_p)
+        info.dead_reckoning, anchored = _drift(odom_t, odom_p, truth_t, truth_p)
+        info.odom_xy = np.array([[p.x, p.y] for p in anchored])
+    elif odom_p:
+        info.odom_xy = np.array([[p.x, p.y] for p in odom_p])
     if sonar_stats and world is not None and truth_p and sonar_scans:
         info.sonar = _sonar_stats(world, info.metadata, sonar_scans, truth_t, truth_p, people)
     return info
 
 
+def _scan_points(scans: list[ScanRecord], truth_t: list[float], truth_p: list[Pose]) -> np.ndarray:
+    """(K, 2) end points (map frame) of the echoes in ``scans`` seen from the true poses."""
+    pts = []
+    for scan in scans:
+        pose = _interpolate(truth_t, truth_p, scan.t)
+        ok = np.isfinite(scan.ranges) & (scan.ranges < scan.range_max - 1e-6)
+        if pose is None or not ok.any():
+            continue
+        a = pose.theta + scan.angles[ok]
+        r = scan.ranges[ok].astype(np.float64)
+        pts.append(np.stack([pose.x + r * np.cos(a), pose.y + r * np.sin(a)], axis=1))
+    return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+
 def _drift(
     odom_t: list[float], odom_p: list[Pose], truth_t: list[float], truth_p: list[Pose]
-) -> dict[str, float]:
-    """Dead-reckoning error: odometry anchored at the first true pose, against the truth."""
+) -> tuple[dict[str, float], list[Pose]]:
+    """Dead-reckoning error: odometry anchored at the first true pose, against the truth.
+    Returns the figures and the anchored odometry poses."""
     anchor = _interpolate(truth_t, truth_p, odom_t[0]) or truth_p[0]
     base = anchor.compose(odom_p[0].inverse())
+    anchored = [base.compose(p) for p in odom_p]
     errs, heads = [], []
-    for t, p in zip(odom_t, odom_p, strict=True):
+    for t, est in zip(odom_t, anchored, strict=True):
         truth = _interpolate(truth_t, truth_p, t)
         if truth is None:
             continue
-        est = base.compose(p)
         errs.append(math.hypot(est.x - truth.x, est.y - truth.y))
         heads.append(abs(float(wrap_angle(est.theta - truth.theta))))
     if not errs:
-        return {}
+        return {}, anchored
     return {
         "final_position": errs[-1],
         "max_position": max(errs),
         "final_heading_deg": math.degrees(heads[-1]),
         "max_heading_deg": math.degrees(max(heads)),
-    }
+    }, anchored
 
 
 def _sonar_stats(

@@ -341,8 +341,9 @@ class LogReader:
                     msgtype = f"{msgtype} ({channel.message_encoding})"
                 self._info[channel.topic] = TopicInfo(channel.topic, msgtype, counts.get(cid, 0))
             chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-            self._sequential = all(a.message_end_time <= b.message_start_time
-                                   for a, b in zip(chunks, chunks[1:]))
+            self._sequential = all(
+                a.message_end_time <= b.message_start_time for a, b in zip(chunks, chunks[1:])
+            )
             if summary.statistics:
                 self._start = summary.statistics.message_start_time
                 self._end = summary.statistics.message_end_time
@@ -480,8 +481,9 @@ class LogReader:
             # Merging chunks by log time costs a heap operation per message; when the chunks
             # follow each other in time (as every sequential recorder writes them), file order
             # already is time order.
-            it = self._guard(reader.iter_messages, topics=list(wanted),
-                             log_time_order=not self._sequential)
+            it = self._guard(
+                reader.iter_messages, topics=list(wanted), log_time_order=not self._sequential
+            )
             while True:
                 # One guard around the decoding of a message (not around the yield).
                 try:

@@ -13,7 +13,7 @@ from .geometry import GridSpec
 from .raster import cspace_grid, obstacle_grid, world_grid_spec
 from .world import World
 
-__all__ = ["atomic_save_image", "render_world"]
+__all__ = ["atomic_save_image", "render_run", "render_world"]
 
 
 def atomic_save_image(image: Image.Image, path: Path) -> None:
@@ -66,4 +66,42 @@ def render_world(world: World, *, resolution: float = 0.05, t: float = 0.0) -> I
     hx = sx + r * 1.6 * np.cos(world.start.theta)
     hy = sy - r * 1.6 * np.sin(world.start.theta)
     draw.line([(sx, sy), (hx, hy)], fill=(255, 120, 0), width=max(2, scale // 2))
+    return img
+
+
+def render_run(
+    world: World | None,
+    *,
+    truth_xy: NDArray[np.float64] | None,
+    odom_xy: NDArray[np.float64] | None,
+    scan_points: NDArray[np.float64] | None = None,
+    resolution: float = 0.05,
+) -> Image.Image:
+    """A run over its world: echo end points seen from the true poses (blue dots), the true
+    path (green) and dead reckoning anchored at the start (red)."""
+    paths = [p for p in (truth_xy, odom_xy) if p is not None and len(p)]
+    if world is not None:
+        img = render_world(world, resolution=resolution)
+        spec = world_grid_spec(world, resolution)
+    else:
+        allp = np.concatenate(paths) if paths else np.zeros((1, 2))
+        lo, hi = allp.min(axis=0) - 2.0, allp.max(axis=0) + 2.0
+        spec = GridSpec.covering(lo[0], lo[1], hi[0], hi[1], resolution)
+        img = Image.new("RGB", (spec.cols, spec.rows), (255, 255, 255))
+    scale = img.width / spec.cols
+    draw = ImageDraw.Draw(img)
+
+    def px(xy: NDArray[np.float64]) -> list[tuple[float, float]]:
+        u = (xy[:, 0] - spec.origin_x) / resolution * scale
+        v = (spec.rows - (xy[:, 1] - spec.origin_y) / resolution) * scale
+        return list(zip(u.tolist(), v.tolist(), strict=True))
+
+    if scan_points is not None:
+        for u, v in px(scan_points):
+            draw.point((u, v), fill=(60, 110, 255))
+    width = max(2, round(scale / 2))
+    if truth_xy is not None and len(truth_xy) > 1:
+        draw.line(px(truth_xy), fill=(0, 160, 60), width=width)
+    if odom_xy is not None and len(odom_xy) > 1:
+        draw.line(px(odom_xy), fill=(220, 30, 30), width=width)
     return img

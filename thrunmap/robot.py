@@ -41,10 +41,10 @@ class OdometryModel:
     ``scaled(f)`` multiplies every error by ``f`` (0 gives perfect odometry).
     """
 
-    scale_left: float = 0.00025
-    scale_right: float = -0.00025
-    base_error: float = 0.004
-    sigma: float = 0.006
+    scale_left: float = 0.0001
+    scale_right: float = -0.0001
+    base_error: float = 0.003
+    sigma: float = 0.005
 
     def scaled(self, factor: float) -> OdometryModel:
         return OdometryModel(

@@ -129,8 +129,9 @@ class PlanningGrid:
         a, b = self.xy(np.array([start, goal], dtype=np.int64))
         bound = 5.0 * (3.0 + float(np.hypot(*(a - b))))
         for limit in (bound, np.inf):
-            _, pred = dijkstra(self.cost, directed=False, indices=start,
-                               return_predecessors=True, limit=limit)
+            _, pred = dijkstra(
+                self.cost, directed=False, indices=start, return_predecessors=True, limit=limit
+            )
             if start == goal or pred[goal] >= 0:
                 break
         else:
