@@ -69,7 +69,9 @@ def main() -> int:
             for topic, msgtype, stamp, data in raw:
                 if topic not in channels:
                     text, _ = store.generate_msgdef(msgtype, ros_version=2)
-                    schemas.setdefault(msgtype, w.register_schema(msgtype, "ros2msg", text.encode()))
+                    schemas.setdefault(
+                        msgtype, w.register_schema(msgtype, "ros2msg", text.encode())
+                    )
                     channels[topic] = w.register_channel(topic, "cdr", schemas[msgtype])
                 w.add_message(channels[topic], log_time=stamp, data=data, publish_time=stamp)
             w.finish()
@@ -99,12 +101,18 @@ def main() -> int:
     tracemalloc.stop()
 
     w_rate, r_rate = n / t_write, n_read / t_read
-    print(f"log: {n} messages ({n_read} records without /tf), {log.stat().st_size / 1e6:.1f} MB, "
-          "a 10-minute map1 run")
-    print(f"write  thrunmap  {w_rate:10,.0f} msg/s   mcap alone (pre-serialised) "
-          f"{n / t_write_raw:10,.0f} msg/s   ratio {t_write_raw / t_write:.2f}")
-    print(f"read   thrunmap  {r_rate:10,.0f} msg/s   rosbags Reader + CDR       "
-          f"{n_read / t_read_rb:10,.0f} msg/s   ratio {t_read_rb / t_read:.2f}")
+    print(
+        f"log: {n} messages ({n_read} records without /tf), {log.stat().st_size / 1e6:.1f} MB, "
+        "a 10-minute map1 run"
+    )
+    print(
+        f"write  thrunmap  {w_rate:10,.0f} msg/s   mcap alone (pre-serialised) "
+        f"{n / t_write_raw:10,.0f} msg/s   ratio {t_write_raw / t_write:.2f}"
+    )
+    print(
+        f"read   thrunmap  {r_rate:10,.0f} msg/s   rosbags Reader + CDR       "
+        f"{n_read / t_read_rb:10,.0f} msg/s   ratio {t_read_rb / t_read:.2f}"
+    )
     print(f"read peak Python memory: {peak / 1e6:.1f} MB")
     ok = w_rate >= TARGET and r_rate >= TARGET
     print(f"target {TARGET:,} msg/s each way: {'met' if ok else 'NOT met'}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -195,7 +196,7 @@ def simulate(
     )
     console.print(
         f"dead reckoning at the end: {summary.final_error:.2f} m, "
-        f"{summary.final_heading_error * 57.29578:.1f} deg off; smallest clearance "
+        f"{math.degrees(summary.final_heading_error):.1f} deg off; smallest clearance "
         f"{summary.min_clearance:.2f} m (radius {w.robot_radius} m); "
         f"waypoints {summary.waypoints_reached} reached, {summary.waypoints_skipped} skipped"
     )
@@ -381,7 +382,10 @@ def worlds(
     for row in rows:
         extra = [f"{row['free_cells']:,} @ {resolution:g} m", str(row["cycles"])] if stats else []
         table.add_row(
-            row["name"], f"{row['size_m'][0]:g} x {row['size_m'][1]:g}", *extra, row["description"]
+            row["name"],
+            f"{row['size_m'][0]:g} x {row['size_m'][1]:g}",
+            *extra,
+            row["description"],
         )
     console = out_console()
     console.print(table)

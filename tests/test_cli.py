@@ -29,8 +29,10 @@ def test_help_and_version(runner: CliRunner) -> None:
 def test_simulate_then_info(runner: CliRunner, tmp_path: Path) -> None:
     log = tmp_path / "run.mcap"
     world = str(DATA / "two_rooms.yaml")
-    result = runner.invoke(main, ["simulate", "-w", world, "-o", str(log), "--duration", "20",
-                                  "--laser", "180", "--json"])
+    result = runner.invoke(
+        main,
+        ["simulate", "-w", world, "-o", str(log), "--duration", "20", "--laser", "180", "--json"],
+    )
     assert result.exit_code == 0, result.output
     sim = json.loads(result.output)
     assert sim["scans"] == 101 and log.exists() and not (tmp_path / "run.mcap.part").exists()
@@ -52,8 +54,21 @@ def test_simulate_then_info(runner: CliRunner, tmp_path: Path) -> None:
 def test_same_seed_same_bytes(runner: CliRunner, tmp_path: Path) -> None:
     world = str(DATA / "two_rooms.yaml")
     for name in ("a", "b"):
-        result = runner.invoke(main, ["simulate", "-q", "-w", world, "-o", str(tmp_path / f"{name}.mcap"),
-                                      "--duration", "5", "--seed", "9"])
+        result = runner.invoke(
+            main,
+            [
+                "simulate",
+                "-q",
+                "-w",
+                world,
+                "-o",
+                str(tmp_path / f"{name}.mcap"),
+                "--duration",
+                "5",
+                "--seed",
+                "9",
+            ],
+        )
         assert result.exit_code == 0, result.output
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
 
@@ -67,10 +82,12 @@ def test_same_seed_same_bytes(runner: CliRunner, tmp_path: Path) -> None:
         (["simulate", "--no-sonar", "-o", "x.mcap"], 2, "--no-sonar needs --laser"),
         (["simulate", "-o", "x.mcap", "--duration", "-3"], 2, "Invalid value"),
         (["frobnicate"], 2, "No such command"),
+        (["simulate", "-o", "nodir/x.mcap", "--duration", "1"], 1, "Cannot write log"),
     ],
 )
-def test_errors_are_one_line_with_exit_codes(runner: CliRunner, tmp_path: Path, monkeypatch,
-                                            args: list[str], code: int, message: str) -> None:
+def test_errors_are_one_line_with_exit_codes(
+    runner: CliRunner, tmp_path: Path, monkeypatch, args: list[str], code: int, message: str
+) -> None:
     monkeypatch.chdir(tmp_path)
     result = runner.invoke(main, args)
     assert result.exit_code == code, result.output
@@ -93,9 +110,68 @@ def test_worlds_list_stats_and_render(runner: CliRunner, tmp_path: Path) -> None
     assert result.exit_code == 0
     names = [row["name"] for row in json.loads(result.output)]
     assert {"map1", "map2", "map3", "loop", "campus", "door"} <= set(names)
-    result = runner.invoke(main, ["worlds", str(DATA / "two_rooms.yaml"), "--stats", "--json",
-                                  "--png", str(tmp_path / "w.png")])
+    result = runner.invoke(
+        main,
+        [
+            "worlds",
+            str(DATA / "two_rooms.yaml"),
+            "--stats",
+            "--json",
+            "--png",
+            str(tmp_path / "w.png"),
+        ],
+    )
     assert result.exit_code == 0, result.output
     (row,) = json.loads(result.output)
     assert row["cycles"] == 1 and row["free_cells"] > 5000
     assert (tmp_path / "w.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _write(path: Path, records: list, **kwargs) -> Path:
+    from thrunmap.logs import LogWriter
+
+    with LogWriter(path, **kwargs) as w:
+        for r in records:
+            w.write(r)
+    return path
+
+
+def test_info_on_logs_without_the_needed_topics_or_with_wrong_types(
+    runner: CliRunner, tmp_path: Path
+) -> None:
+    import numpy as np
+
+    from thrunmap.geometry import Pose
+    from thrunmap.logs import OdomRecord, PeopleRecord, ScanRecord, TopicNames
+
+    people = _write(tmp_path / "people.mcap", [PeopleRecord(0.0, np.zeros((1, 2)))])
+    result = runner.invoke(main, ["info", str(people)])
+    assert result.exit_code == 1
+    assert "has none of the topics thrunmap reads" in result.output
+    assert "found: /people" in result.output and "--odom-topic" in result.output
+
+    scan = ScanRecord(0.0, "sonar", np.ones(24, np.float32), 0.0, 0.26, 0.3, 6.5)
+    wrong = _write(
+        tmp_path / "wrong.mcap",
+        [scan, OdomRecord(0.0, "truth", Pose(0, 0, 0))],
+        topics=TopicNames(sonar="/odom"),
+    )
+    result = runner.invoke(main, ["info", str(wrong)])
+    assert result.exit_code == 1
+    assert "topic '/odom' has type 'sensor_msgs/msg/LaserScan'" in result.output
+    assert "--odom-topic" in result.output
+
+
+def test_info_reports_skipped_ranges(runner: CliRunner, tmp_path: Path) -> None:
+    import numpy as np
+
+    from thrunmap.logs import ScanRecord
+
+    ranges = np.ones(24, np.float32)
+    ranges[:3] = [np.nan, -2.0, np.inf]
+    log = _write(tmp_path / "nan.mcap", [ScanRecord(0.0, "sonar", ranges, 0.0, 0.26, 0.3, 6.5)])
+    result = runner.invoke(main, ["info", str(log)])
+    assert result.exit_code == 0, result.output
+    assert "skipped 3 NaN, infinite or negative ranges on /sonar" in result.output
+    data = json.loads(runner.invoke(main, ["info", str(log), "--json"]).output)
+    assert data["invalid_ranges"] == {"/sonar": 3}

@@ -7,10 +7,76 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap.writer import Writer
+from rosbags.typesys import Stores, get_typestore
 
 from thrunmap.errors import LogError, LogFormatError
 from thrunmap.geometry import Pose
 from thrunmap.logs import LogReader, LogWriter, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+T = STORE.types
+
+
+def _header(sec: int) -> object:
+    return T["std_msgs/msg/Header"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=0), frame_id="base_link"
+    )
+
+
+def laser_scan_cdr(sec: int, ranges: np.ndarray) -> bytes:
+    msg = T["sensor_msgs/msg/LaserScan"](
+        header=_header(sec),
+        angle_min=0.0,
+        angle_max=0.26 * (len(ranges) - 1),
+        angle_increment=0.26,
+        time_increment=0.0,
+        scan_time=0.0,
+        range_min=0.1,
+        range_max=6.5,
+        ranges=np.asarray(ranges, np.float32),
+        intensities=np.zeros(0, np.float32),
+    )
+    return STORE.serialize_cdr(msg, "sensor_msgs/msg/LaserScan")
+
+
+def odometry_cdr(sec: int) -> bytes:
+    vec = T["geometry_msgs/msg/Vector3"]
+    msg = T["nav_msgs/msg/Odometry"](
+        header=_header(sec),
+        child_frame_id="base_link",
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            ),
+            covariance=np.zeros(36),
+        ),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](
+            twist=T["geometry_msgs/msg/Twist"](
+                linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)
+            ),
+            covariance=np.zeros(36),
+        ),
+    )
+    return STORE.serialize_cdr(msg, "nav_msgs/msg/Odometry")
+
+
+def raw_mcap(path: Path, messages: list[tuple[str, str, int, bytes]], **writer_options) -> Path:
+    """Write (topic, type, log time ns, CDR) messages with the bare mcap writer, in this order."""
+    with open(path, "wb") as f:
+        w = Writer(f, **writer_options)
+        w.start(profile="ros2")
+        schemas: dict[str, int] = {}
+        channels: dict[str, int] = {}
+        for topic, msgtype, ns, data in messages:
+            if msgtype not in schemas:
+                text, _ = STORE.generate_msgdef(msgtype, ros_version=2)
+                schemas[msgtype] = w.register_schema(msgtype, "ros2msg", text.encode())
+            if topic not in channels:
+                channels[topic] = w.register_channel(topic, "cdr", schemas[msgtype])
+            w.add_message(channels[topic], log_time=ns, publish_time=ns, data=data)
+        w.finish()
+    return path
 
 
 def _records() -> list:
@@ -171,45 +237,11 @@ def test_invalid_ranges_are_skipped_and_counted(tmp_path: Path) -> None:
 
 def test_time_going_backwards_is_an_error(tmp_path: Path) -> None:
     # Header stamps that go backwards while the log times advance (a clock reset upstream).
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    T = store.types
-    text, _ = store.generate_msgdef("nav_msgs/msg/Odometry", ros_version=2)
-    path = tmp_path / "back.mcap"
-    with open(path, "wb") as f:
-        w = Writer(f)
-        w.start(profile="ros2")
-        sid = w.register_schema("nav_msgs/msg/Odometry", "ros2msg", text.encode())
-        cid = w.register_channel("/odom", "cdr", sid)
-        for i, stamp in enumerate([5, 6, 3]):
-            msg = T["nav_msgs/msg/Odometry"](
-                header=T["std_msgs/msg/Header"](
-                    stamp=T["builtin_interfaces/msg/Time"](sec=stamp, nanosec=0), frame_id="odom"
-                ),
-                child_frame_id="base_link",
-                pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                    pose=T["geometry_msgs/msg/Pose"](
-                        position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
-                        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
-                    ),
-                    covariance=np.zeros(36),
-                ),
-                twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                    twist=T["geometry_msgs/msg/Twist"](
-                        linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
-                        angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
-                    ),
-                    covariance=np.zeros(36),
-                ),
-            )
-            w.add_message(
-                cid,
-                log_time=i * 10**9,
-                data=store.serialize_cdr(msg, "nav_msgs/msg/Odometry"),
-                publish_time=i * 10**9,
-            )
-        w.finish()
+    messages = [
+        ("/odom", "nav_msgs/msg/Odometry", i * 10**9, odometry_cdr(stamp))
+        for i, stamp in enumerate([5, 6, 3])
+    ]
+    path = raw_mcap(tmp_path / "back.mcap", messages)
     with pytest.raises(
         LogFormatError, match=r"time goes backwards on '/odom' \(3.000 s after 6.000 s\)"
     ):
@@ -233,22 +265,14 @@ def test_interrupted_write_leaves_nothing(tmp_path: Path) -> None:
 
 
 def test_reads_a_bag_written_by_rosbags_under_other_topic_names(tmp_path: Path) -> None:
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as BagWriter
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    T = store.types
     bag = tmp_path / "bag"
-    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conn = writer.add_connection("/robot/sonar", "sensor_msgs/msg/LaserScan", typestore=store)
+    with BagWriter(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/robot/sonar", "sensor_msgs/msg/LaserScan", typestore=STORE)
         for i in range(5):
-            msg = T["sensor_msgs/msg/LaserScan"](
-                header=T["std_msgs/msg/Header"](
-                    stamp=T["builtin_interfaces/msg/Time"](sec=100 + i, nanosec=0), frame_id="base"),
-                angle_min=0.0, angle_max=6.0, angle_increment=0.2618, time_increment=0.0,
-                scan_time=0.0, range_min=0.1, range_max=6.5,
-                ranges=np.full(24, 1.5 + i, dtype=np.float32), intensities=np.zeros(0, np.float32))
-            writer.write(conn, (100 + i) * 10**9, store.serialize_cdr(msg, conn.msgtype))
+            writer.write(conn, (100 + i) * 10**9, laser_scan_cdr(100 + i, np.full(24, 1.5 + i)))
     (mcap_file,) = bag.glob("*.mcap")
     reader = LogReader(mcap_file, TopicNames(sonar="/robot/sonar"))
     scans = list(reader.records())
@@ -257,27 +281,12 @@ def test_reads_a_bag_written_by_rosbags_under_other_topic_names(tmp_path: Path) 
 
 
 def test_chunks_out_of_time_order_are_merged(tmp_path: Path) -> None:
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    T = store.types
-    text, _ = store.generate_msgdef("sensor_msgs/msg/LaserScan", ros_version=2)
-    path = tmp_path / "merged.mcap"
-    with open(path, "wb") as f:
-        w = Writer(f, chunk_size=300)
-        w.start(profile="ros2")
-        sid = w.register_schema("sensor_msgs/msg/LaserScan", "ros2msg", text.encode())
-        channels = {t: w.register_channel(t, "cdr", sid) for t in ("/sonar", "/scan")}
-        for topic in ("/sonar", "/scan"):  # all of one topic, then all of the other
-            for i in range(10):
-                msg = T["sensor_msgs/msg/LaserScan"](
-                    header=T["std_msgs/msg/Header"](
-                        stamp=T["builtin_interfaces/msg/Time"](sec=i, nanosec=0), frame_id="b"),
-                    angle_min=0.0, angle_max=1.0, angle_increment=0.1, time_increment=0.0,
-                    scan_time=0.0, range_min=0.1, range_max=6.5,
-                    ranges=np.ones(11, np.float32), intensities=np.zeros(0, np.float32))
-                w.add_message(channels[topic], log_time=i * 10**9, publish_time=i * 10**9,
-                              data=store.serialize_cdr(msg, "sensor_msgs/msg/LaserScan"))
-        w.finish()
+    # All of one topic, then all of the other, in small chunks: the chunks overlap in time.
+    messages = [
+        (topic, "sensor_msgs/msg/LaserScan", i * 10**9, laser_scan_cdr(i, np.ones(11)))
+        for topic in ("/sonar", "/scan")
+        for i in range(10)
+    ]
+    path = raw_mcap(tmp_path / "merged.mcap", messages, chunk_size=300)
     recs = list(LogReader(path).records())
     assert [r.t for r in recs] == sorted(r.t for r in recs) and len(recs) == 20

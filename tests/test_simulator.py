@@ -33,7 +33,7 @@ def test_robot_never_collides_with_walls_doors_or_people(two_rooms: World) -> No
 
 
 def test_records_are_time_ordered_at_the_configured_rates(two_rooms: World) -> None:
-    records, summary = run(two_rooms, SimConfig(seed=1, duration=10.0, scan_rate=4.0, odom_rate=10.0))
+    records, _ = run(two_rooms, SimConfig(seed=1, duration=10.0, scan_rate=4.0, odom_rate=10.0))
     times = [r.t for r in records]
     assert times == sorted(times)
     scans = [r for r in records if isinstance(r, ScanRecord)]
@@ -53,8 +53,10 @@ def test_same_seed_same_run_and_other_seed_other_noise(two_rooms: World) -> None
 
 
 def test_perfect_odometry_tracks_the_truth(two_rooms: World) -> None:
-    records, summary = run(two_rooms, SimConfig(seed=0, duration=30.0, sonar=None,
-                                                odometry=OdometryModel().scaled(0.0)))
+    _, summary = run(
+        two_rooms,
+        SimConfig(seed=0, duration=30.0, sonar=None, odometry=OdometryModel().scaled(0.0)),
+    )
     assert summary.final_error < 1e-6
     noisy = run(two_rooms, SimConfig(seed=0, duration=30.0, sonar=None))[1]
     assert noisy.final_error > 1e-3

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ThrunmapError
+from .errors import LogError, ThrunmapError
 from .geometry import Pose, wrap_angle
 from .logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
 
@@ -119,6 +119,14 @@ def _interpolate(times: list[float], poses: list[Pose], t: float) -> Pose | None
 def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool = True) -> LogInfo:
     """Read the whole log and summarise it (see module docstring)."""
     reader = LogReader(path, topics or TopicNames())
+    names = reader.topics
+    if not any(reader.has(t) for t in (names.sonar, names.laser, names.odom)):
+        found = ", ".join(sorted(reader.topic_info)) or "none"
+        raise LogError(
+            f"Log '{path}' has none of the topics thrunmap reads ({names.sonar}, {names.laser}, "
+            f"{names.odom}; found: {found}); name them with --sonar-topic, --laser-topic or "
+            "--odom-topic."
+        )
     info = LogInfo(
         path=str(path),
         size_bytes=Path(path).stat().st_size,

@@ -21,6 +21,7 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
+from itertools import pairwise
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, Literal
@@ -342,7 +343,7 @@ class LogReader:
                 self._info[channel.topic] = TopicInfo(channel.topic, msgtype, counts.get(cid, 0))
             chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
             self._sequential = all(
-                a.message_end_time <= b.message_start_time for a, b in zip(chunks, chunks[1:])
+                a.message_end_time <= b.message_start_time for a, b in pairwise(chunks)
             )
             if summary.statistics:
                 self._start = summary.statistics.message_start_time
@@ -465,12 +466,7 @@ class LogReader:
         for key in include:
             topic, msgtype = names[key]
             if topic in self._info:
-                if self._info[topic].msgtype != msgtype:
-                    got = self._info[topic].msgtype
-                    raise LogError(
-                        f"Log '{self.path}': topic '{topic}' has type '{got}', "
-                        f"expected '{msgtype}'; name the right topic with its option."
-                    )
+                self.require(topic, msgtype, option=f"--{key}-topic", what=key)
                 wanted[topic] = (key, msgtype)
         if not wanted:
             return
