@@ -1,7 +1,5 @@
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -9,7 +7,7 @@ from thrunmap.generator import office_world
 from thrunmap.geometry import Pose
 from thrunmap.logs import OdomRecord, PeopleRecord, ScanRecord
 from thrunmap.robot import OdometryModel
-from thrunmap.simulator import SimConfig, run_simulation
+from thrunmap.simulator import SimConfig, TourDriver, run_simulation
 from thrunmap.world import World
 
 
@@ -69,9 +67,20 @@ def test_one_tour_visits_every_waypoint_and_stops() -> None:
     assert summary.duration < 3000.0  # ended because the tour was done
 
 
-def test_closed_door_forces_a_replan(two_rooms: World) -> None:
-    _, summary = run(two_rooms, SimConfig(seed=0, duration=60.0, sonar=None))
-    assert summary.replans >= 1
-    start = two_rooms.start
-    assert Pose(start.x, start.y, start.theta) == two_rooms.start
-    assert math.isfinite(summary.min_clearance)
+def test_closed_door_forces_a_replan_and_is_never_crossed(two_rooms: World) -> None:
+    records, summary = run(two_rooms, SimConfig(seed=0, duration=60.0, sonar=None))
+    assert summary.replans >= 1  # the door closes at t = 20 s
+    truth = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"]
+    sides = {r.pose.x < 5.0 for r in truth if r.t > 21.0}
+    assert len(sides) == 1  # behind a closed door the robot stays in one room
+    before = {r.pose.x < 5.0 for r in truth if r.t <= 20.0}
+    assert len(before) == 2 or summary.waypoints_skipped >= 1
+
+
+def test_tour_driver_goes_back_and_forth() -> None:
+    driver = TourDriver(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), repeat=True)
+    goals = [driver.next_goal(Pose(0, 0, 0), 0.0) for _ in range(6)]
+    assert [g[0] for g in goals if g] == [1.0, 2.0, 1.0, 0.0, 1.0, 2.0]
+    once = TourDriver(np.array([[0.0, 0.0], [1.0, 0.0]]), repeat=False)
+    assert once.next_goal(Pose(0, 0, 0), 0.0) == (1.0, 0.0)
+    assert once.next_goal(Pose(0, 0, 0), 0.0) is None

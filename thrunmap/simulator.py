@@ -25,7 +25,7 @@ from .logs import OdomRecord, PeopleRecord, Record, ScanRecord
 from .robot import DriveLimits, Odometer, OdometryModel, integrate_arc
 from .route import PlanningGrid, plan_tour
 from .sonar import LaserModel, SonarModel, simulate_laser, simulate_sonar
-from .world import Person, World
+from .world import Obstacles, Person, World
 
 __all__ = ["Driver", "SimConfig", "SimSummary", "TourDriver", "run_simulation"]
 
@@ -89,26 +89,25 @@ class Driver(Protocol):
 
 
 class TourDriver:
-    """Visits the tour's waypoints in order; with ``repeat`` it goes back and forth forever."""
+    """Visits ``points`` in order (the first is where the robot starts); with ``repeat`` it
+    goes back and forth along them forever: 1, 2, .., n-1, n-2, .., 0, 1, .."""
 
     def __init__(self, points: NDArray[np.float64], *, repeat: bool) -> None:
-        self.points = [tuple(map(float, p)) for p in points[1:]] if len(points) > 1 else []
-        self.order = list(range(len(self.points)))
-        self.i = 0
+        self.points = [(float(x), float(y)) for x, y in points]
         self.repeat = repeat
+        self.i = 0
+        self.step = 1
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
-        if not self.points:
-            return None
-        if self.i >= len(self.order):
-            if not self.repeat:
+        n = len(self.points)
+        nxt = self.i + self.step
+        if not 0 <= nxt < n:
+            if not self.repeat or n < 2:
                 return None
-            # Back the way it came: the reversed order, ending where this pass began.
-            self.order = [*self.order[::-1][1:], self.order[0]]
-            self.i = 0
-        goal = self.points[self.order[self.i]]
-        self.i += 1
-        return (goal[0], goal[1])
+            self.step = -self.step
+            nxt = self.i + self.step
+        self.i = nxt
+        return self.points[nxt]
 
 
 class _Crowd:
@@ -266,6 +265,16 @@ def run_simulation(
             return None
         return _Follower(np.vstack([[pose.x, pose.y], path]))
 
+    # Walls, furniture and doors change only when a door does: one Obstacles per door state.
+    by_state: dict[tuple[bool, ...], Obstacles] = {}
+    radii = np.array([p.radius for p in world.people], dtype=float)
+
+    def obstacles_at(when: float) -> Obstacles:
+        state = _door_state(world, when)
+        if state not in by_state:
+            by_state[state] = world.obstacles(when)
+        return by_state[state]
+
     doors_now = _door_state(world, 0.0)
     while True:
         t = step * config.dt
@@ -275,7 +284,8 @@ def run_simulation(
             if world.people:
                 sink(PeopleRecord(t, crowd.xy.copy()))
         if step % scan_every == 0:
-            obstacles = world.obstacles(t, people_xy=crowd.xy if world.people else None)
+            static = obstacles_at(t)
+            obstacles = Obstacles(static.boxes, crowd.xy, radii) if world.people else static
             if config.sonar is not None:
                 ranges = simulate_sonar(config.sonar, obstacles, pose, sensor_rng)
                 sink(
@@ -334,7 +344,8 @@ def run_simulation(
         omega = float(np.clip(cmd_w, omega - dw, omega + dw))
 
         crowd.update(config.dt, (pose.x, pose.y), r)
-        obstacles = world.obstacles(t + config.dt, people_xy=crowd.xy if world.people else None)
+        static = obstacles_at(t + config.dt)
+        obstacles = Obstacles(static.boxes, crowd.xy, radii) if world.people else static
         nxt = integrate_arc(pose, v * config.dt, omega * config.dt)
         clearance = obstacles.distance(nxt.x, nxt.y)
         if v != 0.0 and (clearance < r + 0.02 or _crowding(crowd, pose, nxt, r)):
@@ -350,11 +361,11 @@ def run_simulation(
                 blocked = 0.0
         else:
             blocked = 0.0
-        static_clear = world.obstacles(t + config.dt).distance(nxt.x, nxt.y)
+        static_clear = static.distance(nxt.x, nxt.y)
         summary.min_clearance = min(summary.min_clearance, static_clear)
         if world.people:
             gaps = np.hypot(crowd.xy[:, 0] - nxt.x, crowd.xy[:, 1] - nxt.y)
-            gaps -= np.array([p.radius for p in world.people])
+            gaps -= radii
             summary.min_person_gap = min(summary.min_person_gap, float(gaps.min()))
         ds = v * config.dt
         dth = float(wrap_angle(nxt.theta - pose.theta))
