@@ -86,6 +86,11 @@ def test_door_schedule_changes_the_cspace(two_rooms) -> None:
             "doors:\n  - {from: [0, 0], to: [1, 0], schedule: [{t: 5}, {t: 1}]}\n",
             "times must increase",
         ),
+        (
+            "walls:\n  - {points: [[0, 0], [1, 1]]}\n"
+            "floor:\n  - {center: [1, 1], size: [2, -1], slip: 3}\n",
+            r"floor\[0\]: 'size' must be positive",
+        ),
     ],
 )
 def test_bad_world_files_name_the_problem(body: str, match: str) -> None:

@@ -371,6 +371,8 @@ def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> 
     for i, f in enumerate(top.items("floor")):
         ff = _Fields(f, f"floor[{i}]", origin)
         (cx, cy), (sx, sy) = ff.point("center"), ff.point("size")
+        if min(sx, sy) <= 0:
+            raise ff.fail(f"'size' must be positive, got {[sx, sy]}.")
         floor.append(
             FloorPatch(
                 cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2, ff.number("slip", positive=True)
