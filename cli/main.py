@@ -85,8 +85,15 @@ def _emit_json(data: Any) -> None:
     type=click.Choice(["none", "180", "360"]),
     default="none",
     show_default=True,
-    help="Also simulate a laser range finder with this many beams "
-    "(180 over 180 degrees, 360 over 360 degrees) on /scan.",
+    help="Also simulate a laser range finder with this many beams on /scan "
+    "(over --laser-fov: 180 beams 1 degree apart, 360 beams 0.5 degrees apart).",
+)
+@click.option(
+    "--laser-fov",
+    type=click.Choice(["180", "360"]),
+    default="180",
+    show_default=True,
+    help="Laser field of view in degrees, centred on the heading.",
 )
 @click.option("--no-sonar", is_flag=True, help="Leave the sonar out (laser-only logs).")
 @click.option(
@@ -132,6 +139,7 @@ def simulate(
     duration: float | None,
     sonars: str,
     laser: str,
+    laser_fov: str,
     no_sonar: bool,
     odom_noise: float,
     max_speed: float,
@@ -152,6 +160,7 @@ def simulate(
       thrunmap simulate --world map1 --out map1.mcap
       thrunmap simulate --world map1 --duration 900 --seed 3 --out long.mcap
       thrunmap simulate --world loop --laser 180 --out loop.mcap
+      thrunmap simulate --world loop --laser 360 --laser-fov 360 --no-sonar --out ring.mcap
       thrunmap simulate --world office:7 --sonars 16 --out office7.mcap
     """
     from thrunmap.pipeline import simulate_to_log
@@ -171,7 +180,7 @@ def simulate(
         seed=seed,
         duration=duration,
         sonar=None if no_sonar else SonarModel(count=int(sonars)),
-        laser=None if laser == "none" else LaserModel(beams=int(laser), fov_deg=float(laser)),
+        laser=None if laser == "none" else LaserModel(beams=int(laser), fov_deg=float(laser_fov)),
         odometry=OdometryModel().scaled(odom_noise),
         limits=DriveLimits(max_speed=max_speed),
         scan_rate=scan_rate,

@@ -92,3 +92,11 @@ def test_laser_noise_and_dropouts() -> None:
     assert drop.mean() == pytest.approx(0.05, abs=0.015)
     assert reads[~drop].mean() == pytest.approx(2.9, abs=0.003)
     assert reads[~drop].std() == pytest.approx(0.02, rel=0.1)
+
+
+def test_laser_beam_layout() -> None:
+    half = LaserModel(beams=360, fov_deg=180.0).angles
+    assert np.diff(half) == pytest.approx(math.radians(0.5))
+    assert half[0] == pytest.approx(-half[-1]) and half[0] > -math.pi / 2
+    ring = LaserModel(beams=360, fov_deg=360.0).angles
+    assert np.diff(ring) == pytest.approx(math.radians(1.0))

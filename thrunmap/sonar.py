@@ -131,7 +131,7 @@ def simulate_sonar(
 @dataclass(frozen=True)
 class LaserModel:
     """A planar laser range finder at the robot centre: ``beams`` beams over ``fov_deg``
-    (centred on the heading), Gaussian noise ``sigma``, max-range dropouts with probability
+    (centred on the heading, ``fov_deg / beams`` apart), Gaussian noise ``sigma``, max-range dropouts with probability
     ``p_dropout``; ``max_range`` means no return."""
 
     beams: int = 180
@@ -143,11 +143,10 @@ class LaserModel:
 
     @property
     def angles(self) -> NDArray[np.float64]:
-        """(beams,) beam directions relative to the heading, radians."""
-        fov = math.radians(self.fov_deg)
-        if self.fov_deg >= 360.0:
-            return -math.pi + np.arange(self.beams, dtype=np.float64) * (fov / self.beams)
-        return -fov / 2 + np.arange(self.beams, dtype=np.float64) * (fov / max(self.beams - 1, 1))
+        """(beams,) beam directions relative to the heading, radians: ``fov / beams`` apart,
+        symmetric about the heading (each beam at the centre of its share of the field)."""
+        step = math.radians(self.fov_deg) / self.beams
+        return (np.arange(self.beams, dtype=np.float64) - (self.beams - 1) / 2.0) * step
 
     def as_dict(self) -> dict[str, float | int]:
         return asdict(self)
