@@ -131,8 +131,8 @@ def simulate_sonar(
 @dataclass(frozen=True)
 class LaserModel:
     """A planar laser range finder at the robot centre: ``beams`` beams over ``fov_deg``
-    (centred on the heading, ``fov_deg / beams`` apart), Gaussian noise ``sigma``, max-range dropouts with probability
-    ``p_dropout``; ``max_range`` means no return."""
+    (centred on the heading, ``fov_deg / beams`` apart), Gaussian noise ``sigma``, max-range
+    dropouts with probability ``p_dropout``; ``max_range`` means no return."""
 
     beams: int = 180
     fov_deg: float = 180.0
