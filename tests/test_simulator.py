@@ -84,3 +84,32 @@ def test_tour_driver_goes_back_and_forth() -> None:
     once = TourDriver(np.array([[0.0, 0.0], [1.0, 0.0]]), repeat=False)
     assert once.next_goal(Pose(0, 0, 0), 0.0) == (1.0, 0.0)
     assert once.next_goal(Pose(0, 0, 0), 0.0) is None
+
+
+class _OneGoal:
+    """A driver that sends the robot to one point and counts what it observes."""
+
+    def __init__(self, goal: tuple[float, float]) -> None:
+        self.goal: tuple[float, float] | None = goal
+        self.seen: dict[str, int] = {}
+
+    def observe(self, record) -> None:
+        name = type(record).__name__
+        self.seen[name] = self.seen.get(name, 0) + 1
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        goal, self.goal = self.goal, None
+        return goal
+
+
+def test_a_custom_driver_plugs_into_the_loop(two_rooms: World) -> None:
+    driver = _OneGoal((3.5, 6.0))
+    records: list = []
+    summary = run_simulation(
+        two_rooms, SimConfig(seed=0, max_duration=120.0), records.append, driver=driver
+    )
+    assert summary.waypoints_reached == 1 and summary.duration < 120.0
+    final = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"][-1]
+    assert np.hypot(final.pose.x - 3.5, final.pose.y - 6.0) < 0.3
+    assert driver.seen["ScanRecord"] == sum(isinstance(r, ScanRecord) for r in records)
+    assert driver.seen["OdomRecord"] == sum(isinstance(r, OdomRecord) for r in records)

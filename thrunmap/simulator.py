@@ -82,8 +82,14 @@ class SimSummary:
 
 
 class Driver(Protocol):
-    """Chooses where the robot goes next. ``next_goal`` returns a point (world frame) or None
-    when the run is over; exploration plugs in here."""
+    """Chooses where the robot goes next; exploration plugs in here.
+
+    ``observe`` receives every record the run produces (scans, odometry, truth), so a driver
+    can map as it goes; ``next_goal`` returns the next point to drive to (world frame), or
+    None when the run is over.
+    """
+
+    def observe(self, record: Record) -> None: ...
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None: ...
 
@@ -97,6 +103,9 @@ class TourDriver:
         self.repeat = repeat
         self.i = 0
         self.step = 1
+
+    def observe(self, record: Record) -> None:
+        """The tour is fixed in advance: records change nothing."""
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
         n = len(self.points)
@@ -220,169 +229,206 @@ def run_simulation(
     """Run the robot in ``world`` and pass every record to ``sink`` in time order.
 
     The default driver tours the world (planned on ground truth); with ``config.duration`` set
-    the tour repeats until that many seconds have passed.
+    the tour repeats until that many seconds have passed. Every record also goes to the
+    driver's ``observe``.
     """
+    return _Run(world, config, sink, driver, progress).run()
+
+
+class _Run:
+    """The state of one simulation run; ``run`` is the loop, one method per phase of a step."""
+
     # Strategy: fixed-step integration (dt) of the true motion; odometry integrates the same
     # increments through the encoder error model; sensors fire every 1/rate seconds from the
     # true pose against the obstacles of that instant (doors, people).
-    rng = np.random.default_rng(config.seed)
-    sensor_rng = np.random.default_rng(rng.integers(2**63))
-    odom_rng = np.random.default_rng(rng.integers(2**63))
-    limits = config.limits
-    grid, tour = plan_tour(world, resolution=config.plan_resolution)
-    grids: dict[tuple[bool, ...], PlanningGrid] = {_door_state(world, 0.0): grid}
-    if driver is None:
-        repeat = config.duration is not None
-        driver = TourDriver(grid.xy(np.array(tour, dtype=np.int64)), repeat=repeat)
-    limit = config.duration if config.duration is not None else config.max_duration
-    crowd = _Crowd(world.people)
-    odo = Odometer(config.odometry, limits, odom_rng)
-    pose = world.start
-    v = omega = 0.0
-    summary = SimSummary()
-    scan_every = max(1, round(1.0 / (config.scan_rate * config.dt)))
-    odom_every = max(1, round(1.0 / (config.odom_rate * config.dt)))
-    follower: _Follower | None = None
-    goal: tuple[float, float] | None = None
-    blocked = 0.0
-    leg_time = 0.0
-    step = 0
-    r = world.robot_radius
 
-    def plan_to(target: tuple[float, float], t: float) -> _Follower | None:
-        state = _door_state(world, t)
-        if state not in grids:
-            grids[state] = PlanningGrid.build(
-                world, world.obstacles(t), resolution=grid.spec.resolution
+    def __init__(
+        self,
+        world: World,
+        config: SimConfig,
+        sink: Callable[[Record], None],
+        driver: Driver | None,
+        progress: Callable[[float], None] | None,
+    ) -> None:
+        self.world, self.config, self.progress = world, config, progress
+        rng = np.random.default_rng(config.seed)
+        self.sensor_rng = np.random.default_rng(rng.integers(2**63))
+        odom_rng = np.random.default_rng(rng.integers(2**63))
+        grid, tour = plan_tour(world, resolution=config.plan_resolution)
+        self.resolution = grid.spec.resolution
+        self.grids: dict[tuple[bool, ...], PlanningGrid] = {_door_state(world, 0.0): grid}
+        if driver is None:
+            points = grid.xy(np.array(tour, dtype=np.int64))
+            driver = TourDriver(points, repeat=config.duration is not None)
+        self.driver = driver
+
+        def emit(rec: Record) -> None:
+            sink(rec)
+            driver.observe(rec)
+
+        self.emit = emit
+        self.limit = config.duration if config.duration is not None else config.max_duration
+        self.crowd = _Crowd(world.people)
+        self.radii = np.array([p.radius for p in world.people], dtype=float)
+        self.odo = Odometer(config.odometry, config.limits, odom_rng)
+        self.pose = world.start
+        self.v = self.omega = 0.0
+        self.summary = SimSummary()
+        self.follower: _Follower | None = None
+        self.goal: tuple[float, float] | None = None
+        self.blocked = 0.0
+        self.leg_time = 0.0
+        self.doors_now = _door_state(world, 0.0)
+        # Walls, furniture and doors change only when a door does: one Obstacles per state.
+        self.by_state: dict[tuple[bool, ...], Obstacles] = {}
+
+    def obstacles_at(self, when: float, *, people: bool) -> Obstacles:
+        state = _door_state(self.world, when)
+        if state not in self.by_state:
+            self.by_state[state] = self.world.obstacles(when)
+        static = self.by_state[state]
+        if people and self.world.people:
+            return Obstacles(static.boxes, self.crowd.xy, self.radii)
+        return static
+
+    def run(self) -> SimSummary:
+        cfg = self.config
+        scan_every = max(1, round(1.0 / (cfg.scan_rate * cfg.dt)))
+        odom_every = max(1, round(1.0 / (cfg.odom_rate * cfg.dt)))
+        step = 0
+        while True:
+            t = step * cfg.dt
+            if step % odom_every == 0:
+                self.record_motion(t)
+            if step % scan_every == 0:
+                self.record_scans(t)
+            if t >= self.limit - 1e-9 or not self.choose_leg(t):
+                break
+            self.drive(t)
+            step += 1
+        return self.finish(step * cfg.dt)
+
+    def record_motion(self, t: float) -> None:
+        self.emit(OdomRecord(t, "truth", self.pose, self.v, self.omega))
+        self.emit(OdomRecord(t, "odom", self.odo.pose, self.v, self.omega))
+        if self.world.people:
+            self.emit(PeopleRecord(t, self.crowd.xy.copy()))
+
+    def record_scans(self, t: float) -> None:
+        obstacles = self.obstacles_at(t, people=True)
+        sonar, laser = self.config.sonar, self.config.laser
+        if sonar is not None:
+            ranges = simulate_sonar(sonar, obstacles, self.pose, self.sensor_rng)
+            inc = 2 * math.pi / sonar.count
+            self.emit(ScanRecord(t, "sonar", ranges, 0.0, inc, sonar.min_range, sonar.max_range))
+            self.summary.scans += 1
+        if laser is not None:
+            ranges = simulate_laser(laser, obstacles, self.pose, self.sensor_rng)
+            angles = laser.angles
+            inc = float(angles[1] - angles[0]) if laser.beams > 1 else 0.0
+            self.emit(
+                ScanRecord(
+                    t, "laser", ranges, float(angles[0]), inc, laser.min_range, laser.max_range
+                )
             )
-        g = grids[state]
-        a = g.node_near(pose.x, pose.y, within=0.6)
+        if self.progress is not None:
+            self.progress(t)
+
+    def plan_to(self, target: tuple[float, float], t: float) -> _Follower | None:
+        """A path from the current pose to ``target`` for the doors of time ``t``, or None."""
+        state = _door_state(self.world, t)
+        if state not in self.grids:
+            self.grids[state] = PlanningGrid.build(
+                self.world, self.world.obstacles(t), resolution=self.resolution
+            )
+        g = self.grids[state]
+        a = g.node_near(self.pose.x, self.pose.y, within=0.6)
         b = g.node_near(target[0], target[1], within=1.0)
-        if a < 0 or b < 0:
-            return None
-        path = g.path(a, b)
+        path = g.path(a, b) if a >= 0 and b >= 0 else None
         if path is None:
             return None
-        return _Follower(np.vstack([[pose.x, pose.y], path]))
+        return _Follower(np.vstack([[self.pose.x, self.pose.y], path]))
 
-    # Walls, furniture and doors change only when a door does: one Obstacles per door state.
-    by_state: dict[tuple[bool, ...], Obstacles] = {}
-    radii = np.array([p.radius for p in world.people], dtype=float)
+    def choose_leg(self, t: float) -> bool:
+        """Make sure there is a path to follow; False when the driver has nowhere left to go."""
+        if _door_state(self.world, t) != self.doors_now:
+            self.doors_now = _door_state(self.world, t)
+            if self.goal is not None:
+                self.follower = self.plan_to(self.goal, t)
+                self.summary.replans += 1
+        while self.follower is None:
+            self.goal = self.driver.next_goal(self.pose, t)
+            if self.goal is None:
+                return False
+            self.follower = self.plan_to(self.goal, t)
+            self.leg_time = 0.0
+            if self.follower is None:
+                self.summary.waypoints_skipped += 1
+        return True
 
-    def obstacles_at(when: float) -> Obstacles:
-        state = _door_state(world, when)
-        if state not in by_state:
-            by_state[state] = world.obstacles(when)
-        return by_state[state]
-
-    doors_now = _door_state(world, 0.0)
-    while True:
-        t = step * config.dt
-        if step % odom_every == 0:
-            sink(OdomRecord(t, "truth", pose, v, omega))
-            sink(OdomRecord(t, "odom", odo.pose, v, omega))
-            if world.people:
-                sink(PeopleRecord(t, crowd.xy.copy()))
-        if step % scan_every == 0:
-            static = obstacles_at(t)
-            obstacles = Obstacles(static.boxes, crowd.xy, radii) if world.people else static
-            if config.sonar is not None:
-                ranges = simulate_sonar(config.sonar, obstacles, pose, sensor_rng)
-                sink(
-                    ScanRecord(
-                        t,
-                        "sonar",
-                        ranges,
-                        0.0,
-                        2 * math.pi / config.sonar.count,
-                        config.sonar.min_range,
-                        config.sonar.max_range,
-                    )
-                )
-                summary.scans += 1
-            if config.laser is not None:
-                lz = config.laser
-                ranges = simulate_laser(lz, obstacles, pose, sensor_rng)
-                inc = float(lz.angles[1] - lz.angles[0]) if lz.beams > 1 else 0.0
-                sink(
-                    ScanRecord(
-                        t, "laser", ranges, float(lz.angles[0]), inc, lz.min_range, lz.max_range
-                    )
-                )
-            if progress is not None:
-                progress(t)
-        if t >= limit - 1e-9:
-            break
-
-        if _door_state(world, t) != doors_now:
-            doors_now = _door_state(world, t)
-            if goal is not None:
-                follower = plan_to(goal, t)
-                summary.replans += 1
-        while follower is None:
-            goal = driver.next_goal(pose, t)
-            if goal is None:
-                break
-            follower = plan_to(goal, t)
-            leg_time = 0.0
-            if follower is None:
-                summary.waypoints_skipped += 1
-        if follower is None:
-            break  # the route is done
-
-        cmd_v, cmd_w, arrived = follower.command(pose, limits)
-        if arrived or leg_time > 240.0:
+    def drive(self, t: float) -> None:
+        """One step of dt: command, safety layer, true motion, odometry."""
+        cfg, limits, summary, r = (
+            self.config,
+            self.config.limits,
+            self.summary,
+            self.world.robot_radius,
+        )
+        assert self.follower is not None
+        cmd_v, cmd_w, arrived = self.follower.command(self.pose, limits)
+        if arrived or self.leg_time > 240.0:
             if arrived:
                 summary.waypoints_reached += 1
             else:
                 summary.waypoints_skipped += 1
-            follower = None
+            self.follower = None
             cmd_v = cmd_w = 0.0
-        dv = limits.max_accel * config.dt
-        dw = limits.max_turn_accel * config.dt
-        v = float(np.clip(cmd_v, v - dv, v + dv))
-        omega = float(np.clip(cmd_w, omega - dw, omega + dw))
+        dv, dw = limits.max_accel * cfg.dt, limits.max_turn_accel * cfg.dt
+        v = float(np.clip(cmd_v, self.v - dv, self.v + dv))
+        omega = float(np.clip(cmd_w, self.omega - dw, self.omega + dw))
 
-        crowd.update(config.dt, (pose.x, pose.y), r)
-        static = obstacles_at(t + config.dt)
-        obstacles = Obstacles(static.boxes, crowd.xy, radii) if world.people else static
-        nxt = integrate_arc(pose, v * config.dt, omega * config.dt)
-        clearance = obstacles.distance(nxt.x, nxt.y)
-        if v != 0.0 and (clearance < r + 0.02 or _crowding(crowd, pose, nxt, r)):
-            # Safety layer: refuse the translation, keep turning on the spot (always safe for a
-            # round robot).
+        pose = self.pose
+        self.crowd.update(cfg.dt, (pose.x, pose.y), r)
+        obstacles = self.obstacles_at(t + cfg.dt, people=True)
+        nxt = integrate_arc(pose, v * cfg.dt, omega * cfg.dt)
+        if v != 0.0 and (
+            obstacles.distance(nxt.x, nxt.y) < r + 0.02 or _crowding(self.crowd, pose, nxt, r)
+        ):
+            # Safety layer: refuse the translation, keep turning on the spot (always safe for
+            # a round robot); replan after being blocked for a while.
             summary.safety_stops += 1
             v = 0.0
-            nxt = integrate_arc(pose, 0.0, omega * config.dt)
-            blocked += config.dt
-            if blocked > 2.0 and goal is not None:
-                follower = plan_to(goal, t)
+            nxt = integrate_arc(pose, 0.0, omega * cfg.dt)
+            self.blocked += cfg.dt
+            if self.blocked > 2.0 and self.goal is not None:
+                self.follower = self.plan_to(self.goal, t)
                 summary.replans += 1
-                blocked = 0.0
+                self.blocked = 0.0
         else:
-            blocked = 0.0
-        static_clear = static.distance(nxt.x, nxt.y)
-        summary.min_clearance = min(summary.min_clearance, static_clear)
-        if world.people:
-            gaps = np.hypot(crowd.xy[:, 0] - nxt.x, crowd.xy[:, 1] - nxt.y)
-            gaps -= radii
+            self.blocked = 0.0
+        static = self.obstacles_at(t + cfg.dt, people=False)
+        summary.min_clearance = min(summary.min_clearance, static.distance(nxt.x, nxt.y))
+        if self.world.people:
+            gaps = np.hypot(self.crowd.xy[:, 0] - nxt.x, self.crowd.xy[:, 1] - nxt.y) - self.radii
             summary.min_person_gap = min(summary.min_person_gap, float(gaps.min()))
-        ds = v * config.dt
-        dth = float(wrap_angle(nxt.theta - pose.theta))
-        odo.step(ds, dth, world.slip_at(pose.x, pose.y))
-        summary.distance += abs(ds)
-        pose = nxt
-        leg_time += config.dt
-        step += 1
-
-    summary.duration = step * config.dt
-    start = world.start
-    est = start.compose(odo.pose)
-    summary.final_error = math.hypot(est.x - pose.x, est.y - pose.y)
-    summary.final_heading_error = abs(float(wrap_angle(est.theta - pose.theta)))
-    if summary.min_clearance < r:
-        raise ThrunmapError(
-            f"Simulation in '{world.name}' brought the robot within {summary.min_clearance:.3f} m "
-            f"of an obstacle (radius {r} m); this is a simulator bug, please report it."
+        ds = v * cfg.dt
+        self.odo.step(
+            ds, float(wrap_angle(nxt.theta - pose.theta)), self.world.slip_at(pose.x, pose.y)
         )
-    return summary
+        summary.distance += abs(ds)
+        self.pose, self.v, self.omega = nxt, v, omega
+        self.leg_time += cfg.dt
+
+    def finish(self, duration: float) -> SimSummary:
+        summary, pose, r = self.summary, self.pose, self.world.robot_radius
+        summary.duration = duration
+        est = self.world.start.compose(self.odo.pose)
+        summary.final_error = math.hypot(est.x - pose.x, est.y - pose.y)
+        summary.final_heading_error = abs(float(wrap_angle(est.theta - pose.theta)))
+        if summary.min_clearance < r:
+            raise ThrunmapError(
+                f"Simulation in '{self.world.name}' brought the robot within "
+                f"{summary.min_clearance:.3f} m of an obstacle (radius {r} m); this is a "
+                "simulator bug, please report it."
+            )
+        return summary
