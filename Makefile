@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench sample-logs clean
+.PHONY: install test lint demo bench sample-logs model clean
 
 install: $(STAMP)
 
@@ -32,6 +32,14 @@ demo: install
 
 bench: install
 	$(BIN)/python bench/bench_logs.py
+	$(BIN)/python bench/bench_interpret.py
+
+# The default sonar networks shipped in the package (fixed seed; minutes on 2 cores each).
+MODELS := thrunmap/models
+model: install
+	mkdir -p $(MODELS)
+	$(BIN)/thrunmap train-net --sonars 24 --seed 0 --out $(MODELS)/sonar24.npz
+	$(BIN)/thrunmap train-net --sonars 16 --seed 0 --out $(MODELS)/sonar16.npz
 
 # The committed logs in sample_logs/ (see sample_logs/README.md); fixed seeds, so a rerun
 # reproduces them byte for byte.

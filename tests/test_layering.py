@@ -9,11 +9,12 @@ import thrunmap
 
 PACKAGE = Path(thrunmap.__file__).parent
 # Ground truth and simulation: only the simulator, evaluation and the pipeline may use them.
-SIMULATION = {"world", "raster", "raycast", "generator", "sonar", "robot", "route", "simulator"}
+SIMULATION = {"world", "raster", "raycast", "generator", "sonar", "robot", "route", "simulator",
+              "training"}
 # The base layer imports nothing else of the package.
 BASE = {"errors", "geometry"}
 # Modules on the mapping side: they must work on logs without ground truth.
-MAPPING = {"logs"}
+MAPPING = {"logs", "sensor_model", "metrics"}
 
 
 def imports_of(module: str) -> set[str]:
@@ -35,6 +36,12 @@ def test_base_layer_imports_nothing_of_the_package() -> None:
 def test_mapping_side_never_imports_the_simulator() -> None:
     for module in MAPPING:
         assert not imports_of(module) & SIMULATION, module
+
+
+def test_torch_only_in_training() -> None:
+    for path in PACKAGE.glob("*.py"):
+        if path.stem != "training":
+            assert "import torch" not in path.read_text(), path
 
 
 def test_library_never_imports_the_cli() -> None:

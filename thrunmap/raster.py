@@ -24,6 +24,7 @@ __all__ = [
     "grid_stats",
     "independent_cycles",
     "obstacle_grid",
+    "reachable_free",
     "world_grid_spec",
 ]
 
@@ -125,16 +126,31 @@ class GridStats:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
+def reachable_free(
+    world: World, spec: GridSpec, *, radius: float | None = None, t: float = 0.0
+) -> NDArray[np.bool_]:
+    """Free C-space cells 4-connected to the robot's start: the places the robot can reach.
+    Everything else (obstacles, their C-space margin, the outside, closed pockets) is the
+    ground-truth *occupied* of mapping."""
+    free = ~cspace_grid(world, spec, radius=radius, t=t)
+    return _component_at(free, spec, world.start.x, world.start.y)
+
+
+def _component_at(free: NDArray[np.bool_], spec: GridSpec, x: float, y: float) -> NDArray[np.bool_]:
+    labels, _ = ndimage.label(free, structure=_FOUR)
+    r, c = spec.cell_from_point(x, y)
+    if not spec.contains(r, c) or not labels[r, c]:
+        return np.zeros_like(free)
+    return np.asarray(labels == labels[r, c])
+
+
 def grid_stats(world: World, resolution: float, *, radius: float | None = None) -> GridStats:
     """Free C-space cells reachable from the start (``free_cells``), all free cells including
     unreachable pockets (``all_free_cells``), and the independent cycles of the reachable part."""
     spec = world_grid_spec(world, resolution)
     free = ~cspace_grid(world, spec, radius=radius)
-    labels, n = ndimage.label(free, structure=_FOUR)
-    r, c = spec.cell_from_point(world.start.x, world.start.y)
-    reachable = (
-        labels == labels[r, c] if spec.contains(r, c) and labels[r, c] else np.zeros_like(free)
-    )
+    _, n = ndimage.label(free, structure=_FOUR)
+    reachable = _component_at(free, spec, world.start.x, world.start.y)
     return GridStats(
         resolution,
         spec.rows,
