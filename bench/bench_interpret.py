@@ -13,9 +13,9 @@ import time
 
 import numpy as np
 
+from thrunmap.logs import ScanRecord
 from thrunmap.sensor_model import ClassicSonarModel, SonarNetwork, sonar_features
 from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.logs import ScanRecord
 from thrunmap.world import load_world
 
 TARGET = 1000.0

@@ -9,8 +9,22 @@ from click.testing import CliRunner
 from cli.main import main
 from thrunmap.sensor_model import default_model_path
 
-TINY = ["--train-worlds", "2", "--validation-worlds", "1", "--scans-per-world", "10",
-        "--cells-per-scan", "100", "--epochs", "2", "--test-worlds", "none", "--hidden", "8"]
+TINY = [
+    "--train-worlds",
+    "2",
+    "--validation-worlds",
+    "1",
+    "--scans-per-world",
+    "10",
+    "--cells-per-scan",
+    "100",
+    "--epochs",
+    "2",
+    "--test-worlds",
+    "none",
+    "--hidden",
+    "8",
+]
 
 
 def test_train_net_writes_model_and_report(tmp_path: Path) -> None:
@@ -36,8 +50,9 @@ def test_train_net_writes_model_and_report(tmp_path: Path) -> None:
         (["--learning-rate", "0"], "Invalid value for '--learning-rate'"),
     ],
 )
-def test_train_net_bad_options_are_usage_errors(tmp_path: Path, args: list[str],
-                                                message: str) -> None:
+def test_train_net_bad_options_are_usage_errors(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
     result = CliRunner().invoke(main, ["train-net", "--out", str(tmp_path / "m.npz"), *args])
     assert result.exit_code == 2, result.output
     assert message in result.output
@@ -46,13 +61,26 @@ def test_train_net_bad_options_are_usage_errors(tmp_path: Path, args: list[str],
 
 def test_interpret_draws_fig3(tmp_path: Path, small_log: Path) -> None:
     out = tmp_path / "fig3.png"
-    result = CliRunner().invoke(main, ["interpret", str(small_log), "--scan", "3", "--scan", "40",
-                                       "--out", str(out), "--json"])
+    result = CliRunner().invoke(
+        main,
+        ["interpret", str(small_log), "--scan", "3", "--scan", "40", "--out", str(out), "--json"],
+    )
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["interpreters"] == ["network", "classic"]
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    laser = CliRunner().invoke(main, ["interpret", str(small_log), "--sensor", "laser",
-                                      "--scan", "5", "--out", str(tmp_path / "l.png")])
+    laser = CliRunner().invoke(
+        main,
+        [
+            "interpret",
+            str(small_log),
+            "--sensor",
+            "laser",
+            "--scan",
+            "5",
+            "--out",
+            str(tmp_path / "l.png"),
+        ],
+    )
     assert laser.exit_code == 0, laser.output
 
 
@@ -61,11 +89,24 @@ def test_interpret_errors(tmp_path: Path, small_log: Path) -> None:
     out = str(tmp_path / "x.png")
     result = runner.invoke(main, ["interpret", str(small_log), "--scan", "99999", "--out", out])
     assert result.exit_code == 1 and "scan 99999 is out of range" in result.output
-    result = runner.invoke(main, ["interpret", str(small_log), "--scan", "1", "--out", out,
-                                  "--model", str(default_model_path(16))])
+    result = runner.invoke(
+        main,
+        [
+            "interpret",
+            str(small_log),
+            "--scan",
+            "1",
+            "--out",
+            out,
+            "--model",
+            str(default_model_path(16)),
+        ],
+    )
     assert result.exit_code == 1 and "is for a 16-sonar ring" in result.output
-    result = runner.invoke(main, ["interpret", str(small_log), "--scan", "1", "--out", out,
-                                  "--sonar-topic", "/nothing"])
+    result = runner.invoke(
+        main,
+        ["interpret", str(small_log), "--scan", "1", "--out", out, "--sonar-topic", "/nothing"],
+    )
     assert result.exit_code == 1 and "has no topic '/nothing'" in result.output
     result = runner.invoke(main, ["interpret", str(small_log), "--scan", "1", "--out", "x.jpg"])
     assert result.exit_code == 2

@@ -9,8 +9,17 @@ import thrunmap
 
 PACKAGE = Path(thrunmap.__file__).parent
 # Ground truth and simulation: only the simulator, evaluation and the pipeline may use them.
-SIMULATION = {"world", "raster", "raycast", "generator", "sonar", "robot", "route", "simulator",
-              "training"}
+SIMULATION = {
+    "world",
+    "raster",
+    "raycast",
+    "generator",
+    "sonar",
+    "robot",
+    "route",
+    "simulator",
+    "training",
+}
 # The base layer imports nothing else of the package.
 BASE = {"errors", "geometry"}
 # Modules on the mapping side: they must work on logs without ground truth.

@@ -163,7 +163,7 @@ def tiny_config(seed: int = 0) -> TrainConfig:
 
 def test_network_learns_a_room_with_walls_at_known_distances() -> None:
     world = world_from_text(WALL_WORLD, origin="room.yaml")
-    model, report = train_network(tiny_config(), worlds=lambda seed: world)
+    _, report = train_network(tiny_config(), worlds=lambda seed: world)
     scores = report.scores["validation (held-out office worlds)"]
     net, classic = scores["network"], scores["classic"]
     assert net["cross_entropy"] < 0.4
