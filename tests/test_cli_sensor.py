@@ -111,3 +111,30 @@ def test_interpret_errors(tmp_path: Path, small_log: Path) -> None:
     result = runner.invoke(main, ["interpret", str(small_log), "--scan", "1", "--out", "x.jpg"])
     assert result.exit_code == 2
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("angle_min", "range_max", "message"),
+    [(0.1, 6.5, "expect an even ring from 0 deg"), (0.0, 5.0, "trained for 6.5 m")],
+)
+def test_interpret_rejects_another_sonar_layout(
+    tmp_path: Path, angle_min: float, range_max: float, message: str
+) -> None:
+    import math
+
+    import numpy as np
+
+    from thrunmap.logs import LogWriter, ScanRecord
+
+    log = tmp_path / "other.mcap"
+    with LogWriter(log) as w:
+        w.write(
+            ScanRecord(
+                0.0, "sonar", np.ones(24, np.float32), angle_min, 2 * math.pi / 24, 0.3, range_max
+            )
+        )
+    result = CliRunner().invoke(
+        main, ["interpret", str(log), "--scan", "0", "--out", str(tmp_path / "x.png")]
+    )
+    assert result.exit_code == 1, result.output
+    assert message in result.output

@@ -110,8 +110,8 @@ def interpret_log(
     interpreters: dict[str, Interpreter]
     if sensor == "sonar":
         count = len(first.ranges)
-        _check_sonar_layout(log, first)
         net = SonarNetwork.load(model, resolution=resolution, count=count)
+        _check_sonar_layout(log, first, net)
         interpreters = {
             "network": net,
             "classic": ClassicSonarModel(
@@ -163,8 +163,14 @@ def interpret_log(
     }
 
 
-def _check_sonar_layout(log: Path, scan: ScanRecord) -> None:
+def _check_sonar_layout(log: Path, scan: ScanRecord, net: SonarNetwork) -> None:
+    """The scans must come from the ring the network was trained for."""
     count = len(scan.ranges)
+    if abs(scan.range_max - net.max_range) > 1e-3:
+        raise ThrunmapError(
+            f"Log '{log}': the sonar reports ranges up to {scan.range_max:g} m but the model was "
+            f"trained for {net.max_range:g} m; train one for this sonar with 'thrunmap train-net'."
+        )
     if abs(scan.angle_min) > 1e-3 or abs(scan.angle_increment - 2 * math.pi / count) > 1e-3:
         raise ThrunmapError(
             f"Log '{log}': the sonar scans start at {math.degrees(scan.angle_min):.1f} deg with "
