@@ -82,7 +82,9 @@ def sample_scans(
     xs = spec.origin_x + (cols + 0.5) * truth_resolution + jitter[:, 0]
     ys = spec.origin_y + (rows + 0.5) * truth_resolution + jitter[:, 1]
     thetas = rng.uniform(-math.pi, math.pi, size=count)
-    ray_angles = np.arange(_VISIBILITY_RAYS, dtype=np.float64) * (2 * math.pi / _VISIBILITY_RAYS)
+    ray_step = 2 * math.pi / _VISIBILITY_RAYS
+    ray_angles = np.arange(_VISIBILITY_RAYS, dtype=np.float64) * ray_step
+    ray_of_cell = np.rint(grid.bearing / ray_step).astype(np.int64) % _VISIBILITY_RAYS
     ranges = np.empty((count, sonar.count), dtype=np.float32)
     targets = np.empty((count, len(grid.distance)), dtype=np.float32)
     for i in range(count):
@@ -91,10 +93,8 @@ def sample_scans(
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         wx = pose.x + c * grid.x - s * grid.y
         wy = pose.y + s * grid.x + c * grid.y
-        r, q = (
-            np.floor((wy - spec.origin_y) / truth_resolution).astype(np.int64),
-            np.floor((wx - spec.origin_x) / truth_resolution).astype(np.int64),
-        )
+        r = np.floor((wy - spec.origin_y) / truth_resolution).astype(np.int64)
+        q = np.floor((wx - spec.origin_x) / truth_resolution).astype(np.int64)
         inside = (r >= 0) & (r < spec.rows) & (q >= 0) & (q < spec.cols)
         occupied = np.ones(len(wx), dtype=bool)
         occupied[inside] = ~free[r[inside], q[inside]]
@@ -105,12 +105,7 @@ def sample_scans(
             pose.theta + ray_angles,
             max_range=grid.max_range + 1.0,
         )
-        hit = np.where(np.isfinite(hit), hit, np.inf)
-        k = (
-            np.rint(grid.bearing / (2 * math.pi / _VISIBILITY_RAYS)).astype(np.int64)
-            % _VISIBILITY_RAYS
-        )
-        seen = grid.distance <= hit[k] + world.robot_radius
+        seen = grid.distance <= hit[ray_of_cell] + world.robot_radius
         targets[i] = np.where(seen, occupied.astype(np.float32), 0.5)
     poses = np.stack([xs, ys, thetas], axis=1)
     return ScanSet(ranges, targets, poses, grid)
