@@ -22,13 +22,14 @@ lint: install
 	$(BIN)/ruff check cli thrunmap tests bench tools
 	$(BIN)/mypy
 
-# The main job on the bundled default world: a 5-minute mapping run in map1, its summary and a
-# picture of the world. Later stages extend this target.
+# The main job on the bundled default world: a 5-minute mapping run in map1, its summary, a
+# picture of the run and the sonar interpretations of two scans (Fig. 3). Later stages extend
+# this target.
 demo: install
 	mkdir -p out/demo
 	$(BIN)/thrunmap simulate --world map1 --duration 300 --seed 1 --out out/demo/map1.mcap
-	$(BIN)/thrunmap info out/demo/map1.mcap
-	$(BIN)/thrunmap worlds map1 --png out/demo/map1_world.png --resolution 0.05
+	$(BIN)/thrunmap info out/demo/map1.mcap --png out/demo/map1_run.png
+	$(BIN)/thrunmap interpret out/demo/map1.mcap --scan 100 --scan 600 --out out/demo/fig3.png
 
 bench: install
 	$(BIN)/python bench/bench_logs.py
