@@ -19,6 +19,7 @@ import numpy as np
 from .errors import LogError, ThrunmapError
 from .geometry import Pose, wrap_angle
 from .logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+from .trajectory import Trajectory
 
 __all__ = ["LogInfo", "SonarStats", "log_info"]
 
@@ -98,24 +99,6 @@ class LogInfo:
         return out
 
 
-def _interpolate(times: list[float], poses: list[Pose], t: float) -> Pose | None:
-    """Pose at time ``t`` by linear interpolation (heading along the short arc)."""
-    if not times or t < times[0] - 1e-6 or t > times[-1] + 1e-6:
-        return None
-    i = bisect_left(times, t)
-    if i < len(times) and abs(times[i] - t) < 1e-9:
-        return poses[i]
-    i = min(max(i, 1), len(times) - 1)
-    t0, t1 = times[i - 1], times[i]
-    a = 0.0 if t1 == t0 else (t - t0) / (t1 - t0)
-    p0, p1 = poses[i - 1], poses[i]
-    return Pose(
-        p0.x + a * (p1.x - p0.x),
-        p0.y + a * (p1.y - p0.y),
-        float(wrap_angle(p0.theta + a * float(wrap_angle(p1.theta - p0.theta)))),
-    )
-
-
 def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool = True) -> LogInfo:
     """Read the whole log and summarise it (see module docstring)."""
     reader = LogReader(path, topics or TopicNames())
@@ -172,24 +155,25 @@ def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool 
         xy = np.array([[p.x, p.y] for p in track])
         info.distance = float(np.hypot(*np.diff(xy, axis=0).T).sum())
     info.world = world
+    truth = Trajectory.of(truth_t, truth_p)
     if truth_p:
         info.truth_xy = np.array([[p.x, p.y] for p in truth_p])
-        info.sonar_points = _scan_points(sonar_scans[::10], truth_t, truth_p)
+        info.sonar_points = _scan_points(sonar_scans[::10], truth)
     if truth_p and odom_p:
-        info.dead_reckoning, anchored = _drift(odom_t, odom_p, truth_t, truth_p)
+        info.dead_reckoning, anchored = _drift(odom_t, odom_p, truth)
         info.odom_xy = np.array([[p.x, p.y] for p in anchored])
     elif odom_p:
         info.odom_xy = np.array([[p.x, p.y] for p in odom_p])
     if sonar_stats and world is not None and truth_p and sonar_scans:
-        info.sonar = _sonar_stats(world, info.metadata, sonar_scans, truth_t, truth_p, people)
+        info.sonar = _sonar_stats(world, info.metadata, sonar_scans, truth, people)
     return info
 
 
-def _scan_points(scans: list[ScanRecord], truth_t: list[float], truth_p: list[Pose]) -> np.ndarray:
+def _scan_points(scans: list[ScanRecord], truth: Trajectory) -> np.ndarray:
     """(K, 2) end points (map frame) of the echoes in ``scans`` seen from the true poses."""
     pts = []
     for scan in scans:
-        pose = _interpolate(truth_t, truth_p, scan.t)
+        pose = truth.at(scan.t)
         ok = np.isfinite(scan.ranges) & (scan.ranges < scan.range_max - 1e-6)
         if pose is None or not ok.any():
             continue
@@ -200,20 +184,20 @@ def _scan_points(scans: list[ScanRecord], truth_t: list[float], truth_p: list[Po
 
 
 def _drift(
-    odom_t: list[float], odom_p: list[Pose], truth_t: list[float], truth_p: list[Pose]
+    odom_t: list[float], odom_p: list[Pose], truth: Trajectory
 ) -> tuple[dict[str, float], list[Pose]]:
     """Dead-reckoning error: odometry anchored at the first true pose, against the truth.
     Returns the figures and the anchored odometry poses."""
-    anchor = _interpolate(truth_t, truth_p, odom_t[0]) or truth_p[0]
+    anchor = truth.at(odom_t[0]) or truth.poses[0]
     base = anchor.compose(odom_p[0].inverse())
     anchored = [base.compose(p) for p in odom_p]
     errs, heads = [], []
     for t, est in zip(odom_t, anchored, strict=True):
-        truth = _interpolate(truth_t, truth_p, t)
-        if truth is None:
+        true = truth.at(t)
+        if true is None:
             continue
-        errs.append(math.hypot(est.x - truth.x, est.y - truth.y))
-        heads.append(abs(float(wrap_angle(est.theta - truth.theta))))
+        errs.append(math.hypot(est.x - true.x, est.y - true.y))
+        heads.append(abs(float(wrap_angle(est.theta - true.theta))))
     if not errs:
         return {}, anchored
     return {
@@ -228,8 +212,7 @@ def _sonar_stats(
     world: Any,
     metadata: dict[str, str],
     scans: list[ScanRecord],
-    truth_t: list[float],
-    truth_p: list[Pose],
+    truth: Trajectory,
     people: list[PeopleRecord],
 ) -> SonarStats:
     from .sonar import SonarModel, sonar_true_ranges  # evaluation reads ground truth as data
@@ -241,7 +224,7 @@ def _sonar_stats(
     stats = SonarStats()
     people_t = [p.t for p in people]
     for scan in scans:
-        pose = _interpolate(truth_t, truth_p, scan.t)
+        pose = truth.at(scan.t)
         if pose is None or len(scan.ranges) != model.count:
             continue
         xy = None
