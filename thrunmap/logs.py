@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from rosbags.typesys import Stores, get_typestore
 
 from .errors import LogError, LogFormatError
-from .geometry import Pose, quaternion_from_yaw, yaw_from_quaternion
+from .geometry import GridSpec, Pose, quaternion_from_yaw, yaw_from_quaternion
 
 __all__ = [
     "METADATA_NAME",
@@ -54,6 +54,7 @@ LASER_SCAN = "sensor_msgs/msg/LaserScan"
 ODOMETRY = "nav_msgs/msg/Odometry"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 POSE_ARRAY = "geometry_msgs/msg/PoseArray"
+OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
 
 ScanKind = Literal["sonar", "laser"]
 
@@ -290,6 +291,30 @@ class LogWriter:
         poses = [self._pose_msg(Pose(float(x), float(y), 0.0)) for x, y in rec.xy]
         msg = self._T[POSE_ARRAY](header=self._header(rec.t, "map"), poses=poses)
         self._write(self.topics.people, POSE_ARRAY, rec.t, self._ser(msg, POSE_ARRAY))
+
+    def occupancy_grid(
+        self,
+        t: float,
+        spec: GridSpec,
+        probabilities: NDArray[np.floating],
+        explored: NDArray[np.bool_],
+        *,
+        topic: str = "/map",
+    ) -> None:
+        """Write a map as nav_msgs/msg/OccupancyGrid (frame map): 0..100 percent occupied,
+        -1 where unexplored; row 0 of the data is the lowest y, as in ROS."""
+        T = self._T
+        data = np.where(explored, np.rint(np.asarray(probabilities) * 100.0), -1).astype(np.int8)
+        sec, nsec = _stamp(t)
+        info = T["nav_msgs/msg/MapMetaData"](
+            map_load_time=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
+            resolution=float(spec.resolution),
+            width=spec.cols,
+            height=spec.rows,
+            origin=self._pose_msg(Pose(spec.origin_x, spec.origin_y, 0.0)),
+        )
+        msg = T[OCCUPANCY_GRID](header=self._header(t, "map"), info=info, data=data.ravel())
+        self._write(topic, OCCUPANCY_GRID, t, self._ser(msg, OCCUPANCY_GRID))
 
     def write(self, rec: Record) -> None:
         if isinstance(rec, ScanRecord):

@@ -13,7 +13,15 @@ from .geometry import GridSpec
 from .raster import cspace_grid, obstacle_grid, world_grid_spec
 from .world import World
 
-__all__ = ["atomic_save_image", "render_run", "render_world"]
+__all__ = [
+    "atomic_save_image",
+    "render_interpretation_sheet",
+    "render_map",
+    "render_relief",
+    "render_run",
+    "render_scan_panel",
+    "render_world",
+]
 
 
 def atomic_save_image(image: Image.Image, path: Path) -> None:
@@ -182,3 +190,46 @@ def render_interpretation_sheet(
             draw.text((x, y), title, fill=(0, 0, 0))
             sheet.paste(panel, (x, y + title_h))
     return sheet
+
+
+def render_map(
+    probabilities: NDArray[np.floating],
+    explored: NDArray[np.bool_],
+    *,
+    path_xy: NDArray[np.float64] | None = None,
+    spec: GridSpec | None = None,
+    scale: int | None = None,
+) -> Image.Image:
+    """An occupancy grid for people: grey levels by P(occupied) (white free, black occupied),
+    unexplored cells pale blue; optionally a path (map frame) in orange."""
+    g = _grey(np.asarray(probabilities, dtype=np.float32))
+    rgb = np.stack([g, g, g], axis=-1)
+    rgb[~explored[::-1]] = (215, 228, 240)
+    rows, cols = g.shape
+    k = scale or max(1, min(6, 1200 // max(rows, cols)))
+    img = Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST)
+    if path_xy is not None and spec is not None and len(path_xy) > 1:
+        u = (path_xy[:, 0] - spec.origin_x) / spec.resolution * k
+        v = (rows - (path_xy[:, 1] - spec.origin_y) / spec.resolution) * k
+        ImageDraw.Draw(img).line(
+            list(zip(u.tolist(), v.tolist(), strict=True)), fill=(255, 120, 0), width=max(1, k // 2)
+        )
+    return img
+
+
+def render_relief(probabilities: NDArray[np.floating], *, scale: int | None = None) -> Image.Image:
+    """The map as a shaded surface whose height is P(occupied), lit from the north-west, in
+    the spirit of [Thr98] Fig. 4: walls stand up as ridges, free space is the floor."""
+    p = np.asarray(probabilities, dtype=np.float64)
+    height = p * 4.0  # exaggeration, in cells
+    dy, dx = np.gradient(height)
+    light = np.array([-1.0, 1.0, 1.5])
+    light /= np.linalg.norm(light)
+    shade = (-dx * light[0] - dy * light[1] + light[2]) / np.sqrt(dx * dx + dy * dy + 1.0)
+    shade = np.clip(shade, 0.0, 1.0)
+    base = np.stack([0.55 + 0.35 * p, 0.62 + 0.2 * (1 - p), 0.75 - 0.35 * p], axis=-1)
+    rgb = np.clip(base * (0.35 + 0.65 * shade[..., None]), 0, 1)
+    img8 = (rgb[::-1] * 255).astype(np.uint8)
+    rows, cols = p.shape
+    k = scale or max(1, min(6, 1200 // max(rows, cols)))
+    return Image.fromarray(img8).resize((cols * k, rows * k), Image.Resampling.BILINEAR)
