@@ -669,6 +669,7 @@ def build_grid(
     gamma: float,
     init_map: Path | None,
     mcap_out: Path | None,
+    update_margin: float,
     force: bool,
     no_score: bool,
     sonar_topic: str,
@@ -715,6 +716,7 @@ def build_grid(
         mcap=mcap_out,
         force=force,
         score=not no_score,
+        update_margin=update_margin,
     )
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     console = err_console(quiet or as_json)

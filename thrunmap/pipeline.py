@@ -230,7 +230,7 @@ class GridOptions:
     mcap: Path | None = None
     force: bool = False
     score: bool = True
-    margin: float = 1.0
+    extent_margin: float = 1.0
     update_margin: float = 0.15
 
 
@@ -299,8 +299,8 @@ def _grid_spec(
     if options.extent is not None:
         x0, y0, x1, y1 = options.extent
     else:
-        lo = xy.min(axis=0) - reach - options.margin
-        hi = xy.max(axis=0) + reach + options.margin
+        lo = xy.min(axis=0) - reach - options.extent_margin
+        hi = xy.max(axis=0) + reach + options.extent_margin
         x0, y0, x1, y1 = float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
     res = options.resolution
     if init is None:

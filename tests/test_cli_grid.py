@@ -1,0 +1,121 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from cli.main import main
+from thrunmap.logs import LogReader, LogWriter, OdomRecord
+from thrunmap.occupancy import read_map, read_map_server, trinary
+from thrunmap.trajectory import Trajectory, write_tum
+
+
+def run(*args: str) -> object:
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_build_grid_writes_a_scored_map_server_map(tmp_path: Path, small_log: Path) -> None:
+    out = tmp_path / "map"
+    result = run("build-grid", small_log, "--poses", "truth", "--out", out, "--json",
+                 "--mcap", tmp_path / "map.mcap")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    for name in ("map.yaml", "map.pgm", "map.npz", "map.png", "map_relief.png", "map_score.json"):
+        assert (out / name).exists(), name
+    score = summary["score"]
+    assert 0.5 < score["accuracy"] <= 1.0 and 0.5 < score["auc"] <= 1.0
+    assert 0.0 < score["free_explored_fraction"] <= 1.0
+    data = read_map(out)
+    spec, loaded = read_map_server(out / "map.yaml")
+    assert spec == data.spec
+    assert (loaded == trinary(data.probabilities, data.explored)).all()
+    # score-map on the same pair gives the same figures
+    again = run("score-map", out, small_log, "--json")
+    assert again.exit_code == 0, again.output
+    assert json.loads(again.output)["cross_entropy"] == pytest.approx(score["cross_entropy"])
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(tmp_path / "map.mcap", "rb") as f:
+        (msg,) = [m for _, _, _, m in make_reader(
+            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+    assert (msg.info.width, msg.info.height) == (data.spec.cols, data.spec.rows)
+    assert msg.info.origin.position.x == pytest.approx(data.spec.origin_x)
+
+
+def test_existing_output_needs_force(tmp_path: Path, small_log: Path) -> None:
+    out = tmp_path / "map"
+    assert run("build-grid", small_log, "--out", out, "--no-score").exit_code == 0
+    first = (out / "map.npz").read_bytes()
+    result = run("build-grid", small_log, "--out", out, "--sensor", "classic")
+    assert result.exit_code == 1 and "exists; pass --force" in result.output
+    assert (out / "map.npz").read_bytes() == first
+    result = run("build-grid", small_log, "--out", out, "--sensor", "classic", "--force")
+    assert result.exit_code == 0, result.output
+    assert (out / "map.npz").read_bytes() != first
+    assert not list(tmp_path.glob("*.part")) and not list(tmp_path.glob("*.old"))
+
+
+def test_poses_from_a_tum_file_and_its_coverage(tmp_path: Path, small_log: Path) -> None:
+    truth = [r for r in LogReader(small_log).records(include=("truth",))
+             if isinstance(r, OdomRecord)]
+    full = tmp_path / "full.tum"
+    write_tum(full, Trajectory.of([r.t for r in truth], [r.pose for r in truth]))
+    result = run("build-grid", small_log, "--poses", full, "--out", tmp_path / "a", "--json")
+    assert result.exit_code == 0, result.output
+    half = tmp_path / "half.tum"
+    n = len(truth) // 2
+    write_tum(half, Trajectory.of([r.t for r in truth[:n]], [r.pose for r in truth[:n]]))
+    result = run("build-grid", small_log, "--poses", half, "--out", tmp_path / "b")
+    assert result.exit_code == 1 and "give poses for the whole log" in result.output
+    assert not (tmp_path / "b").exists()
+
+
+def test_init_map_continues_a_map(tmp_path: Path, small_log: Path) -> None:
+    assert run("build-grid", small_log, "--poses", "truth", "--out", tmp_path / "a").exit_code == 0
+    result = run("build-grid", small_log, "--poses", "truth", "--out", tmp_path / "b",
+                 "--init-map", tmp_path / "a")
+    assert result.exit_code == 0, result.output
+    a, b = read_map(tmp_path / "a"), read_map(tmp_path / "b")
+    assert b.spec == a.spec
+    assert (b.explored >= a.explored).all()
+    assert abs(b.log_odds).sum() > abs(a.log_odds).sum()
+    result = run("build-grid", small_log, "--out", tmp_path / "c", "--init-map", tmp_path / "a",
+                 "--resolution", "0.1")
+    assert result.exit_code == 1 and "pass --resolution 0.15" in result.output
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "message"),
+    [
+        (["--resolution", "0"], 2, "Invalid value for '--resolution'"),
+        (["--gamma", "1.5"], 2, "Invalid value for '--gamma'"),
+        (["--gamma", "0"], 2, "Invalid value for '--gamma'"),
+        (["--poses", "nowhere.tum"], 2, "neither odom, truth nor an existing TUM file"),
+        (["--extent", "1,2,3"], 2, "XMIN,YMIN,XMAX,YMAX"),
+        (["--sensor", "laser", "--model", "m.npz"], 2, "--model applies to the sonar network"),
+    ],
+)
+def test_bad_options(tmp_path: Path, small_log: Path, args: list[str], code: int,
+                     message: str) -> None:
+    result = run("build-grid", small_log, "--out", tmp_path / "m", *args)
+    assert result.exit_code == code, result.output
+    assert message in result.output
+    assert not (tmp_path / "m").exists()
+
+
+def test_truth_poses_need_truth(tmp_path: Path, small_log: Path) -> None:
+    log = tmp_path / "no_truth.mcap"
+    with LogWriter(log) as w:
+        for rec in LogReader(small_log).records(include=("sonar", "odom")):
+            w.write(rec)
+    result = run("build-grid", log, "--poses", "truth", "--out", tmp_path / "m")
+    assert result.exit_code == 1 and "has no ground truth" in result.output
+    result = run("build-grid", log, "--out", tmp_path / "m", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["score"] is None
+    result = run("score-map", tmp_path / "m", log)
+    assert result.exit_code == 1 and "carries no world" in result.output

@@ -1,0 +1,116 @@
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from thrunmap.geometry import GridSpec, Pose
+from thrunmap.occupancy import (
+    MapError,
+    OccupancyGrid,
+    read_map,
+    read_map_server,
+    trinary,
+    write_map,
+)
+from thrunmap.sensor_model import LocalGrid
+
+LOCAL = LocalGrid(0.1, 2.0)
+SPEC = GridSpec(0.1, -5.05, -5.05, 101, 101)  # cell centres on multiples of 0.1 m
+
+
+def local_map(points: dict[tuple[float, float], float]) -> np.ndarray:
+    """A local map of 0.5 with the given robot-frame points set."""
+    m = np.full((LOCAL.size, LOCAL.size), 0.5, dtype=np.float32)
+    for (x, y), p in points.items():
+        m[LOCAL.half + round(y / 0.1), LOCAL.half + round(x / 0.1)] = p
+    return m
+
+
+def value_at(grid: OccupancyGrid, x: float, y: float) -> float:
+    r, c = grid.spec.cell_from_point(x, y)
+    return float(grid.log_odds[r, c])
+
+
+def test_scan_lands_at_its_pose() -> None:
+    grid = OccupancyGrid(SPEC, gamma=1.0)
+    grid.integrate(local_map({(1.0, 0.0): 0.9}), Pose(1.0, 2.0, math.pi / 2), local_resolution=0.1)
+    assert value_at(grid, 1.0, 3.0) == pytest.approx(math.log(9.0), rel=1e-6)
+    assert grid.explored.sum() == 1
+
+
+def test_integration_is_order_independent_without_decay() -> None:
+    rng = np.random.default_rng(0)
+    maps = [rng.uniform(0.05, 0.95, (LOCAL.size, LOCAL.size)).astype(np.float32) for _ in range(6)]
+    poses = [Pose(*rng.uniform(-1, 1, 2), rng.uniform(-3, 3)) for _ in range(6)]
+    a, b = OccupancyGrid(SPEC, gamma=1.0), OccupancyGrid(SPEC, gamma=1.0)
+    for m, p in zip(maps, poses, strict=True):
+        a.integrate(m, p, local_resolution=0.1)
+    for m, p in reversed(list(zip(maps, poses, strict=True))):
+        b.integrate(m, p, local_resolution=0.1)
+    np.testing.assert_allclose(a.log_odds, b.log_odds, atol=1e-9)
+    np.testing.assert_array_equal(a.explored, b.explored)
+
+
+def test_old_evidence_fades_at_gamma_to_the_n() -> None:
+    gamma = 0.99
+    grid = OccupancyGrid(SPEC, gamma=gamma)
+    grid.integrate(local_map({(0.0, 0.0): 0.75}), Pose(0, 0, 0), local_resolution=0.1)
+    empty = local_map({})
+    for _ in range(50):
+        grid.integrate(empty, Pose(0, 0, 0), local_resolution=0.1)
+    assert value_at(grid, 0.0, 0.0) == pytest.approx(math.log(3.0) * gamma**50, rel=1e-9)
+
+
+def test_renormalising_the_scale_changes_nothing() -> None:
+    gamma = 0.5  # the scale underflows the renormalisation threshold every ten scans
+    grid = OccupancyGrid(SPEC, gamma=gamma)
+    expected = 0.0
+    for i in range(40):
+        p = 0.75 if i % 3 else 0.25  # exact in float32
+        grid.integrate(local_map({(0.0, 0.0): p}), Pose(0, 0, 0), local_resolution=0.1)
+        expected = gamma * expected + math.log(p / (1 - p))
+    assert value_at(grid, 0.0, 0.0) == pytest.approx(expected, rel=1e-9)
+    assert grid.scale >= OccupancyGrid._RENORMALISE
+
+
+def test_a_wall_seen_many_times_converges_to_occupied() -> None:
+    grid = OccupancyGrid(SPEC)
+    for _ in range(30):
+        grid.integrate(local_map({(1.0, 0.0): 0.7, (0.5, 0.0): 0.3}), Pose(0, 0, 0),
+                       local_resolution=0.1)
+    r, c = grid.spec.cell_from_point(1.0, 0.0)
+    assert grid.probabilities[r, c] > 0.999
+    r, c = grid.spec.cell_from_point(0.5, 0.0)
+    assert grid.probabilities[r, c] < 0.001
+    assert 0.0 < grid.probabilities.min() and grid.probabilities.max() < 1.0
+
+
+def test_weak_evidence_is_not_an_update() -> None:
+    grid = OccupancyGrid(SPEC, update_margin=0.15)
+    grid.integrate(local_map({(1.0, 0.0): 0.6}), Pose(0, 0, 0), local_resolution=0.1)
+    assert not grid.explored.any() and not grid.log_odds.any()
+
+
+def test_bad_gamma() -> None:
+    with pytest.raises(MapError, match=r"gamma must be in \(0, 1\]"):
+        OccupancyGrid(SPEC, gamma=1.5)
+
+
+def test_map_server_round_trip_and_npz(tmp_path: Path) -> None:
+    rng = np.random.default_rng(2)
+    grid = OccupancyGrid(GridSpec(0.05, 1.25, -2.5, 30, 40), gamma=1.0)
+    grid.set_log_odds(rng.normal(0, 3, grid.spec.shape), rng.random(grid.spec.shape) > 0.3)
+    write_map(tmp_path, grid, {"poses": "truth"})
+    spec, loaded = read_map_server(tmp_path / "map.yaml")
+    assert spec == grid.spec
+    np.testing.assert_array_equal(loaded, trinary(grid.probabilities, grid.explored))
+    assert (tmp_path / "map.pgm").read_bytes()[:2] == b"P5"
+    data = read_map(tmp_path)
+    assert data.spec == grid.spec and data.metadata == {"poses": "truth"}
+    np.testing.assert_allclose(data.probabilities, grid.probabilities, rtol=1e-6)
+    np.testing.assert_array_equal(data.explored, grid.explored)
+    with pytest.raises(MapError, match="has no map.npz"):
+        read_map(tmp_path / "nothing")
