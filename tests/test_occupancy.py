@@ -85,7 +85,7 @@ def test_a_wall_seen_many_times_converges_to_occupied() -> None:
     assert grid.probabilities[r, c] > 0.999
     r, c = grid.spec.cell_from_point(0.5, 0.0)
     assert grid.probabilities[r, c] < 0.001
-    assert 0.0 < grid.probabilities.min() and grid.probabilities.max() < 1.0
+    assert grid.probabilities.min() > 0.0 and grid.probabilities.max() < 1.0
 
 
 def test_weak_evidence_is_not_an_update() -> None:
@@ -112,5 +112,5 @@ def test_map_server_round_trip_and_npz(tmp_path: Path) -> None:
     assert data.spec == grid.spec and data.metadata == {"poses": "truth"}
     np.testing.assert_allclose(data.probabilities, grid.probabilities, rtol=1e-6)
     np.testing.assert_array_equal(data.explored, grid.explored)
-    with pytest.raises(MapError, match="has no map.npz"):
+    with pytest.raises(MapError, match=r"has no map\.npz"):
         read_map(tmp_path / "nothing")
