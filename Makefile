@@ -34,6 +34,7 @@ demo: install
 bench: install
 	$(BIN)/python bench/bench_logs.py
 	$(BIN)/python bench/bench_interpret.py
+	$(BIN)/python bench/bench_build_grid.py
 
 # The default sonar networks shipped in the package (fixed seed; minutes on 2 cores each).
 MODELS := thrunmap/models

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from .errors import ThrunmapError
 from .geometry import GridSpec, Pose
@@ -144,23 +145,11 @@ def _bilinear(
     image: NDArray[np.float32], rows: NDArray[np.float64], cols: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Bilinear samples of ``image`` at fractional (row, col); 0.5 outside the image."""
-    h, w = image.shape
-    r0 = np.floor(rows).astype(np.int64)
-    c0 = np.floor(cols).astype(np.int64)
-    fr, fc = rows - r0, cols - c0
-    padded = np.pad(image.astype(np.float64), 1, constant_values=0.5)
-    r0p = np.clip(r0 + 1, 0, h + 1)
-    c0p = np.clip(c0 + 1, 0, w + 1)
-    r1p = np.clip(r0 + 2, 0, h + 1)
-    c1p = np.clip(c0 + 2, 0, w + 1)
-    v = (
-        padded[r0p, c0p] * (1 - fr) * (1 - fc)
-        + padded[r0p, c1p] * (1 - fr) * fc
-        + padded[r1p, c0p] * fr * (1 - fc)
-        + padded[r1p, c1p] * fr * fc
+    return np.asarray(
+        ndimage.map_coordinates(
+            image.astype(np.float64), [rows, cols], order=1, mode="constant", cval=0.5
+        )
     )
-    outside = (rows < -1) | (rows > h) | (cols < -1) | (cols > w)
-    return np.where(outside, 0.5, v)
 
 
 def trinary(probabilities: NDArray[np.floating], explored: NDArray[np.bool_]) -> NDArray[np.int8]:

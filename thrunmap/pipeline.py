@@ -250,7 +250,10 @@ def _scan_poses(
     truth_t: list[float] = []
     odom_p: list[Pose] = []
     truth_p: list[Pose] = []
-    for rec in reader.records(include=(kind, "odom", "truth")):
+    wanted = (kind, "truth") if options.poses != "odom" else (kind, "odom", "truth")
+    if options.poses not in ("odom", "truth") and not options.score:
+        wanted = (kind,)
+    for rec in reader.records(include=wanted):
         if isinstance(rec, ScanRecord):
             scans.append(rec)
         elif isinstance(rec, OdomRecord):

@@ -1,0 +1,76 @@
+"""build-grid throughput: scans per second for a map1 sonar log at 15 cm with the network.
+
+End to end (read the log, interpret, integrate, write the map folder) and the two inner
+stages measured apart in the same run: interpretation alone (the network's local maps) is the
+baseline the integration adds to. Peak memory of the whole run by tracemalloc.
+Target: at least 500 scans/s on 2 cores (100 times real time at 5 scans/s).
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from thrunmap.geometry import GridSpec
+from thrunmap.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.occupancy import OccupancyGrid
+from thrunmap.pipeline import GridOptions, build_grid, simulate_to_log
+from thrunmap.sensor_model import SonarNetwork
+from thrunmap.simulator import SimConfig
+
+TARGET = 500.0
+
+
+def main() -> int:
+    tmp = Path(tempfile.mkdtemp())
+    log = tmp / "map1.mcap"
+    simulate_to_log("map1", log, SimConfig(seed=1, duration=600.0))
+    scans = [r for r in LogReader(log).records(include=("sonar",)) if isinstance(r, ScanRecord)]
+    truth = {
+        round(r.t, 6): r.pose
+        for r in LogReader(log).records(include=("truth",))
+        if isinstance(r, OdomRecord)
+    }
+    n = len(scans)
+
+    options = GridOptions(poses="truth", score=False, force=True)
+    t_all = float("inf")
+    for _ in range(2):
+        t0 = time.perf_counter()
+        build_grid(log, tmp / "map", options)
+        t_all = min(t_all, time.perf_counter() - t0)
+    # Memory in a separate run: tracing allocations slows numpy down several times.
+    tracemalloc.start()
+    build_grid(log, tmp / "map", options)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+
+    net = SonarNetwork.load(count=24, resolution=0.15)
+    ranges = np.stack([s.ranges for s in scans])
+    t0 = time.perf_counter()
+    maps = net.local_maps(ranges)
+    t_interp = time.perf_counter() - t0
+    grid = OccupancyGrid(GridSpec(0.15, -8.0, -8.0, 260, 330))
+    poses = [truth[round(s.t, 6)] for s in scans]
+    t0 = time.perf_counter()
+    for local, pose in zip(maps, poses, strict=True):
+        grid.integrate(local, pose, local_resolution=0.15)
+    t_integrate = time.perf_counter() - t0
+
+    print(f"map1 log: {n} sonar scans (10 minutes), 15 cm, the shipped 24-sonar network")
+    print(f"build-grid end to end      {n / t_all:8,.0f} scans/s  ({t_all:.2f} s)")
+    print(f"interpretation alone       {n / t_interp:8,.0f} scans/s  (baseline)")
+    print(f"integration alone          {n / t_integrate:8,.0f} scans/s")
+    print(f"end to end / interpretation alone: {t_interp / t_all:.2f}")
+    print(f"peak traced memory of an end-to-end run: {peak / 1e6:.1f} MB")
+    print(f"target {TARGET:,.0f} scans/s: {'met' if n / t_all >= TARGET else 'NOT met'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
