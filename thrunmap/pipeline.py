@@ -250,9 +250,13 @@ def _scan_poses(
     truth_t: list[float] = []
     odom_p: list[Pose] = []
     truth_p: list[Pose] = []
-    wanted = (kind, "truth") if options.poses != "odom" else (kind, "odom", "truth")
-    if options.poses not in ("odom", "truth") and not options.score:
-        wanted = (kind,)
+    # Read only what is needed: the scans, the odometry if it places them, the truth if it
+    # places them or the map will be scored.
+    wanted: tuple[str, ...] = (kind,)
+    if options.poses == "odom":
+        wanted += ("odom",)
+    if options.poses == "truth" or options.score:
+        wanted += ("truth",)
     for rec in reader.records(include=wanted):
         if isinstance(rec, ScanRecord):
             scans.append(rec)
