@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench sample-logs model clean
+.PHONY: install test lint demo bench sample-logs model map-scores clean
 
 install: $(STAMP)
 
@@ -52,3 +52,20 @@ sample-logs: install
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache
+
+# Map scores of the network against the classic model with true poses: one tour each of map1,
+# map2 and map3 (seed 1), mapped at the paper's resolutions. Each stage is a file target.
+RUNS := results/runs
+RES_map1 := 0.15
+RES_map2 := 0.10
+RES_map3 := 0.15
+$(RUNS)/%.mcap: | install
+	mkdir -p $(RUNS)
+	$(BIN)/thrunmap simulate -q --world $* --seed 1 --out $@
+$(RUNS)/%_network/map.npz: $(RUNS)/%.mcap
+	$(BIN)/thrunmap build-grid $< -q --poses truth --sensor network --resolution $(RES_$*) --out $(@D) --force
+$(RUNS)/%_classic/map.npz: $(RUNS)/%.mcap
+	$(BIN)/thrunmap build-grid $< -q --poses truth --sensor classic --resolution $(RES_$*) --out $(@D) --force
+.PRECIOUS: $(RUNS)/%.mcap
+map-scores: $(foreach w,map1 map2 map3,$(RUNS)/$(w)_network/map.npz $(RUNS)/$(w)_classic/map.npz)
+	$(BIN)/python tools/map_scores.py $(RUNS) map1 map2 map3 | tee results/map_scores.md

@@ -398,6 +398,13 @@ _TRAIN = TrainConfig()  # the defaults of train-net, in one place
     show_default=True,
     help="Evaluation worlds to score on after training (comma-separated, or 'none').",
 )
+@click.option(
+    "--hidden-target",
+    type=click.Choice(["soft", "true"]),
+    default="soft",
+    show_default=True,
+    help="Target of cells hidden behind the first surface: 0.5 (soft) or their true occupancy.",
+)
 @seed_option
 @quiet_option
 @json_option
@@ -415,6 +422,7 @@ def train_net(
     learning_rate: float,
     resolution: float,
     test_worlds: str,
+    hidden_target: str,
     seed: int,
     quiet: bool,
     as_json: bool,
@@ -467,6 +475,7 @@ def train_net(
         patience=patience,
         resolution=resolution,
         seed=seed,
+        hidden_target=0.5 if hidden_target == "soft" else None,
         test_worlds=tests,
     )
     console = err_console(quiet or as_json)

@@ -50,14 +50,22 @@ _VISIBILITY_RAYS = 720
 class ScanSet:
     """Simulated scans with the ground truth of their local grids.
 
-    ranges (S, count) float32; targets (S, C) float32 in {0, 0.5, 1} over the grid's in-range
-    cells; poses (S, 3) x, y, theta.
+    ranges (S, count) float32; over the grid's in-range cells, occupied (S, C) the ground-truth
+    C-space occupancy and seen (S, C) whether the scan could know it (the cell lies at most a
+    robot radius behind the first surface in its direction); poses (S, 3) x, y, theta.
     """
 
     ranges: NDArray[np.float32]
-    targets: NDArray[np.float32]
+    occupied: NDArray[np.bool_]
+    seen: NDArray[np.bool_]
     poses: NDArray[np.float64]
     grid: LocalGrid
+
+    def targets(self, hidden: float | None) -> NDArray[np.float32]:
+        """Training targets: the occupancy where seen, ``hidden`` elsewhere (None: the
+        occupancy everywhere)."""
+        occ = self.occupied.astype(np.float32)
+        return occ if hidden is None else np.where(self.seen, occ, np.float32(hidden))
 
 
 def sample_scans(
@@ -86,7 +94,8 @@ def sample_scans(
     ray_angles = np.arange(_VISIBILITY_RAYS, dtype=np.float64) * ray_step
     ray_of_cell = np.rint(grid.bearing / ray_step).astype(np.int64) % _VISIBILITY_RAYS
     ranges = np.empty((count, sonar.count), dtype=np.float32)
-    targets = np.empty((count, len(grid.distance)), dtype=np.float32)
+    occupied_all = np.empty((count, len(grid.distance)), dtype=bool)
+    seen_all = np.empty((count, len(grid.distance)), dtype=bool)
     for i in range(count):
         pose = Pose(float(xs[i]), float(ys[i]), float(thetas[i]))
         ranges[i] = simulate_sonar(sonar, obstacles, pose, rng)
@@ -106,17 +115,20 @@ def sample_scans(
             max_range=grid.max_range + 1.0,
         )
         seen = grid.distance <= hit[ray_of_cell] + world.robot_radius
-        targets[i] = np.where(seen, occupied.astype(np.float32), 0.5)
+        occupied_all[i] = occupied
+        seen_all[i] = seen
     poses = np.stack([xs, ys, thetas], axis=1)
-    return ScanSet(ranges, targets, poses, grid)
+    return ScanSet(ranges, occupied_all, seen_all, poses, grid)
 
 
 def _examples(
-    sets: Sequence[ScanSet], sonar: SonarModel, per_scan: int, rng: np.random.Generator
+    sets: Sequence[ScanSet], sonar: SonarModel, per_scan: int, rng: np.random.Generator,
+    hidden: float | None,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
     xs, ys = [], []
     for scan_set in sets:
         g = scan_set.grid
+        targets = scan_set.targets(hidden)
         for i in range(len(scan_set.ranges)):
             idx = rng.choice(len(g.distance), size=min(per_scan, len(g.distance)), replace=False)
             x, _ = sonar_features(
@@ -127,7 +139,7 @@ def _examples(
                 max_range=sonar.max_range,
             )
             xs.append(x[0])
-            ys.append(scan_set.targets[i, idx])
+            ys.append(targets[i, idx])
     return np.concatenate(xs), np.concatenate(ys)
 
 
@@ -150,6 +162,7 @@ class TrainConfig:
     seed: int = 0
     test_worlds: tuple[str, ...] = ("map1", "map2", "map3")
     test_scans_per_world: int = 60
+    hidden_target: float | None = 0.5
 
     def __post_init__(self) -> None:
         bad = sorted(set(self.test_worlds) - set(EVALUATION_WORLDS))
@@ -202,9 +215,8 @@ def evaluate_interpreters(
         for scan_set in sets:
             maps = model.local_maps(scan_set.ranges)
             p = maps[:, scan_set.grid.in_range]
-            definite = scan_set.targets != 0.5
-            ps.append(p[definite])
-            ys.append(scan_set.targets[definite])
+            ps.append(p[scan_set.seen])
+            ys.append(scan_set.occupied[scan_set.seen].astype(np.float32))
         p_all, y_all = np.concatenate(ps), np.concatenate(ys)
         out[name] = {
             "cross_entropy": cross_entropy(p_all, y_all),
@@ -252,8 +264,9 @@ def train_network(
     val_sets = scan_sets(
         config.validation_seeds, config.validation_scans_per_world, "validation scans", make_world
     )
-    x_train, y_train = _examples(train_sets, sonar, config.cells_per_scan, rng)
-    x_val, y_val = _examples(val_sets, sonar, config.cells_per_scan, rng)
+    x_train, y_train = _examples(train_sets, sonar, config.cells_per_scan, rng,
+                                 config.hidden_target)
+    x_val, y_val = _examples(val_sets, sonar, config.cells_per_scan, rng, config.hidden_target)
     mean = x_train.mean(axis=0)
     std = np.maximum(x_train.std(axis=0), 1e-6)
 
@@ -313,6 +326,7 @@ def train_network(
         "seed": config.seed,
         "sonar": sonar.as_dict(),
         "examples": len(y_train),
+        "hidden_target": config.hidden_target,
     }
     model = SonarNetwork(
         [m.weight.detach().numpy().astype(np.float32).copy() for m in linear],
