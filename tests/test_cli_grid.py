@@ -18,8 +18,17 @@ def run(*args: str) -> object:
 
 def test_build_grid_writes_a_scored_map_server_map(tmp_path: Path, small_log: Path) -> None:
     out = tmp_path / "map"
-    result = run("build-grid", small_log, "--poses", "truth", "--out", out, "--json",
-                 "--mcap", tmp_path / "map.mcap")
+    result = run(
+        "build-grid",
+        small_log,
+        "--poses",
+        "truth",
+        "--out",
+        out,
+        "--json",
+        "--mcap",
+        tmp_path / "map.mcap",
+    )
     assert result.exit_code == 0, result.output
     summary = json.loads(result.output)
     for name in ("map.yaml", "map.pgm", "map.npz", "map.png", "map_relief.png", "map_score.json"):
@@ -40,8 +49,12 @@ def test_build_grid_writes_a_scored_map_server_map(tmp_path: Path, small_log: Pa
     from mcap_ros2.decoder import DecoderFactory
 
     with open(tmp_path / "map.mcap", "rb") as f:
-        (msg,) = [m for _, _, _, m in make_reader(
-            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+        (msg,) = [
+            m
+            for _, _, _, m in make_reader(
+                f, decoder_factories=[DecoderFactory()]
+            ).iter_decoded_messages()
+        ]
     assert (msg.info.width, msg.info.height) == (data.spec.cols, data.spec.rows)
     assert msg.info.origin.position.x == pytest.approx(data.spec.origin_x)
 
@@ -60,8 +73,9 @@ def test_existing_output_needs_force(tmp_path: Path, small_log: Path) -> None:
 
 
 def test_poses_from_a_tum_file_and_its_coverage(tmp_path: Path, small_log: Path) -> None:
-    truth = [r for r in LogReader(small_log).records(include=("truth",))
-             if isinstance(r, OdomRecord)]
+    truth = [
+        r for r in LogReader(small_log).records(include=("truth",)) if isinstance(r, OdomRecord)
+    ]
     full = tmp_path / "full.tum"
     write_tum(full, Trajectory.of([r.t for r in truth], [r.pose for r in truth]))
     result = run("build-grid", small_log, "--poses", full, "--out", tmp_path / "a", "--json")
@@ -76,15 +90,31 @@ def test_poses_from_a_tum_file_and_its_coverage(tmp_path: Path, small_log: Path)
 
 def test_init_map_continues_a_map(tmp_path: Path, small_log: Path) -> None:
     assert run("build-grid", small_log, "--poses", "truth", "--out", tmp_path / "a").exit_code == 0
-    result = run("build-grid", small_log, "--poses", "truth", "--out", tmp_path / "b",
-                 "--init-map", tmp_path / "a")
+    result = run(
+        "build-grid",
+        small_log,
+        "--poses",
+        "truth",
+        "--out",
+        tmp_path / "b",
+        "--init-map",
+        tmp_path / "a",
+    )
     assert result.exit_code == 0, result.output
     a, b = read_map(tmp_path / "a"), read_map(tmp_path / "b")
     assert b.spec == a.spec
     assert (b.explored >= a.explored).all()
     assert abs(b.log_odds).sum() > abs(a.log_odds).sum()
-    result = run("build-grid", small_log, "--out", tmp_path / "c", "--init-map", tmp_path / "a",
-                 "--resolution", "0.1")
+    result = run(
+        "build-grid",
+        small_log,
+        "--out",
+        tmp_path / "c",
+        "--init-map",
+        tmp_path / "a",
+        "--resolution",
+        "0.1",
+    )
     assert result.exit_code == 1 and "pass --resolution 0.15" in result.output
 
 
@@ -99,8 +129,9 @@ def test_init_map_continues_a_map(tmp_path: Path, small_log: Path) -> None:
         (["--sensor", "laser", "--model", "m.npz"], 2, "--model applies to the sonar network"),
     ],
 )
-def test_bad_options(tmp_path: Path, small_log: Path, args: list[str], code: int,
-                     message: str) -> None:
+def test_bad_options(
+    tmp_path: Path, small_log: Path, args: list[str], code: int, message: str
+) -> None:
     result = run("build-grid", small_log, "--out", tmp_path / "m", *args)
     assert result.exit_code == code, result.output
     assert message in result.output

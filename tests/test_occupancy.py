@@ -79,8 +79,9 @@ def test_renormalising_the_scale_changes_nothing() -> None:
 def test_a_wall_seen_many_times_converges_to_occupied() -> None:
     grid = OccupancyGrid(SPEC)
     for _ in range(30):
-        grid.integrate(local_map({(1.0, 0.0): 0.7, (0.5, 0.0): 0.3}), Pose(0, 0, 0),
-                       local_resolution=0.1)
+        grid.integrate(
+            local_map({(1.0, 0.0): 0.7, (0.5, 0.0): 0.3}), Pose(0, 0, 0), local_resolution=0.1
+        )
     r, c = grid.spec.cell_from_point(1.0, 0.0)
     assert grid.probabilities[r, c] > 0.999
     r, c = grid.spec.cell_from_point(0.5, 0.0)

@@ -122,7 +122,10 @@ def sample_scans(
 
 
 def _examples(
-    sets: Sequence[ScanSet], sonar: SonarModel, per_scan: int, rng: np.random.Generator,
+    sets: Sequence[ScanSet],
+    sonar: SonarModel,
+    per_scan: int,
+    rng: np.random.Generator,
     hidden: float | None,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
     xs, ys = [], []
@@ -264,8 +267,9 @@ def train_network(
     val_sets = scan_sets(
         config.validation_seeds, config.validation_scans_per_world, "validation scans", make_world
     )
-    x_train, y_train = _examples(train_sets, sonar, config.cells_per_scan, rng,
-                                 config.hidden_target)
+    x_train, y_train = _examples(
+        train_sets, sonar, config.cells_per_scan, rng, config.hidden_target
+    )
     x_val, y_val = _examples(val_sets, sonar, config.cells_per_scan, rng, config.hidden_target)
     mean = x_train.mean(axis=0)
     std = np.maximum(x_train.std(axis=0), 1e-6)
