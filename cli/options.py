@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -54,6 +55,11 @@ def topic_options(func: F) -> F:
             help=f"Topic of the {name} messages.",
         )(func)
     return func
+
+
+def emit_json(data: Any) -> None:
+    """Results as JSON on stdout (sorted keys, numpy scalars as floats)."""
+    click.echo(json.dumps(data, indent=2, sort_keys=True, default=float))
 
 
 def err_console(quiet: bool) -> Console:

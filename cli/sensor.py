@@ -1,0 +1,284 @@
+"""Commands around sensor interpretation: train-net, interpret."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from thrunmap.training import EVALUATION_WORLDS, TrainConfig
+
+from .options import (
+    emit_json,
+    err_console,
+    json_option,
+    out_option,
+    progress_bar,
+    quiet_option,
+    seed_option,
+    topic_options,
+)
+
+
+def _int_list(text: str, *, name: str, low: int, high: int) -> tuple[int, ...]:
+    try:
+        values = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise click.BadParameter(
+            f"'{text}' is not a comma-separated list of integers.", param_hint=name
+        ) from None
+    if not values or any(not low <= v <= high for v in values):
+        raise click.BadParameter(f"'{text}': each value must be in {low}..{high}.", param_hint=name)
+    return values
+
+
+_TRAIN = TrainConfig()  # the defaults of train-net, in one place
+
+
+@click.command("train-net")
+@out_option(help_text="Model file to write (.npz); the report goes beside it.")
+@click.option(
+    "--sonars",
+    type=click.Choice(["24", "16"]),
+    default="24",
+    show_default=True,
+    help="Transducers in the sonar ring.",
+)
+@click.option(
+    "--train-worlds",
+    type=click.IntRange(1, 1000),
+    default=len(_TRAIN.train_seeds),
+    show_default=True,
+    help="Procedural training worlds office:0 .. office:N-1.",
+)
+@click.option(
+    "--validation-worlds",
+    type=click.IntRange(1, 100),
+    default=len(_TRAIN.validation_seeds),
+    show_default=True,
+    help="Held-out validation worlds office:1000 .. office:1000+M-1.",
+)
+@click.option(
+    "--scans-per-world",
+    type=click.IntRange(1, 100_000),
+    default=_TRAIN.scans_per_world,
+    show_default=True,
+    help="Simulated scans per training world.",
+)
+@click.option(
+    "--cells-per-scan",
+    type=click.IntRange(1, 100_000),
+    default=_TRAIN.cells_per_scan,
+    show_default=True,
+    help="Training cells drawn from each scan's local grid.",
+)
+@click.option(
+    "--hidden",
+    default=",".join(map(str, _TRAIN.hidden)),
+    show_default=True,
+    help="Hidden layer widths, comma-separated (1 to 4 layers of 1..512).",
+)
+@click.option(
+    "--epochs",
+    type=click.IntRange(1, 10_000),
+    default=_TRAIN.epochs,
+    show_default=True,
+    help="At most this many passes over the data.",
+)
+@click.option(
+    "--patience",
+    type=click.IntRange(1, 1000),
+    default=_TRAIN.patience,
+    show_default=True,
+    help="Stop after this many epochs without a better validation loss.",
+)
+@click.option(
+    "--batch-size", type=click.IntRange(16, 1_000_000), default=_TRAIN.batch_size, show_default=True
+)
+@click.option(
+    "--learning-rate",
+    type=click.FloatRange(0, 1, min_open=True),
+    default=_TRAIN.learning_rate,
+    show_default=True,
+)
+@click.option(
+    "--resolution",
+    type=click.FloatRange(0.02, 1.0),
+    default=_TRAIN.resolution,
+    show_default=True,
+    help="Local grid resolution (m) of the training cells.",
+)
+@click.option(
+    "--test-worlds",
+    default=",".join(_TRAIN.test_worlds),
+    show_default=True,
+    help="Evaluation worlds to score on after training (comma-separated, or 'none').",
+)
+@click.option(
+    "--hidden-target",
+    type=click.Choice(["soft", "true"]),
+    default="soft",
+    show_default=True,
+    help="Target of cells hidden behind the first surface: 0.5 (soft) or their true occupancy.",
+)
+@seed_option
+@quiet_option
+@json_option
+def train_net(
+    out: Path,
+    sonars: str,
+    train_worlds: int,
+    validation_worlds: int,
+    scans_per_world: int,
+    cells_per_scan: int,
+    hidden: str,
+    epochs: int,
+    patience: int,
+    batch_size: int,
+    learning_rate: float,
+    resolution: float,
+    test_worlds: str,
+    hidden_target: str,
+    seed: int,
+    quiet: bool,
+    as_json: bool,
+) -> None:
+    """Train the neural sonar interpretation on simulated scans.
+
+    Simulates scans in procedural office worlds (never in the evaluation worlds map1, map2,
+    map3, loop, campus, door), trains a small MLP on binary cross-entropy to give P(occupied)
+    for each configuration-space cell from the four readings nearest in direction, stops early
+    on held-out worlds, and scores the result against the classic inverse sonar model. Writes
+    OUT (weights, normalisation, layout, provenance, scores) and OUT.report.json/.txt.
+
+    \b
+    Examples:
+      thrunmap train-net --out sonar24.npz
+      thrunmap train-net --sonars 16 --out sonar16.npz --seed 3
+      thrunmap train-net --train-worlds 4 --scans-per-world 20 --epochs 3 --out tiny.npz
+    """
+    from thrunmap.pipeline import train_model
+
+    if out.suffix != ".npz":
+        raise click.UsageError(f"--out '{out}' must end in .npz.")
+    layers = _int_list(hidden, name="--hidden", low=1, high=512)
+    if len(layers) > 4:
+        raise click.BadParameter("at most 4 hidden layers.", param_hint="--hidden")
+    tests = (
+        ()
+        if test_worlds.strip().lower() == "none"
+        else tuple(w.strip() for w in test_worlds.split(",") if w.strip())
+    )
+    unknown = sorted(set(tests) - set(EVALUATION_WORLDS))
+    if unknown:
+        raise click.BadParameter(
+            f"{', '.join(unknown)}: test worlds must be among {', '.join(EVALUATION_WORLDS)}.",
+            param_hint="--test-worlds",
+        )
+    config = TrainConfig(
+        sonars=int(sonars),
+        train_seeds=tuple(range(train_worlds)),
+        validation_seeds=tuple(range(1000, 1000 + validation_worlds)),
+        scans_per_world=scans_per_world,
+        cells_per_scan=cells_per_scan,
+        validation_scans_per_world=max(
+            1, round(scans_per_world * _TRAIN.validation_scans_per_world / _TRAIN.scans_per_world)
+        ),
+        hidden=layers,
+        epochs=epochs,
+        batch_size=batch_size,
+        learning_rate=learning_rate,
+        patience=patience,
+        resolution=resolution,
+        seed=seed,
+        hidden_target=0.5 if hidden_target == "soft" else None,
+        test_worlds=tests,
+    )
+    console = err_console(quiet or as_json)
+    with progress_bar(1.0, "training", quiet=quiet) as tick:
+
+        def progress(stage: str, done: float, total: float) -> None:
+            tick(done / max(total, 1.0))
+
+        report, json_path, text_path = train_model(config, out, progress=progress)
+    if as_json:
+        emit_json({"model": str(out), "report": str(json_path), **report.as_dict()})
+        return
+    console.print(f"[bold]{out}[/]: {report.summary()}")
+    console.print(f"report: {json_path}, {text_path}")
+
+
+@click.command()
+@click.argument("log", type=click.Path(path_type=Path))
+@click.option(
+    "--scan",
+    "scans",
+    type=click.IntRange(min=0),
+    multiple=True,
+    required=True,
+    help="Index of a scan to show (0 = first); repeat for several.",
+)
+@out_option(help_text="PNG to write.")
+@click.option(
+    "--model",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    help="Network model file (default: the one shipped for the ring size).",
+)
+@click.option(
+    "--sensor",
+    type=click.Choice(["sonar", "laser"]),
+    default="sonar",
+    show_default=True,
+    help="Which scans to interpret.",
+)
+@click.option(
+    "--resolution",
+    type=click.FloatRange(0.02, 1.0),
+    default=0.15,
+    show_default=True,
+    help="Local grid resolution (m).",
+)
+@topic_options
+@json_option
+def interpret(
+    log: Path,
+    scans: tuple[int, ...],
+    out: Path,
+    model: Path | None,
+    sensor: str,
+    resolution: float,
+    sonar_topic: str,
+    laser_topic: str,
+    odom_topic: str,
+    truth_topic: str,
+    as_json: bool,
+) -> None:
+    """Draw scans and their local interpretations, as the paper's Fig. 3.
+
+    For each chosen scan: the readings from above (with the true obstacles when the log carries
+    its world), then the local occupancy maps of the network and of the classic inverse sonar
+    model (for --sensor laser: the beam model). White is free, black occupied, grey unknown.
+
+    \b
+    Examples:
+      thrunmap interpret sample_logs/map1_sonar.mcap --scan 40 --scan 300 --out fig3.png
+      thrunmap interpret run.mcap --scan 10 --model my_model.npz --out scan10.png
+      thrunmap interpret loop.mcap --sensor laser --scan 5 --out laser5.png
+    """
+    from thrunmap.logs import TopicNames
+    from thrunmap.pipeline import interpret_log
+
+    if out.suffix != ".png":
+        raise click.UsageError(f"--out '{out}' must end in .png.")
+    topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
+    result = interpret_log(
+        log, list(scans), out, model=model, resolution=resolution, sensor=sensor, topics=topics
+    )
+    if as_json:
+        emit_json(result)
+        return
+    err_console(False).print(
+        f"wrote {out}: scans {', '.join(map(str, scans))}, "
+        f"{' beside '.join(result['interpreters'])}"
+    )
