@@ -23,13 +23,14 @@ lint: install
 	$(BIN)/mypy
 
 # The main job on the bundled default world: a 5-minute mapping run in map1, its summary, a
-# picture of the run and the sonar interpretations of two scans (Fig. 3). Later stages extend
-# this target.
+# picture of the run, the sonar interpretations of two scans (Fig. 3) and the occupancy grid
+# (true poses until localize exists). Later stages extend this target.
 demo: install
 	mkdir -p out/demo
 	$(BIN)/thrunmap simulate --world map1 --duration 300 --seed 1 --out out/demo/map1.mcap
 	$(BIN)/thrunmap info out/demo/map1.mcap --png out/demo/map1_run.png
 	$(BIN)/thrunmap interpret out/demo/map1.mcap --scan 100 --scan 600 --out out/demo/fig3.png
+	$(BIN)/thrunmap build-grid out/demo/map1.mcap --poses truth --out out/demo/map --force
 
 bench: install
 	$(BIN)/python bench/bench_logs.py
