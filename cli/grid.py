@@ -11,6 +11,7 @@ from .options import (
     emit_json,
     err_console,
     json_option,
+    model_option,
     out_console,
     progress_bar,
     quiet_option,
@@ -65,12 +66,7 @@ def _print_score(console: Any, score: dict[str, Any]) -> None:
     help="Interpretation: the sonar network, the classic inverse "
     "sonar model, or the laser beam model (/scan).",
 )
-@click.option(
-    "--model",
-    type=click.Path(path_type=Path, dir_okay=False),
-    default=None,
-    help="Network model file (default: the one shipped for the ring size).",
-)
+@model_option
 @click.option(
     "--resolution",
     type=click.FloatRange(0, 2.0, min_open=True),

@@ -23,6 +23,19 @@ seed_option = click.option(
     help="Seed of every random choice; same seed, same output bytes.",
 )
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="No summary or progress on stderr.")
+model_option = click.option(
+    "--model",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    help="Network model file (default: the one shipped for the ring size).",
+)
+sonars_option = click.option(
+    "--sonars",
+    type=click.Choice(["24", "16"]),
+    default="24",
+    show_default=True,
+    help="Transducers in the sonar ring.",
+)
 json_option = click.option(
     "--json", "as_json", is_flag=True, help="Print machine-readable results as JSON on stdout."
 )

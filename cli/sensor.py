@@ -12,10 +12,12 @@ from .options import (
     emit_json,
     err_console,
     json_option,
+    model_option,
     out_option,
     progress_bar,
     quiet_option,
     seed_option,
+    sonars_option,
     topic_options,
 )
 
@@ -37,13 +39,7 @@ _TRAIN = TrainConfig()  # the defaults of train-net, in one place
 
 @click.command("train-net")
 @out_option(help_text="Model file to write (.npz); the report goes beside it.")
-@click.option(
-    "--sonars",
-    type=click.Choice(["24", "16"]),
-    default="24",
-    show_default=True,
-    help="Transducers in the sonar ring.",
-)
+@sonars_option
 @click.option(
     "--train-worlds",
     type=click.IntRange(1, 1000),
@@ -219,12 +215,7 @@ def train_net(
     help="Index of a scan to show (0 = first); repeat for several.",
 )
 @out_option(help_text="PNG to write.")
-@click.option(
-    "--model",
-    type=click.Path(path_type=Path, dir_okay=False),
-    default=None,
-    help="Network model file (default: the one shipped for the ring size).",
-)
+@model_option
 @click.option(
     "--sensor",
     type=click.Choice(["sonar", "laser"]),

@@ -19,6 +19,7 @@ from .options import (
     progress_bar,
     quiet_option,
     seed_option,
+    sonars_option,
     topic_options,
 )
 
@@ -39,13 +40,7 @@ from .options import (
     default=None,
     help="Seconds to drive (the tour repeats); default: one tour of the world.",
 )
-@click.option(
-    "--sonars",
-    type=click.Choice(["24", "16"]),
-    default="24",
-    show_default=True,
-    help="Transducers in the sonar ring.",
-)
+@sonars_option
 @click.option(
     "--laser",
     type=click.Choice(["none", "180", "360"]),
