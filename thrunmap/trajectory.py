@@ -10,8 +10,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from .errors import ThrunmapError
 from .geometry import Pose, quaternion_from_yaw, wrap_angle, yaw_from_quaternion
 
@@ -66,9 +64,6 @@ class Trajectory:
             float(wrap_angle(p0.theta + a * float(wrap_angle(p1.theta - p0.theta)))),
         )
 
-    def xy(self) -> np.ndarray:
-        """(N, 2) positions."""
-        return np.array([[p.x, p.y] for p in self.poses], dtype=float).reshape(-1, 2)
 
 
 def write_tum(path: Path, trajectory: Trajectory) -> None:
