@@ -13,6 +13,7 @@ from thrunmap.errors import ThrunmapError
 from .grid import build_grid, score_map
 from .sensor import interpret, train_net
 from .simulation import info, simulate, worlds
+from .topology import extract_topology
 
 
 class _Group(click.Group):
@@ -41,7 +42,16 @@ def main() -> None:
     """
 
 
-for _command in (simulate, info, worlds, train_net, interpret, build_grid, score_map):
+for _command in (
+    simulate,
+    info,
+    worlds,
+    train_net,
+    interpret,
+    build_grid,
+    score_map,
+    extract_topology,
+):
     main.add_command(_command)
 
 

@@ -273,6 +273,14 @@ def info(
     help="Render to this PNG file (one world) or into this folder (several).",
 )
 @click.option(
+    "--export-map",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    help="Write the ground-truth C-space as a map folder (one world) or folders in this "
+    "folder (several), at --resolution; --force replaces.",
+)
+@click.option("--force", is_flag=True, help="Replace existing --export-map folders.")
+@click.option(
     "--resolution",
     type=click.FloatRange(min=0.01, max=1.0),
     default=0.1,
@@ -296,6 +304,8 @@ def info(
 def worlds(
     names: tuple[str, ...],
     png: Path | None,
+    export_map: Path | None,
+    force: bool,
     resolution: float,
     stats: bool,
     at_time: float,
@@ -311,6 +321,7 @@ def worlds(
       thrunmap worlds map1 map2 map3 --stats --resolution 0.15
       thrunmap worlds map1 --png map1.png --resolution 0.05
       thrunmap worlds office:3 --png office3.png
+      thrunmap worlds map1 --export-map maps/gt_map1 --resolution 0.15
     """
     from thrunmap.raster import grid_stats
     from thrunmap.render import atomic_save_image, render_world
@@ -337,6 +348,12 @@ def worlds(
             target = png / f"{w.name.replace(':', '_')}.png" if many else png
             atomic_save_image(render_world(w, resolution=resolution, t=at_time), target)
             row["png"] = str(target)
+        if export_map is not None:
+            from thrunmap.pipeline import export_ground_truth_map
+
+            folder = export_map / w.name.replace(":", "_") if many else export_map
+            export_ground_truth_map(w, folder, resolution=resolution, force=force)
+            row["map"] = str(folder)
         rows.append(row)
     if as_json:
         emit_json(rows)
@@ -360,5 +377,6 @@ def worlds(
     console = out_console()
     console.print(table)
     for row in rows:
-        if "png" in row:
-            console.print(f"wrote {row['png']}")
+        for key in ("png", "map"):
+            if key in row:
+                console.print(f"wrote {row[key]}")

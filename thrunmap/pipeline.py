@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -17,7 +18,7 @@ from . import __version__
 from .errors import ThrunmapError
 from .geometry import GridSpec, Pose
 from .logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
-from .occupancy import MapData, OccupancyGrid, read_map, write_map
+from .occupancy import MapData, OccupancyGrid, read_map, read_map_server, write_map
 from .sensor_model import (
     ClassicSonarModel,
     Interpreter,
@@ -26,6 +27,7 @@ from .sensor_model import (
     SonarNetwork,
 )
 from .simulator import SimConfig, SimSummary, run_simulation
+from .topology import TopologyOptions, extract_topology, prune, statistics, to_node_link
 from .trajectory import Trajectory, read_tum
 from .world import World, load_world
 
@@ -33,9 +35,13 @@ if TYPE_CHECKING:
     from .training import TrainConfig, TrainReport
 
 __all__ = [
+    "FreeSpace",
     "GridOptions",
     "build_grid",
+    "export_ground_truth_map",
+    "extract_topology_files",
     "interpret_log",
+    "load_free_space",
     "score_map_files",
     "simulate_to_log",
     "train_model",
@@ -429,35 +435,21 @@ def build_grid(
     }
 
 
-def _write_map_folder(
-    out: Path,
-    grid: OccupancyGrid,
-    metadata: dict[str, Any],
-    picture: Any,
-    score: dict[str, Any] | None,
-    *,
-    force: bool,
-) -> None:
-    """Write the folder as ``out.part`` and move it into place (replacing ``out`` if forced)."""
-    import io
+@contextmanager
+def _output_folder(out: Path, *, force: bool) -> Iterator[Path]:
+    """Yield a temporary folder ``out.part`` to fill; on success it replaces ``out`` (which
+    may exist only with ``force``), on failure it is removed and ``out`` is left as it was."""
     import shutil
 
-    from .render import render_relief
-
+    if out.exists() and not force:
+        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
     part = out.with_name(out.name + ".part")
     if part.exists():
         shutil.rmtree(part)
     part.mkdir(parents=True)
     try:
-        buf = io.BytesIO()
-        picture.save(buf, format="PNG")
-        write_map(part, grid, metadata, png=buf.getvalue())
-        render_relief(grid.probabilities).save(part / "map_relief.png", format="PNG")
-        if score is not None:
-            (part / "map_score.json").write_text(json.dumps(score, indent=2, sort_keys=True) + "\n")
+        yield part
         if out.exists():
-            if not force:
-                raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
             old = out.with_name(out.name + ".old")
             if old.exists():
                 shutil.rmtree(old)
@@ -469,6 +461,29 @@ def _write_map_folder(
     finally:
         if part.exists():
             shutil.rmtree(part)
+
+
+def _write_map_folder(
+    out: Path,
+    grid: OccupancyGrid,
+    metadata: dict[str, Any],
+    picture: Any,
+    score: dict[str, Any] | None,
+    *,
+    force: bool,
+) -> None:
+    """The map folder: map_server files, npz, pictures and the score."""
+    import io
+
+    from .render import render_relief
+
+    with _output_folder(out, force=force) as part:
+        buf = io.BytesIO()
+        picture.save(buf, format="PNG")
+        write_map(part, grid, metadata, png=buf.getvalue())
+        render_relief(grid.probabilities).save(part / "map_relief.png", format="PNG")
+        if score is not None:
+            (part / "map_score.json").write_text(json.dumps(score, indent=2, sort_keys=True) + "\n")
 
 
 def score_map_files(
@@ -492,3 +507,98 @@ def score_map_files(
     if not truth_t:
         raise ThrunmapError(f"Log '{log}' has no ground truth ('{reader.topics.truth}').")
     return score_map(data, world_from_text(world_text), Trajectory.of(truth_t, truth_p))
+
+
+@dataclass(frozen=True)
+class FreeSpace:
+    """A free-space mask (True = free, row 0 at the lowest y) with its grid geometry."""
+
+    free: NDArray[np.bool_]
+    resolution: float
+    origin: tuple[float, float]
+    source: str
+
+
+def load_free_space(
+    path: Path,
+    *,
+    threshold: float = 0.5,
+    resolution: float | None = None,
+    free_level: int = 250,
+) -> FreeSpace:
+    """Free space of a map folder (explored cells with P(occupied) below ``threshold``), a
+    map_server yaml (its free cells; unknown counts as occupied), or an image (grey value of at
+    least ``free_level`` is free; ``resolution`` m per pixel must be given)."""
+    from PIL import Image, UnidentifiedImageError
+
+    if not path.exists():
+        raise ThrunmapError(
+            f"Map '{path}' does not exist; give a map folder, a map_server yaml or an image."
+        )
+    if path.is_dir():
+        data = read_map(path)
+        free = data.explored & (data.probabilities < threshold)
+        return FreeSpace(
+            free, data.spec.resolution, (data.spec.origin_x, data.spec.origin_y), str(path)
+        )
+    if path.suffix in (".yaml", ".yml"):
+        spec, tri = read_map_server(path)
+        return FreeSpace(tri == 0, spec.resolution, (spec.origin_x, spec.origin_y), str(path))
+    if resolution is None:
+        raise ThrunmapError(f"Map '{path}' is an image: pass --resolution (metres per pixel).")
+    try:
+        with Image.open(path) as img:
+            grey = np.asarray(img.convert("L"))
+    except (UnidentifiedImageError, OSError) as err:
+        raise ThrunmapError(f"Map '{path}' is not a readable image or map ({err}).") from err
+    return FreeSpace(
+        np.ascontiguousarray(grey[::-1] >= free_level), resolution, (0.0, 0.0), str(path)
+    )
+
+
+def extract_topology_files(
+    space: FreeSpace, out: Path, options: TopologyOptions, *, prune_graph: bool, force: bool
+) -> dict[str, Any]:
+    """Extract the topology of ``space`` and write ``out``: topology.json (node-link),
+    regions.npy, topology.png (Fig. 13 a-f), and with ``prune_graph`` the pruned pair too."""
+    from .render import render_topology_panels
+
+    topo = extract_topology(space.free, space.resolution, options=options, origin=space.origin)
+    pruned = prune(topo) if prune_graph else None
+    extra = {"source": space.source, "options": asdict(options)}
+    result: dict[str, Any] = {"topology": str(out), "unpruned": statistics(topo)}
+    with _output_folder(out, force=force) as part:
+        _write_json(part / "topology.json", to_node_link(topo, extra=extra))
+        np.save(part / "regions.npy", topo.labels)
+        render_topology_panels(topo, pruned=pruned).save(part / "topology.png", format="PNG")
+        if pruned is not None:
+            _write_json(part / "topology_pruned.json", to_node_link(pruned, extra=extra))
+            np.save(part / "regions_pruned.npy", pruned.labels)
+            result["pruned"] = statistics(pruned)
+    return result
+
+
+def _write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+
+
+def export_ground_truth_map(world: World, out: Path, *, resolution: float, force: bool) -> Path:
+    """Write a world's ground-truth C-space as a map folder (free where the robot can reach
+    and stand, occupied elsewhere; everything explored), for extract-topology and Nav2."""
+    from .raster import reachable_free, world_grid_spec
+    from .render import render_map
+
+    spec = world_grid_spec(world, resolution)
+    free = reachable_free(world, spec)
+    grid = OccupancyGrid(spec, gamma=1.0)
+    grid.set_log_odds(np.where(free, -12.0, 12.0), np.ones(spec.shape, dtype=bool))
+    metadata = {
+        "world": world.name,
+        "poses": "ground truth",
+        "sensor": "ground truth",
+        "resolution": resolution,
+        "thrunmap": __version__,
+    }
+    picture = render_map(grid.probabilities, grid.explored)
+    _write_map_folder(out, grid, metadata, picture, None, force=force)
+    return out

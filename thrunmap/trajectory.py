@@ -65,7 +65,6 @@ class Trajectory:
         )
 
 
-
 def write_tum(path: Path, trajectory: Trajectory) -> None:
     """Write a TUM trajectory through a temporary name (z = 0, rotation about z)."""
     lines = []

@@ -1,0 +1,165 @@
+"""Commands around topological maps: extract-topology."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from thrunmap.topology import TopologyOptions
+
+from .options import emit_json, err_console, json_option, quiet_option
+
+_TOPO = TopologyOptions()  # the defaults, in one place
+
+
+@click.command("extract-topology")
+@click.argument("map_path", metavar="MAP", type=click.Path(path_type=Path))
+@click.option(
+    "--out",
+    "-o",
+    type=click.Path(path_type=Path, file_okay=False),
+    required=True,
+    help="Topology folder to write (topology.json, regions.npy, topology.png).",
+)
+@click.option(
+    "--prune",
+    "prune_graph",
+    is_flag=True,
+    help="Also prune: merge adjacent regions while neither has more than two "
+    "neighbours (the paper's Table 3).",
+)
+@click.option(
+    "--threshold",
+    type=click.FloatRange(0, 1, min_open=True, max_open=True),
+    default=0.5,
+    show_default=True,
+    help="A map folder's cells below this P(occupied) (and explored) are free.",
+)
+@click.option(
+    "--resolution",
+    type=click.FloatRange(0, 10, min_open=True),
+    default=None,
+    help="Metres per pixel, for an image MAP.",
+)
+@click.option(
+    "--free-level",
+    type=click.IntRange(0, 255),
+    default=250,
+    show_default=True,
+    help="For an image MAP: grey values of at least this are free.",
+)
+@click.option(
+    "--epsilon",
+    type=click.FloatRange(0, min_open=True),
+    default=_TOPO.epsilon,
+    show_default=True,
+    help="Critical points: least clearance within this (m), along the Voronoi diagram.",
+)
+@click.option(
+    "--min-depth",
+    type=click.FloatRange(0),
+    default=_TOPO.min_depth,
+    show_default=True,
+    help="Critical points: at least this much (m) narrower than the widest there.",
+)
+@click.option(
+    "--min-angle",
+    type=click.FloatRange(0, 180),
+    default=_TOPO.min_angle_deg,
+    show_default=True,
+    help="Degrees between a critical point's two basis points.",
+)
+@click.option(
+    "--spur-length",
+    type=click.FloatRange(0),
+    default=_TOPO.spur_length,
+    show_default=True,
+    help="Drop Voronoi dead-end branches shorter than this (m).",
+)
+@click.option(
+    "--min-separation",
+    type=click.FloatRange(0),
+    default=_TOPO.min_separation,
+    show_default=True,
+    help="Of critical points closer than this (m), keep the narrowest.",
+)
+@click.option(
+    "--min-region-area",
+    type=click.FloatRange(0),
+    default=_TOPO.min_region_area,
+    show_default=True,
+    help="Merge regions smaller than this (m^2) into a neighbour.",
+)
+@click.option(
+    "--max-width",
+    type=click.FloatRange(0, min_open=True),
+    default=_TOPO.max_width,
+    show_default=True,
+    help="No critical lines across openings wider than this (m).",
+)
+@click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
+@quiet_option
+@json_option
+def extract_topology(
+    map_path: Path,
+    out: Path,
+    prune_graph: bool,
+    threshold: float,
+    resolution: float | None,
+    free_level: int,
+    epsilon: float,
+    min_depth: float,
+    min_angle: float,
+    spur_length: float,
+    min_separation: float,
+    min_region_area: float,
+    max_width: float,
+    force: bool,
+    quiet: bool,
+    as_json: bool,
+) -> None:
+    """Cut a map's free space into regions at its narrow places, as a graph.
+
+    MAP is a map folder (from build-grid or `worlds --export-map`), a map_server yaml, or an
+    image with --resolution. Builds the Voronoi diagram of free space, finds the critical points
+    (local minima of clearance along it), draws the critical lines to their two nearest
+    obstacles, and makes one region per part of free space they cut off and one graph edge per
+    line. Writes OUT/topology.json (networkx node-link multigraph), regions.npy and
+    topology.png (the paper's Fig. 13 a-f; with --prune also Fig. 14 e-f and the pruned files).
+
+    \b
+    Examples:
+      thrunmap worlds map1 --export-map maps/gt_map1 --resolution 0.15
+      thrunmap extract-topology maps/gt_map1 --prune --out topo/map1
+      thrunmap extract-topology maps/run/map.yaml --out topo/run
+      thrunmap extract-topology office.png --resolution 0.05 --out topo/office
+    """
+    from thrunmap.pipeline import extract_topology_files, load_free_space
+
+    options = TopologyOptions(
+        min_angle_deg=min_angle,
+        min_depth=min_depth,
+        epsilon=epsilon,
+        spur_length=spur_length,
+        min_separation=min_separation,
+        min_region_area=min_region_area,
+        max_width=max_width,
+    )
+    space = load_free_space(
+        map_path, threshold=threshold, resolution=resolution, free_level=free_level
+    )
+    result = extract_topology_files(space, out, options, prune_graph=prune_graph, force=force)
+    if as_json:
+        emit_json(result)
+        return
+    console = err_console(quiet)
+    for name in ("unpruned", "pruned"):
+        if name in result:
+            s = result[name]
+            console.print(
+                f"{name}: {s['regions']} regions, {s['edges']} edges, "
+                f"{s['cycles']} cycles, {s['triplets']} triplets, mean plan "
+                f"{s['mean_plan_regions']:.2f} regions"
+            )
+    console.print(f"wrote {out}")
