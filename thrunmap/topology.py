@@ -316,10 +316,17 @@ def extract_topology(
     lines = []  # labels: -1 where not free or on a line
     for line in raw_lines:
         lr, lc = line["cells"]
-        ring = np.zeros_like(free)
-        ring[lr, lc] = True
-        ring = ndimage.binary_dilation(ring, structure=_FOUR) & ~cut & free
-        found, counts = np.unique(labels[ring], return_counts=True)
+        if len(lr) == 0:
+            continue
+        # The line's neighbourhood, in a window around it (not the whole map).
+        r0, r1 = max(int(lr.min()) - 1, 0), min(int(lr.max()) + 2, rows)
+        c0, c1 = max(int(lc.min()) - 1, 0), min(int(lc.max()) + 2, cols)
+        ring = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+        ring[lr - r0, lc - c0] = True
+        ring = (
+            ndimage.binary_dilation(ring, structure=_FOUR) & ~cut[r0:r1, c0:c1] & free[r0:r1, c0:c1]
+        )
+        found, counts = np.unique(labels[r0:r1, c0:c1][ring], return_counts=True)
         sides = [(int(k), int(v)) for k, v in zip(found, counts, strict=True) if k >= 0]
         if len(sides) < 2:
             continue  # the line separates nothing
@@ -376,29 +383,64 @@ def _relabel(topo: TopoMap, old: int, new: int) -> None:
 
 
 def _merge_small(topo: TopoMap, min_cells: float) -> None:
-    """Merge regions smaller than ``min_cells`` into the neighbour with the longest border
-    (smallest first; a small region with no neighbour stays)."""
-    alone: set[int] = set()
-    while topo.regions > 1:
-        sizes = np.bincount(topo.labels[topo.labels >= 0], minlength=topo.regions)
-        small = [
-            int(i)
-            for i in np.argsort(sizes, kind="stable")
-            if sizes[i] < min_cells and int(i) not in alone
-        ]
-        if not small:
-            return
-        target = small[0]
-        mask = topo.labels == target
-        ring = ndimage.binary_dilation(mask, structure=_EIGHT) & ~mask & (topo.labels >= 0)
-        found, counts = np.unique(topo.labels[ring], return_counts=True)
-        if len(found) == 0:
-            alone.add(target)
+    """Merge regions smaller than ``min_cells`` into the neighbour they share the longest
+    border with (smallest first, ties by the smaller id); a small region with no neighbour
+    stays. One pass over the image for the borders, one to relabel."""
+    # Strategy: region sizes and border lengths (4-neighbour cell pairs) are counted once;
+    # merges update those counts in a union of dictionaries, and the image is relabelled once.
+    import heapq
+
+    n = topo.regions
+    if n <= 1:
+        return
+    lab = topo.labels
+    sizes = np.bincount(lab[lab >= 0], minlength=n).astype(np.int64).tolist()
+    border: list[dict[int, int]] = [{} for _ in range(n)]
+    for a, b in ((lab[:, :-1], lab[:, 1:]), (lab[:-1, :], lab[1:, :])):
+        m = (a >= 0) & (b >= 0) & (a != b)
+        if not m.any():
             continue
-        into = int(found[np.lexsort((found, -counts))][0])
-        # Ids shift when a region disappears; isolated ones above the target move down by one.
-        alone = {a - 1 if a > target else a for a in alone}
-        _relabel(topo, target, into)
+        pairs, counts = np.unique(
+            np.stack([np.minimum(a[m], b[m]), np.maximum(a[m], b[m])]), axis=1, return_counts=True
+        )
+        for (x, y), k in zip(pairs.T.tolist(), counts.tolist(), strict=True):
+            border[x][y] = border[x].get(y, 0) + k
+            border[y][x] = border[y].get(x, 0) + k
+    into_of = list(range(n))
+    heap = [(sizes[i], i) for i in range(n) if sizes[i] < min_cells]
+    heapq.heapify(heap)
+    while heap:
+        size, r = heapq.heappop(heap)
+        if into_of[r] != r or size != sizes[r] or not border[r]:
+            continue
+        target = max(border[r].items(), key=lambda kv: (kv[1], -kv[0]))[0]
+        into_of[r] = target
+        sizes[target] += sizes[r]
+        for k, v in border[r].items():
+            del border[k][r]
+            if k != target:
+                border[target][k] = border[target].get(k, 0) + v
+                border[k][target] = border[k].get(target, 0) + v
+        border[r] = {}
+        if sizes[target] < min_cells:
+            heapq.heappush(heap, (sizes[target], target))
+
+    def root(i: int) -> int:
+        while into_of[i] != i:
+            i = into_of[i]
+        return i
+
+    roots = [root(i) for i in range(n)]
+    dense = {r: k for k, r in enumerate(sorted(set(roots)))}
+    lut = np.array([dense[r] for r in roots], dtype=np.int32)
+    topo.labels = np.where(lab >= 0, lut[np.maximum(lab, 0)], -1).astype(np.int32)
+    kept = []
+    for line in topo.lines:
+        a, b = (int(lut[x]) for x in line["regions"])
+        if a != b:
+            line["regions"] = sorted((a, b))
+            kept.append(line)
+    topo.lines = kept
 
 
 def prune(topo: TopoMap) -> TopoMap:
