@@ -68,7 +68,8 @@ def main() -> int:
     if not DATA.exists():
         print(f"benchmark data not found at {DATA}")
         return 1
-    rows = list(csv.DictReader(open(DATA / "maps.csv")))
+    with open(DATA / "maps.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
     results = []
     print(
         f"{'map':18s} {'rooms':>5s} | {'segs':>4s} {'recall':>7s} {'prec.':>7s} {'s':>5s} | "

@@ -436,9 +436,9 @@ def _merge_small(topo: TopoMap, min_cells: float) -> None:
     topo.labels = np.where(lab >= 0, lut[np.maximum(lab, 0)], -1).astype(np.int32)
     kept = []
     for line in topo.lines:
-        a, b = (int(lut[x]) for x in line["regions"])
-        if a != b:
-            line["regions"] = sorted((a, b))
+        ra, rb = (int(lut[x]) for x in line["regions"])
+        if ra != rb:
+            line["regions"] = sorted((ra, rb))
             kept.append(line)
     topo.lines = kept
 
