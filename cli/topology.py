@@ -98,6 +98,11 @@ _TOPO = TopologyOptions()  # the defaults, in one place
     show_default=True,
     help="No critical lines across openings wider than this (m).",
 )
+@click.option(
+    "--all-components",
+    is_flag=True,
+    help="Keep every connected part of free space (default: the largest only).",
+)
 @click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
 @quiet_option
 @json_option
@@ -115,6 +120,7 @@ def extract_topology(
     min_separation: float,
     min_region_area: float,
     max_width: float,
+    all_components: bool,
     force: bool,
     quiet: bool,
     as_json: bool,
@@ -149,7 +155,9 @@ def extract_topology(
     space = load_free_space(
         map_path, threshold=threshold, resolution=resolution, free_level=free_level
     )
-    result = extract_topology_files(space, out, options, prune_graph=prune_graph, force=force)
+    result = extract_topology_files(
+        space, out, options, prune_graph=prune_graph, force=force, largest_only=not all_components
+    )
     if as_json:
         emit_json(result)
         return

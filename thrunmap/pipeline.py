@@ -557,13 +557,29 @@ def load_free_space(
 
 
 def extract_topology_files(
-    space: FreeSpace, out: Path, options: TopologyOptions, *, prune_graph: bool, force: bool
+    space: FreeSpace,
+    out: Path,
+    options: TopologyOptions,
+    *,
+    prune_graph: bool,
+    force: bool,
+    largest_only: bool = True,
 ) -> dict[str, Any]:
     """Extract the topology of ``space`` and write ``out``: topology.json (node-link),
-    regions.npy, topology.png (Fig. 13 a-f), and with ``prune_graph`` the pruned pair too."""
+    regions.npy, topology.png (Fig. 13 a-f), and with ``prune_graph`` the pruned pair too.
+    With ``largest_only`` only the largest connected part of free space is kept (a built map's
+    specks of free space beyond its walls are no places to plan through)."""
+    from scipy import ndimage
+
     from .render import render_topology_panels
 
-    topo = extract_topology(space.free, space.resolution, options=options, origin=space.origin)
+    free = space.free
+    if largest_only and free.any():
+        labels, n = ndimage.label(free)
+        if n > 1:
+            sizes = np.bincount(labels.ravel())[1:]
+            free = labels == 1 + int(np.argmax(sizes))
+    topo = extract_topology(free, space.resolution, options=options, origin=space.origin)
     pruned = prune(topo) if prune_graph else None
     extra = {"source": space.source, "options": asdict(options)}
     result: dict[str, Any] = {"topology": str(out), "unpruned": statistics(topo)}
