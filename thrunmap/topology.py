@@ -386,7 +386,7 @@ def _merge_small(topo: TopoMap, min_cells: float) -> None:
     """Merge regions smaller than ``min_cells`` into the neighbour they share the longest
     border with (smallest first, ties by the smaller id); a small region with no neighbour
     stays. One pass over the image for the borders, one to relabel."""
-    # Strategy: region sizes and border lengths (4-neighbour cell pairs) are counted once;
+    # Strategy: region sizes and border lengths (8-neighbour cell pairs) are counted once;
     # merges update those counts in a union of dictionaries, and the image is relabelled once.
     import heapq
 
@@ -396,7 +396,8 @@ def _merge_small(topo: TopoMap, min_cells: float) -> None:
     lab = topo.labels
     sizes = np.bincount(lab[lab >= 0], minlength=n).astype(np.int64).tolist()
     border: list[dict[int, int]] = [{} for _ in range(n)]
-    for a, b in ((lab[:, :-1], lab[:, 1:]), (lab[:-1, :], lab[1:, :])):
+    for a, b in ((lab[:, :-1], lab[:, 1:]), (lab[:-1, :], lab[1:, :]),
+                 (lab[:-1, :-1], lab[1:, 1:]), (lab[:-1, 1:], lab[1:, :-1])):
         m = (a >= 0) & (b >= 0) & (a != b)
         if not m.any():
             continue
