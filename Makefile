@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench sample-logs model map-scores clean
+.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology clean
 
 install: $(STAMP)
 
@@ -36,6 +36,7 @@ bench: install
 	$(BIN)/python bench/bench_logs.py
 	$(BIN)/python bench/bench_interpret.py
 	$(BIN)/python bench/bench_build_grid.py
+	$(BIN)/python bench/bench_room_segmentation.py
 
 # The default sonar networks shipped in the package (fixed seed; minutes on 2 cores each).
 MODELS := thrunmap/models
@@ -70,3 +71,15 @@ $(RUNS)/%_classic/map.npz: $(RUNS)/%.mcap
 .PRECIOUS: $(RUNS)/%.mcap
 map-scores: $(foreach w,map1 map2 map3,$(RUNS)/$(w)_network/map.npz $(RUNS)/$(w)_classic/map.npz)
 	$(BIN)/python tools/map_scores.py $(RUNS) map1 map2 map3 | tee results/map_scores.md
+
+# Topologies of the ground-truth C-space of map1, map2, map3 at the paper's resolutions,
+# unpruned and pruned (results/topology/NAME/).
+TOPO := results/topology
+$(TOPO)/gt_%/map.npz: | install
+	$(BIN)/thrunmap worlds $* --export-map $(@D) --resolution $(RES_$*) --force
+$(TOPO)/%/topology.json: $(TOPO)/gt_%/map.npz
+	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
+topology: $(foreach w,map1 map2 map3,$(TOPO)/$(w)/topology.json)
+
+bench-rooms: install
+	$(BIN)/python bench/bench_room_segmentation.py

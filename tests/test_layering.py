@@ -23,7 +23,7 @@ SIMULATION = {
 # The base layer imports nothing else of the package.
 BASE = {"errors", "geometry"}
 # Modules on the mapping side: they must work on logs without ground truth.
-MAPPING = {"logs", "sensor_model", "metrics", "occupancy", "trajectory"}
+MAPPING = {"logs", "sensor_model", "metrics", "occupancy", "trajectory", "topology"}
 
 
 def imports_of(module: str) -> set[str]:
