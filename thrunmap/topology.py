@@ -63,7 +63,7 @@ class TopologyOptions:
     epsilon: float = 1.0
     spur_length: float = 0.5
     min_separation: float = 1.0
-    min_region_area: float = 1.0
+    min_region_area: float = 2.0
     max_width: float = 3.0
 
 
