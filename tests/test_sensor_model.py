@@ -134,6 +134,7 @@ def test_laser_beam_model() -> None:
     g = model.grid
     assert cell_value(maps, g, 2.0, 0.0) == pytest.approx(model.p_free)
     assert cell_value(maps, g, 4.0, 0.0) == pytest.approx(model.p_occ)
+    assert cell_value(maps, g, 3.6, 0.0) == pytest.approx(model.p_free)  # 0.4 m before the hit
     assert cell_value(maps, g, 6.0, 0.0) == 0.5
     assert cell_value(maps, g, -2.0, 0.0) == 0.5  # behind the laser: no beam
 
@@ -188,3 +189,17 @@ def test_metrics() -> None:
     assert auc(np.array([0.9, 0.8, 0.2, 0.1]), y) == 0.0
     assert auc(np.array([0.5, 0.5, 0.5, 0.5]), y) == 0.5
     assert cross_entropy(np.full(4, 0.5), y) == pytest.approx(math.log(2))
+
+
+def test_laser_beam_model_grows_hits_to_cspace() -> None:
+    beams = 360
+    inc = math.pi / beams
+    model = LaserBeamModel(-math.pi / 2 + inc / 2, inc, beams, max_range=30.0)
+    angles = model.angle_min + np.arange(beams) * inc
+    # A wall along y = 0.3 m on the left: beams to the left hit it, the others see nothing.
+    with np.errstate(divide="ignore"):
+        ranges = np.where(angles > 0.01, 0.3 / np.sin(angles), 30.0)
+    maps = model.local_maps(np.minimum(ranges, 30.0).astype(np.float32)[None, :])
+    g = model.grid
+    assert cell_value(maps, g, 2.0, 0.15) == pytest.approx(model.p_occ)  # within the radius
+    assert cell_value(maps, g, 2.0, -0.9) == 0.5  # no return to the right: unknown

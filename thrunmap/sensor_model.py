@@ -341,10 +341,12 @@ class ClassicSonarModel:
 
 @dataclass
 class LaserBeamModel:
-    """An analytic inverse beam model for laser scans: free along each beam up to the hit
-    less the robot ``radius`` (``p_free``), occupied within ``radius`` of the hit (``p_occ``),
-    unknown beyond; a beam with no return is free up to ``no_return_free`` metres. Each cell
-    takes the beam nearest to it in direction."""
+    """An analytic inverse beam model for laser scans, in configuration space: a cell is
+    occupied (``p_occ``) when one of the scan's hit points lies within the robot ``radius`` of
+    it (the obstacle grown to C-space), free (``p_free``) when it lies before the hit of its
+    own beam and no hit point lies within the radius, and unknown (0.5) beyond the hit. A beam
+    with no return is free up to ``no_return_free`` metres (default 0: it says nothing, since a
+    dropout looks the same). Each cell takes the beam nearest to it in direction."""
 
     angle_min: float
     angle_increment: float
@@ -355,7 +357,7 @@ class LaserBeamModel:
     radius: float = 0.25
     p_free: float = 0.2
     p_occ: float = 0.85
-    no_return_free: float = 8.0
+    no_return_free: float = 0.0
     grid: LocalGrid = field(init=False)
 
     def __post_init__(self) -> None:
@@ -366,18 +368,37 @@ class LaserBeamModel:
         covered = (k >= 0) & (k < self.beams) & (np.abs(rel - k * self.angle_increment) <= inc)
         self._beam = np.where(covered, np.clip(k, 0, self.beams - 1), 0)
         self._covered = covered
+        self._angles = self.angle_min + np.arange(self.beams) * self.angle_increment
+        self._cells = np.stack([self.grid.x, self.grid.y], axis=1)
 
     def local_maps(self, ranges: NDArray[np.float32]) -> NDArray[np.float32]:
+        # Strategy: the C-space growth needs each cell's distance to the nearest hit point;
+        # a k-d tree of the scan's hit points answers that for all cells at once.
+        from scipy.spatial import cKDTree
+
         r = _check_ranges(ranges, self.beams, "The laser beam model")
-        d = self.grid.distance[None, :]
-        hit = r[:, self._beam].astype(np.float64)
-        no_return = hit >= self.max_range - 1e-6
-        free_to = np.where(no_return, self.no_return_free, hit - self.radius)
-        p = np.full(hit.shape, 0.5)
-        p = np.where(d < free_to, self.p_free, p)
-        p = np.where(~no_return & (np.abs(d - hit) <= self.radius), self.p_occ, p)
-        p = np.where(np.isfinite(hit) & self._covered[None, :], p, 0.5)
-        return self.grid.unflatten(p.astype(np.float32))
+        d = self.grid.distance
+        out = np.empty((r.shape[0], len(d)), dtype=np.float32)
+        for i, scan in enumerate(r.astype(np.float64)):
+            hit = scan[self._beam]
+            no_return = hit >= self.max_range - 1e-6
+            valid = np.isfinite(scan) & (scan < self.max_range - 1e-6)
+            near = np.full(len(d), np.inf)
+            if valid.any():
+                pts = np.stack(
+                    [
+                        scan[valid] * np.cos(self._angles[valid]),
+                        scan[valid] * np.sin(self._angles[valid]),
+                    ],
+                    axis=1,
+                )
+                near, _ = cKDTree(pts).query(self._cells, distance_upper_bound=self.radius)
+            free_to = np.where(no_return, self.no_return_free, hit)
+            p = np.full(len(d), 0.5)
+            p = np.where((d < free_to) & (near > self.radius), self.p_free, p)
+            p = np.where(near <= self.radius, self.p_occ, p)
+            out[i] = np.where(np.isfinite(hit) & self._covered, p, 0.5)
+        return self.grid.unflatten(out)
 
 
 def _logit(p: float) -> float:

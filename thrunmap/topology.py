@@ -396,8 +396,12 @@ def _merge_small(topo: TopoMap, min_cells: float) -> None:
     lab = topo.labels
     sizes = np.bincount(lab[lab >= 0], minlength=n).astype(np.int64).tolist()
     border: list[dict[int, int]] = [{} for _ in range(n)]
-    for a, b in ((lab[:, :-1], lab[:, 1:]), (lab[:-1, :], lab[1:, :]),
-                 (lab[:-1, :-1], lab[1:, 1:]), (lab[:-1, 1:], lab[1:, :-1])):
+    for a, b in (
+        (lab[:, :-1], lab[:, 1:]),
+        (lab[:-1, :], lab[1:, :]),
+        (lab[:-1, :-1], lab[1:, 1:]),
+        (lab[:-1, 1:], lab[1:, :-1]),
+    ):
         m = (a >= 0) & (b >= 0) & (a != b)
         if not m.any():
             continue
