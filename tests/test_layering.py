@@ -48,11 +48,11 @@ def test_mapping_side_never_imports_the_simulator() -> None:
 
 
 def test_torch_only_in_training() -> None:
-    for path in PACKAGE.glob("*.py"):
+    for path in PACKAGE.rglob("*.py"):
         if path.stem != "training":
             assert "import torch" not in path.read_text(), path
 
 
 def test_library_never_imports_the_cli() -> None:
-    for path in PACKAGE.glob("*.py"):
+    for path in PACKAGE.rglob("*.py"):
         assert "import cli" not in path.read_text() and "from cli" not in path.read_text(), path

@@ -1,0 +1,20 @@
+"""The thin layer the CLI calls: each function runs one stage from files to files."""
+
+from __future__ import annotations
+
+from .grid import GridOptions, build_grid, score_map_files
+from .run import interpret_log, simulate_to_log, train_model
+from .topo import FreeSpace, export_ground_truth_map, extract_topology_files, load_free_space
+
+__all__ = [
+    "FreeSpace",
+    "GridOptions",
+    "build_grid",
+    "export_ground_truth_map",
+    "extract_topology_files",
+    "interpret_log",
+    "load_free_space",
+    "score_map_files",
+    "simulate_to_log",
+    "train_model",
+]

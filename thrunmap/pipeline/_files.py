@@ -1,0 +1,64 @@
+"""Writing output folders and files atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from ..errors import ThrunmapError
+from ..occupancy import OccupancyGrid, write_map
+
+
+@contextmanager
+def output_folder(out: Path, *, force: bool) -> Iterator[Path]:
+    """Yield a temporary folder ``out.part`` to fill; on success it replaces ``out`` (which
+    may exist only with ``force``), on failure it is removed and ``out`` is left as it was."""
+    import shutil
+
+    if out.exists() and not force:
+        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
+    part = out.with_name(out.name + ".part")
+    if part.exists():
+        shutil.rmtree(part)
+    part.mkdir(parents=True)
+    try:
+        yield part
+        if out.exists():
+            old = out.with_name(out.name + ".old")
+            if old.exists():
+                shutil.rmtree(old)
+            os.replace(out, old)
+            os.replace(part, out)
+            shutil.rmtree(old)
+        else:
+            os.replace(part, out)
+    finally:
+        if part.exists():
+            shutil.rmtree(part)
+
+
+def write_map_folder(
+    out: Path,
+    grid: OccupancyGrid,
+    metadata: dict[str, Any],
+    picture: Any,
+    score: dict[str, Any] | None,
+    *,
+    force: bool,
+) -> None:
+    """The map folder: map_server files, npz, pictures and the score."""
+    import io
+
+    from ..render import render_relief
+
+    with output_folder(out, force=force) as part:
+        buf = io.BytesIO()
+        picture.save(buf, format="PNG")
+        write_map(part, grid, metadata, png=buf.getvalue())
+        render_relief(grid.probabilities).save(part / "map_relief.png", format="PNG")
+        if score is not None:
+            (part / "map_score.json").write_text(json.dumps(score, indent=2, sort_keys=True) + "\n")

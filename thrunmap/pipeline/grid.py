@@ -1,0 +1,263 @@
+"""Stages around occupancy grids: build-grid, score-map."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import __version__
+from ..errors import ThrunmapError
+from ..geometry import GridSpec, Pose
+from ..logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
+from ..occupancy import MapData, OccupancyGrid, read_map
+from ..sensor_model import (
+    ClassicSonarModel,
+    Interpreter,
+    LaserBeamModel,
+    SonarNetwork,
+)
+from ..trajectory import Trajectory, read_tum
+from ._files import write_map_folder
+from .run import check_sonar_layout
+
+
+@dataclass(frozen=True)
+class GridOptions:
+    """What ``thrunmap build-grid`` integrates and how (see its --help)."""
+
+    poses: str = "odom"  # "odom", "truth", or a TUM file path
+    sensor: str = "network"  # "network", "classic" or "laser"
+    model: Path | None = None
+    resolution: float = 0.15
+    extent: tuple[float, float, float, float] | None = None
+    gamma: float = 0.9999
+    init_map: Path | None = None
+    mcap: Path | None = None
+    force: bool = False
+    score: bool = True
+    extent_margin: float = 1.0
+    update_margin: float = 0.15
+
+
+def _scan_poses(
+    log: Path, reader: LogReader, options: GridOptions, kind: str
+) -> tuple[list[ScanRecord], Trajectory, Trajectory | None]:
+    """The scans, the trajectory that places them, and the truth (None without it)."""
+    names = reader.topics
+    if options.poses == "truth" and not reader.has(names.truth):
+        raise ThrunmapError(
+            f"Log '{log}' has no ground truth ('{names.truth}'); use --poses odom or --poses FILE."
+        )
+    if options.poses == "odom":
+        reader.require(names.odom, "nav_msgs/msg/Odometry", option="--odom-topic", what="odometry")
+    scans: list[ScanRecord] = []
+    odom_t: list[float] = []
+    truth_t: list[float] = []
+    odom_p: list[Pose] = []
+    truth_p: list[Pose] = []
+    # Read only what is needed: the scans, the odometry if it places them, the truth if it
+    # places them or the map will be scored.
+    wanted: tuple[str, ...] = (kind,)
+    if options.poses == "odom":
+        wanted += ("odom",)
+    if options.poses == "truth" or options.score:
+        wanted += ("truth",)
+    for rec in reader.records(include=wanted):
+        if isinstance(rec, ScanRecord):
+            scans.append(rec)
+        elif isinstance(rec, OdomRecord):
+            (odom_t if rec.source == "odom" else truth_t).append(rec.t)
+            (odom_p if rec.source == "odom" else truth_p).append(rec.pose)
+    if not scans:
+        raise ThrunmapError(f"Log '{log}' has no {kind} scans to integrate.")
+    truth = Trajectory.of(truth_t, truth_p) if truth_t else None
+    if options.poses == "odom":
+        track = Trajectory.of(odom_t, odom_p)
+    elif options.poses == "truth":
+        assert truth is not None
+        track = truth
+    else:
+        track = read_tum(Path(options.poses))
+        if scans[0].t < track.start - 0.05 or scans[-1].t > track.end + 0.05:
+            raise ThrunmapError(
+                f"Trajectory '{options.poses}' covers {track.start:.2f} .. {track.end:.2f} s but "
+                f"the log's scans run {scans[0].t:.2f} .. {scans[-1].t:.2f} s; give poses for "
+                "the whole log."
+            )
+    return scans, track, truth
+
+
+def _interpreter(log: Path, options: GridOptions, first: ScanRecord) -> Interpreter:
+    if options.sensor == "laser":
+        return LaserBeamModel(
+            first.angle_min,
+            first.angle_increment,
+            len(first.ranges),
+            max_range=first.range_max,
+            resolution=options.resolution,
+        )
+    net = SonarNetwork.load(options.model, resolution=options.resolution, count=len(first.ranges))
+    check_sonar_layout(log, first, net)
+    if options.sensor == "classic":
+        return ClassicSonarModel(
+            count=net.count, max_range=net.max_range, resolution=options.resolution
+        )
+    return net
+
+
+def _grid_spec(
+    options: GridOptions, xy: NDArray[np.float64], reach: float, init: MapData | None
+) -> GridSpec:
+    if options.extent is not None:
+        x0, y0, x1, y1 = options.extent
+    else:
+        lo = xy.min(axis=0) - reach - options.extent_margin
+        hi = xy.max(axis=0) + reach + options.extent_margin
+        x0, y0, x1, y1 = float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+    res = options.resolution
+    if init is None:
+        return GridSpec.covering(x0, y0, x1, y1, res)
+    # Grow the initial map's grid by whole cells so that its cells keep their places.
+    s = init.spec
+    left = max(0, math.ceil((s.origin_x - x0) / res))
+    down = max(0, math.ceil((s.origin_y - y0) / res))
+    right = max(0, math.ceil((x1 - (s.origin_x + s.cols * res)) / res))
+    up = max(0, math.ceil((y1 - (s.origin_y + s.rows * res)) / res))
+    return GridSpec(
+        res,
+        s.origin_x - left * res,
+        s.origin_y - down * res,
+        s.rows + down + up,
+        s.cols + left + right,
+    )
+
+
+def build_grid(
+    log: Path,
+    out: Path,
+    options: GridOptions,
+    *,
+    topics: TopicNames | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> dict[str, Any]:
+    """Integrate a log's scans into an occupancy grid and write the map folder ``out``
+    (through ``out.part``; an existing folder is replaced only with ``force``). Scores it
+    against the log's world when the log carries one. Returns the summary."""
+    from ..render import render_map
+
+    if out.exists() and not options.force:
+        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
+    reader = LogReader(log, topics or TopicNames())
+    kind = "laser" if options.sensor == "laser" else "sonar"
+    topic = reader.topics.laser if kind == "laser" else reader.topics.sonar
+    reader.require(topic, "sensor_msgs/msg/LaserScan", option=f"--{kind}-topic", what=kind)
+    init = read_map(options.init_map) if options.init_map is not None else None
+    if init is not None and abs(init.spec.resolution - options.resolution) > 1e-9:
+        raise ThrunmapError(
+            f"Initial map '{options.init_map}' has resolution "
+            f"{init.spec.resolution:g} m; pass --resolution "
+            f"{init.spec.resolution:g} to continue it."
+        )
+    scans, track, truth = _scan_poses(log, reader, options, kind)
+    interp = _interpreter(log, options, scans[0])
+    placed = [(scan, track.at(scan.t, tolerance=0.25)) for scan in scans]
+    usable = [(scan, pose) for scan, pose in placed if pose is not None]
+    if not usable:
+        raise ThrunmapError(
+            f"Log '{log}': no scan has a pose (scans and poses do not overlap in time)."
+        )
+    xy = np.array([[p.x, p.y] for _, p in usable])
+    spec = _grid_spec(options, xy, interp.grid.max_range, init)
+    grid = OccupancyGrid(spec, gamma=options.gamma, update_margin=options.update_margin)
+    if init is not None:
+        r0 = round((init.spec.origin_y - spec.origin_y) / spec.resolution)
+        c0 = round((init.spec.origin_x - spec.origin_x) / spec.resolution)
+        lo = np.zeros(spec.shape)
+        ex = np.zeros(spec.shape, dtype=bool)
+        lo[r0 : r0 + init.spec.rows, c0 : c0 + init.spec.cols] = init.log_odds
+        ex[r0 : r0 + init.spec.rows, c0 : c0 + init.spec.cols] = init.explored
+        grid.set_log_odds(lo, ex)
+    chunk = 64
+    for start in range(0, len(usable), chunk):
+        block = usable[start : start + chunk]
+        maps = interp.local_maps(np.stack([s.ranges for s, _ in block]))
+        for local, (_, pose) in zip(maps, block, strict=True):
+            grid.integrate(local, pose, local_resolution=interp.grid.resolution)
+        if progress is not None:
+            progress(start + len(block))
+    first_scan, first_pose = usable[0]
+    metadata = {
+        "log": str(log),
+        "poses": options.poses,
+        "sensor": options.sensor,
+        "model": str(options.model) if options.model else None,
+        "gamma": options.gamma,
+        "resolution": options.resolution,
+        "scans": len(usable),
+        "scans_without_pose": len(scans) - len(usable),
+        "init_map": str(options.init_map) if options.init_map else None,
+        "anchor": {"t": first_scan.t, "pose": [first_pose.x, first_pose.y, first_pose.theta]},
+        "thrunmap": __version__,
+    }
+    score = None
+    world_text = reader.world_text() if options.score else None
+    if world_text is not None and truth is not None:
+        from ..scoring import score_map
+        from ..world import world_from_text  # evaluation reads ground truth as data
+
+        data = MapData(
+            spec,
+            grid.probabilities.astype(np.float32),
+            grid.log_odds.astype(np.float32),
+            grid.explored,
+            metadata,
+        )
+        score = score_map(data, world_from_text(world_text), truth)
+    picture = render_map(grid.probabilities, grid.explored, path_xy=xy, spec=spec)
+    write_map_folder(out, grid, metadata, picture, score, force=options.force)
+    if options.mcap is not None:
+        with LogWriter(options.mcap) as writer:
+            writer.occupancy_grid(scans[-1].t, spec, grid.probabilities, grid.explored)
+    return {
+        "map": str(out),
+        "rows": spec.rows,
+        "cols": spec.cols,
+        "resolution": spec.resolution,
+        "origin": [spec.origin_x, spec.origin_y],
+        "explored_cells": int(grid.explored.sum()),
+        **{
+            k: v
+            for k, v in metadata.items()
+            if k in ("scans", "scans_without_pose", "poses", "sensor", "gamma")
+        },
+        "score": score,
+    }
+
+
+def score_map_files(
+    map_folder: Path, log: Path, *, topics: TopicNames | None = None
+) -> dict[str, Any]:
+    """Score a map folder against a log's world and true poses."""
+    from ..scoring import score_map
+    from ..world import world_from_text  # evaluation reads ground truth as data
+
+    data = read_map(map_folder)
+    reader = LogReader(log, topics or TopicNames())
+    world_text = reader.world_text()
+    if world_text is None:
+        raise ThrunmapError(f"Log '{log}' carries no world; only simulated logs can be scored.")
+    truth_t: list[float] = []
+    truth_p: list[Pose] = []
+    for rec in reader.records(include=("truth",)):
+        if isinstance(rec, OdomRecord):
+            truth_t.append(rec.t)
+            truth_p.append(rec.pose)
+    if not truth_t:
+        raise ThrunmapError(f"Log '{log}' has no ground truth ('{reader.topics.truth}').")
+    return score_map(data, world_from_text(world_text), Trajectory.of(truth_t, truth_p))
