@@ -31,3 +31,18 @@ def test_grid_cells_and_points() -> None:
     assert spec.point_from_cell(1, 2) == pytest.approx((0.25, 2.75))
     assert spec.cell_from_point(*spec.point_from_cell(3, 8)) == (3, 8)
     assert spec.contains(3, 8) and not spec.contains(4, 0)
+
+
+def test_grid_lookup_of_world_points() -> None:
+    import numpy as np
+
+    spec = GridSpec(0.5, 0.0, 0.0, 2, 3)
+    values = np.array([[True, False, True], [False, True, False]])
+    got = spec.lookup(
+        values,
+        np.array([0.2, 0.7, 1.4, 0.6, -0.1, 5.0]),
+        np.array([0.1, 0.1, 0.2, 0.9, 0.3, 0.3]),
+        outside=True,
+    )
+    assert got.tolist() == [True, False, True, True, True, True]
+    assert not spec.lookup(values, np.array([9.0]), np.array([9.0]), outside=False)[0]

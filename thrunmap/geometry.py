@@ -116,3 +116,20 @@ class GridSpec:
 
     def contains(self, row: int, col: int) -> bool:
         return 0 <= row < self.rows and 0 <= col < self.cols
+
+    def lookup(
+        self,
+        values: NDArray[np.bool_],
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        *,
+        outside: bool,
+    ) -> NDArray[np.bool_]:
+        """The values (rows, cols) of the cells containing world points (x, y), ``outside``
+        for points off the grid."""
+        r = np.floor((y - self.origin_y) / self.resolution).astype(np.int64)
+        c = np.floor((x - self.origin_x) / self.resolution).astype(np.int64)
+        inside = (r >= 0) & (r < self.rows) & (c >= 0) & (c < self.cols)
+        out = np.full(np.shape(x), outside, dtype=bool)
+        out[inside] = values[r[inside], c[inside]]
+        return out

@@ -47,19 +47,16 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> dict[str, Any]:
     c, s = math.cos(transform.theta), math.sin(transform.theta)
     wx = transform.x + c * mx - s * my
     wy = transform.y + s * mx + c * my
-    r = np.floor((wy - fine.origin_y) / fine.resolution).astype(np.int64)
-    q = np.floor((wx - fine.origin_x) / fine.resolution).astype(np.int64)
-    inside = (r >= 0) & (r < fine.rows) & (q >= 0) & (q < fine.cols)
-    occupied = np.ones(len(rows), dtype=bool)
-    occupied[inside] = ~free_fine[r[inside], q[inside]]
+    occupied = ~fine.lookup(free_fine, wx, wy, outside=False)
     p = data.probabilities[rows, cols].astype(np.float64)
     truth_free_cells = int(reachable_free(world, world_grid_spec(world, spec.resolution)).sum())
     explored_free = int((~occupied).sum())
+    target = occupied.astype(np.float64)
     return {
         "explored_cells": len(rows),
-        "cross_entropy": cross_entropy(p, occupied),
-        "accuracy": accuracy(p, occupied),
-        "auc": auc(p, occupied),
+        "cross_entropy": cross_entropy(p, target),
+        "accuracy": accuracy(p, target),
+        "auc": auc(p, target),
         "free_explored_fraction": explored_free / truth_free_cells if truth_free_cells else 0.0,
         "truth_free_cells": truth_free_cells,
         "map_to_world": [transform.x, transform.y, transform.theta],

@@ -102,11 +102,7 @@ def sample_scans(
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         wx = pose.x + c * grid.x - s * grid.y
         wy = pose.y + s * grid.x + c * grid.y
-        r = np.floor((wy - spec.origin_y) / truth_resolution).astype(np.int64)
-        q = np.floor((wx - spec.origin_x) / truth_resolution).astype(np.int64)
-        inside = (r >= 0) & (r < spec.rows) & (q >= 0) & (q < spec.cols)
-        occupied = np.ones(len(wx), dtype=bool)
-        occupied[inside] = ~free[r[inside], q[inside]]
+        occupied = ~spec.lookup(free, wx, wy, outside=False)
         # What the scan could know: cells at most a robot radius behind the first surface.
         hit, _ = cast_rays(
             obstacles,

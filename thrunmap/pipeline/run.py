@@ -193,9 +193,4 @@ def _true_window(world_text: str, truth: list[OdomRecord], t: float, grid: Local
     lx, ly = np.meshgrid(offsets, offsets)
     c, s = math.cos(pose.theta), math.sin(pose.theta)
     wx, wy = pose.x + c * lx - s * ly, pose.y + s * lx + c * ly
-    r = np.floor((wy - spec.origin_y) / spec.resolution).astype(int)
-    q = np.floor((wx - spec.origin_x) / spec.resolution).astype(int)
-    inside = (r >= 0) & (r < spec.rows) & (q >= 0) & (q < spec.cols)
-    window = np.zeros(lx.shape, dtype=bool)
-    window[inside] = occ[r[inside], q[inside]]
-    return window
+    return spec.lookup(occ, wx, wy, outside=False)
