@@ -299,7 +299,7 @@ def render_topology_panels(
     def graph_img(t: Any) -> Image.Image:
         img = up(np.where(free[..., None], np.uint8(235), np.uint8(80)).repeat(3, axis=-1))
         draw = ImageDraw.Draw(img)
-        cells = ndimage_centroids(t)
+        cells = _region_anchor_cells(t)
         for line in t.lines:
             a, b = line["regions"]
             mid = px(tuple(line["cell"]))
@@ -336,7 +336,7 @@ def render_topology_panels(
     return sheet
 
 
-def ndimage_centroids(topo: Any) -> list[tuple[int, int]]:
+def _region_anchor_cells(topo: Any) -> list[tuple[int, int]]:
     """A representative cell per region: the region's cell nearest to its centroid."""
     from scipy import ndimage
 
