@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology clean
+.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments clean
 
 install: $(STAMP)
 
@@ -23,19 +23,20 @@ lint: install
 	$(BIN)/mypy
 
 # The main job on the bundled default world: a 5-minute mapping run in map1, its summary, a
-# picture of the run, the sonar interpretations of two scans (Fig. 3) and the occupancy grid
-# (true poses until localize exists). Later stages extend this target.
+# picture of the run, the sonar interpretations of two scans (Fig. 3), and the map built while
+# tracking the pose (Fig. 5: dead reckoning beside localization). Later stages extend this target.
 demo: install
 	mkdir -p out/demo
 	$(BIN)/thrunmap simulate --world map1 --duration 300 --seed 1 --out out/demo/map1.mcap
 	$(BIN)/thrunmap info out/demo/map1.mcap --png out/demo/map1_run.png
 	$(BIN)/thrunmap interpret out/demo/map1.mcap --scan 100 --scan 600 --out out/demo/fig3.png
-	$(BIN)/thrunmap build-grid out/demo/map1.mcap --poses truth --out out/demo/map --force
+	$(BIN)/thrunmap localize out/demo/map1.mcap --out out/demo/localized --force
 
 bench: install
 	$(BIN)/python bench/bench_logs.py
 	$(BIN)/python bench/bench_interpret.py
 	$(BIN)/python bench/bench_build_grid.py
+	$(BIN)/python bench/bench_localize.py
 	$(BIN)/python bench/bench_room_segmentation.py
 
 # The default sonar networks shipped in the package (fixed seed; minutes on 2 cores each).
@@ -80,6 +81,14 @@ $(TOPO)/gt_%/map.npz: | install
 $(TOPO)/%/topology.json: $(TOPO)/gt_%/map.npz
 	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
 topology: $(foreach w,map1 map2 map3,$(TOPO)/$(w)/topology.json)
+
+# Localization: the gains chosen on training worlds (office:0..2), and the experiments of
+# docs/localization.md (map1 15 minutes, the loop with laser and sonar).
+tune-localize: install
+	mkdir -p results
+	$(BIN)/python tools/tune_localize.py --seeds 0,1,2 --out results/tune_localize | tee results/tune_localize.md
+localize-experiments: install
+	$(BIN)/python tools/localize_experiments.py --out results
 
 bench-rooms: install
 	$(BIN)/python bench/bench_room_segmentation.py

@@ -11,6 +11,7 @@ from thrunmap import __version__
 from thrunmap.errors import ThrunmapError
 
 from .grid import build_grid, score_map
+from .localize import localize
 from .sensor import interpret, train_net
 from .simulation import info, simulate, worlds
 from .topology import extract_topology
@@ -50,6 +51,7 @@ for _command in (
     interpret,
     build_grid,
     score_map,
+    localize,
     extract_topology,
 ):
     main.add_command(_command)

@@ -23,7 +23,16 @@ SIMULATION = {
 # The base layer imports nothing else of the package.
 BASE = {"errors", "geometry"}
 # Modules on the mapping side: they must work on logs without ground truth.
-MAPPING = {"logs", "sensor_model", "metrics", "occupancy", "trajectory", "topology"}
+MAPPING = {
+    "logs",
+    "sensor_model",
+    "metrics",
+    "occupancy",
+    "trajectory",
+    "topology",
+    "walls",
+    "localization",
+}
 
 
 def imports_of(module: str) -> set[str]:

@@ -203,3 +203,26 @@ def test_laser_beam_model_grows_hits_to_cspace() -> None:
     g = model.grid
     assert cell_value(maps, g, 2.0, 0.15) == pytest.approx(model.p_occ)  # within the radius
     assert cell_value(maps, g, 2.0, -0.9) == 0.5  # no return to the right: unknown
+
+
+def test_laser_free_space_is_where_the_robot_fits() -> None:
+    """A cell is free only when the robot's disc around it lies in the beams' free space: a
+    grazing beam that passes along a wall within the robot radius does not free the cells it
+    passes (they are C-space obstacle); cells a radius from every hit are free."""
+    beams = 360
+    inc = 2 * math.pi / beams
+    model = LaserBeamModel(-math.pi, inc, beams, max_range=30.0, resolution=0.05)
+    angles = model.angle_min + np.arange(beams) * inc
+    # A corridor: walls along y = +1 and y = -1, closed 8 m ahead and behind.
+    with np.errstate(divide="ignore"):
+        side = 1.0 / np.abs(np.sin(angles))
+        end = 8.0 / np.abs(np.cos(angles))
+    maps = model.local_maps(np.minimum(side, end).astype(np.float32)[None, :])
+    g = model.grid
+    r = model.radius
+    # 3 m ahead and 0.1 m inside the C-space margin of the left wall: its own beam passes on
+    # to the wall farther ahead, but the disc around it reaches the wall.
+    assert cell_value(maps, g, 3.0, 1.0 - r + 0.1) != pytest.approx(model.p_free)
+    # Well inside the corridor: free.
+    assert cell_value(maps, g, 3.0, 0.0) == pytest.approx(model.p_free)
+    assert cell_value(maps, g, 3.0, 1.0 - r - 0.1) == pytest.approx(model.p_free)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ from .world import World
 __all__ = [
     "atomic_save_image",
     "render_interpretation_sheet",
+    "render_localization",
     "render_map",
     "render_relief",
     "render_run",
@@ -218,6 +220,34 @@ def render_map(
             list(zip(u.tolist(), v.tolist(), strict=True)), fill=(255, 120, 0), width=max(1, k // 2)
         )
     return img
+
+
+def render_localization(
+    panels: Sequence[tuple[str, NDArray[Any], NDArray[np.bool_]]],
+    spec: GridSpec,
+    paths: Sequence[tuple[NDArray[np.float64], tuple[int, int, int]]],
+    *,
+    scale: int | None = None,
+) -> Image.Image:
+    """[Thr98] Fig. 5: maps side by side (title, probabilities, explored), each with the same
+    paths (map-frame x, y and a colour) drawn over it."""
+    rows, cols = spec.rows, spec.cols
+    k = scale or max(1, min(4, 800 // max(rows, cols)))
+    title = 18
+    sheet = Image.new("RGB", (len(panels) * (cols * k + 10) - 10, rows * k + title), "white")
+    for n, (name, prob, explored) in enumerate(panels):
+        img = render_map(prob, explored, scale=k)
+        draw = ImageDraw.Draw(img)
+        for xy, colour in paths:
+            if len(xy) < 2:
+                continue
+            u = (xy[:, 0] - spec.origin_x) / spec.resolution * k
+            v = (rows - (xy[:, 1] - spec.origin_y) / spec.resolution) * k
+            draw.line(list(zip(u.tolist(), v.tolist(), strict=True)), fill=colour, width=2)
+        x0 = n * (cols * k + 10)
+        sheet.paste(img, (x0, title))
+        ImageDraw.Draw(sheet).text((x0 + 4, 3), name, fill=(0, 0, 0))
+    return sheet
 
 
 def render_relief(probabilities: NDArray[np.floating], *, scale: int | None = None) -> Image.Image:

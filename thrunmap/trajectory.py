@@ -13,7 +13,7 @@ from pathlib import Path
 from .errors import ThrunmapError
 from .geometry import Pose, quaternion_from_yaw, wrap_angle, yaw_from_quaternion
 
-__all__ = ["Trajectory", "TrajectoryError", "read_tum", "write_tum"]
+__all__ = ["Trajectory", "TrajectoryError", "read_tum", "trajectory_errors", "write_tum"]
 
 
 class TrajectoryError(ThrunmapError):
@@ -111,3 +111,36 @@ def read_tum(path: Path) -> Trajectory:
     if not times:
         raise TrajectoryError(f"Trajectory file '{path}' holds no poses.")
     return Trajectory.of(times, poses)
+
+
+def trajectory_errors(
+    times: Sequence[float], poses: Sequence[Pose], truth: Trajectory
+) -> dict[str, float] | None:
+    """Position and heading errors of a trajectory against the truth, after anchoring its first
+    pose on the true one (a rigid transform, as dead reckoning from a known start):
+    ``ate_rmse`` (absolute trajectory error, m), ``max_position``, ``final_position`` (m),
+    ``final_heading_deg`` and ``max_heading_deg``. None when no time is covered by the truth."""
+    if not times:
+        return None
+    first = truth.at(times[0], tolerance=0.5)
+    if first is None:
+        return None
+    base = first.compose(poses[0].inverse())
+    errs: list[float] = []
+    heads: list[float] = []
+    for t, p in zip(times, poses, strict=True):
+        true = truth.at(t)
+        if true is None:
+            continue
+        q = base.compose(p)
+        errs.append(math.hypot(q.x - true.x, q.y - true.y))
+        heads.append(abs(float(wrap_angle(q.theta - true.theta))))
+    if not errs:
+        return None
+    return {
+        "ate_rmse": math.sqrt(sum(e * e for e in errs) / len(errs)),
+        "max_position": max(errs),
+        "final_position": errs[-1],
+        "final_heading_deg": math.degrees(heads[-1]),
+        "max_heading_deg": math.degrees(max(heads)),
+    }

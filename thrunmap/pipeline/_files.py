@@ -51,14 +51,25 @@ def write_map_folder(
     force: bool,
 ) -> None:
     """The map folder: map_server files, npz, pictures and the score."""
+    with output_folder(out, force=force) as part:
+        write_map_files(part, grid, metadata, picture, score)
+
+
+def write_map_files(
+    folder: Path,
+    grid: OccupancyGrid,
+    metadata: dict[str, Any],
+    picture: Any,
+    score: dict[str, Any] | None,
+) -> None:
+    """The files of a map folder into ``folder`` (a temporary one from output_folder)."""
     import io
 
     from ..render import render_relief
 
-    with output_folder(out, force=force) as part:
-        buf = io.BytesIO()
-        picture.save(buf, format="PNG")
-        write_map(part, grid, metadata, png=buf.getvalue())
-        render_relief(grid.probabilities).save(part / "map_relief.png", format="PNG")
-        if score is not None:
-            (part / "map_score.json").write_text(json.dumps(score, indent=2, sort_keys=True) + "\n")
+    buf = io.BytesIO()
+    picture.save(buf, format="PNG")
+    write_map(folder, grid, metadata, png=buf.getvalue())
+    render_relief(grid.probabilities).save(folder / "map_relief.png", format="PNG")
+    if score is not None:
+        (folder / "map_score.json").write_text(json.dumps(score, indent=2, sort_keys=True) + "\n")

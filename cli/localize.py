@@ -1,0 +1,187 @@
+"""The localize command: position tracking interleaved with mapping."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from .grid import _print_score
+from .options import (
+    emit_json,
+    err_console,
+    json_option,
+    model_option,
+    progress_bar,
+    quiet_option,
+    topic_options,
+)
+
+
+def _gain(name: str, text: str) -> Any:
+    from thrunmap.localization import TUNED
+
+    sonar, laser = TUNED["sonar"][name], TUNED["laser"][name]
+    return click.option(
+        f"--{name}",
+        type=click.FloatRange(0, None),
+        default=None,
+        help=f"{text} [default: {sonar:g} for sonar, {laser:g} for laser]",
+    )
+
+
+def _print_errors(console: Any, name: str, e: dict[str, float] | None) -> None:
+    if e is None:
+        return
+    console.print(
+        f"{name}: position error RMSE {e['ate_rmse']:.3f} m, max {e['max_position']:.3f} m, "
+        f"final {e['final_position']:.3f} m; final heading error {e['final_heading_deg']:.2f} deg"
+    )
+
+
+@click.command("localize")
+@click.argument("log", type=click.Path(path_type=Path))
+@click.option(
+    "--out",
+    "-o",
+    type=click.Path(path_type=Path, file_okay=False),
+    required=True,
+    help="Folder to write (trajectory.tum, the map files, localize.json, localize.png).",
+)
+@click.option(
+    "--sensor",
+    type=click.Choice(["network", "classic", "laser"]),
+    default="network",
+    show_default=True,
+    help="Interpretation: the sonar network, the classic inverse sonar model, "
+    "or the laser beam model (/scan).",
+)
+@model_option
+@click.option(
+    "--resolution",
+    type=click.FloatRange(0, 2.0, min_open=True),
+    default=0.15,
+    show_default=True,
+    help="Cell size (m).",
+)
+@click.option(
+    "--gamma",
+    type=click.FloatRange(0, 1, min_open=True),
+    default=0.9999,
+    show_default=True,
+    help="Decay of old evidence per scan (1: none).",
+)
+@_gain("a1", "Gain of the odometry position term (per m^2).")
+@_gain("a2", "Gain of the odometry heading term (per rad^2).")
+@_gain("a3", "Gain of the map correlation.")
+@_gain("a4", "Gain of the wall-orientation reward (per rad^2 and line).")
+@click.option(
+    "--iterations",
+    type=click.IntRange(1, 10_000),
+    default=None,
+    help="Evaluations of J per scan: the anytime budget.  [default: 25]",
+)
+@click.option("--no-map-matching", is_flag=True, help="Leave the map correlation out of J.")
+@click.option("--no-walls", is_flag=True, help="Leave the wall-orientation term out of J.")
+@click.option(
+    "--no-odometry",
+    is_flag=True,
+    help="Track without odometry (the last motion is repeated as the prediction).",
+)
+@click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
+@click.option("--no-score", is_flag=True, help="Do not score the maps against the log's world.")
+@topic_options
+@quiet_option
+@json_option
+def localize(
+    log: Path,
+    out: Path,
+    sensor: str,
+    model: Path | None,
+    resolution: float,
+    gamma: float,
+    a1: float | None,
+    a2: float | None,
+    a3: float | None,
+    a4: float | None,
+    iterations: int | None,
+    no_map_matching: bool,
+    no_walls: bool,
+    no_odometry: bool,
+    force: bool,
+    no_score: bool,
+    sonar_topic: str,
+    laser_topic: str,
+    odom_topic: str,
+    truth_topic: str,
+    quiet: bool,
+    as_json: bool,
+) -> None:
+    """Track the robot's pose while mapping ([Thr98] section 2.3).
+
+    For each scan the pose predicted by odometry is corrected by gradient descent on
+    J = a1 |xy - xy*|^2 + a2 (theta - theta*)^2 - a3 corr - a4 sum phi: the odometry terms,
+    the correlation of the scan's local map with the map built so far, and the reward for
+    walls parallel or orthogonal to the building's wall direction. The scan is then
+    integrated at the corrected pose. Writes OUT/trajectory.tum (TUM, at scan times),
+    OUT/dead_reckoning.tum, the map as build-grid writes it, OUT/localize.json (the report:
+    with ground truth, position error RMSE, maximum and final, and final heading error, for
+    localization and dead reckoning, and both maps' scores) and OUT/localize.png (the
+    dead-reckoning map beside the localized one, true path green, odometry orange, estimate
+    blue).
+
+    \b
+    Examples:
+      thrunmap localize sample_logs/map1_sonar.mcap --out runs/map1_loc
+      thrunmap localize sample_logs/loop_sonar_laser.mcap --sensor laser --out runs/loop_laser
+      thrunmap localize run.mcap --no-walls --out runs/map_only
+      thrunmap localize run.mcap --no-map-matching --a4 1 --out runs/walls_only
+    """
+    from dataclasses import replace
+
+    from thrunmap.localization import LocalizeOptions
+    from thrunmap.logs import TopicNames
+    from thrunmap.pipeline import LocalizeJob, localize_log
+
+    if sensor == "laser" and model is not None:
+        raise click.UsageError("--model applies to the sonar network, not to --sensor laser.")
+    changes: dict[str, Any] = {
+        k: v
+        for k, v in {"a1": a1, "a2": a2, "a3": a3, "a4": a4, "iterations": iterations}.items()
+        if v is not None
+    }
+    tuned = LocalizeOptions.tuned("laser" if sensor == "laser" else "sonar")
+    options = replace(tuned, map_matching=not no_map_matching, walls=not no_walls, **changes)
+    job = LocalizeJob(
+        sensor=sensor,
+        model=model,
+        resolution=resolution,
+        gamma=gamma,
+        odometry=not no_odometry,
+        force=force,
+        score=not no_score,
+        options=options,
+    )
+    topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
+    console = err_console(quiet or as_json)
+    with progress_bar(0, "localizing", quiet=True) as tick:
+        result = localize_log(log, out, job, topics=topics, progress=tick)
+    if as_json:
+        emit_json(result)
+        return
+    console.print(
+        f"[bold]{out}[/]: {result['scans']} scans localized at "
+        f"{result['scans_per_second']:.0f} scans/s ({1000 / result['scans_per_second']:.1f} ms "
+        f"per scan), {result['diverged']} searches fell back to odometry"
+    )
+    if result["scans_without_odometry"]:
+        console.print(f"{result['scans_without_odometry']} scans without odometry were left out")
+    _print_errors(console, "localized", result["localized"])
+    _print_errors(console, "dead reckoning", result["dead_reckoning"])
+    if result["map_score"] is not None:
+        console.print("localized map:", end=" ")
+        _print_score(console, result["map_score"])
+    if result["dead_reckoning_map_score"] is not None:
+        console.print("dead-reckoning map:", end=" ")
+        _print_score(console, result["dead_reckoning_map_score"])

@@ -1,0 +1,274 @@
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from thrunmap.geometry import GridSpec, Pose
+from thrunmap.localization import LocalizeOptions, MatchField, Objective, descend, localize
+from thrunmap.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.occupancy import OccupancyGrid
+from thrunmap.sensor_model import LaserBeamModel
+from thrunmap.simulator import SimConfig, run_simulation
+from thrunmap.sonar import LaserModel
+from thrunmap.trajectory import Trajectory, trajectory_errors
+from thrunmap.walls import fold, scan_lines, wall_direction, wall_term
+from thrunmap.world import World
+
+RES = 0.1
+
+
+@pytest.fixture(scope="module")
+def laser_run(two_rooms: World) -> tuple[list[ScanRecord], Trajectory, Trajectory]:
+    """Laser scans (360 degrees), odometry and truth of 19 s in the two-room world (its
+    door closes at 20 s)."""
+    records: list[object] = []
+    config = SimConfig(
+        seed=1, duration=19.0, sonar=None, laser=LaserModel(beams=360, fov_deg=360.0)
+    )
+    run_simulation(two_rooms, config, records.append)
+    scans = [r for r in records if isinstance(r, ScanRecord)]
+    odo = [r for r in records if isinstance(r, OdomRecord) and r.source == "odom"]
+    tru = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"]
+    return (
+        scans,
+        Trajectory.of([r.t for r in odo], [r.pose for r in odo]),
+        Trajectory.of([r.t for r in tru], [r.pose for r in tru]),
+    )
+
+
+def _model(scan: ScanRecord) -> LaserBeamModel:
+    return LaserBeamModel(
+        scan.angle_min,
+        scan.angle_increment,
+        len(scan.ranges),
+        max_range=scan.range_max,
+        resolution=RES,
+    )
+
+
+@pytest.fixture(scope="module")
+def truth_map(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+) -> tuple[OccupancyGrid, np.ndarray, LaserBeamModel]:
+    """A map of the first 70 scans at their true poses, and all local maps."""
+    scans, _, truth = laser_run
+    model = _model(scans[0])
+    maps = model.local_maps(np.stack([s.ranges for s in scans]))
+    grid = OccupancyGrid(GridSpec.covering(-1.0, -1.0, 11.0, 9.0, RES))
+    for scan, local in zip(scans[:70], maps[:70], strict=True):
+        pose = truth.at(scan.t)
+        assert pose is not None
+        grid.integrate(local, pose, local_resolution=RES)
+    return grid, maps, model
+
+
+def test_fold_takes_directions_modulo_ninety_degrees() -> None:
+    a = np.radians([0.0, 44.0, 46.0, 90.0, -91.0, 180.0 + 10.0])
+    assert np.degrees(fold(a)) == pytest.approx([0.0, 44.0, -44.0, 0.0, -1.0, 10.0])
+
+
+def test_scan_lines_find_a_wall_and_its_direction() -> None:
+    # A wall 2 m away whose direction is 20 degrees off the robot's x axis: readings of a
+    # ring of 24 sonars reach it between about -60 and 60 degrees of its normal.
+    angles = np.radians(np.arange(24) * 15.0)
+    tilt = math.radians(20.0)
+    normal = tilt + math.pi / 2
+    ranges = np.full(24, 6.5, dtype=np.float32)
+    for i, a in enumerate(angles):
+        off = a - normal
+        if math.cos(off) > 0.5:
+            ranges[i] = 2.0 / math.cos(off)
+    lines = scan_lines(ranges, angles, max_range=6.5)
+    assert len(lines) >= 1
+    assert np.degrees(lines) == pytest.approx(20.0, abs=1e-4)
+    # Noise-free readings from different walls never make a line.
+    rng = np.random.default_rng(0)
+    scattered = rng.uniform(0.5, 6.0, 24).astype(np.float32)
+    assert len(scan_lines(scattered, angles, max_range=6.5)) == 0
+
+
+def test_wall_direction_is_the_dominant_direction_modulo_ninety() -> None:
+    lines = np.radians([3.0, 93.0, -87.0, 2.0, 4.0, 40.0])
+    theta = wall_direction(lines)
+    assert theta is not None and math.degrees(theta) == pytest.approx(3.0, abs=0.2)
+    assert wall_direction(np.zeros(0)) is None
+
+
+def test_wall_term_matches_its_formula_and_derivative() -> None:
+    lines = np.radians([10.0, 95.0, -30.0])
+    for theta_deg in (-7.0, 0.0, 3.0, 12.0):
+        th = math.radians(theta_deg)
+        value, grad = wall_term(th, lines, 0.0)
+        expected = 0.0
+        for line in lines:
+            delta = float(fold(th + line))
+            if abs(delta) <= math.radians(15.0):
+                expected += (abs(delta) - math.radians(15.0)) ** 2
+        assert value == pytest.approx(expected)
+        h = 1e-6
+        fd = (wall_term(th + h, lines, 0.0)[0] - wall_term(th - h, lines, 0.0)[0]) / (2 * h)
+        assert grad == pytest.approx(fd, rel=1e-4, abs=1e-6)
+
+
+def test_gradient_of_j_matches_finite_differences(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+    truth_map: tuple[OccupancyGrid, np.ndarray, LaserBeamModel],
+) -> None:
+    scans, _, truth = laser_run
+    grid, maps, _ = truth_map
+    match = MatchField(grid, 1.5)
+    options = LocalizeOptions.tuned("laser")
+    i = 80
+    true = truth.at(scans[i].t)
+    assert true is not None
+    prediction = Pose(true.x + 0.1, true.y - 0.05, true.theta + 0.03)
+    lines = scan_lines(scans[i].ranges, scans[i].angles, max_range=scans[i].range_max)
+    objective = Objective(match, maps[i], RES, prediction, lines, 0.0, options)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        p = np.array([true.x, true.y, true.theta]) + rng.normal(0, [0.05, 0.05, 0.02])
+        _, grad = objective(p)
+        for k, h in enumerate((1e-5, 1e-5, 1e-6)):
+            e = np.zeros(3)
+            e[k] = h
+            fd = (objective(p + e)[0] - objective(p - e)[0]) / (2 * h)
+            assert grad[k] == pytest.approx(fd, rel=1e-3, abs=1e-5)
+
+
+def test_map_matching_recovers_a_known_offset_to_under_a_cell(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+    truth_map: tuple[OccupancyGrid, np.ndarray, LaserBeamModel],
+) -> None:
+    scans, _, truth = laser_run
+    grid, maps, _ = truth_map
+    match = MatchField(grid, 1.5)
+    # Map matching alone: no pull towards the (wrong) prediction, no wall term.
+    options = LocalizeOptions(a1=0.0, a2=0.0, walls=False, iterations=80)
+    for i in (75, 85, 95):
+        true = truth.at(scans[i].t)
+        assert true is not None
+        for dx, dy, dth in ((0.2, 0.0, 0.0), (0.0, -0.2, 0.0), (0.15, 0.1, 0.05)):
+            start = Pose(true.x + dx, true.y + dy, true.theta + dth)
+            objective = Objective(match, maps[i], RES, start, np.zeros(0), None, options)
+            found = descend(objective, start, options)
+            assert found is not None
+            assert math.hypot(found.x - true.x, found.y - true.y) < RES
+            assert abs(found.theta - true.theta) < math.radians(1.0)
+
+
+def test_wall_term_brings_a_rotated_pose_back_within_a_degree(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+) -> None:
+    scans, _, truth = laser_run
+    options = LocalizeOptions(map_matching=False, a2=8.0, a4=1.0, iterations=60)
+    for i in (20, 50, 80):
+        scan = scans[i]
+        true = truth.at(scan.t)
+        assert true is not None
+        lines = scan_lines(scan.ranges, scan.angles, max_range=scan.range_max)
+        assert len(lines) >= 3
+        for off in (math.radians(6.0), math.radians(-8.0)):
+            start = Pose(true.x, true.y, true.theta + off)
+            # The walls of the two-room world run along x and y: theta_wall = 0.
+            objective = Objective(None, np.full((3, 3), 0.5), RES, start, lines, 0.0, options)
+            found = descend(objective, start, options)
+            assert found is not None
+            assert abs(found.theta - true.theta) < math.radians(1.0)
+
+
+def _track(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+    odometry: Trajectory,
+    options: LocalizeOptions,
+) -> tuple[list[Pose], int, OccupancyGrid]:
+    scans, _, _ = laser_run
+    model = _model(scans[0])
+    odo = [odometry.at(s.t) for s in scans]
+    assert all(p is not None for p in odo)
+    grid = OccupancyGrid(GridSpec.covering(-8.0, -8.0, 14.0, 14.0, RES))
+    result = localize(
+        [s.ranges for s in scans],
+        [s.t for s in scans],
+        [p for p in odo if p is not None],
+        interpreter=model,
+        angles=scans[0].angles,
+        max_range=scans[0].range_max,
+        grid=grid,
+        options=options,
+    )
+    return result.poses, result.diverged, grid
+
+
+def test_with_perfect_odometry_the_trajectory_stays_on_it(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+) -> None:
+    scans, _, truth = laser_run
+    # Truth as odometry, expressed in an odometry frame that starts at the origin.
+    base = truth.poses[0].inverse()
+    perfect = Trajectory.of(truth.times, [base.compose(p) for p in truth.poses])
+    poses, diverged, _ = _track(laser_run, perfect, LocalizeOptions.tuned("laser"))
+    errors = trajectory_errors([s.t for s in scans], poses, truth)
+    assert diverged == 0
+    assert errors is not None
+    assert errors["ate_rmse"] < 0.5 * RES and errors["max_position"] < RES
+    assert errors["max_heading_deg"] < 1.0
+
+
+def test_localization_beats_dead_reckoning_with_noisy_odometry(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+) -> None:
+    scans, odometry, truth = laser_run
+    times = [s.t for s in scans]
+    poses, _, _ = _track(laser_run, odometry, LocalizeOptions.tuned("laser"))
+    dr = trajectory_errors(times, [odometry.at(t) or Pose(0, 0, 0) for t in times], truth)
+    loc = trajectory_errors(times, poses, truth)
+    assert dr is not None and loc is not None
+    assert loc["ate_rmse"] < dr["ate_rmse"]
+    assert loc["final_heading_deg"] < 1.0
+
+
+def test_a_search_that_runs_away_falls_back_to_the_prediction(
+    laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
+) -> None:
+    scans, odometry, _ = laser_run
+    # A huge map gain with a tiny allowed correction: every search "diverges".
+    options = LocalizeOptions(a1=0.0, a2=0.0, a3=1e6, max_correction=(1e-4, 1e-5))
+    poses, diverged, _ = _track(laser_run, odometry, options)
+    assert diverged > len(scans) // 2
+    assert all(math.isfinite(v) for p in poses for v in (p.x, p.y, p.theta))
+
+
+def test_descend_gives_up_on_a_non_finite_objective() -> None:
+    class Broken:
+        def __call__(self, pose: np.ndarray) -> tuple[float, np.ndarray]:
+            return (float("nan") if pose[0] > 0.5 else 0.0), np.ones(3)
+
+    assert descend(Broken(), Pose(1.0, 0.0, 0.0), LocalizeOptions()) is None  # type: ignore[arg-type]
+
+
+def test_sonar_log_without_odometry_topic_is_a_clear_error(tmp_path: Path) -> None:
+    from thrunmap.errors import ThrunmapError
+    from thrunmap.logs import LogWriter
+    from thrunmap.pipeline import LocalizeJob, localize_log
+
+    log = tmp_path / "scans_only.mcap"
+    with LogWriter(log) as w:
+        for k in range(3):
+            w.write(
+                ScanRecord(
+                    t=0.2 * k,
+                    kind="sonar",
+                    ranges=np.full(24, 3.0, dtype=np.float32),
+                    angle_min=0.0,
+                    angle_increment=2 * math.pi / 24,
+                    range_min=0.3,
+                    range_max=6.5,
+                )
+            )
+    with pytest.raises(ThrunmapError, match="--no-odometry"):
+        localize_log(log, tmp_path / "out", LocalizeJob())
+    assert not (tmp_path / "out").exists()
+    assert LogReader(log).has("/sonar")

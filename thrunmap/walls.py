@@ -1,0 +1,94 @@
+"""Wall orientation: straight lines in a scan, the building's wall direction, and the wall term
+of the localization objective ([Thr98] section 2.3).
+
+Most indoor walls are parallel or orthogonal. Lines through the end points of five or more
+adjacent readings give wall directions in the robot frame; at the start of mapping their
+dominant direction modulo 90 degrees is the global wall direction theta_wall. Later, a line
+seen at angle psi from the robot at heading theta is off by
+``Delta = (theta + psi - theta_wall)`` folded into [-45, 45) degrees, and
+``phi(Delta) = (|Delta| - 15 deg)^2`` for ``|Delta| <= 15 deg`` (0 beyond) rewards headings that
+make walls parallel or orthogonal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["fold", "scan_lines", "wall_direction", "wall_term"]
+
+_QUARTER = math.pi / 2
+_WINDOW = math.radians(15.0)
+
+
+def fold(angle: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    """Angles folded into [-45, 45) degrees (radians): directions modulo 90 degrees."""
+    return np.asarray((np.asarray(angle) + _QUARTER / 2) % _QUARTER - _QUARTER / 2)
+
+
+def scan_lines(
+    ranges: NDArray[np.float32],
+    angles: NDArray[np.float64],
+    *,
+    max_range: float,
+    window: int = 5,
+    max_rms: float = 0.05,
+    min_length: float = 0.5,
+) -> NDArray[np.float64]:
+    """Directions (radians, robot frame, folded modulo 180 degrees into [-90, 90)) of the
+    straight lines through the end points of ``window`` adjacent valid readings, where the
+    points lie within ``max_rms`` metres of their fitted line and span ``min_length``."""
+    r = np.asarray(ranges, dtype=np.float64)
+    ok = np.isfinite(r) & (r < max_range - 1e-6)
+    x, y = r * np.cos(angles), r * np.sin(angles)
+    n = len(r)
+    out = []
+    for start in range(n - window + 1):
+        sel = slice(start, start + window)
+        if not ok[sel].all():
+            continue
+        px, py = x[sel], y[sel]
+        cx, cy = px.mean(), py.mean()
+        dx, dy = px - cx, py - cy
+        cov = np.array([[dx @ dx, dx @ dy], [dx @ dy, dy @ dy]]) / window
+        evals, evecs = np.linalg.eigh(cov)
+        if math.sqrt(max(evals[0], 0.0)) > max_rms:
+            continue
+        span = 2.0 * math.sqrt(3.0 * max(evals[1], 0.0))
+        if span < min_length:
+            continue
+        d = evecs[:, 1]
+        out.append((math.atan2(d[1], d[0]) + math.pi / 2) % math.pi - math.pi / 2)
+    return np.array(out, dtype=np.float64)
+
+
+def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:
+    """The dominant wall direction modulo 90 degrees (radians in [-45, 45) degrees) of lines
+    given in the world frame: the circular mean of four times the angles, then the mean again
+    over the lines within 15 degrees of it (the window of phi), so that stray lines do not
+    tilt it."""
+    a = np.asarray(line_angles_world, dtype=np.float64)
+    if len(a) == 0:
+        return None
+    c, s = np.cos(4 * a).sum(), np.sin(4 * a).sum()
+    if math.hypot(c, s) < 1e-9:
+        return None
+    first = math.atan2(s, c) / 4.0
+    near = a[np.abs(fold(a - first)) <= _WINDOW]
+    if len(near):
+        first += float(np.mean(fold(near - first)))
+    return float(fold(first))
+
+
+def wall_term(
+    theta: float, line_angles: NDArray[np.float64], theta_wall: float
+) -> tuple[float, float]:
+    """Sum of phi over the lines at heading ``theta`` and its derivative in theta."""
+    delta = fold(theta + np.asarray(line_angles) - theta_wall)
+    inside = np.abs(delta) <= _WINDOW
+    gap = np.abs(delta[inside]) - _WINDOW
+    value = float((gap**2).sum())
+    grad = float((2.0 * gap * np.sign(delta[inside])).sum())
+    return value, grad

@@ -1,0 +1,153 @@
+"""The localization experiments of docs/localization.md (``make localize-experiments``).
+
+- map1, 15 minutes of driving per seed, sonar: dead reckoning against localization, and the
+  map scores of the localized map, the dead-reckoning map and the map built with true poses.
+- loop (the 60 x 20 m corridor loop), one tour per seed, laser and sonar: how many runs end
+  with a final position error under 0.5 m and a consistent map (the localized map's accuracy
+  within 0.03 of the true-pose map's, from the same log), as [Thr98] counts 5 of 5 laser runs
+  and 2 of 4 sonar runs.
+
+Writes OUT/localize.md (tables) and OUT/localize.json; the runs stay in OUT/runs.
+
+    python tools/localize_experiments.py [--out results] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from thrunmap.pipeline import (
+    GridOptions,
+    LocalizeJob,
+    build_grid,
+    localize_log,
+    simulate_to_log,
+)
+from thrunmap.simulator import SimConfig
+from thrunmap.sonar import LaserModel
+
+MAP1_SEEDS = (1, 2, 3, 4)
+LOOP_SEEDS = (1, 2, 3, 4, 5)
+FINAL_OK = 0.5
+CONSISTENT = 0.03
+
+
+def _simulate(args: tuple[str, int, Path]) -> Path:
+    world, seed, runs = args
+    log = runs / f"{world}_s{seed}.mcap"
+    if not log.exists():
+        # map1: 15 minutes of the tour, sonar only; loop: one tour, sonar and laser.
+        if world == "map1":
+            config = SimConfig(seed=seed, duration=900.0)
+        else:
+            config = SimConfig(seed=seed, laser=LaserModel())
+        simulate_to_log(world, log, config)
+    return log
+
+
+def _one(args: tuple[str, int, str, Path]) -> dict[str, Any]:
+    world, seed, sensor, runs = args
+    log = runs / f"{world}_s{seed}.mcap"
+    model = "laser" if sensor == "laser" else "network"
+    name = f"{log.stem}_{sensor}"
+    loc = localize_log(log, runs / f"{name}_loc", LocalizeJob(sensor=model, force=True))
+    true_map = build_grid(
+        log, runs / f"{name}_truth", GridOptions(poses="truth", sensor=model, force=True)
+    )
+    return {
+        "world": world,
+        "seed": seed,
+        "sensor": sensor,
+        "scans": loc["scans"],
+        "scans_per_second": loc["scans_per_second"],
+        "diverged": loc["diverged"],
+        "localized": loc["localized"],
+        "dead_reckoning": loc["dead_reckoning"],
+        "map_score": loc["map_score"],
+        "dead_reckoning_map_score": loc["dead_reckoning_map_score"],
+        "true_pose_map_score": true_map["score"],
+    }
+
+
+def _map1_table(rows: list[dict[str, Any]]) -> list[str]:
+    out = [
+        "| seed | DR ATE / max / final (m) | localized ATE / max / final (m) | final heading DR / "
+        "loc (deg) | map accuracy DR / loc / true poses | map CE DR / loc / true poses |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        d, e = r["dead_reckoning"], r["localized"]
+        s0, s1, s2 = r["dead_reckoning_map_score"], r["map_score"], r["true_pose_map_score"]
+        out.append(
+            f"| {r['seed']} | {d['ate_rmse']:.2f} / {d['max_position']:.2f} / "
+            f"{d['final_position']:.2f} | {e['ate_rmse']:.2f} / {e['max_position']:.2f} / "
+            f"{e['final_position']:.2f} | {d['final_heading_deg']:.1f} / "
+            f"{e['final_heading_deg']:.1f} | {s0['accuracy']:.3f} / {s1['accuracy']:.3f} / "
+            f"{s2['accuracy']:.3f} | {s0['cross_entropy']:.3f} / {s1['cross_entropy']:.3f} / "
+            f"{s2['cross_entropy']:.3f} |"
+        )
+    return out
+
+
+def _loop_table(rows: list[dict[str, Any]]) -> list[str]:
+    out = [
+        "| sensor | seed | DR final (m) | localized ATE / max / final (m) | map accuracy loc / "
+        "true poses | final < 0.5 m | consistent map |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        d, e = r["dead_reckoning"], r["localized"]
+        s1, s2 = r["map_score"], r["true_pose_map_score"]
+        ok = e["final_position"] < FINAL_OK
+        consistent = s1["accuracy"] >= s2["accuracy"] - CONSISTENT
+        r["final_ok"], r["consistent"] = ok, consistent
+        out.append(
+            f"| {r['sensor']} | {r['seed']} | {d['final_position']:.2f} | {e['ate_rmse']:.2f} / "
+            f"{e['max_position']:.2f} / {e['final_position']:.2f} | {s1['accuracy']:.3f} / "
+            f"{s2['accuracy']:.3f} | {'yes' if ok else 'no'} | {'yes' if consistent else 'no'} |"
+        )
+    for sensor in ("laser", "sonar"):
+        mine = [r for r in rows if r["sensor"] == sensor]
+        both = sum(1 for r in mine if r["final_ok"] and r["consistent"])
+        out.append("")
+        out.append(
+            f"{sensor}: {both} of {len(mine)} runs end under {FINAL_OK} m with a consistent map."
+        )
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("results"))
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args()
+    runs = args.out / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    work = [("map1", s, "sonar", runs) for s in MAP1_SEEDS]
+    work += [("loop", s, sensor, runs) for sensor in ("laser", "sonar") for s in LOOP_SEEDS]
+    logs = sorted({(w, s, runs) for w, s, _, _ in work})
+    with ProcessPoolExecutor(args.jobs) as pool:
+        list(pool.map(_simulate, logs))
+        rows = list(pool.map(_one, work))
+    map1 = [r for r in rows if r["world"] == "map1"]
+    loop = [r for r in rows if r["world"] == "loop"]
+    lines = ["# Localization experiments", "", "## map1, 15 minutes, 24 sonars", ""]
+    lines += _map1_table(map1)
+    lines += ["", "## loop, one tour, laser and sonar", ""]
+    lines += _loop_table(loop)
+    speed = [r["scans_per_second"] for r in rows if r["sensor"] == "sonar"]
+    lines += ["", f"sonar localization: {min(speed):.0f} .. {max(speed):.0f} scans/s"]
+    text = "\n".join(lines) + "\n"
+    (args.out / "localize.md").write_text(text)
+    (args.out / "localize.json").write_text(json.dumps(rows, indent=2, sort_keys=True) + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
