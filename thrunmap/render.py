@@ -223,26 +223,45 @@ def render_map(
 
 
 def render_localization(
-    panels: Sequence[tuple[str, NDArray[Any], NDArray[np.bool_]]],
+    panels: Sequence[
+        tuple[
+            str,
+            NDArray[Any],
+            NDArray[np.bool_],
+            Sequence[tuple[NDArray[np.float64], tuple[int, int, int]]],
+        ]
+    ],
     spec: GridSpec,
-    paths: Sequence[tuple[NDArray[np.float64], tuple[int, int, int]]],
     *,
+    margin: float = 1.0,
     scale: int | None = None,
 ) -> Image.Image:
-    """[Thr98] Fig. 5: maps side by side (title, probabilities, explored), each with the same
-    paths (map-frame x, y and a colour) drawn over it."""
-    rows, cols = spec.rows, spec.cols
+    """[Thr98] Fig. 5: maps side by side, each (title, probabilities, explored, paths) with its
+    paths (map-frame x, y and a colour) drawn over it, cropped to what was explored."""
+    seen = np.zeros(spec.shape, dtype=bool)
+    for _, _, explored, _ in panels:
+        seen |= explored
+    rows_any, cols_any = np.nonzero(seen)
+    pad = math.ceil(margin / spec.resolution)
+    if len(rows_any):
+        r0, r1 = max(0, rows_any.min() - pad), min(spec.rows, rows_any.max() + 1 + pad)
+        c0, c1 = max(0, cols_any.min() - pad), min(spec.cols, cols_any.max() + 1 + pad)
+    else:
+        r0, r1, c0, c1 = 0, spec.rows, 0, spec.cols
+    rows, cols = r1 - r0, c1 - c0
     k = scale or max(1, min(4, 800 // max(rows, cols)))
     title = 18
     sheet = Image.new("RGB", (len(panels) * (cols * k + 10) - 10, rows * k + title), "white")
-    for n, (name, prob, explored) in enumerate(panels):
-        img = render_map(prob, explored, scale=k)
+    x_min = spec.origin_x + c0 * spec.resolution
+    y_min = spec.origin_y + r0 * spec.resolution
+    for n, (name, prob, explored, paths) in enumerate(panels):
+        img = render_map(prob[r0:r1, c0:c1], explored[r0:r1, c0:c1], scale=k)
         draw = ImageDraw.Draw(img)
         for xy, colour in paths:
             if len(xy) < 2:
                 continue
-            u = (xy[:, 0] - spec.origin_x) / spec.resolution * k
-            v = (rows - (xy[:, 1] - spec.origin_y) / spec.resolution) * k
+            u = (xy[:, 0] - x_min) / spec.resolution * k
+            v = (rows - (xy[:, 1] - y_min) / spec.resolution) * k
             draw.line(list(zip(u.tolist(), v.tolist(), strict=True)), fill=colour, width=2)
         x0 = n * (cols * k + 10)
         sheet.paste(img, (x0, title))

@@ -185,14 +185,27 @@ def localize_log(
                 _map_data(dead, {**metadata, "poses": "odom"}), world, truth
             )
     est_xy = np.array([[p.x, p.y] for p in poses])
-    paths = [] if truth_xy is None else [(truth_xy, (0, 160, 0))]
-    panels = [("localized", grid.probabilities, grid.explored)]
+    true_path = [] if truth_xy is None else [(truth_xy, (0, 160, 0))]
+    panels = [
+        (
+            "localized (blue; truth green)",
+            grid.probabilities,
+            grid.explored,
+            [*true_path, (est_xy, (20, 60, 230))],
+        ),
+    ]
     if dead is not None and odo_poses is not None:
         odo_xy = np.array([[p.x, p.y] for p in odo_poses])
-        panels.insert(0, ("dead reckoning", dead.probabilities, dead.explored))
-        paths.append((odo_xy, (255, 120, 0)))
-    paths.append((est_xy, (20, 60, 230)))
-    figure = render_localization(panels, spec, paths)
+        panels.insert(
+            0,
+            (
+                "dead reckoning (orange; truth green)",
+                dead.probabilities,
+                dead.explored,
+                [*true_path, (odo_xy, (255, 120, 0))],
+            ),
+        )
+    figure = render_localization(panels, spec)
     picture = render_map(grid.probabilities, grid.explored, path_xy=est_xy, spec=spec)
     with output_folder(out, force=job.force) as part:
         write_map_files(part, grid, metadata, picture, report["map_score"])
