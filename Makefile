@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments clean
+.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel clean
 
 install: $(STAMP)
 
@@ -89,6 +89,23 @@ tune-localize: install
 	$(BIN)/python tools/tune_localize.py --seeds 0,1,2 --out results/tune_localize | tee results/tune_localize.md
 localize-experiments: install
 	$(BIN)/python tools/localize_experiments.py --out results
+
+# The Intel Research Lab (a real laser log, ../shared/data/real_logs/intel_lab): import with
+# drifted odometry, localize with the laser, extract the topology, score the relation metric.
+INTEL_DATA := ../shared/data/real_logs/intel_lab
+INTEL := results/intel
+INTEL_OFFSET := -976052857.337
+$(INTEL)/intel.mcap: | install
+	mkdir -p $(INTEL)
+	$(BIN)/thrunmap import carmen $(INTEL_DATA)/intel-corrected.log.gz --odometry-from laser \
+		--drift 1 --seed 1 --truth-from-scans --tum $(INTEL)/reference.tum --out $@ --force
+$(INTEL)/localized/trajectory.tum: $(INTEL)/intel.mcap
+	$(BIN)/thrunmap localize $< --sensor laser --resolution 0.1 --out $(@D) --force
+$(INTEL)/topology/topology.json: $(INTEL)/localized/trajectory.tum
+	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
+$(INTEL)/relations.md: $(INTEL)/localized/trajectory.tum tools/intel_report.py
+	$(BIN)/python tools/intel_report.py $(INTEL) $(INTEL_DATA)/intel.relations $(INTEL_OFFSET)
+intel: $(INTEL)/topology/topology.json $(INTEL)/relations.md
 
 bench-rooms: install
 	$(BIN)/python bench/bench_room_segmentation.py

@@ -13,6 +13,7 @@ from .options import (
     err_console,
     json_option,
     model_option,
+    out_console,
     progress_bar,
     quiet_option,
     topic_options,
@@ -185,3 +186,62 @@ def localize(
     if result["dead_reckoning_map_score"] is not None:
         console.print("dead-reckoning map:", end=" ")
         _print_score(console, result["dead_reckoning_map_score"])
+
+
+@click.command("score-relations")
+@click.argument("trajectory", type=click.Path(path_type=Path, dir_okay=False))
+@click.argument("relations", type=click.Path(path_type=Path, dir_okay=False))
+@click.option(
+    "--time-offset",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="Seconds added to the relations' times to reach the trajectory's clock.",
+)
+@click.option(
+    "--tolerance",
+    type=click.FloatRange(0, None),
+    default=0.01,
+    show_default=True,
+    help="How far (s) a relation's time may be from the nearest trajectory pose.",
+)
+@json_option
+def score_relations(
+    trajectory: Path, relations: Path, time_offset: float, tolerance: float, as_json: bool
+) -> None:
+    """Score a TUM trajectory by the relation metric of Kümmerle et al. (2009).
+
+    Each relation (t1 t2 x y z roll pitch yaw: the pose at t2 in the frame of the pose at t1)
+    whose two times both have a trajectory pose within TOLERANCE is scored; prints the mean
+    and standard deviation of the translational (m) and rotational (deg) errors, and how many
+    relations could be scored.
+
+    \b
+    Examples:
+      thrunmap score-relations runs/intel/trajectory.tum intel.relations \\
+          --time-offset -976052857.337
+    """
+    from thrunmap.relations import read_relations, relation_errors
+    from thrunmap.trajectory import read_tum
+
+    result = relation_errors(
+        read_tum(trajectory),
+        read_relations(relations),
+        time_offset=time_offset,
+        tolerance=tolerance,
+    )
+    if as_json:
+        emit_json(result)
+        return
+    console = out_console()
+    if not result["scored"]:
+        console.print(
+            f"none of the {result['relations']} relations has both times in the trajectory "
+            f"(within {tolerance:g} s); check --time-offset"
+        )
+        return
+    console.print(
+        f"{result['scored']} of {result['relations']} relations scored: translation "
+        f"{result['translation_mean']:.3f} +/- {result['translation_std']:.3f} m, rotation "
+        f"{result['rotation_mean_deg']:.2f} +/- {result['rotation_std_deg']:.2f} deg"
+    )

@@ -11,7 +11,8 @@ from thrunmap import __version__
 from thrunmap.errors import ThrunmapError
 
 from .grid import build_grid, score_map
-from .localize import localize
+from .importers import import_group
+from .localize import localize, score_relations
 from .sensor import interpret, train_net
 from .simulation import info, simulate, worlds
 from .topology import extract_topology
@@ -52,7 +53,9 @@ for _command in (
     build_grid,
     score_map,
     localize,
+    score_relations,
     extract_topology,
+    import_group,
 ):
     main.add_command(_command)
 

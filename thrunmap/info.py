@@ -188,8 +188,14 @@ def _drift(
 ) -> tuple[dict[str, float], list[Pose]]:
     """Dead-reckoning error: odometry anchored at the first true pose, against the truth.
     Returns the figures and the anchored odometry poses."""
-    anchor = truth.at(odom_t[0]) or truth.poses[0]
-    base = anchor.compose(odom_p[0].inverse())
+    # Anchor at the first odometry message the truth covers (in imported logs the odometry
+    # may start before the reference trajectory does).
+    first = next((k for k, t in enumerate(odom_t) if truth.at(t) is not None), None)
+    if first is None:
+        return {}, list(odom_p)
+    anchor = truth.at(odom_t[first])
+    assert anchor is not None
+    base = anchor.compose(odom_p[first].inverse())
     anchored = [base.compose(p) for p in odom_p]
     errs, heads = [], []
     for t, est in zip(odom_t, anchored, strict=True):

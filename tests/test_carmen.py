@@ -1,0 +1,193 @@
+from __future__ import annotations
+
+import gzip
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cli.main import main
+from thrunmap.carmen import CarmenError, read_carmen
+from thrunmap.geometry import Pose, wrap_angle
+from thrunmap.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.relations import Relation, read_relations, relation_errors
+from thrunmap.trajectory import Trajectory, read_tum, write_tum
+
+
+def run(*args: object) -> object:
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def flaser(t: float, ranges: list[float], pose: tuple[float, float, float]) -> str:
+    x, y, th = pose
+    values = " ".join(f"{r:g}" for r in ranges)
+    return f"FLASER {len(ranges)} {values} {x} {y} {th} {x} {y} {th} {t} host {t}"
+
+
+def odom(t: float, x: float, y: float, th: float) -> str:
+    return f"ODOM {x} {y} {th} 0.5 0.1 0 {t} host {t}"
+
+
+def robotlaser(t: float, n: int) -> str:
+    ranges = " ".join(["2.0"] * n)
+    return (
+        f"ROBOTLASER1 0 -1.5708 3.14159 {math.pi / (n - 1)} 30.0 0.01 0 {n} {ranges} 0 "
+        f"0.1 0.2 0.3 1.0 2.0 0.5 0 0 0 0 0 {t} host {t}"
+    )
+
+
+def write_log(path: Path, lines: list[str]) -> Path:
+    text = "\n".join(lines) + "\n"
+    if path.suffix == ".gz":
+        with gzip.open(path, "wt") as f:
+            f.write(text)
+    else:
+        path.write_text(text)
+    return path
+
+
+LINES = [
+    "# a comment",
+    "PARAM robot_frontlaser_offset 0.0 nohost 0",
+    odom(0.0, 0.0, 0.0, 0.0),
+    flaser(0.5, [1.0] * 180, (0.0, 0.0, 0.0)),
+    odom(1.0, 0.5, 0.0, 0.1),
+    "ODOM 1 2 three 0 0 0 1.2 host 1.2",  # malformed
+    odom(0.9, 9.0, 9.0, 0.0),  # out of order
+    flaser(1.5, [2.0] * 180, (0.5, 0.0, 0.1)),
+    "FLASER 180 1 2 3",  # truncated
+    robotlaser(2.0, 361),
+    "NEFF 12.5",
+    odom(2.5, 1.0, 0.1, 0.2),
+]
+
+
+@pytest.mark.parametrize("name", ["log.clf", "log.clf.gz"])
+def test_read_carmen_parses_lasers_odometry_and_counts_bad_lines(tmp_path: Path, name: str) -> None:
+    log = read_carmen(write_log(tmp_path / name, LINES))
+    assert [s.t for s in log.scans] == [0.5, 1.5, 2.0]
+    first = log.scans[0]
+    assert len(first.ranges) == 180
+    assert first.angle_min == pytest.approx(-math.pi / 2)
+    assert first.angle_increment == pytest.approx(math.pi / 180)
+    assert first.max_range == pytest.approx(81.83)
+    rl = log.scans[2]
+    assert len(rl.ranges) == 361 and rl.max_range == 30.0
+    assert (rl.pose.x, rl.pose.y, rl.pose.theta) == pytest.approx((1.0, 2.0, 0.5))
+    assert [o.t for o in log.odometry] == [0.0, 1.0, 2.5]
+    assert log.malformed == {"ODOM": 1, "FLASER": 1, "ODOM out of order": 1}
+    assert log.skipped == {"PARAM": 1, "NEFF": 1}
+
+
+def test_read_carmen_refuses_empty_logs_and_logs_without_lasers(tmp_path: Path) -> None:
+    with pytest.raises(CarmenError, match="empty"):
+        read_carmen(write_log(tmp_path / "empty.clf", []))
+    (tmp_path / "empty.clf").write_text("")
+    with pytest.raises(CarmenError, match="empty"):
+        read_carmen(tmp_path / "empty.clf")
+    with pytest.raises(CarmenError, match="no laser lines"):
+        read_carmen(write_log(tmp_path / "odom.clf", [odom(0.0, 0, 0, 0), odom(1.0, 1, 0, 0)]))
+    with pytest.raises(CarmenError, match="does not exist"):
+        read_carmen(tmp_path / "missing.clf")
+
+
+def test_import_carmen_writes_an_mcap_log_every_stage_reads(tmp_path: Path) -> None:
+    src = write_log(tmp_path / "log.clf", LINES)
+    out = tmp_path / "log.mcap"
+    result = run("import", "carmen", src, "--out", out, "--truth-from-scans", "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["scans"] == 3 and summary["odometry"] == 3
+    assert summary["malformed"] == {"FLASER": 1, "ODOM": 1, "ODOM out of order": 1}
+    records = list(LogReader(out).records(include=("laser", "odom", "truth")))
+    scans = [r for r in records if isinstance(r, ScanRecord)]
+    odo = [r for r in records if isinstance(r, OdomRecord) and r.source == "odom"]
+    truth = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"]
+    assert [s.t for s in scans] == [0.5, 1.5, 2.0] and len(odo) == 3 and len(truth) == 3
+    assert scans[0].ranges.shape == (180,) and scans[0].range_max == pytest.approx(81.83)
+    assert LogReader(out).has("/tf")
+    again = run("import", "carmen", src, "--out", out)
+    assert again.exit_code == 1 and "--force" in again.output
+
+
+def _square_path(n: int = 200) -> list[Pose]:
+    poses = []
+    x = y = th = 0.0
+    for k in range(n):
+        poses.append(Pose(x, y, th))
+        x += 0.2 * math.cos(th)
+        y += 0.2 * math.sin(th)
+        if k % 25 == 24:
+            th += math.pi / 2
+    return poses
+
+
+def test_drift_is_seeded_and_scales_with_the_factor(tmp_path: Path) -> None:
+    from thrunmap.pipeline.importers import drifted
+
+    poses = _square_path()
+    same = drifted(poses, 0.0, 1)
+    for a, b in zip(same, poses, strict=True):
+        assert (a.x, a.y) == pytest.approx((b.x, b.y), abs=1e-9)
+        assert float(wrap_angle(a.theta - b.theta)) == pytest.approx(0.0, abs=1e-9)
+
+    def final_error(factor: float, seed: int) -> float:
+        end = drifted(poses, factor, seed)[-1]
+        return math.hypot(end.x - poses[-1].x, end.y - poses[-1].y)
+
+    assert final_error(1.0, 3) == final_error(1.0, 3)
+    assert final_error(1.0, 3) != final_error(1.0, 4)
+    assert np.mean([final_error(4.0, s) for s in range(5)]) > np.mean(
+        [final_error(1.0, s) for s in range(5)]
+    )
+
+
+def test_relation_metric_is_zero_for_the_reference_and_measures_an_error(
+    tmp_path: Path,
+) -> None:
+    poses = _square_path()
+    times = [10.0 + 0.5 * k for k in range(len(poses))]
+    track = Trajectory.of(times, poses)
+    pairs = [(i, i + 7) for i in range(0, len(poses) - 7, 3)]
+    lines = []
+    for i, j in pairs:
+        d = poses[j].relative_to(poses[i])
+        # Relation times on another clock (offset 1000 s) and 3 ms off the poses.
+        lines.append(f"{times[i] + 1000.003} {times[j] + 1000.0} {d.x} {d.y} 0 0 0 {d.theta}")
+    lines.append("5000 5001 0 0 0 0 0 0")  # outside the trajectory: not scored
+    path = tmp_path / "rel.relations"
+    path.write_text("\n".join(lines) + "\n")
+    relations = read_relations(path)
+    exact = relation_errors(track, relations, time_offset=-1000.0)
+    assert exact["scored"] == len(pairs) and exact["relations"] == len(pairs) + 1
+    assert exact["translation_mean"] == pytest.approx(0.0, abs=1e-9)
+    assert exact["rotation_mean_deg"] == pytest.approx(0.0, abs=1e-9)
+    # Every pose turned by 1 degree more than the last: each relation over 7 steps is off.
+    bent = Trajectory.of(
+        times, [Pose(p.x, p.y, p.theta + math.radians(k)) for k, p in enumerate(poses)]
+    )
+    off = relation_errors(bent, relations, time_offset=-1000.0)
+    assert off["rotation_mean_deg"] == pytest.approx(7.0, abs=1e-6)
+    assert relation_errors(track, relations, time_offset=0.0)["scored"] == 0
+    # The command line gives the same figures.
+    tum = tmp_path / "t.tum"
+    write_tum(tum, bent)
+    result = run("score-relations", tum, path, "--time-offset", "-1000", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["rotation_mean_deg"] == pytest.approx(7.0, abs=1e-5)
+    assert len(read_tum(tum)) == len(poses)
+
+
+def test_relations_file_errors(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.relations"
+    bad.write_text("1 2 3\n")
+    result = run("score-relations", bad, bad)
+    assert result.exit_code == 1
+    from thrunmap.errors import ThrunmapError
+
+    with pytest.raises(ThrunmapError, match="line 1"):
+        read_relations(bad)
+    assert isinstance(Relation(0, 1, Pose(0, 0, 0)).delta, Pose)

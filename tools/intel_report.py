@@ -1,0 +1,59 @@
+"""The relation-metric table of `make intel`: our localized trajectory, the drifted odometry it
+started from, and the log's own corrected poses, beside the published figures for this log.
+
+    python tools/intel_report.py RUN_FOLDER RELATIONS TIME_OFFSET
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from thrunmap.relations import read_relations, relation_errors
+from thrunmap.trajectory import read_tum
+
+# Kümmerle et al. (2009), Table 2 ("Intel"), absolute translational error in metres.
+PUBLISHED = [
+    ("scan matching (published)", "0.220 +/- 0.296"),
+    ("GMapping (published)", "0.070 +/- 0.083"),
+    ("pose-graph methods (published)", "about 0.03"),
+]
+
+
+def main() -> int:
+    run, relations_path, offset = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3])
+    relations = read_relations(relations_path)
+    rows = {}
+    for name, path in (
+        ("thrunmap localize (laser, drifted odometry)", run / "localized" / "trajectory.tum"),
+        ("drifted odometry (its input)", run / "localized" / "dead_reckoning.tum"),
+        ("the log's corrected poses (GMapping)", run / "reference.tum"),
+    ):
+        rows[name] = relation_errors(read_tum(path), relations, time_offset=offset)
+    scored = next(iter(rows.values()))["scored"]
+    lines = [
+        "# Intel Research Lab: relation metric",
+        "",
+        f"{scored} of {len(relations)} relations have both times among the log's scans "
+        "(within 0.01 s); the published figures use all relations of the raw log.",
+        "",
+        "| trajectory | translation (m) | rotation (deg) |",
+        "|---|---|---|",
+    ]
+    for name, r in rows.items():
+        lines.append(
+            f"| {name} | {r['translation_mean']:.3f} +/- {r['translation_std']:.3f} | "
+            f"{r['rotation_mean_deg']:.2f} +/- {r['rotation_std_deg']:.2f} |"
+        )
+    for name, value in PUBLISHED:
+        lines.append(f"| {name} | {value} | |")
+    text = "\n".join(lines) + "\n"
+    (run / "relations.md").write_text(text)
+    (run / "relations.json").write_text(json.dumps(rows, indent=2, sort_keys=True) + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
