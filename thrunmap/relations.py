@@ -64,12 +64,8 @@ def read_relations(path: Path) -> list[Relation]:
 
 def _nearest(times: tuple[float, ...], t: float, tolerance: float) -> int | None:
     i = bisect_left(times, t)
-    best = None
-    for j in (i - 1, i):
-        if 0 <= j < len(times) and abs(times[j] - t) <= tolerance:
-            if best is None or abs(times[j] - t) < abs(times[best] - t):
-                best = j
-    return best
+    near = [j for j in (i - 1, i) if 0 <= j < len(times) and abs(times[j] - t) <= tolerance]
+    return min(near, key=lambda j: abs(times[j] - t)) if near else None
 
 
 def _stats(values: list[float]) -> tuple[float, float]:
