@@ -106,8 +106,8 @@ def import_carmen(src: Path, out: Path, options: CarmenImport) -> dict[str, Any]
         "truth": "laser-line poses of the source log" if options.truth_from_scans else "none",
     }
     with LogWriter(out, metadata=metadata) as writer:
-        for _, _, rec in records:
-            writer.write(rec)
+        for _, _, message in records:
+            writer.write(message)
     if options.tum is not None:
         from ..trajectory import Trajectory, write_tum
 
