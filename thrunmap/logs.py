@@ -332,6 +332,35 @@ class TopicInfo:
     count: int
 
 
+def _bag_file(folder: Path) -> Path:
+    """The MCAP file of a rosbag2 folder (metadata.yaml plus its storage file)."""
+    import yaml
+
+    meta = folder / "metadata.yaml"
+    if not meta.exists():
+        raise LogError(
+            f"Log '{folder}' is a folder without metadata.yaml (not a rosbag2 bag); give the "
+            ".mcap file inside it."
+        )
+    try:
+        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        storage = str(info.get("storage_identifier", ""))
+        files = [str(f) for f in info.get("relative_file_paths", [])]
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
+        raise LogError(f"Bag '{folder}': metadata.yaml cannot be read ({err}).") from err
+    if storage != "mcap":
+        raise LogError(
+            f"Bag '{folder}' stores its messages in '{storage}', not MCAP; convert it with "
+            "'ros2 bag convert' (storage_id: mcap) and pass the result."
+        )
+    if len(files) != 1:
+        raise LogError(
+            f"Bag '{folder}' is split into {len(files)} files; merge them into one MCAP file "
+            "with 'ros2 bag convert'."
+        )
+    return folder / files[0]
+
+
 @dataclass
 class LogReader:
     """Reads a log written by :class:`LogWriter` or by any tool that records the same standard
@@ -350,7 +379,7 @@ class LogReader:
         if not self.path.exists():
             raise LogError(f"Log '{self.path}' does not exist; check the path.")
         if self.path.is_dir():
-            raise LogError(f"Log '{self.path}' is a folder; give the .mcap file inside it.")
+            self.path = _bag_file(self.path)
         self._info: dict[str, TopicInfo] = {}
         self._start = self._end = 0
         self._sequential = False
@@ -491,6 +520,8 @@ class LogReader:
         for key in include:
             topic, msgtype = names[key]
             if topic in self._info:
+                if key == "odom" and self._info[topic].msgtype == TF_MESSAGE:
+                    msgtype = TF_MESSAGE  # odometry as the odom -> base_link transform
                 self.require(topic, msgtype, option=f"--{key}-topic", what=key)
                 wanted[topic] = (key, msgtype)
         if not wanted:
@@ -513,7 +544,14 @@ class LogReader:
                         return
                     _, channel, message = item
                     key, msgtype = wanted[channel.topic]
-                    rec = self._convert(key, deserialize(message.data, msgtype), channel.topic)
+                    msg = deserialize(message.data, msgtype)
+                    if msgtype == TF_MESSAGE:
+                        found = self._from_tf(msg, channel.topic)
+                        if found is None:
+                            continue
+                        rec: Record = found
+                    else:
+                        rec = self._convert(key, msg, channel.topic)
                 except LogError:
                     raise
                 except Exception as err:
@@ -526,6 +564,31 @@ class LogReader:
                     )
                 last[channel.topic] = rec.t
                 yield rec
+
+    def require_odometry(self) -> None:
+        """Fail unless the odometry topic holds nav_msgs/Odometry or tf2_msgs/TFMessage."""
+        topic = self.topics.odom
+        if topic in self._info and self._info[topic].msgtype == TF_MESSAGE:
+            return
+        self.require(topic, ODOMETRY, option="--odom-topic", what="odometry")
+
+    def _from_tf(self, msg: Any, topic: str) -> OdomRecord | None:
+        """The odom -> base_link (or base_footprint) transform of a TF message as odometry;
+        None when the message carries other transforms only."""
+        for tf in msg.transforms:
+            parent = tf.header.frame_id.lstrip("/")
+            child = tf.child_frame_id.lstrip("/")
+            if parent != "odom" or child not in ("base_link", "base_footprint"):
+                continue
+            t = tf.header.stamp.sec + tf.header.stamp.nanosec * 1e-9
+            p, q = tf.transform.translation, tf.transform.rotation
+            if not all(math.isfinite(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)):
+                raise LogFormatError(
+                    f"Log '{self.path}': a transform on '{topic}' at {t:.3f} s is not "
+                    "finite; the log is damaged."
+                )
+            return OdomRecord(t, "odom", Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        return None
 
     def _convert(self, key: str, msg: Any, topic: str) -> Record:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9

@@ -55,7 +55,7 @@ def _scan_poses(
             f"Log '{log}' has no ground truth ('{names.truth}'); use --poses odom or --poses FILE."
         )
     if options.poses == "odom":
-        reader.require(names.odom, "nav_msgs/msg/Odometry", option="--odom-topic", what="odometry")
+        reader.require_odometry()
     scans: list[ScanRecord] = []
     odom_t: list[float] = []
     truth_t: list[float] = []
