@@ -37,6 +37,7 @@ bench: install
 	$(BIN)/python bench/bench_interpret.py
 	$(BIN)/python bench/bench_build_grid.py
 	$(BIN)/python bench/bench_localize.py
+	$(BIN)/python bench/bench_import.py
 	$(BIN)/python bench/bench_room_segmentation.py
 
 # The default sonar networks shipped in the package (fixed seed; minutes on 2 cores each).
@@ -104,7 +105,8 @@ $(INTEL)/localized/trajectory.tum: $(INTEL)/intel.mcap
 $(INTEL)/topology/topology.json: $(INTEL)/localized/trajectory.tum
 	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
 $(INTEL)/relations.md: $(INTEL)/localized/trajectory.tum tools/intel_report.py
-	$(BIN)/python tools/intel_report.py $(INTEL) $(INTEL_DATA)/intel.relations $(INTEL_OFFSET)
+	$(BIN)/python tools/intel_report.py $(INTEL) $(INTEL_DATA)/intel.relations $(INTEL_OFFSET) \
+		$(INTEL_DATA)/intel-corrected.log.gz 2 3 4 5
 intel: $(INTEL)/topology/topology.json $(INTEL)/relations.md
 
 bench-rooms: install

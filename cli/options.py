@@ -55,17 +55,22 @@ def out_option(default: str | None = None, help_text: str = "Output file.") -> C
 
 def topic_options(func: F) -> F:
     """--sonar-topic, --laser-topic, --odom-topic, --truth-topic for logs from other tools."""
-    for name, default in (
-        ("truth", "/ground_truth"),
-        ("odom", "/odom"),
-        ("laser", "/scan"),
-        ("sonar", "/sonar"),
+    for name, default, what in (
+        ("truth", "/ground_truth", "ground-truth poses (nav_msgs/Odometry)"),
+        (
+            "odom",
+            "/odom",
+            "odometry: nav_msgs/Odometry, or a tf2_msgs/TFMessage topic such as /tf, read "
+            "for its odom -> base_link transform",
+        ),
+        ("laser", "/scan", "laser scans (sensor_msgs/LaserScan)"),
+        ("sonar", "/sonar", "sonar rings (sensor_msgs/LaserScan, one range per transducer)"),
     ):
         func = click.option(
             f"--{name}-topic",
             default=default,
             show_default=True,
-            help=f"Topic of the {name} messages.",
+            help=f"Topic of the {what}.",
         )(func)
     return func
 

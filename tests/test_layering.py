@@ -32,6 +32,8 @@ MAPPING = {
     "topology",
     "walls",
     "localization",
+    "carmen",
+    "relations",
 }
 
 

@@ -1,7 +1,10 @@
 """The relation-metric table of `make intel`: our localized trajectory, the drifted odometry it
 started from, and the log's own corrected poses, beside the published figures for this log.
 
-    python tools/intel_report.py RUN_FOLDER RELATIONS TIME_OFFSET
+    python tools/intel_report.py RUN_FOLDER RELATIONS TIME_OFFSET [LOG SEED ...]
+
+With the source log and more seeds, the import with drift and the localization are repeated
+for each of those seeds (into RUN_FOLDER/seed_N) and a second table gives the spread.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import json
 import sys
 from pathlib import Path
 
+from thrunmap.pipeline import CarmenImport, LocalizeJob, import_carmen, localize_log
 from thrunmap.relations import read_relations, relation_errors
 from thrunmap.trajectory import read_tum
 
@@ -19,6 +23,41 @@ PUBLISHED = [
     ("GMapping (published)", "0.070 +/- 0.083"),
     ("pose-graph methods (published)", "about 0.03"),
 ]
+
+
+def _seeds(run: Path, source: Path, seeds: list[int], relations: list, offset: float) -> list[str]:
+    """Import with drift from each seed, localize, and tabulate the relation errors."""
+    out = [
+        "",
+        "## Other drift seeds",
+        "",
+        "| drift seed | odometry: translation (m) | localized: translation (m) | "
+        "localized: rotation (deg) | localized ATE against the corrected poses (m) |",
+        "|---|---|---|---|---|",
+    ]
+    for seed in seeds:
+        folder = run / f"seed_{seed}"
+        folder.mkdir(parents=True, exist_ok=True)
+        log = folder / "intel.mcap"
+        options = CarmenImport(
+            drift=1.0, seed=seed, odometry_from="laser", truth_from_scans=True, force=True
+        )
+        import_carmen(source, log, options)
+        job = LocalizeJob(sensor="laser", resolution=0.1, force=True, score=False)
+        report = localize_log(log, folder / "localized", job)
+        loc = relation_errors(
+            read_tum(folder / "localized" / "trajectory.tum"), relations, time_offset=offset
+        )
+        dr = relation_errors(
+            read_tum(folder / "localized" / "dead_reckoning.tum"), relations, time_offset=offset
+        )
+        out.append(
+            f"| {seed} | {dr['translation_mean']:.3f} +/- {dr['translation_std']:.3f} | "
+            f"{loc['translation_mean']:.3f} +/- {loc['translation_std']:.3f} | "
+            f"{loc['rotation_mean_deg']:.2f} +/- {loc['rotation_std_deg']:.2f} | "
+            f"{report['localized']['ate_rmse']:.2f} |"
+        )
+    return out
 
 
 def main() -> int:
@@ -48,6 +87,8 @@ def main() -> int:
         )
     for name, value in PUBLISHED:
         lines.append(f"| {name} | {value} | |")
+    if len(sys.argv) > 4:
+        lines += _seeds(run, Path(sys.argv[4]), [int(s) for s in sys.argv[5:]], relations, offset)
     text = "\n".join(lines) + "\n"
     (run / "relations.md").write_text(text)
     (run / "relations.json").write_text(json.dumps(rows, indent=2, sort_keys=True) + "\n")

@@ -188,7 +188,7 @@ def localize_log(
     true_path = [] if truth_xy is None else [(truth_xy, (0, 160, 0))]
     panels = [
         (
-            "localized (blue; truth green)",
+            "localized (blue; reference green)",
             grid.probabilities,
             grid.explored,
             [*true_path, (est_xy, (20, 60, 230))],
@@ -199,7 +199,7 @@ def localize_log(
         panels.insert(
             0,
             (
-                "dead reckoning (orange; truth green)",
+                "dead reckoning (orange; reference green)",
                 dead.probabilities,
                 dead.explored,
                 [*true_path, (odo_xy, (255, 120, 0))],

@@ -1,0 +1,49 @@
+"""import carmen throughput on the Intel Research Lab log (../shared/data/real_logs).
+
+End to end (read the gzip, parse, write the MCAP log) against reading and splitting the lines
+alone in the same process (the floor any parser stands on). Skipped when the data is absent.
+"""
+
+from __future__ import annotations
+
+import gzip
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from thrunmap.pipeline import CarmenImport, import_carmen
+
+LOG = (
+    Path(__file__).resolve().parents[1]
+    / ".."
+    / "shared/data/real_logs/intel_lab/intel-corrected.log.gz"
+)
+
+
+def main() -> int:
+    if not LOG.exists():
+        print(f"skipped: {LOG} not found")
+        return 0
+    out = Path(tempfile.mkdtemp()) / "intel.mcap"
+    best = float("inf")
+    summary: dict[str, object] = {}
+    for _ in range(3):
+        t0 = time.perf_counter()
+        summary = import_carmen(
+            LOG, out, CarmenImport(drift=1.0, odometry_from="laser", force=True)
+        )
+        best = min(best, time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    with gzip.open(LOG, "rt") as f:
+        n = sum(1 for line in f if line.split())
+    t_split = time.perf_counter() - t0
+    print(f"Intel lab CARMEN log: {n:,} lines, {summary['scans']} scans")
+    print(f"import carmen end to end   {n / best:10,.0f} lines/s  ({best:.2f} s)")
+    print(f"gunzip and split alone     {n / t_split:10,.0f} lines/s  (baseline)")
+    print(f"import / baseline time: {best / t_split:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
