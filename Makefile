@@ -38,6 +38,7 @@ bench: install
 	$(BIN)/python bench/bench_build_grid.py
 	$(BIN)/python bench/bench_localize.py
 	$(BIN)/python bench/bench_import.py
+	$(BIN)/python bench/bench_planning.py
 	$(BIN)/python bench/bench_room_segmentation.py
 
 # The default sonar networks shipped in the package (fixed seed; minutes on 2 cores each).

@@ -34,6 +34,7 @@ MAPPING = {
     "localization",
     "carmen",
     "relations",
+    "planning",
 }
 
 

@@ -1,0 +1,274 @@
+"""Grid planning: the paper's value iteration and an exact shortest-path engine for the same
+cost model ([Thr98] section 2.5; PAPER_NOTES 2.5 and 3.2).
+
+The cost model: 8-connected moves between passable cells, a move from cell a to its
+neighbour b costing ``step * weight[b]`` (step 1 or sqrt 2 cells; ``weight`` 1 on free
+space, or ``1 + k * P(occupied)`` as the notes decide for occupancy grids), and a diagonal
+move allowed only when both cells it cuts past are passable (no corner cutting). V(x) is the
+cost of the cheapest path from x to any goal cell.
+
+- :func:`shortest_costs` is the exact engine: scipy's Dijkstra on the move graph.
+- :class:`ValueIteration` is the paper's algorithm: V = 0 on goals and infinity elsewhere,
+  then sweeps of ``V(x) <- min(V(x), min_n V(n) + cost(x -> n))`` until nothing changes,
+  only inside the bounding box of the cells that changed in the sweep before; and, when the
+  map changes, the selective reset (values that became too small, i.e. lower than any
+  neighbour can support, are set to infinity, repeatedly) before it resumes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["MOVES", "SweepStats", "ValueIteration", "descend_path", "move_graph", "shortest_costs"]
+
+SQRT2 = math.sqrt(2.0)
+# (d_row, d_col, step length in cells), in a fixed order (ties are broken by it).
+MOVES: tuple[tuple[int, int, float], ...] = (
+    (-1, 0, 1.0),
+    (0, -1, 1.0),
+    (0, 1, 1.0),
+    (1, 0, 1.0),
+    (-1, -1, SQRT2),
+    (-1, 1, SQRT2),
+    (1, -1, SQRT2),
+    (1, 1, SQRT2),
+)
+
+
+def _shift(a: NDArray[Any], dr: int, dc: int, fill: object) -> NDArray[Any]:
+    """``out[r, c] = a[r + dr, c + dc]`` (``fill`` where that is off the grid)."""
+    out = np.full_like(a, fill)
+    rows, cols = a.shape
+    r0, r1 = max(0, -dr), min(rows, rows - dr)
+    c0, c1 = max(0, -dc), min(cols, cols - dc)
+    out[r0:r1, c0:c1] = a[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+    return out
+
+
+def _allowed(passable: NDArray[np.bool_]) -> list[NDArray[np.bool_]]:
+    """For each move, where it may start: both ends passable, and for a diagonal the two
+    cells it cuts past too."""
+    out = []
+    for dr, dc, _ in MOVES:
+        ok = passable & _shift(passable, dr, dc, False)
+        if dr and dc:
+            ok &= _shift(passable, dr, 0, False) & _shift(passable, 0, dc, False)
+        out.append(ok)
+    return out
+
+
+def move_graph(passable: NDArray[np.bool_], weight: NDArray[np.floating] | None = None) -> object:
+    """The moves as a sparse matrix (scipy CSR) over row-major cell indices: entry (a, b) is
+    the cost of moving from a to b."""
+    from scipy.sparse import csr_matrix
+
+    rows, cols = passable.shape
+    w = np.ones(passable.shape) if weight is None else np.asarray(weight, dtype=np.float64)
+    index = np.arange(rows * cols).reshape(rows, cols)
+    src, dst, cost = [], [], []
+    for (dr, dc, step), ok in zip(MOVES, _allowed(passable), strict=True):
+        r, c = np.nonzero(ok)
+        src.append(index[r, c])
+        dst.append(index[r + dr, c + dc])
+        cost.append(step * w[r + dr, c + dc])
+    return csr_matrix(
+        (np.concatenate(cost), (np.concatenate(src), np.concatenate(dst))),
+        shape=(rows * cols, rows * cols),
+    )
+
+
+def shortest_costs(
+    passable: NDArray[np.bool_],
+    goals: NDArray[np.bool_],
+    weight: NDArray[np.floating] | None = None,
+) -> NDArray[np.float64]:
+    """V exactly: the cost of the cheapest path from every cell to the nearest goal (inf where
+    no goal is reachable or the cell is not passable), by Dijkstra from the goals on the
+    reversed move graph (scipy.sparse.csgraph)."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph = move_graph(passable, weight)
+    sources = np.flatnonzero(goals & passable)
+    if len(sources) == 0:
+        return np.full(passable.shape, np.inf)
+    dist = dijkstra(graph.T.tocsr(), directed=True, indices=sources, min_only=True)  # type: ignore[attr-defined]
+    out = np.asarray(dist, dtype=np.float64).reshape(passable.shape)
+    out[~passable] = np.inf
+    return out
+
+
+@dataclass
+class SweepStats:
+    """What a value-iteration run cost: sweeps, cell backups (cells updated, summed over
+    sweeps), cells reset by the selective reset."""
+
+    sweeps: int = 0
+    backups: int = 0
+    resets: int = 0
+
+
+@dataclass
+class ValueIteration:
+    """The paper's value iteration over a grid, kept between calls so that a changed map is
+    re-planned by the selective reset and a few sweeps inside a bounding box."""
+
+    passable: NDArray[np.bool_]
+    goals: NDArray[np.bool_]
+    weight: NDArray[np.float64] | None = None
+    bounding_box: bool = True
+    values: NDArray[np.float64] = field(init=False)
+    _allowed: list[NDArray[np.bool_]] = field(init=False, repr=False)
+    _w: NDArray[np.float64] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.passable = np.asarray(self.passable, dtype=bool)
+        self.goals = np.asarray(self.goals, dtype=bool) & self.passable
+        self._prepare()
+        self.values = np.where(self.goals, 0.0, np.inf)
+
+    def _prepare(self) -> None:
+        self._allowed = _allowed(self.passable)
+        self._w = (
+            np.ones(self.passable.shape)
+            if self.weight is None
+            else np.asarray(self.weight, dtype=np.float64)
+        )
+
+    def _best(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """min over moves of V(neighbour) + cost, inf where no move is allowed."""
+        best = np.full(v.shape, np.inf)
+        for (dr, dc, step), ok in zip(MOVES, self._allowed, strict=True):
+            cand = _shift(v, dr, dc, np.inf) + step * _shift(self._w, dr, dc, 1.0)
+            np.minimum(best, np.where(ok, cand, np.inf), out=best)
+        return best
+
+    def solve(self, *, box: tuple[int, int, int, int] | None = None) -> SweepStats:
+        """Sweep until no value changes (only inside the box of the last sweep's changes, when
+        ``bounding_box``); returns the cost."""
+        stats = SweepStats()
+        rows, cols = self.passable.shape
+        r0, r1, c0, c1 = box if box is not None else (0, rows, 0, cols)
+        free = self.passable & ~self.goals
+        while r0 < r1 and c0 < c1:
+            # One sweep (Jacobi: every cell from the values of the sweep before) over the box
+            # grown by one cell, so that the neighbours of the box's cells take part.
+            a0, a1, b0, b1 = max(0, r0 - 1), min(rows, r1 + 1), max(0, c0 - 1), min(cols, c1 + 1)
+            sub = self.values[a0:a1, b0:b1]
+            best = self._best_in(a0, a1, b0, b1)
+            better = free[a0:a1, b0:b1] & (best < sub - 1e-12)
+            stats.sweeps += 1
+            stats.backups += int(free[a0:a1, b0:b1].sum())
+            if not better.any():
+                break
+            sub[better] = best[better]
+            if self.bounding_box:
+                rr, cc = np.nonzero(better)
+                r0, r1 = a0 + int(rr.min()), a0 + int(rr.max()) + 1
+                c0, c1 = b0 + int(cc.min()), b0 + int(cc.max()) + 1
+            else:
+                r0, r1, c0, c1 = 0, rows, 0, cols
+        return stats
+
+    def _best_in(self, a0: int, a1: int, b0: int, b1: int) -> NDArray[np.float64]:
+        """_best over the window [a0, a1) x [b0, b1), reading one cell beyond it."""
+        rows, cols = self.passable.shape
+        e0, e1, f0, f1 = max(0, a0 - 1), min(rows, a1 + 1), max(0, b0 - 1), min(cols, b1 + 1)
+        v = self.values[e0:e1, f0:f1]
+        w = self._w[e0:e1, f0:f1]
+        best = np.full(v.shape, np.inf)
+        for (dr, dc, step), ok in zip(MOVES, self._allowed, strict=True):
+            cand = _shift(v, dr, dc, np.inf) + step * _shift(w, dr, dc, 1.0)
+            np.minimum(best, np.where(ok[e0:e1, f0:f1], cand, np.inf), out=best)
+        return best[a0 - e0 : a0 - e0 + (a1 - a0), b0 - f0 : b0 - f0 + (b1 - b0)]
+
+    def update_map(
+        self,
+        passable: NDArray[np.bool_],
+        goals: NDArray[np.bool_] | None = None,
+        weight: NDArray[np.float64] | None = None,
+    ) -> SweepStats:
+        """Take a changed map (and goals, costs), reset selectively, and re-solve in the box
+        of what changed. Returns the cost of the reset and the sweeps together."""
+        passable = np.asarray(passable, dtype=bool)
+        goals = self.goals if goals is None else np.asarray(goals, dtype=bool) & passable
+        changed = (passable != self.passable) | (goals != self.goals)
+        if weight is not None:
+            old = self._w
+            new = np.asarray(weight, dtype=np.float64)
+            changed |= np.abs(new - old) > 0
+        self.passable, self.goals = passable, goals & passable
+        self.weight = weight if weight is not None else self.weight
+        self._prepare()
+        self.values[~self.passable] = np.inf
+        self.values[self.goals] = 0.0
+        stats = SweepStats()
+        if not changed.any():
+            return stats
+        # Selective reset: a value lower than every neighbour can support came through a move
+        # that no longer exists or got dearer; set it to infinity, and repeat for the values
+        # that leaned on it. Only cells next to a change or to a reset cell can lose their
+        # support, so each pass looks at the box of those grown by one cell.
+        free = self.passable & ~self.goals
+        rows, cols = self.passable.shape
+        rr, cc = np.nonzero(changed)
+        r0, r1, c0, c1 = int(rr.min()), int(rr.max()) + 1, int(cc.min()), int(cc.max()) + 1
+        while True:
+            a0, a1, b0, b1 = max(0, r0 - 1), min(rows, r1 + 1), max(0, c0 - 1), min(cols, c1 + 1)
+            sub = self.values[a0:a1, b0:b1]
+            support = self._best_in(a0, a1, b0, b1)
+            too_small = free[a0:a1, b0:b1] & np.isfinite(sub) & (sub < support - 1e-9)
+            stats.sweeps += 1
+            stats.backups += int(free[a0:a1, b0:b1].sum())
+            if not too_small.any():
+                break
+            stats.resets += int(too_small.sum())
+            changed[a0:a1, b0:b1] |= too_small
+            sub[too_small] = np.inf
+            rr, cc = np.nonzero(too_small)
+            r0, r1 = a0 + int(rr.min()), a0 + int(rr.max()) + 1
+            c0, c1 = b0 + int(cc.min()), b0 + int(cc.max()) + 1
+        rr, cc = np.nonzero(changed)
+        box = (int(rr.min()), int(rr.max()) + 1, int(cc.min()), int(cc.max()) + 1)
+        solved = self.solve(box=box if self.bounding_box else None)
+        stats.sweeps += solved.sweeps
+        stats.backups += solved.backups
+        return stats
+
+
+def descend_path(
+    values: NDArray[np.float64],
+    passable: NDArray[np.bool_],
+    start: tuple[int, int],
+    weight: NDArray[np.float64] | None = None,
+    *,
+    limit: int | None = None,
+) -> list[tuple[int, int]]:
+    """Steepest descent in V from ``start``: each step takes the allowed move with the least
+    V(neighbour) + cost (ties to the first in MOVES), until a cell with V = 0; [] when V is
+    infinite at the start. Stops after ``limit`` steps (default: the number of cells)."""
+    if not np.isfinite(values[start]):
+        return []
+    allowed = _allowed(np.asarray(passable, dtype=bool))
+    w = np.ones(values.shape) if weight is None else weight
+    rows, cols = values.shape
+    path = [start]
+    r, c = start
+    for _ in range(limit if limit is not None else rows * cols):
+        if values[r, c] <= 0.0:
+            break
+        best, nxt = math.inf, None
+        for (dr, dc, step), ok in zip(MOVES, allowed, strict=True):
+            if ok[r, c]:
+                cand = values[r + dr, c + dc] + step * w[r + dr, c + dc]
+                if cand < best - 1e-12:
+                    best, nxt = cand, (r + dr, c + dc)
+        if nxt is None or values[nxt] >= values[r, c]:
+            break
+        r, c = nxt
+        path.append(nxt)
+    return path
