@@ -13,6 +13,7 @@ from thrunmap.errors import ThrunmapError
 from .grid import build_grid, score_map
 from .importers import import_group
 from .localize import localize, score_relations
+from .plan import plan
 from .sensor import interpret, train_net
 from .simulation import info, simulate, worlds
 from .topology import extract_topology
@@ -55,6 +56,7 @@ for _command in (
     localize,
     score_relations,
     extract_topology,
+    plan,
     import_group,
 ):
     main.add_command(_command)

@@ -35,6 +35,7 @@ MAPPING = {
     "carmen",
     "relations",
     "planning",
+    "hierarchy",
 }
 
 

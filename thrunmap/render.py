@@ -21,6 +21,7 @@ __all__ = [
     "render_interpretation_sheet",
     "render_localization",
     "render_map",
+    "render_plan",
     "render_relief",
     "render_run",
     "render_scan_panel",
@@ -267,6 +268,47 @@ def render_localization(
         sheet.paste(img, (x0, title))
         ImageDraw.Draw(sheet).text((x0 + 4, 3), name, fill=(0, 0, 0))
     return sheet
+
+
+def render_plan(
+    labels: NDArray[np.int32],
+    hierarchical: Sequence[tuple[int, int]],
+    optimal: Sequence[tuple[int, int]],
+    *,
+    scale: int | None = None,
+) -> Image.Image:
+    """A plan on its map: regions in pale colours, the hierarchical path in red, the
+    grid-optimal path in blue, start (green) and goal (black) marked."""
+    rr, cc = np.nonzero(labels >= 0)
+    if len(rr):
+        # Crop to the free space and a margin of 5 cells.
+        r0, c0 = max(0, int(rr.min()) - 5), max(0, int(cc.min()) - 5)
+        r1, c1 = int(rr.max()) + 6, int(cc.max()) + 6
+        labels = labels[r0:r1, c0:c1]
+        hierarchical = [(r - r0, c - c0) for r, c in hierarchical]
+        optimal = [(r - r0, c - c0) for r, c in optimal]
+    rows, cols = labels.shape
+    k = scale or max(1, min(6, 900 // max(rows, cols)))
+    colours = _region_colours(max(int(labels.max()) + 1, 1))
+    pale = (colours.astype(np.float64) * 0.35 + 255 * 0.65).astype(np.uint8)
+    rgb = np.full((rows, cols, 3), 60, dtype=np.uint8)
+    rgb[labels >= 0] = pale[labels[labels >= 0]]
+    img = Image.fromarray(np.ascontiguousarray(rgb[::-1])).resize(
+        (cols * k, rows * k), Image.Resampling.NEAREST
+    )
+    draw = ImageDraw.Draw(img)
+
+    def px(cell: tuple[int, int]) -> tuple[float, float]:
+        return ((cell[1] + 0.5) * k, (rows - cell[0] - 0.5) * k)
+
+    for path, colour in ((optimal, (30, 90, 230)), (hierarchical, (220, 20, 20))):
+        if len(path) > 1:
+            draw.line([px(c) for c in path], fill=colour, width=max(2, k // 2))
+    for cell, colour in ((hierarchical[0], (0, 160, 0)), (hierarchical[-1], (0, 0, 0))):
+        x, y = px(cell)
+        dot = max(3, k)
+        draw.ellipse([x - dot, y - dot, x + dot, y + dot], fill=colour)
+    return img
 
 
 def render_relief(probabilities: NDArray[np.floating], *, scale: int | None = None) -> Image.Image:

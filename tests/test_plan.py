@@ -1,0 +1,116 @@
+from __future__ import annotations
+
+import json
+import math
+from itertools import pairwise
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cli.main import main
+from thrunmap.hierarchy import hop_plan, path_length, plan_query
+from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
+from thrunmap.planning import shortest_costs
+from thrunmap.topology import TopologyOptions
+from thrunmap.world import load_world
+
+
+def run(*args: object) -> object:
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module", params=["map2", "map3"])
+def topo(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Ground-truth topologies: map2 has no cycle, map3 one."""
+    folder = tmp_path_factory.mktemp("plan")
+    world = load_world(request.param)
+    gt = export_ground_truth_map(world, folder / "gt", resolution=0.15, force=True)
+    space = load_free_space(gt)
+    extract_topology_files(space, folder / "topo", TopologyOptions(), prune_graph=True, force=True)
+    return folder / "topo"
+
+
+def _load(topo: Path) -> tuple[np.ndarray, list[list[int]], dict]:
+    meta = json.loads((topo / "topology.json").read_text())
+    labels = np.load(topo / "regions.npy")
+    nbrs: list[set[int]] = [set() for _ in meta["nodes"]]
+    for link in meta["links"]:
+        nbrs[link["source"]].add(link["target"])
+        nbrs[link["target"]].add(link["source"])
+    return labels, [sorted(s) for s in nbrs], meta
+
+
+def _pairs(labels: np.ndarray, n: int, seed: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    rng = np.random.default_rng(seed)
+    cells = np.argwhere(labels >= 0)
+    picks = rng.choice(len(cells), size=(n, 2), replace=False)
+    return [(tuple(map(int, cells[a])), tuple(map(int, cells[b]))) for a, b in picks]
+
+
+def test_hierarchical_paths_are_valid_and_never_shorter_than_optimal(topo: Path) -> None:
+    labels, nbrs, _ = _load(topo)
+    free = labels >= 0
+    for start, goal in _pairs(labels, 12, 3):
+        plan = plan_query(labels, nbrs, start, goal)
+        path = plan.path
+        assert path[0] == start and path[-1] == goal
+        for (r0, c0), (r1, c1) in pairwise(path):
+            assert max(abs(r1 - r0), abs(c1 - c0)) == 1 and free[r1, c1]
+            if r0 != r1 and c0 != c1:
+                assert free[r0, c1] and free[r1, c0]  # no corner cutting
+        # The regions along the path follow the plan, in order.
+        seen = [int(labels[path[0]])]
+        for cell in path[1:]:
+            if int(labels[cell]) != seen[-1]:
+                seen.append(int(labels[cell]))
+        assert [r for r in seen if r in plan.regions] == plan.regions
+        goal_mask = np.zeros_like(free)
+        goal_mask[goal] = True
+        best = shortest_costs(free, goal_mask)[start]
+        assert path_length(plan.optimal) == pytest.approx(best, abs=1e-9)
+        assert path_length(path) >= best - 1e-9
+
+
+def test_hop_plan_takes_fewest_regions_with_smallest_ids_on_ties() -> None:
+    # A square of regions 0-1-3 and 0-2-3: both are two hops; 1 < 2 wins. 4 hangs off 3.
+    nbrs = [[1, 2], [0, 3], [0, 3], [1, 2, 4], [3]]
+    assert hop_plan(nbrs, 0, 4) == [0, 1, 3, 4]
+    assert hop_plan(nbrs, 4, 0) == [4, 3, 1, 0]
+    assert hop_plan(nbrs, 2, 2) == [2]
+    assert hop_plan([[1], [0], []], 0, 2) is None
+
+
+def test_plan_command_prints_lengths_and_draws(tmp_path: Path, topo: Path) -> None:
+    labels, _, meta = _load(topo)
+    (start, goal), *_ = _pairs(labels, 1, 9)
+    res = meta["graph"]["resolution"]
+    ox, oy = meta["graph"]["origin"]
+
+    def xy(cell: tuple[int, int]) -> str:
+        return f"{ox + (cell[1] + 0.5) * res},{oy + (cell[0] + 0.5) * res}"
+
+    png = tmp_path / "plan.png"
+    result = run("plan", topo, "--from", xy(start), "--to", xy(goal), "--png", png, "--json")
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.output)
+    assert out["hierarchical_length"] >= out["optimal_length"] - 1e-9
+    assert out["loss"] == pytest.approx(out["hierarchical_length"] - out["optimal_length"])
+    assert png.exists() and len(out["regions"]) >= 1
+    assert math.isclose(out["from"][0], float(xy(start).split(",")[0]))
+    pruned = run("plan", topo, "--from", xy(start), "--to", xy(goal), "--pruned", "--json")
+    assert pruned.exit_code == 0, pruned.output
+    assert len(json.loads(pruned.output)["regions"]) <= len(out["regions"])
+
+
+def test_plan_bad_points_name_the_nearest_free_cell(tmp_path: Path, topo: Path) -> None:
+    outside = run("plan", topo, "--from", "-500,-500", "--to", "1,1")
+    assert outside.exit_code == 1
+    assert "outside the map" in outside.output and "nearest free cell" in outside.output
+    bad = run("plan", topo, "--from", "a,b", "--to", "1,1")
+    assert bad.exit_code == 2 and "X,Y" in bad.output
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    missing = run("plan", empty, "--from", "1,1", "--to", "2,2")
+    assert missing.exit_code == 1 and "extract-topology" in missing.output
