@@ -36,6 +36,7 @@ MAPPING = {
     "relations",
     "planning",
     "hierarchy",
+    "loss",
 }
 
 

@@ -87,6 +87,7 @@ def _descend(
     passable: NDArray[np.bool_],
     start: tuple[int, int],
     stop: NDArray[np.bool_],
+    free: NDArray[np.bool_],
 ) -> list[tuple[int, int]]:
     """Steepest descent in V from ``start`` until a cell of ``stop`` (or V = 0)."""
     rows, cols = values.shape
@@ -100,7 +101,7 @@ def _descend(
             rr, cc = r + dr, c + dc
             if not (0 <= rr < rows and 0 <= cc < cols and passable[rr, cc]):
                 continue
-            if dr and dc and not (passable[r + dr, c] and passable[r, c + dc]):
+            if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
                 continue
             cand = values[rr, cc] + step
             if cand < best - 1e-9:
@@ -112,14 +113,18 @@ def _descend(
     return path
 
 
-def _values(passable: NDArray[np.bool_], goals: NDArray[np.bool_]) -> NDArray[np.float64]:
-    """Value iteration over the bounding box of ``passable`` (the rest stays infinite)."""
+def _values(
+    passable: NDArray[np.bool_], goals: NDArray[np.bool_], free: NDArray[np.bool_]
+) -> NDArray[np.float64]:
+    """Value iteration over the bounding box of ``passable`` (the rest stays infinite);
+    diagonals may cut past any free cell."""
     out = np.full(passable.shape, np.inf)
     rr, cc = np.nonzero(passable)
     if len(rr) == 0:
         return out
-    r0, r1, c0, c1 = rr.min(), rr.max() + 1, cc.min(), cc.max() + 1
-    vi = ValueIteration(passable[r0:r1, c0:c1], goals[r0:r1, c0:c1])
+    r0, r1 = max(0, rr.min() - 1), rr.max() + 2
+    c0, c1 = max(0, cc.min() - 1), cc.max() + 2
+    vi = ValueIteration(passable[r0:r1, c0:c1], goals[r0:r1, c0:c1], clear=free[r0:r1, c0:c1])
     vi.solve()
     out[r0:r1, c0:c1] = vi.values
     return out
@@ -142,21 +147,21 @@ def plan_query(
     optimal_v = shortest_costs(free, goal_mask)
     if not np.isfinite(optimal_v[start]):
         raise PlanError("the goal cannot be reached from the start on the grid")
-    optimal = _descend(optimal_v, free, start, goal_mask)
+    optimal = _descend(optimal_v, free, start, goal_mask, free)
     path = [start]
     padded = [*regions, regions[-1]]
     i = 0
     while i < len(regions) - 1:
         here, nxt, then = padded[i], padded[i + 1], padded[i + 2]
         passable = np.isin(labels, [here, nxt, then])
-        values = _values(passable, labels == then)
-        leg = _descend(values, passable, path[-1], labels == nxt)
+        values = _values(passable, labels == then, free)
+        leg = _descend(values, passable, path[-1], labels == nxt, free)
         path.extend(leg[1:])
         # Entered T_i+1 (or, cutting a corner, a region further along): the next triple.
         reached = int(labels[path[-1]])
         i = regions.index(reached, i + 1) if reached in regions[i + 1 :] else i + 1
-    final = _values(labels == b, goal_mask)
+    final = _values(labels == b, goal_mask, free)
     if not np.isfinite(final[path[-1]]):
         raise PlanError(f"the goal cannot be reached inside its region {b}")
-    path.extend(_descend(final, labels == b, path[-1], goal_mask)[1:])
+    path.extend(_descend(final, labels == b, path[-1], goal_mask, free)[1:])
     return HierarchicalPlan(regions, path, optimal)

@@ -50,14 +50,18 @@ def _shift(a: NDArray[Any], dr: int, dc: int, fill: object) -> NDArray[Any]:
     return out
 
 
-def _allowed(passable: NDArray[np.bool_]) -> list[NDArray[np.bool_]]:
+def _allowed(
+    passable: NDArray[np.bool_], clear: NDArray[np.bool_] | None = None
+) -> list[NDArray[np.bool_]]:
     """For each move, where it may start: both ends passable, and for a diagonal the two
-    cells it cuts past too."""
+    cells it cuts past free of obstacles (``clear``, default ``passable``: a plan confined to
+    some regions may still cut past a free cell of another)."""
+    side = passable if clear is None else clear
     out = []
     for dr, dc, _ in MOVES:
         ok = passable & _shift(passable, dr, dc, False)
         if dr and dc:
-            ok &= _shift(passable, dr, 0, False) & _shift(passable, 0, dc, False)
+            ok &= _shift(side, dr, 0, False) & _shift(side, 0, dc, False)
         out.append(ok)
     return out
 
@@ -121,6 +125,7 @@ class ValueIteration:
     goals: NDArray[np.bool_]
     weight: NDArray[np.float64] | None = None
     bounding_box: bool = True
+    clear: NDArray[np.bool_] | None = None  # free cells a diagonal may cut past (default passable)
     values: NDArray[np.float64] = field(init=False)
     _allowed: list[NDArray[np.bool_]] = field(init=False, repr=False)
     _w: NDArray[np.float64] = field(init=False, repr=False)
@@ -132,7 +137,7 @@ class ValueIteration:
         self.values = np.where(self.goals, 0.0, np.inf)
 
     def _prepare(self) -> None:
-        self._allowed = _allowed(self.passable)
+        self._allowed = _allowed(self.passable, self.clear)
         self._w = (
             np.ones(self.passable.shape)
             if self.weight is None

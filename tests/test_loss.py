@@ -1,0 +1,72 @@
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from thrunmap.hierarchy import path_length, plan_query
+from thrunmap.loss import evaluate_loss
+from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
+from thrunmap.planning import shortest_costs
+from thrunmap.topology import TopologyOptions
+from thrunmap.world import load_world
+
+
+@pytest.fixture(scope="module", params=["map2", "map3"])
+def topo(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[np.ndarray, list[list[int]], float, int]:
+    folder = tmp_path_factory.mktemp("loss")
+    world = load_world(request.param)
+    gt = export_ground_truth_map(world, folder / "gt", resolution=0.15, force=True)
+    extract_topology_files(
+        load_free_space(gt), folder / "t", TopologyOptions(), prune_graph=False, force=True
+    )
+    meta = json.loads((folder / "t" / "topology.json").read_text())
+    nbrs: list[set[int]] = [set() for _ in meta["nodes"]]
+    for link in meta["links"]:
+        nbrs[link["source"]].add(link["target"])
+        nbrs[link["target"]].add(link["source"])
+    labels = np.load(folder / "t" / "regions.npy")
+    return labels, [sorted(s) for s in nbrs], 0.15, meta["graph"]["statistics"]["cycles"]
+
+
+def test_fast_evaluation_matches_a_simple_one_pair_by_pair(
+    topo: tuple[np.ndarray, list[list[int]], float, int],
+) -> None:
+    labels, nbrs, res, _ = topo
+    report = evaluate_loss(labels, nbrs, res, spacing=12, detail=True)
+    pairs = report["pairs"]
+    assert report["experiments"] == len(pairs) > 100 and report["not_reached"] == 0
+    free = labels >= 0
+    cols = labels.shape[1]
+    rng = np.random.default_rng(0)
+    for k in rng.choice(len(pairs), size=40, replace=False):
+        s, g, d, c, h = pairs[k]
+        start, goal = divmod(s, cols), divmod(g, cols)
+        # A Dijkstra for the pair, and the triplet policies walked cell by cell.
+        goal_mask = np.zeros_like(free)
+        goal_mask[goal] = True
+        assert d == pytest.approx(shortest_costs(free, goal_mask)[start], abs=1e-9)
+        plan = plan_query(labels, nbrs, start, goal)
+        assert h == pytest.approx(path_length(plan.path), abs=1e-9)
+        assert d - 1e-9 <= c <= h + 1e-9
+
+
+def test_invariants_and_no_topological_loss_without_cycles(
+    topo: tuple[np.ndarray, list[list[int]], float, int],
+) -> None:
+    labels, nbrs, res, cycles = topo
+    report = evaluate_loss(labels, nbrs, res, spacing=8, detail=True)
+    d, c, h = (np.array([p[i] for p in report["pairs"]]) for i in (2, 3, 4))
+    assert (c >= d - 1e-9).all() and (h >= c - 1e-9).all()
+    assert report["loss_total_percent"] == pytest.approx(
+        report["loss_topological_percent"] + report["loss_triplet_percent"]
+    )
+    assert 0.0 <= report["loss_free_fraction"] <= 1.0
+    assert sum(b["experiments"] for b in report["loss_by_length"]) == report["experiments"]
+    if cycles == 0:
+        # Only one region sequence joins two regions of a tree; what the plan costs is the
+        # odd shortest path that cuts through a third region, well under a per mille.
+        assert report["loss_topological_percent"] < 0.1
