@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel clean
+.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel loss-tables clean
 
 install: $(STAMP)
 
@@ -39,6 +39,7 @@ bench: install
 	$(BIN)/python bench/bench_localize.py
 	$(BIN)/python bench/bench_import.py
 	$(BIN)/python bench/bench_planning.py
+	$(BIN)/python bench/bench_loss.py
 	$(BIN)/python bench/bench_room_segmentation.py
 
 # The default sonar networks shipped in the package (fixed seed; minutes on 2 cores each).
@@ -83,6 +84,19 @@ $(TOPO)/gt_%/map.npz: | install
 $(TOPO)/%/topology.json: $(TOPO)/gt_%/map.npz
 	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
 topology: $(foreach w,map1 map2 map3,$(TOPO)/$(w)/topology.json)
+
+# Tables 2 and 3 on the ground-truth topologies, with at least the paper's number of
+# experiments per map (start/goal grids every SPACING_map cells).
+LOSS := results/loss
+SPACING_map1 := 2.34
+SPACING_map2 := 3.8
+SPACING_map3 := 2.9
+$(LOSS)/%_unpruned/loss.json: $(TOPO)/%/topology.json
+	$(BIN)/thrunmap evaluate-loss $(<D) --spacing $(SPACING_$*) --paper $* --out $(@D) --force
+$(LOSS)/%_pruned/loss.json: $(TOPO)/%/topology.json
+	$(BIN)/thrunmap evaluate-loss $(<D) --pruned --spacing $(SPACING_$*) --paper $* --out $(@D) --force
+loss-tables: $(foreach w,map1 map2 map3,$(LOSS)/$(w)_unpruned/loss.json $(LOSS)/$(w)_pruned/loss.json)
+	$(BIN)/python tools/loss_tables.py $(LOSS)
 
 # Localization: the gains chosen on training worlds (office:0..2), and the experiments of
 # docs/localization.md (map1 15 minutes, the loop with laser and sonar).

@@ -13,7 +13,7 @@ from thrunmap.errors import ThrunmapError
 from .grid import build_grid, score_map
 from .importers import import_group
 from .localize import localize, score_relations
-from .plan import plan
+from .plan import evaluate_loss, plan
 from .sensor import interpret, train_net
 from .simulation import info, simulate, worlds
 from .topology import extract_topology
@@ -57,6 +57,7 @@ for _command in (
     score_relations,
     extract_topology,
     plan,
+    evaluate_loss,
     import_group,
 ):
     main.add_command(_command)

@@ -68,3 +68,96 @@ def plan(
         f"{result['hierarchical_length']:.2f} m, grid-optimal {result['optimal_length']:.2f} m, "
         f"loss {result['loss']:.2f} m ({result['loss_percent']:.1f} %)"
     )
+
+
+@click.command("evaluate-loss")
+@click.argument("topology", type=click.Path(path_type=Path, file_okay=False))
+@click.option(
+    "--out",
+    "-o",
+    type=click.Path(path_type=Path, file_okay=False),
+    required=True,
+    help="Folder to write (loss.json, loss.csv, loss.md, loss.png).",
+)
+@click.option("--pruned", is_flag=True, help="Evaluate the pruned topology.")
+@click.option(
+    "--spacing",
+    type=click.FloatRange(1, 1000),
+    default=4.0,
+    show_default=True,
+    help="Starts and goals are the free cells of a grid this many cells apart (need not be "
+    "whole: 2.36 gives map1 the paper's 23.9 million experiments).",
+)
+@click.option("--all-pairs", is_flag=True, help="Every pair of free cells (--spacing 1).")
+@click.option(
+    "--bin-width",
+    type=click.FloatRange(0, None, min_open=True),
+    default=2.0,
+    show_default=True,
+    help="Width (m) of the shortest-path length bins of the loss distribution.",
+)
+@click.option(
+    "--paper",
+    type=click.Choice(["map1", "map2", "map3"]),
+    default=None,
+    help="Put the paper's column for this map beside ours in loss.md.",
+)
+@click.option(
+    "--jobs",
+    type=click.IntRange(1, 64),
+    default=2,
+    show_default=True,
+    help="Processes for the grid searches.",
+)
+@click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
+@quiet_option
+@json_option
+def evaluate_loss(
+    topology: Path,
+    out: Path,
+    pruned: bool,
+    spacing: float,
+    all_pairs: bool,
+    bin_width: float,
+    paper: str | None,
+    jobs: int,
+    force: bool,
+    quiet: bool,
+    as_json: bool,
+) -> None:
+    """The loss and efficiency experiment of [Thr98] section 4 (Tables 2 and 3).
+
+    For every ordered pair of start and goal cells on an evenly spaced grid of free cells:
+    the shortest grid path, the shortest path through the hop-count plan's regions in order,
+    and the path the triplet and final-goal planners drive. Reports the mean lengths, the
+    losses (topological: plan-constrained minus shortest; triplet: driven minus
+    plan-constrained; as mean ratios and as ratios of means), the loss-free fraction, the
+    largest loss, the loss by path length (Fig. 18-20), the backup-count complexity, and the
+    time each stage took. Pairs that do not reach their goal are counted.
+
+    \b
+    Examples:
+      thrunmap evaluate-loss topo/map1 --out loss/map1 --paper map1
+      thrunmap evaluate-loss topo/map1 --pruned --spacing 2 --out loss/map1_pruned
+    """
+    from thrunmap.pipeline.plan import evaluate_loss_files, loss_table
+
+    result = evaluate_loss_files(
+        topology,
+        out,
+        pruned=pruned,
+        spacing=1.0 if all_pairs else spacing,
+        bin_width=bin_width,
+        paper=paper,
+        force=force,
+        jobs=jobs,
+    )
+    if as_json:
+        emit_json(result)
+        return
+    console = err_console(quiet)
+    console.print(loss_table(result, paper, pruned), markup=False)
+    total = sum(result["seconds"].values())
+    per_pair = 1e9 * total / max(result["experiments"], 1)
+    stages = ", ".join(f"{k} {v:.1f} s" for k, v in result["seconds"].items())
+    console.print(f"{total:.1f} s ({stages}); {per_pair:,.0f} ns per pair", markup=False)

@@ -70,3 +70,16 @@ def test_invariants_and_no_topological_loss_without_cycles(
         # Only one region sequence joins two regions of a tree; what the plan costs is the
         # odd shortest path that cuts through a third region, well under a per mille.
         assert report["loss_topological_percent"] < 0.1
+
+
+def test_boundary_chains_equal_the_layered_dijkstra(
+    topo: tuple[np.ndarray, list[list[int]], float, int],
+) -> None:
+    labels, nbrs, res, _ = topo
+    fast = evaluate_loss(labels, nbrs, res, spacing=10, detail=True)
+    slow = evaluate_loss(labels, nbrs, res, spacing=10, detail=True, reference=True)
+    assert len(fast["pairs"]) == len(slow["pairs"]) > 100
+    a = np.array([p[3] for p in fast["pairs"]])
+    b = np.array([p[3] for p in slow["pairs"]])
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+    assert fast["loss_topological_percent"] == pytest.approx(slow["loss_topological_percent"])

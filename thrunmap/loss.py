@@ -34,10 +34,14 @@ __all__ = ["LossResult", "evaluate_loss", "sample_cells"]
 _ROW_MAJOR = sorted(MOVES, key=lambda m: (m[0], m[1]))
 
 
-def sample_cells(free: NDArray[np.bool_], spacing: int) -> NDArray[np.int64]:
-    """Row-major indices of the free cells on a grid of ``spacing`` cells."""
+def sample_cells(free: NDArray[np.bool_], spacing: float) -> NDArray[np.int64]:
+    """Row-major indices of the free cells on a grid ``spacing`` cells apart (rows and
+    columns at the rounded multiples of ``spacing``, so it need not be a whole number)."""
+    rows, cols = free.shape
     grid = np.zeros_like(free)
-    grid[::spacing, ::spacing] = True
+    r = np.unique(np.round(np.arange(0, rows, spacing)).astype(np.int64))
+    c = np.unique(np.round(np.arange(0, cols, spacing)).astype(np.int64))
+    grid[np.ix_(r[r < rows], c[c < cols])] = True
     return np.flatnonzero(free & grid)
 
 
@@ -110,9 +114,11 @@ def evaluate_loss(
     neighbours: list[list[int]],
     resolution: float,
     *,
-    spacing: int = 1,
+    spacing: float = 1.0,
     bin_width: float = 2.0,
     detail: bool = False,
+    reference: bool = False,
+    jobs: int = 1,
 ) -> dict[str, Any]:
     """Every row of Tables 2 and 3 for the pairs of a ``spacing``-cell grid of free cells."""
     from scipy.sparse.csgraph import dijkstra
@@ -125,11 +131,19 @@ def evaluate_loss(
     res = LossResult()
     t0 = time.perf_counter()
     graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
-    # 1. Grid-shortest lengths between all samples (cells), in blocks of starts.
+    # 1. Grid-shortest lengths between all samples (cells), in blocks of starts spread over
+    # ``jobs`` processes (scipy's Dijkstra holds the interpreter while it runs).
     shortest = np.empty((len(samples), len(samples)))
-    for a in range(0, len(samples), 256):
-        block = dijkstra(graph, directed=True, indices=samples[a : a + 256])
-        shortest[a : a + 256] = block[:, samples]
+    chunks = [samples[a : a + 256] for a in range(0, len(samples), 256)]
+    if jobs > 1 and len(chunks) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(jobs) as pool:
+            parts = list(pool.map(_search, [(graph, s, samples) for s in chunks]))
+    else:
+        parts = [_search((graph, s, samples)) for s in chunks]
+    for a, part in zip(range(0, len(samples), 256), parts, strict=True):
+        shortest[a : a + len(part)] = part
     res.seconds["grid search"] = time.perf_counter() - t0
 
     # 2. Plans between regions, and the triplet tables.
@@ -164,8 +178,12 @@ def evaluate_loss(
             inside_dist[r] = dijkstra(
                 region_graph[r].T, directed=True, indices=samples[by_region[r]]
             )
+    # The move graph is symmetric (unit weights), so distances to the samples are distances
+    # from them too.
+    inside_full = inside_dist
     constrained_time = 0.0
     blocks = _Blocks(graph, flat_labels)
+    chains = _Chains(blocks, region_graph, inside_full, samples, by_region, neighbours)
     for a in range(n_regions):
         starts = by_region[a]
         if not len(starts):
@@ -178,7 +196,10 @@ def evaluate_loss(
             s_cells, g_cells = samples[starts], samples[goals]
             # Plan-constrained shortest: the layered graph of the plan's regions.
             tc = time.perf_counter()
-            constrained = _constrained(blocks, plan, s_cells, g_cells)
+            if reference:
+                constrained = _constrained(blocks, plan, s_cells, g_cells)
+            else:
+                constrained = chains.lengths(plan, g_cells)
             constrained_time += time.perf_counter() - tc
             # Driven: the triplet legs, then the final-goal plan inside b.
             pos = s_cells.copy()
@@ -204,7 +225,7 @@ def evaluate_loss(
             final = inside_dist[b][:, pos].T  # (starts, goals): entry cell -> goal in b
             driven_all = driven[:, None] + final
             driven_all[stuck] = np.inf
-            best = shortest[np.ix_(starts, goals)]
+            best = shortest[starts[:, None], goals[None, :]]
             same = starts[:, None] == goals[None, :]
             ok = np.isfinite(driven_all) & ~same & np.isfinite(best) & (best > 0)
             res.not_reached += int((~np.isfinite(driven_all) & ~same & np.isfinite(best)).sum())
@@ -233,19 +254,29 @@ def evaluate_loss(
             res.loss_free += int((h - d <= 1e-6).sum())
             res.max_loss = max(res.max_loss, float((h - d).max()))
             bins = np.floor(d * resolution / bin_width).astype(np.int64)
-            for k in np.unique(bins):
-                m = bins == k
+            size = int(bins.max()) + 1
+            counts = np.bincount(bins, minlength=size)
+            topo_sum = np.bincount(bins, weights=c - d, minlength=size)
+            trip_sum = np.bincount(bins, weights=h - c, minlength=size)
+            for k in np.flatnonzero(counts):
                 acc = res.bins.setdefault(int(k), [0.0, 0.0, 0.0, 0.0])
-                acc[0] += int(m.sum())
-                acc[1] += float((d[m]).sum())
-                acc[2] += float((c[m] - d[m]).sum())
-                acc[3] += float((h[m] - c[m]).sum())
+                acc[0] += float(counts[k])
+                acc[2] += float(topo_sum[k])
+                acc[3] += float(trip_sum[k])
     res.seconds["pairs"] = time.perf_counter() - t0 - constrained_time
     res.seconds["constrained search"] = constrained_time
     report = _report(res, free, resolution, n_regions, len(triples), samples, spacing, bin_width)
     if detail:
         report["pairs"] = res.pairs
     return report
+
+
+def _search(args: tuple[Any, NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.float64]:
+    """Dijkstra from some starts, kept at the sample cells."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph, starts, samples = args
+    return np.asarray(dijkstra(graph, directed=True, indices=starts)[:, samples])
 
 
 def _restrict(graph: Any, mask: NDArray[np.bool_]) -> Any:
@@ -273,6 +304,95 @@ class _Blocks:
         if (a, b) not in self.blocks:
             self.blocks[(a, b)] = self.graph[self.region(a)][:, self.region(b)]
         return self.blocks[(a, b)]
+
+
+def _minplus(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(a x m) min-plus (m x b)."""
+    out = np.full((x.shape[0], y.shape[1]), np.inf)
+    for k in range(x.shape[1]):
+        np.minimum(out, x[:, k : k + 1] + y[k : k + 1, :], out=out)
+    return out
+
+
+class _Chains:
+    """Plan-constrained shortest lengths by the region boundaries: a path through the plan's
+    regions crosses from each region to the next by one move, so the lengths are min-plus
+    products of small matrices: inside a region, from the cells it was entered by to the
+    cells it is left from (Dijkstra inside the region), and the crossing moves themselves.
+    Chains with the same start region and plan prefix are computed once."""
+
+    def __init__(
+        self,
+        blocks: _Blocks,
+        region_graph: dict[int, Any],
+        inside_dist: dict[int, NDArray[np.float64]],
+        samples: NDArray[np.int64],
+        by_region: list[NDArray[np.int64]],
+        neighbours: list[list[int]],
+    ) -> None:
+        self.blocks, self.region_graph, self.inside = blocks, region_graph, inside_dist
+        self.neighbours = neighbours
+        self.samples, self.by_region = samples, by_region
+        self.cross: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.int64], Any]] = {}
+        self.land_dist: dict[int, tuple[dict[int, int], NDArray[np.float64]]] = {}
+        self.prefix: dict[tuple[int, ...], NDArray[np.float64]] = {}
+
+    def crossing(self, r: int, q: int) -> tuple[NDArray[np.int64], NDArray[np.int64], Any]:
+        """Exit cells of r towards q, landing cells in q, and the move costs between them."""
+        if (r, q) not in self.cross:
+            block = self.blocks.block(r, q).tocoo()
+            exits = np.unique(block.row)
+            lands = np.unique(block.col)
+            cost = np.full((len(exits), len(lands)), np.inf)
+            cost[np.searchsorted(exits, block.row), np.searchsorted(lands, block.col)] = block.data
+            self.cross[(r, q)] = (
+                self.blocks.region(r)[exits],
+                self.blocks.region(q)[lands],
+                cost,
+            )
+        return self.cross[(r, q)]
+
+    def from_landings(self, r: int) -> tuple[dict[int, int], NDArray[np.float64]]:
+        """Distances inside r from every cell of r that a move from a neighbour lands on."""
+        if r not in self.land_dist:
+            from scipy.sparse.csgraph import dijkstra
+
+            cells: set[int] = set()
+            for p in self.neighbours[r]:
+                cells.update(self.crossing(p, r)[1].tolist())
+            order = sorted(cells)
+            dist = dijkstra(self.region_graph[r], directed=True, indices=order)
+            self.land_dist[r] = ({c: i for i, c in enumerate(order)}, np.atleast_2d(dist))
+        return self.land_dist[r]
+
+    def lengths(self, plan: list[int], goals: NDArray[np.int64]) -> NDArray[np.float64]:
+        a = plan[0]
+        if len(plan) == 1:
+            return self.inside[a][:, goals]
+        for k in range(len(plan) - 1):
+            self.crossing(plan[k], plan[k + 1])
+        key = tuple(plan)
+        u = self._landed(key)
+        index, dist = self.from_landings(plan[-1])
+        _, lands, _ = self.crossing(plan[-2], plan[-1])
+        rows = [index[int(c)] for c in lands]
+        return _minplus(u, dist[rows][:, goals])
+
+    def _landed(self, plan: tuple[int, ...]) -> NDArray[np.float64]:
+        """Costs from the start samples of plan[0] to the landing cells of the last crossing."""
+        if plan in self.prefix:
+            return self.prefix[plan]
+        exits, _, cost = self.crossing(plan[-2], plan[-1])
+        if len(plan) == 2:
+            before = self.inside[plan[0]][:, exits]
+        else:
+            u = self._landed(plan[:-1])
+            index, dist = self.from_landings(plan[-2])
+            _, prev_lands, _ = self.crossing(plan[-3], plan[-2])
+            rows = [index[int(c)] for c in prev_lands]
+            before = _minplus(u, dist[rows][:, exits])
+        self.prefix[plan] = _minplus(before, cost)
+        return self.prefix[plan]
 
 
 def _constrained(
@@ -310,7 +430,7 @@ def _report(
     regions: int,
     triplets: int,
     samples: NDArray[np.int64],
-    spacing: int,
+    spacing: float,
     bin_width: float,
 ) -> dict[str, Any]:
     n = max(res.experiments, 1)

@@ -20,6 +20,7 @@ __all__ = [
     "atomic_save_image",
     "render_interpretation_sheet",
     "render_localization",
+    "render_loss_plot",
     "render_map",
     "render_plan",
     "render_relief",
@@ -308,6 +309,43 @@ def render_plan(
         x, y = px(cell)
         dot = max(3, k)
         draw.ellipse([x - dot, y - dot, x + dot, y + dot], fill=colour)
+    return img
+
+
+def render_loss_plot(
+    bins: Sequence[dict[str, Any]], *, size: tuple[int, int] = (640, 360)
+) -> Image.Image:
+    """[Thr98] Fig. 18-20: the mean loss (m) against the shortest path's length (m), its
+    topological part (red), its triplet part (blue) and their sum (black)."""
+    w, h = size
+    left, right, top, bottom = 56, 16, 16, 40
+    img = Image.new("RGB", size, "white")
+    draw = ImageDraw.Draw(img)
+    xs = [(b["from_m"] + b["to_m"]) / 2 for b in bins if b["experiments"]]
+    series = {
+        (200, 30, 30): [b["topological_m"] for b in bins if b["experiments"]],
+        (30, 90, 220): [b["triplet_m"] for b in bins if b["experiments"]],
+        (0, 0, 0): [b["topological_m"] + b["triplet_m"] for b in bins if b["experiments"]],
+    }
+    x_max = max(xs, default=1.0) * 1.05 or 1.0
+    y_max = max((max(v, default=0.0) for v in series.values()), default=0.0) * 1.1 or 1.0
+
+    def px(x: float, y: float) -> tuple[float, float]:
+        return (left + x / x_max * (w - left - right), h - bottom - y / y_max * (h - top - bottom))
+
+    draw.line([px(0, 0), px(x_max, 0)], fill=(0, 0, 0))
+    draw.line([px(0, 0), px(0, y_max)], fill=(0, 0, 0))
+    for k in range(6):
+        x, y = x_max * k / 5, y_max * k / 5
+        draw.text((px(x, 0)[0] - 8, h - bottom + 6), f"{x:.0f}", fill=(0, 0, 0))
+        draw.text((4, px(0, y)[1] - 6), f"{y:.2f}", fill=(0, 0, 0))
+    draw.text((w // 2 - 80, h - 16), "shortest path length (m)", fill=(0, 0, 0))
+    draw.text(
+        (left + 8, top), "mean loss (m): topological red, triplet blue, total black", fill=(0, 0, 0)
+    )
+    for colour, ys in series.items():
+        if len(xs) > 1:
+            draw.line([px(x, y) for x, y in zip(xs, ys, strict=True)], fill=colour, width=2)
     return img
 
 

@@ -101,3 +101,127 @@ def plan_files(
 
         atomic_save_image(render_plan(labels, plan.path, plan.optimal), picture)
     return result
+
+
+# [Thr98] Tables 2 and 3 as PAPER_NOTES section 4 restates them: (regular, pruned).
+PAPER: dict[str, dict[str, tuple[float, float]]] = {
+    "map1": {
+        "grid_cells": (27280, 27280),
+        "regions": (67, 40),
+        "triplets": (626, 222),
+        "shortest_path_m": (15.87, 15.87),
+        "shortest_path_cells": (94.2, 94.2),
+        "topological_path_regions": (7.84, 6.12),
+        "path_with_topological_map_m": (16.38, 16.51),
+        "loss_topological_percent": (1.82, 3.11),
+        "loss_triplet_percent": (1.42, 0.94),
+        "loss_total_percent": (3.24, 4.05),
+        "experiments": (23881062, 23881062),
+        "complexity_grid": (2.56e6, 2.56e6),
+        "complexity_topological": (525, 245),
+        "complexity_factor": (4.89e3, 1.05e4),
+    },
+    "map2": {
+        "grid_cells": (20535, 20535),
+        "regions": (22, 10),
+        "triplets": (184, 30),
+        "shortest_path_m": (9.42, 9.42),
+        "shortest_path_cells": (84.8, 84.8),
+        "topological_path_regions": (4.82, 3.25),
+        "path_with_topological_map_m": (9.53, 9.45),
+        "loss_topological_percent": (0.00, 0.00),
+        "loss_triplet_percent": (1.19, 0.37),
+        "loss_total_percent": (1.19, 0.37),
+        "experiments": (1928540, 1928540),
+        "complexity_grid": (1.74e6, 1.74e6),
+        "complexity_topological": (106, 32.5),
+        "complexity_factor": (1.64e4, 5.36e4),
+    },
+    "map3": {
+        "grid_cells": (19236, 19236),
+        "regions": (39, 19),
+        "triplets": (352, 166),
+        "shortest_path_m": (11.55, 11.55),
+        "shortest_path_cells": (68.5, 68.5),
+        "topological_path_regions": (6.99, 4.65),
+        "path_with_topological_map_m": (11.65, 12.20),
+        "loss_topological_percent": (0.03, 0.83),
+        "loss_triplet_percent": (1.28, 5.22),
+        "loss_total_percent": (1.31, 6.05),
+        "experiments": (4576435, 4576435),
+        "complexity_grid": (1.32e6, 1.32e6),
+        "complexity_topological": (273, 88.4),
+        "complexity_factor": (4.83e3, 1.49e4),
+    },
+}
+
+ROWS = (
+    ("grid cells", "grid_cells", "{:,.0f}"),
+    ("regions", "regions", "{:,.0f}"),
+    ("triplets", "triplets", "{:,.0f}"),
+    ("shortest path (m)", "shortest_path_m", "{:.2f}"),
+    ("shortest path (cell lengths)", "shortest_path_cells", "{:.1f}"),
+    ("topological path (regions)", "topological_path_regions", "{:.2f}"),
+    ("path with topological map (m)", "path_with_topological_map_m", "{:.2f}"),
+    ("loss, topological planning (%)", "loss_topological_percent", "{:.2f}"),
+    ("loss, triplet planning (%)", "loss_triplet_percent", "{:.2f}"),
+    ("loss, total (%)", "loss_total_percent", "{:.2f}"),
+    ("loss-free experiments", "loss_free_fraction", "{:.1%}"),
+    ("largest loss (m)", "max_loss_m", "{:.2f}"),
+    ("experiments", "experiments", "{:,.0f}"),
+    ("experiments not reaching the goal", "not_reached", "{:,.0f}"),
+    ("complexity, grid planning", "complexity_grid", "{:.3g}"),
+    ("complexity, topological planning", "complexity_topological", "{:.3g}"),
+    ("factor", "complexity_factor", "{:.3g}"),
+)
+
+
+def loss_table(report: dict[str, Any], paper: str | None, pruned: bool) -> str:
+    """The report as a Markdown table, with the paper's column beside it when asked."""
+    head = "| | ours |" + (f" [Thr98] {paper} |" if paper else "")
+    lines = [head, "|---|---|" + ("---|" if paper else "")]
+    for label, key, fmt in ROWS:
+        row = f"| {label} | {fmt.format(report[key])} |"
+        if paper:
+            value = PAPER[paper].get(key)
+            row += f" {fmt.format(value[1 if pruned else 0])} |" if value else " |"
+        lines.append(row)
+    return "\n".join(lines) + "\n"
+
+
+def evaluate_loss_files(
+    topology: Path,
+    out: Path,
+    *,
+    pruned: bool = False,
+    spacing: float = 1.0,
+    bin_width: float = 2.0,
+    paper: str | None = None,
+    force: bool = False,
+    jobs: int = 2,
+) -> dict[str, Any]:
+    """Run the loss experiment on a topology folder and write ``out``: loss.json, loss.csv
+    (the loss by shortest-path length), loss.md (the table) and loss.png (Fig. 18-20)."""
+    from ..loss import evaluate_loss
+    from ..render import render_loss_plot
+    from ._files import output_folder
+
+    if out.exists() and not force:
+        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
+    labels, neighbours, res, _ = _load(topology, pruned)
+    report = evaluate_loss(labels, neighbours, res, spacing=spacing, bin_width=bin_width, jobs=jobs)
+    report.update({"topology": str(topology), "pruned": pruned, "paper": paper})
+    seconds = report.pop("seconds")
+    csv = ["from_m,to_m,experiments,topological_loss_m,triplet_loss_m"]
+    csv += [
+        f"{b['from_m']:g},{b['to_m']:g},{b['experiments']},{b['topological_m']:.6f},"
+        f"{b['triplet_m']:.6f}"
+        for b in report["loss_by_length"]
+    ]
+    with output_folder(out, force=force) as part:
+        (part / "loss.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+        (part / "loss.csv").write_text("\n".join(csv) + "\n")
+        (part / "loss.md").write_text(loss_table(report, paper, pruned))
+        render_loss_plot(report["loss_by_length"]).save(part / "loss.png", format="PNG")
+    # Timings go to the caller, not into the folder.
+    return {**report, "seconds": seconds}
