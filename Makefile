@@ -95,7 +95,9 @@ $(LOSS)/%_unpruned/loss.json: $(TOPO)/%/topology.json
 	$(BIN)/thrunmap evaluate-loss $(<D) --spacing $(SPACING_$*) --paper $* --out $(@D) --force
 $(LOSS)/%_pruned/loss.json: $(TOPO)/%/topology.json
 	$(BIN)/thrunmap evaluate-loss $(<D) --pruned --spacing $(SPACING_$*) --paper $* --out $(@D) --force
-loss-tables: $(foreach w,map1 map2 map3,$(LOSS)/$(w)_unpruned/loss.json $(LOSS)/$(w)_pruned/loss.json)
+$(LOSS)/%_metric/loss.json: $(TOPO)/%/topology.json
+	$(BIN)/thrunmap evaluate-loss $(<D) --metric --spacing $(SPACING_$*) --paper $* --out $(@D) --force
+loss-tables: $(foreach w,map1 map2 map3,$(LOSS)/$(w)_unpruned/loss.json $(LOSS)/$(w)_pruned/loss.json $(LOSS)/$(w)_metric/loss.json)
 	$(BIN)/python tools/loss_tables.py $(LOSS)
 
 # Localization: the gains chosen on training worlds (office:0..2), and the experiments of

@@ -23,6 +23,12 @@ def _point(text: str, option: str) -> tuple[float, float]:
 @click.option("--to", "goal", required=True, metavar="X,Y", help="Goal point (m, map frame).")
 @click.option("--pruned", is_flag=True, help="Plan on the pruned topology.")
 @click.option(
+    "--metric",
+    is_flag=True,
+    help="Choose the region sequence by metric edge costs (centroid to critical point to "
+    "centroid) instead of the paper's hop count.",
+)
+@click.option(
     "--png",
     type=click.Path(path_type=Path, dir_okay=False),
     default=None,
@@ -35,6 +41,7 @@ def plan(
     start: str,
     goal: str,
     pruned: bool,
+    metric: bool,
     png: Path | None,
     quiet: bool,
     as_json: bool,
@@ -58,6 +65,7 @@ def plan(
         _point(goal, "--to"),
         pruned=pruned,
         picture=png,
+        metric=metric,
     )
     if as_json:
         emit_json(result)
@@ -80,6 +88,11 @@ def plan(
     help="Folder to write (loss.json, loss.csv, loss.md, loss.png).",
 )
 @click.option("--pruned", is_flag=True, help="Evaluate the pruned topology.")
+@click.option(
+    "--metric",
+    is_flag=True,
+    help="Plan region sequences by metric edge costs instead of hop count.",
+)
 @click.option(
     "--spacing",
     type=click.FloatRange(1, 1000),
@@ -116,6 +129,7 @@ def evaluate_loss(
     topology: Path,
     out: Path,
     pruned: bool,
+    metric: bool,
     spacing: float,
     all_pairs: bool,
     bin_width: float,
@@ -151,6 +165,7 @@ def evaluate_loss(
         paper=paper,
         force=force,
         jobs=jobs,
+        metric=metric,
     )
     if as_json:
         emit_json(result)

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -83,3 +84,69 @@ def test_boundary_chains_equal_the_layered_dijkstra(
     b = np.array([p[3] for p in slow["pairs"]])
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
     assert fast["loss_topological_percent"] == pytest.approx(slow["loss_topological_percent"])
+
+
+def test_metric_plans_take_the_cheaper_way_round() -> None:
+    from thrunmap.hierarchy import metric_plan
+
+    # A ring 0-1-2-3-0 plus a chord 0-4-2: by hops 0-1-2 and 0-4-2 tie (1 wins), by cost the
+    # short chord wins.
+    nbrs = [[1, 3, 4], [0, 2], [1, 3, 4], [0, 2], [0, 2]]
+    costs: dict[tuple[int, int], float] = {}
+    for a, b, c in [(0, 1, 5.0), (1, 2, 5.0), (2, 3, 1.0), (3, 0, 1.0), (0, 4, 2.0), (4, 2, 2.0)]:
+        costs[(a, b)] = costs[(b, a)] = c
+    assert metric_plan(nbrs, costs, 0, 2) == [0, 3, 2]
+    assert metric_plan(nbrs, costs, 1, 3) in ([1, 2, 3], [1, 0, 3])
+    assert metric_plan([[1], [0], []], {(0, 1): 1.0, (1, 0): 1.0}, 0, 2) is None
+
+
+def test_evaluate_loss_command_writes_the_tables(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from cli.main import main
+
+    world = load_world("map3")
+    gt = export_ground_truth_map(world, tmp_path / "gt", resolution=0.15, force=True)
+    extract_topology_files(
+        load_free_space(gt), tmp_path / "t", TopologyOptions(), prune_graph=True, force=True
+    )
+    out = tmp_path / "loss"
+    args = ["evaluate-loss", str(tmp_path / "t"), "--spacing", "9", "--paper", "map3"]
+    result = CliRunner().invoke(main, [*args, "--out", str(out), "--json", "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    for name in ("loss.json", "loss.csv", "loss.md", "loss.png"):
+        assert (out / name).exists(), name
+    table = (out / "loss.md").read_text()
+    assert "[Thr98] map3" in table and "19,236" in table
+    assert json.loads((out / "loss.json").read_text())["experiments"] == report["experiments"]
+    assert "seconds" not in json.loads((out / "loss.json").read_text())
+    rows = (out / "loss.csv").read_text().splitlines()
+    assert rows[0].startswith("from_m") and len(rows) > 2
+    metric = CliRunner().invoke(
+        main, [*args, "--metric", "--out", str(tmp_path / "m"), "--json", "--jobs", "1"]
+    )
+    assert metric.exit_code == 0, metric.output
+    assert json.loads(metric.output)["metric"] is True
+    again = CliRunner().invoke(main, [*args, "--out", str(out)])
+    assert again.exit_code == 1 and "--force" in again.output
+
+
+@pytest.mark.parametrize("seed", [2, 5])
+def test_invariants_on_procedural_offices(tmp_path: Path, seed: int) -> None:
+    world = load_world(f"office:{seed}")
+    gt = export_ground_truth_map(world, tmp_path / "gt", resolution=0.2, force=True)
+    extract_topology_files(
+        load_free_space(gt), tmp_path / "t", TopologyOptions(), prune_graph=False, force=True
+    )
+    meta = json.loads((tmp_path / "t" / "topology.json").read_text())
+    nbrs: list[set[int]] = [set() for _ in meta["nodes"]]
+    for link in meta["links"]:
+        nbrs[link["source"]].add(link["target"])
+        nbrs[link["target"]].add(link["source"])
+    labels = np.load(tmp_path / "t" / "regions.npy")
+    report = evaluate_loss(labels, [sorted(s) for s in nbrs], 0.2, spacing=9, detail=True)
+    assert report["experiments"] > 1000 and report["not_reached"] == 0
+    d, c, h = (np.array([p[i] for p in report["pairs"]]) for i in (2, 3, 4))
+    assert (c >= d - 1e-9).all()
+    assert (h >= c - 1e-9).all()

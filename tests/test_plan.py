@@ -77,7 +77,10 @@ def test_hop_plan_takes_fewest_regions_with_smallest_ids_on_ties() -> None:
     # A square of regions 0-1-3 and 0-2-3: both are two hops; 1 < 2 wins. 4 hangs off 3.
     nbrs = [[1, 2], [0, 3], [0, 3], [1, 2, 4], [3]]
     assert hop_plan(nbrs, 0, 4) == [0, 1, 3, 4]
-    assert hop_plan(nbrs, 4, 0) == [4, 3, 1, 0]
+    assert hop_plan(nbrs, 4, 0) == [4, 3, 1, 0]  # the reverse of 0 -> 4
+    for a in range(5):
+        for b in range(5):
+            assert hop_plan(nbrs, a, b) == hop_plan(nbrs, b, a)[::-1]
     assert hop_plan(nbrs, 2, 2) == [2]
     assert hop_plan([[1], [0], []], 0, 2) is None
 
@@ -114,3 +117,17 @@ def test_plan_bad_points_name_the_nearest_free_cell(tmp_path: Path, topo: Path) 
     empty.mkdir()
     missing = run("plan", empty, "--from", "1,1", "--to", "2,2")
     assert missing.exit_code == 1 and "extract-topology" in missing.output
+
+
+def test_tabulated_plans_give_the_same_paths(topo: Path) -> None:
+    from thrunmap.hierarchy import PlanTables
+
+    labels, nbrs, _ = _load(topo)
+    tables = PlanTables.load(topo / "plans.npz")
+    regions = int(labels.max()) + 1
+    assert len(tables.plans) == regions * regions  # one topology component: every pair
+    for start, goal in _pairs(labels, 8, 5):
+        live = plan_query(labels, nbrs, start, goal)
+        looked = plan_query(labels, nbrs, start, goal, tables=tables)
+        assert looked.regions == live.regions
+        assert looked.path == live.path

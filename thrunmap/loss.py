@@ -26,12 +26,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .hierarchy import hop_plan
-from .planning import MOVES, move_graph
+from .hierarchy import hop_plan, metric_plan
+from .planning import descent_pointers, move_graph, restrict_graph
 
 __all__ = ["LossResult", "evaluate_loss", "sample_cells"]
-
-_ROW_MAJOR = sorted(MOVES, key=lambda m: (m[0], m[1]))
 
 
 def sample_cells(free: NDArray[np.bool_], spacing: float) -> NDArray[np.int64]:
@@ -62,37 +60,6 @@ class LossResult:
     pairs: list[tuple[int, int, float, float, float]] = field(default_factory=list)
 
 
-def _next_cells(
-    values: NDArray[np.float64], passable: NDArray[np.bool_], free: NDArray[np.bool_]
-) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """For every cell: the cell steepest descent moves to (itself where none descends) and
-    the step length, ties to the smallest row-major index (PAPER_NOTES 3.2)."""
-    rows, cols = values.shape
-    index = np.arange(rows * cols).reshape(rows, cols)
-    best = np.full(values.shape, np.inf)
-    nxt = index.copy()
-    step_len = np.zeros(values.shape)
-    pad_v = np.pad(values, 1, constant_values=np.inf)
-    pad_p = np.pad(passable, 1, constant_values=False)
-    pad_f = np.pad(free, 1, constant_values=False)
-    for dr, dc, step in _ROW_MAJOR:
-        v = pad_v[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-        ok = passable & pad_p[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-        if dr and dc:
-            # Diagonals may cut past any free cell, as in the move graph.
-            ok &= pad_f[1 + dr : 1 + dr + rows, 1 : 1 + cols]
-            ok &= pad_f[1 : 1 + rows, 1 + dc : 1 + dc + cols]
-        cand = np.where(ok, v + step, np.inf)
-        better = cand < best - 1e-9
-        best = np.where(better, cand, best)
-        nxt = np.where(better, index + dr * cols + dc, nxt)
-        step_len = np.where(better, step, step_len)
-    # Only moves that descend count; a cell at a minimum points at itself.
-    flat_v = values.ravel()
-    down = flat_v[nxt.ravel()] < flat_v - 1e-12
-    return np.where(down, nxt.ravel(), index.ravel()), np.where(down, step_len.ravel(), 0.0)
-
-
 def _legs(
     nxt: NDArray[np.int64], step: NDArray[np.float64], inside: NDArray[np.bool_]
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -119,6 +86,7 @@ def evaluate_loss(
     detail: bool = False,
     reference: bool = False,
     jobs: int = 1,
+    costs: dict[tuple[int, int], float] | None = None,
 ) -> dict[str, Any]:
     """Every row of Tables 2 and 3 for the pairs of a ``spacing``-cell grid of free cells."""
     from scipy.sparse.csgraph import dijkstra
@@ -148,7 +116,13 @@ def evaluate_loss(
 
     # 2. Plans between regions, and the triplet tables.
     t0 = time.perf_counter()
-    plans = {(s, g): hop_plan(neighbours, s, g) for s in range(n_regions) for g in range(n_regions)}
+
+    def region_plan(s: int, g: int) -> list[int] | None:
+        if costs is None:
+            return hop_plan(neighbours, s, g)
+        return metric_plan(neighbours, costs, s, g)
+
+    plans = {(s, g): region_plan(s, g) for s in range(n_regions) for g in range(n_regions)}
     triples: set[tuple[int, int, int]] = set()
     for plan in plans.values():
         if plan and len(plan) > 1:
@@ -158,10 +132,10 @@ def evaluate_loss(
     for here, nxt_region, then in sorted(triples):
         passable = np.isin(labels, [here, nxt_region, then])
         goal_idx = np.flatnonzero(labels == then)
-        sub = _restrict(graph, passable.ravel())
+        sub = restrict_graph(graph, passable.ravel())
         values = dijkstra(sub.T, directed=True, indices=goal_idx, min_only=True)
         values = np.where(passable.ravel(), values, np.inf).reshape(rows, cols)
-        nxt, step = _next_cells(values, passable, free)
+        nxt, step = descent_pointers(values, passable, free)
         entry[(here, nxt_region, then)] = _legs(nxt, step, flat_labels == here)
     res.seconds["triplet tables"] = time.perf_counter() - t0
 
@@ -173,7 +147,7 @@ def evaluate_loss(
     inside_dist: dict[int, NDArray[np.float64]] = {}
     region_graph: dict[int, Any] = {}
     for r in range(n_regions):
-        region_graph[r] = _restrict(graph, flat_labels == r)
+        region_graph[r] = restrict_graph(graph, flat_labels == r)
         if len(by_region[r]):
             inside_dist[r] = dijkstra(
                 region_graph[r].T, directed=True, indices=samples[by_region[r]]
@@ -277,14 +251,6 @@ def _search(args: tuple[Any, NDArray[np.int64], NDArray[np.int64]]) -> NDArray[n
 
     graph, starts, samples = args
     return np.asarray(dijkstra(graph, directed=True, indices=starts)[:, samples])
-
-
-def _restrict(graph: Any, mask: NDArray[np.bool_]) -> Any:
-    """The moves between cells of ``mask`` only (D G D with D the mask's diagonal)."""
-    from scipy.sparse import csr_matrix, diags
-
-    d = diags(mask.astype(np.float64))
-    return csr_matrix(d @ graph @ d)
 
 
 class _Blocks:

@@ -24,7 +24,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MOVES", "SweepStats", "ValueIteration", "descend_path", "move_graph", "shortest_costs"]
+__all__ = [
+    "MOVES",
+    "ROW_MAJOR",
+    "SweepStats",
+    "ValueIteration",
+    "descend_path",
+    "descent_pointers",
+    "move_graph",
+    "restrict_graph",
+    "shortest_costs",
+]
 
 SQRT2 = math.sqrt(2.0)
 # (d_row, d_col, step length in cells), in a fixed order (ties are broken by it).
@@ -38,6 +48,8 @@ MOVES: tuple[tuple[int, int, float], ...] = (
     (1, -1, SQRT2),
     (1, 1, SQRT2),
 )
+# The moves by the row-major index of the cell they lead to: the tie-break of PAPER_NOTES 3.2.
+ROW_MAJOR = sorted(MOVES, key=lambda m: (m[0], m[1]))
 
 
 def _shift(a: NDArray[Any], dr: int, dc: int, fill: object) -> NDArray[Any]:
@@ -84,6 +96,45 @@ def move_graph(passable: NDArray[np.bool_], weight: NDArray[np.floating] | None 
         (np.concatenate(cost), (np.concatenate(src), np.concatenate(dst))),
         shape=(rows * cols, rows * cols),
     )
+
+
+def restrict_graph(graph: Any, mask: NDArray[np.bool_]) -> Any:
+    """The moves between cells of ``mask`` only (D G D with D the mask's diagonal)."""
+    from scipy.sparse import csr_matrix, diags
+
+    d = diags(mask.astype(np.float64))
+    return csr_matrix(d @ graph @ d)
+
+
+def descent_pointers(
+    values: NDArray[np.float64], passable: NDArray[np.bool_], free: NDArray[np.bool_]
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """For every cell: the cell steepest descent moves to (itself where none descends) and
+    the step length, ties to the smallest row-major index (PAPER_NOTES 3.2)."""
+    rows, cols = values.shape
+    index = np.arange(rows * cols).reshape(rows, cols)
+    best = np.full(values.shape, np.inf)
+    nxt = index.copy()
+    step_len = np.zeros(values.shape)
+    pad_v = np.pad(values, 1, constant_values=np.inf)
+    pad_p = np.pad(passable, 1, constant_values=False)
+    pad_f = np.pad(free, 1, constant_values=False)
+    for dr, dc, step in ROW_MAJOR:
+        v = pad_v[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+        ok = passable & pad_p[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+        if dr and dc:
+            # Diagonals may cut past any free cell, as in the move graph.
+            ok &= pad_f[1 + dr : 1 + dr + rows, 1 : 1 + cols]
+            ok &= pad_f[1 : 1 + rows, 1 + dc : 1 + dc + cols]
+        cand = np.where(ok, v + step, np.inf)
+        better = cand < best - 1e-9
+        best = np.where(better, cand, best)
+        nxt = np.where(better, index + dr * cols + dc, nxt)
+        step_len = np.where(better, step, step_len)
+    # Only moves that descend count; a cell at a minimum points at itself.
+    flat_v = values.ravel()
+    down = flat_v[nxt.ravel()] < flat_v - 1e-12
+    return np.where(down, nxt.ravel(), index.ravel()), np.where(down, step_len.ravel(), 0.0)
 
 
 def shortest_costs(

@@ -37,9 +37,31 @@ def table(folder: Path, pruned: bool) -> str:
     return "\n".join(lines) + "\n"
 
 
+def metric(folder: Path) -> str:
+    """The unpruned maps planned by metric edge costs instead of hop count."""
+    lines = [
+        "## Metric edge costs (unpruned): loss against the hop-count plans",
+        "",
+        "| | " + " | ".join(f"{m} hops | {m} metric" for m in MAPS) + " |",
+        "|---|" + "---|---|" * len(MAPS),
+    ]
+    hops = {m: json.loads((folder / f"{m}_unpruned" / "loss.json").read_text()) for m in MAPS}
+    cost = {m: json.loads((folder / f"{m}_metric" / "loss.json").read_text()) for m in MAPS}
+    for label, key in (
+        ("topological path (regions)", "topological_path_regions"),
+        ("path with topological map (m)", "path_with_topological_map_m"),
+        ("loss, topological planning (%)", "loss_topological_percent"),
+        ("loss, triplet planning (%)", "loss_triplet_percent"),
+        ("loss, total (%)", "loss_total_percent"),
+    ):
+        cells = [f"{hops[m][key]:.2f} | {cost[m][key]:.2f}" for m in MAPS]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> int:
     folder = Path(sys.argv[1])
-    text = table(folder, False) + "\n" + table(folder, True)
+    text = table(folder, False) + "\n" + table(folder, True) + "\n" + metric(folder)
     (folder / "tables.md").write_text(text)
     print(text)
     return 0

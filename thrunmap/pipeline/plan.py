@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import ThrunmapError
-from ..hierarchy import plan_query
+from ..hierarchy import PlanTables, plan_query
 
 
 def _load(
     folder: Path, pruned: bool
-) -> tuple[np.ndarray, list[list[int]], float, tuple[float, float]]:
+) -> tuple[np.ndarray, list[list[int]], float, tuple[float, float], dict[str, Any]]:
     name = "topology_pruned" if pruned else "topology"
     meta_path, labels_path = (
         folder / f"{name}.json",
@@ -44,7 +44,7 @@ def _load(
             f"Topology '{folder}': {labels_path.name} does not match {meta_path.name} "
             "(regions beyond the graph's nodes); extract the topology again."
         )
-    return labels.astype(np.int32), [sorted(s) for s in neighbours], resolution, origin
+    return labels.astype(np.int32), [sorted(s) for s in neighbours], resolution, origin, meta
 
 
 def _cell(
@@ -77,12 +77,20 @@ def plan_files(
     *,
     pruned: bool = False,
     picture: Path | None = None,
+    metric: bool = False,
 ) -> dict[str, Any]:
-    """Plan between two world points on a topology folder; optionally draw both paths."""
-    labels, neighbours, res, origin = _load(topology, pruned)
+    """Plan between two world points on a topology folder; optionally draw both paths. With
+    ``metric`` the region sequence minimises metric edge costs instead of hops."""
+    from ..hierarchy import edge_costs
+
+    labels, neighbours, res, origin, meta = _load(topology, pruned)
     start = _cell("start", start_xy, labels, res, origin)
     goal = _cell("goal", goal_xy, labels, res, origin)
-    plan = plan_query(labels, neighbours, start, goal)
+    costs = edge_costs(meta) if metric else None
+    # The hop-count plans were tabulated by extract-topology; metric ones are planned here.
+    table_path = topology / ("plans_pruned.npz" if pruned else "plans.npz")
+    tables = PlanTables.load(table_path) if table_path.exists() and not metric else None
+    plan = plan_query(labels, neighbours, start, goal, costs, tables)
 
     def world(cells: list[tuple[int, int]]) -> list[list[float]]:
         return [[origin[0] + (c + 0.5) * res, origin[1] + (r + 0.5) * res] for r, c in cells]
@@ -90,6 +98,8 @@ def plan_files(
     result: dict[str, Any] = {
         "topology": str(topology),
         "pruned": pruned,
+        "metric": metric,
+        "looked_up": tables is not None,
         "from": world([start])[0],
         "to": world([goal])[0],
         **plan.as_dict(res),
@@ -199,6 +209,7 @@ def evaluate_loss_files(
     paper: str | None = None,
     force: bool = False,
     jobs: int = 2,
+    metric: bool = False,
 ) -> dict[str, Any]:
     """Run the loss experiment on a topology folder and write ``out``: loss.json, loss.csv
     (the loss by shortest-path length), loss.md (the table) and loss.png (Fig. 18-20)."""
@@ -208,9 +219,19 @@ def evaluate_loss_files(
 
     if out.exists() and not force:
         raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
-    labels, neighbours, res, _ = _load(topology, pruned)
-    report = evaluate_loss(labels, neighbours, res, spacing=spacing, bin_width=bin_width, jobs=jobs)
-    report.update({"topology": str(topology), "pruned": pruned, "paper": paper})
+    from ..hierarchy import edge_costs
+
+    labels, neighbours, res, _, meta = _load(topology, pruned)
+    report = evaluate_loss(
+        labels,
+        neighbours,
+        res,
+        spacing=spacing,
+        bin_width=bin_width,
+        jobs=jobs,
+        costs=edge_costs(meta) if metric else None,
+    )
+    report.update({"topology": str(topology), "pruned": pruned, "paper": paper, "metric": metric})
     seconds = report.pop("seconds")
     csv = ["from_m,to_m,experiments,topological_loss_m,triplet_loss_m"]
     csv += [

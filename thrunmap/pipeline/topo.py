@@ -92,13 +92,20 @@ def extract_topology_files(
     pruned = prune(topo) if prune_graph else None
     extra = {"source": space.source, "options": asdict(options)}
     result: dict[str, Any] = {"topology": str(out), "unpruned": statistics(topo)}
+    from ..hierarchy import build_tables
+
+    def tables(t: Any) -> Any:
+        return build_tables(t.labels, [sorted(s) for s in t.neighbours()])
+
     with output_folder(out, force=force) as part:
         _write_json(part / "topology.json", to_node_link(topo, extra=extra))
         np.save(part / "regions.npy", topo.labels)
+        tables(topo).save(part / "plans.npz")
         render_topology_panels(topo, pruned=pruned).save(part / "topology.png", format="PNG")
         if pruned is not None:
             _write_json(part / "topology_pruned.json", to_node_link(pruned, extra=extra))
             np.save(part / "regions_pruned.npy", pruned.labels)
+            tables(pruned).save(part / "plans_pruned.npz")
             result["pruned"] = statistics(pruned)
     return result
 
