@@ -172,7 +172,18 @@ def evaluate_loss(
         return
     console = err_console(quiet)
     console.print(loss_table(result, paper, pruned), markup=False)
-    total = sum(result["seconds"].values())
+    seconds = result["seconds"]
+    total = sum(seconds.values())
     per_pair = 1e9 * total / max(result["experiments"], 1)
-    stages = ", ".join(f"{k} {v:.1f} s" for k, v in result["seconds"].items())
+    stages = ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items())
     console.print(f"{total:.1f} s ({stages}); {per_pair:,.0f} ns per pair", markup=False)
+    # One query: grid planning needs a search from its start; the hierarchical planner looks
+    # its plan and legs up (the triplet tables are built once).
+    grid_ms = 1000 * seconds.get("grid search", 0.0) * jobs / max(result["samples"], 1)
+    lookup_ns = 1e9 * seconds.get("pairs", 0.0) / max(result["experiments"], 1)
+    console.print(
+        f"per query: grid planning {grid_ms:.2f} ms (one Dijkstra, one core) against "
+        f"hierarchical look-up {lookup_ns:,.0f} ns; backup-count complexity ratio "
+        f"{result['complexity_factor']:.3g}",
+        markup=False,
+    )

@@ -150,3 +150,14 @@ def test_invariants_on_procedural_offices(tmp_path: Path, seed: int) -> None:
     d, c, h = (np.array([p[i] for p in report["pairs"]]) for i in (2, 3, 4))
     assert (c >= d - 1e-9).all()
     assert (h >= c - 1e-9).all()
+
+
+def test_results_do_not_depend_on_the_number_of_processes(
+    topo: tuple[np.ndarray, list[list[int]], float, int],
+) -> None:
+    labels, nbrs, res, _ = topo
+    one = evaluate_loss(labels, nbrs, res, spacing=11, jobs=1)
+    two = evaluate_loss(labels, nbrs, res, spacing=11, jobs=2)
+    one.pop("seconds")
+    two.pop("seconds")
+    assert json.dumps(one, sort_keys=True) == json.dumps(two, sort_keys=True)

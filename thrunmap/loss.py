@@ -59,6 +59,26 @@ class LossResult:
     seconds: dict[str, float] = field(default_factory=dict)
     pairs: list[tuple[int, int, float, float, float]] = field(default_factory=list)
 
+    def merge(self, other: LossResult) -> None:
+        for name in (
+            "experiments",
+            "not_reached",
+            "sum_shortest",
+            "sum_constrained",
+            "sum_driven",
+            "sum_plan_regions",
+            "sum_ratio_topo",
+            "sum_ratio_triplet",
+            "loss_free",
+        ):
+            setattr(self, name, getattr(self, name) + getattr(other, name))
+        self.max_loss = max(self.max_loss, other.max_loss)
+        for k, v in other.bins.items():
+            acc = self.bins.setdefault(k, [0.0, 0.0, 0.0, 0.0])
+            for i in range(4):
+                acc[i] += v[i]
+        self.pairs.extend(other.pairs)
+
 
 def _legs(
     nxt: NDArray[np.int64], step: NDArray[np.float64], inside: NDArray[np.bool_]
@@ -99,20 +119,9 @@ def evaluate_loss(
     res = LossResult()
     t0 = time.perf_counter()
     graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
-    # 1. Grid-shortest lengths between all samples (cells), in blocks of starts spread over
-    # ``jobs`` processes (scipy's Dijkstra holds the interpreter while it runs).
-    shortest = np.empty((len(samples), len(samples)))
-    chunks = [samples[a : a + 256] for a in range(0, len(samples), 256)]
-    if jobs > 1 and len(chunks) > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(jobs) as pool:
-            parts = list(pool.map(_search, [(graph, s, samples) for s in chunks]))
-    else:
-        parts = [_search((graph, s, samples)) for s in chunks]
-    for a, part in zip(range(0, len(samples), 256), parts, strict=True):
-        shortest[a : a + len(part)] = part
-    res.seconds["grid search"] = time.perf_counter() - t0
+    # 1. Grid-shortest lengths from the starts of one region at a time to all samples (so
+    # that memory stays at one region's rows), in blocks spread over ``jobs`` processes
+    # (scipy's Dijkstra holds the interpreter while it runs).
 
     # 2. Plans between regions, and the triplet tables.
     t0 = time.perf_counter()
@@ -143,106 +152,197 @@ def evaluate_loss(
     t0 = time.perf_counter()
     sample_region = flat_labels[samples]
     by_region = [np.flatnonzero(sample_region == r) for r in range(n_regions)]
-    # Distances inside each region from its goal samples (the final-goal planner).
-    inside_dist: dict[int, NDArray[np.float64]] = {}
-    region_graph: dict[int, Any] = {}
-    for r in range(n_regions):
-        region_graph[r] = restrict_graph(graph, flat_labels == r)
-        if len(by_region[r]):
-            inside_dist[r] = dijkstra(
-                region_graph[r].T, directed=True, indices=samples[by_region[r]]
-            )
-    # The move graph is symmetric (unit weights), so distances to the samples are distances
-    # from them too.
-    inside_full = inside_dist
-    constrained_time = 0.0
+    # Distances inside each region from its samples (the final-goal planner), over the
+    # region's own cells (``local`` numbers the cells of each region from 0). The move graph
+    # is symmetric (unit weights), so distances to the samples are distances from them too.
     blocks = _Blocks(graph, flat_labels)
-    chains = _Chains(blocks, region_graph, inside_full, samples, by_region, neighbours)
-    for a in range(n_regions):
-        starts = by_region[a]
-        if not len(starts):
-            continue
-        for b in range(n_regions):
-            goals = by_region[b]
-            plan = plans[(a, b)]
-            if not len(goals) or plan is None:
-                continue
-            s_cells, g_cells = samples[starts], samples[goals]
-            # Plan-constrained shortest: the layered graph of the plan's regions.
-            tc = time.perf_counter()
-            if reference:
-                constrained = _constrained(blocks, plan, s_cells, g_cells)
-            else:
-                constrained = chains.lengths(plan, g_cells)
-            constrained_time += time.perf_counter() - tc
-            # Driven: the triplet legs, then the final-goal plan inside b.
-            pos = s_cells.copy()
-            driven = np.zeros(len(s_cells))
-            stage = np.zeros(len(s_cells), dtype=np.int64)
-            where = {region: k for k, region in enumerate(plan)}
-            padded = [*plan, plan[-1]]
-            stuck = np.zeros(len(s_cells), dtype=bool)
-            for _ in range(len(plan) + 1):
-                todo = (stage < len(plan) - 1) & ~stuck
-                if not todo.any():
-                    break
-                for k in np.unique(stage[todo]):
-                    sel = todo & (stage == k)
-                    leave, length = entry[(padded[k], padded[k + 1], padded[k + 2])]
-                    new = leave[pos[sel]]
-                    driven[sel] += length[pos[sel]]
-                    moved = flat_labels[new]
-                    nk = np.array([where.get(int(m), -1) for m in moved])
-                    stuck[np.flatnonzero(sel)[(nk <= k)]] = True
-                    pos[sel] = new
-                    stage[sel] = np.where(nk > k, nk, stage[sel])
-            final = inside_dist[b][:, pos].T  # (starts, goals): entry cell -> goal in b
-            driven_all = driven[:, None] + final
-            driven_all[stuck] = np.inf
-            best = shortest[starts[:, None], goals[None, :]]
-            same = starts[:, None] == goals[None, :]
-            ok = np.isfinite(driven_all) & ~same & np.isfinite(best) & (best > 0)
-            res.not_reached += int((~np.isfinite(driven_all) & ~same & np.isfinite(best)).sum())
-            if not ok.any():
-                continue
-            d, c, h = best[ok], constrained[ok], driven_all[ok]
-            if detail:
-                si, gi = np.nonzero(ok)
-                res.pairs.extend(
-                    zip(
-                        s_cells[si].tolist(),
-                        g_cells[gi].tolist(),
-                        d.tolist(),
-                        c.tolist(),
-                        h.tolist(),
-                        strict=True,
-                    )
-                )
-            res.experiments += int(ok.sum())
-            res.sum_shortest += float(d.sum())
-            res.sum_constrained += float(c.sum())
-            res.sum_driven += float(h.sum())
-            res.sum_plan_regions += len(plan) * int(ok.sum())
-            res.sum_ratio_topo += float(((c - d) / d).sum())
-            res.sum_ratio_triplet += float(((h - c) / d).sum())
-            res.loss_free += int((h - d <= 1e-6).sum())
-            res.max_loss = max(res.max_loss, float((h - d).max()))
-            bins = np.floor(d * resolution / bin_width).astype(np.int64)
-            size = int(bins.max()) + 1
-            counts = np.bincount(bins, minlength=size)
-            topo_sum = np.bincount(bins, weights=c - d, minlength=size)
-            trip_sum = np.bincount(bins, weights=h - c, minlength=size)
-            for k in np.flatnonzero(counts):
-                acc = res.bins.setdefault(int(k), [0.0, 0.0, 0.0, 0.0])
-                acc[0] += float(counts[k])
-                acc[2] += float(topo_sum[k])
-                acc[3] += float(trip_sum[k])
-    res.seconds["pairs"] = time.perf_counter() - t0 - constrained_time
-    res.seconds["constrained search"] = constrained_time
+    local = np.full(len(flat_labels), -1, dtype=np.int64)
+    inside_dist: dict[int, NDArray[np.float64]] = {}
+    for r in range(n_regions):
+        cells_r = blocks.region(r)
+        local[cells_r] = np.arange(len(cells_r))
+        if len(by_region[r]):
+            inside_dist[r] = np.atleast_2d(
+                dijkstra(blocks.block(r, r), directed=True, indices=local[samples[by_region[r]]])
+            )
+    chains = _Chains(blocks, inside_dist, local, neighbours)
+    ctx = _Context(
+        graph,
+        samples,
+        by_region,
+        plans,
+        entry,
+        inside_dist,
+        local,
+        flat_labels,
+        blocks,
+        chains,
+        resolution,
+        bin_width,
+        detail,
+        reference,
+    )
+    global _CTX
+    _CTX = ctx
+    if jobs > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # Each start region is independent: the workers inherit the tables by fork.
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+            parts = list(pool.map(_region_pairs, range(n_regions)))
+    else:
+        parts = [_region_pairs(a) for a in range(n_regions)]
+    _CTX = None
+    for part in parts:  # merged in region order, so the sums do not depend on ``jobs``
+        res.merge(part)
+    # Wall-clock of stage 3, split by the workers' share of their time in each part.
+    wall = time.perf_counter() - t0
+    busy = sum(p.seconds.get("total", 0.0) for p in parts) or 1.0
+    grid = sum(p.seconds["grid search"] for p in parts) / busy * wall
+    cons = sum(p.seconds["constrained search"] for p in parts) / busy * wall
+    res.seconds.update({"grid search": grid, "constrained search": cons})
+    res.seconds["pairs"] = wall - grid - cons
     report = _report(res, free, resolution, n_regions, len(triples), samples, spacing, bin_width)
     if detail:
         report["pairs"] = res.pairs
     return report
+
+
+@dataclass
+class _Context:
+    graph: Any
+    samples: NDArray[np.int64]
+    by_region: list[NDArray[np.int64]]
+    plans: dict[tuple[int, int], list[int] | None]
+    entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]]
+    inside_dist: dict[int, NDArray[np.float64]]
+    local: NDArray[np.int64]
+    flat_labels: NDArray[np.int32]
+    blocks: Any
+    chains: Any
+    resolution: float
+    bin_width: float
+    detail: bool
+    reference: bool
+
+
+_CTX: _Context | None = None
+
+
+def _region_pairs(a: int) -> LossResult:
+    """Every pair whose start is in region ``a`` (the state comes from the module's context,
+    which forked workers inherit)."""
+    ctx = _CTX
+    assert ctx is not None
+    graph, samples, by_region, plans = ctx.graph, ctx.samples, ctx.by_region, ctx.plans
+    entry, inside_dist, local, flat_labels = ctx.entry, ctx.inside_dist, ctx.local, ctx.flat_labels
+    blocks, chains, resolution, bin_width = ctx.blocks, ctx.chains, ctx.resolution, ctx.bin_width
+    detail, reference = ctx.detail, ctx.reference
+    n_regions = len(by_region)
+    res = LossResult()
+    res.seconds = {"grid search": 0.0, "constrained search": 0.0}
+    t_all = time.perf_counter()
+    starts = by_region[a]
+    if not len(starts):
+        return res
+    t = time.perf_counter()
+    shortest_a = np.concatenate(
+        [
+            _search((graph, samples[starts[k : k + 256]], samples))
+            for k in range(0, len(starts), 256)
+        ]
+    )
+    res.seconds["grid search"] = time.perf_counter() - t
+    for b in range(n_regions):
+        goals = by_region[b]
+        plan = plans[(a, b)]
+        if not len(goals) or plan is None:
+            continue
+        s_cells, g_cells = samples[starts], samples[goals]
+        # Plan-constrained shortest: the layered graph of the plan's regions.
+        tc = time.perf_counter()
+        if reference:
+            constrained = _constrained(blocks, plan, s_cells, g_cells)
+        else:
+            constrained = chains.lengths(plan, g_cells)
+        res.seconds["constrained search"] += time.perf_counter() - tc
+        # Driven: the triplet legs, then the final-goal plan inside b.
+        pos = s_cells.copy()
+        driven = np.zeros(len(s_cells))
+        stage = np.zeros(len(s_cells), dtype=np.int64)
+        where = {region: k for k, region in enumerate(plan)}
+        padded = [*plan, plan[-1]]
+        stuck = np.zeros(len(s_cells), dtype=bool)
+        for _ in range(len(plan) + 1):
+            todo = (stage < len(plan) - 1) & ~stuck
+            if not todo.any():
+                break
+            for k in np.unique(stage[todo]):
+                sel = todo & (stage == k)
+                leave, length = entry[(padded[k], padded[k + 1], padded[k + 2])]
+                new = leave[pos[sel]]
+                driven[sel] += length[pos[sel]]
+                moved = flat_labels[new]
+                nk = np.array([where.get(int(m), -1) for m in moved])
+                stuck[np.flatnonzero(sel)[(nk <= k)]] = True
+                pos[sel] = new
+                stage[sel] = np.where(nk > k, nk, stage[sel])
+        final = inside_dist[b][:, local[pos]].T  # (starts, goals): entry -> goal in b
+        h_all = driven[:, None] + final
+        h_all[stuck] = np.inf
+        d_all = shortest_a[:, goals]
+        # A pair counts when it is two cells and the goal is reachable on the grid; it
+        # reaches its goal when the driven length is finite. (One pass per test; most
+        # blocks have every pair valid, and then nothing is copied.)
+        valid = np.isfinite(d_all) & (d_all > 0)
+        reached = np.isfinite(h_all)
+        res.not_reached += int(np.count_nonzero(valid & ~reached))
+        ok = valid & reached
+        n_ok = int(np.count_nonzero(ok))
+        if n_ok == 0:
+            continue
+        if n_ok == ok.size:
+            d, c, h = d_all.ravel(), constrained.ravel(), h_all.ravel()
+        else:
+            d, c, h = d_all[ok], constrained[ok], h_all[ok]
+        if detail:
+            si, gi = np.nonzero(ok)
+            res.pairs.extend(
+                zip(
+                    s_cells[si].tolist(),
+                    g_cells[gi].tolist(),
+                    d.tolist(),
+                    c.tolist(),
+                    h.tolist(),
+                    strict=True,
+                )
+            )
+        topo = c - d
+        trip = h - c
+        inv = 1.0 / d
+        total = topo + trip
+        res.experiments += n_ok
+        res.sum_shortest += float(d.sum())
+        res.sum_constrained += float(c.sum())
+        res.sum_driven += float(h.sum())
+        res.sum_plan_regions += len(plan) * n_ok
+        res.sum_ratio_topo += float(np.dot(topo, inv))
+        res.sum_ratio_triplet += float(np.dot(trip, inv))
+        res.loss_free += int(np.count_nonzero(total <= 1e-6))
+        res.max_loss = max(res.max_loss, float(total.max()))
+        bins = (d * (resolution / bin_width)).astype(np.int64)  # d > 0: floor
+        size = int(bins.max()) + 1
+        counts = np.bincount(bins, minlength=size)
+        topo_sum = np.bincount(bins, weights=topo, minlength=size)
+        trip_sum = np.bincount(bins, weights=trip, minlength=size)
+        for k in np.flatnonzero(counts):
+            acc = res.bins.setdefault(int(k), [0.0, 0.0, 0.0, 0.0])
+            acc[0] += float(counts[k])
+            acc[2] += float(topo_sum[k])
+            acc[3] += float(trip_sum[k])
+    res.seconds["total"] = time.perf_counter() - t_all
+    return res
 
 
 def _search(args: tuple[Any, NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.float64]:
@@ -290,15 +390,12 @@ class _Chains:
     def __init__(
         self,
         blocks: _Blocks,
-        region_graph: dict[int, Any],
         inside_dist: dict[int, NDArray[np.float64]],
-        samples: NDArray[np.int64],
-        by_region: list[NDArray[np.int64]],
+        local: NDArray[np.int64],
         neighbours: list[list[int]],
     ) -> None:
-        self.blocks, self.region_graph, self.inside = blocks, region_graph, inside_dist
+        self.blocks, self.inside, self.local = blocks, inside_dist, local
         self.neighbours = neighbours
-        self.samples, self.by_region = samples, by_region
         self.cross: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.int64], Any]] = {}
         self.land_dist: dict[int, tuple[dict[int, int], NDArray[np.float64]]] = {}
         self.prefix: dict[tuple[int, ...], NDArray[np.float64]] = {}
@@ -327,14 +424,14 @@ class _Chains:
             for p in self.neighbours[r]:
                 cells.update(self.crossing(p, r)[1].tolist())
             order = sorted(cells)
-            dist = dijkstra(self.region_graph[r], directed=True, indices=order)
+            dist = dijkstra(self.blocks.block(r, r), directed=True, indices=self.local[order])
             self.land_dist[r] = ({c: i for i, c in enumerate(order)}, np.atleast_2d(dist))
         return self.land_dist[r]
 
     def lengths(self, plan: list[int], goals: NDArray[np.int64]) -> NDArray[np.float64]:
         a = plan[0]
         if len(plan) == 1:
-            return self.inside[a][:, goals]
+            return self.inside[a][:, self.local[goals]]
         for k in range(len(plan) - 1):
             self.crossing(plan[k], plan[k + 1])
         key = tuple(plan)
@@ -342,7 +439,7 @@ class _Chains:
         index, dist = self.from_landings(plan[-1])
         _, lands, _ = self.crossing(plan[-2], plan[-1])
         rows = [index[int(c)] for c in lands]
-        return _minplus(u, dist[rows][:, goals])
+        return _minplus(u, dist[rows][:, self.local[goals]])
 
     def _landed(self, plan: tuple[int, ...]) -> NDArray[np.float64]:
         """Costs from the start samples of plan[0] to the landing cells of the last crossing."""
@@ -350,13 +447,13 @@ class _Chains:
             return self.prefix[plan]
         exits, _, cost = self.crossing(plan[-2], plan[-1])
         if len(plan) == 2:
-            before = self.inside[plan[0]][:, exits]
+            before = self.inside[plan[0]][:, self.local[exits]]
         else:
             u = self._landed(plan[:-1])
             index, dist = self.from_landings(plan[-2])
             _, prev_lands, _ = self.crossing(plan[-3], plan[-2])
             rows = [index[int(c)] for c in prev_lands]
-            before = _minplus(u, dist[rows][:, exits])
+            before = _minplus(u, dist[rows][:, self.local[exits]])
         self.prefix[plan] = _minplus(before, cost)
         return self.prefix[plan]
 
