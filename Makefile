@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel loss-tables clean
+.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel loss-tables regen-golden clean
 
 install: $(STAMP)
 
@@ -125,6 +125,10 @@ $(INTEL)/relations.md: $(INTEL)/localized/trajectory.tum tools/intel_report.py
 	$(BIN)/python tools/intel_report.py $(INTEL) $(INTEL_DATA)/intel.relations $(INTEL_OFFSET) \
 		$(INTEL_DATA)/intel-corrected.log.gz 2 3 4 5
 intel: $(INTEL)/topology/topology.json $(INTEL)/relations.md
+
+# The regression figures of the sample logs (tests/test_regression.py compares against them).
+regen-golden: install
+	$(BIN)/python tools/regression.py --write tests/golden/regression.json
 
 bench-rooms: install
 	$(BIN)/python bench/bench_room_segmentation.py
