@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel loss-tables regen-golden clean
+.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel loss-tables regen-golden table2 table3 figures clean
 
 install: $(STAMP)
 
@@ -73,6 +73,8 @@ $(RUNS)/%_network/map.npz: $(RUNS)/%.mcap
 $(RUNS)/%_classic/map.npz: $(RUNS)/%.mcap
 	$(BIN)/thrunmap build-grid $< -q --poses truth --sensor classic --resolution $(RES_$*) --out $(@D) --force
 .PRECIOUS: $(RUNS)/%.mcap
+# Keep every intermediate file of the pattern rules (maps, topologies, logs): they are results.
+.SECONDARY:
 map-scores: $(foreach w,map1 map2 map3,$(RUNS)/$(w)_network/map.npz $(RUNS)/$(w)_classic/map.npz)
 	$(BIN)/python tools/map_scores.py $(RUNS) map1 map2 map3 | tee results/map_scores.md
 
@@ -125,6 +127,60 @@ $(INTEL)/relations.md: $(INTEL)/localized/trajectory.tum tools/intel_report.py
 	$(BIN)/python tools/intel_report.py $(INTEL) $(INTEL_DATA)/intel.relations $(INTEL_OFFSET) \
 		$(INTEL_DATA)/intel-corrected.log.gz 2 3 4 5
 intel: $(INTEL)/topology/topology.json $(INTEL)/relations.md
+
+# Tables 2 and 3 end to end: the one-tour mapping runs of map1-3 (seed 1, the logs of
+# map-scores), localized with sonar at the paper's resolutions, their topologies, and the loss
+# experiment with at least the paper's number of pairs; beside them the same on the
+# ground-truth C-space (loss-tables). Every stage is a file target (make -j2 works).
+MAPPED := results/mapped
+$(MAPPED)/%_loc/map.npz: $(RUNS)/%.mcap
+	mkdir -p $(MAPPED)
+	$(BIN)/thrunmap localize $< -q --resolution $(RES_$*) --out $(@D) --force
+$(MAPPED)/%_topo/topology.json: $(MAPPED)/%_loc/map.npz
+	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
+$(MAPPED)/%_unpruned/loss.json: $(MAPPED)/%_topo/topology.json
+	$(BIN)/thrunmap evaluate-loss $(<D) -q --spacing $(SPACING_$*) --paper $* --out $(@D) --force
+$(MAPPED)/%_pruned/loss.json: $(MAPPED)/%_topo/topology.json
+	$(BIN)/thrunmap evaluate-loss $(<D) -q --pruned --spacing $(SPACING_$*) --paper $* --out $(@D) --force
+MAPPED_LOSS := $(foreach w,map1 map2 map3,$(MAPPED)/$(w)_unpruned/loss.json $(MAPPED)/$(w)_pruned/loss.json)
+results/table2.md results/table3.md: $(MAPPED_LOSS) loss-tables tools/loss_tables.py
+	$(BIN)/python tools/loss_tables.py $(LOSS) --mapped $(MAPPED) --out results
+table2 table3: results/table2.md
+
+# The paper's figures from our own runs (Fig. 12, exploration, does not exist yet).
+FIG := results/figures
+$(MAPPED)/loop.mcap: | install
+	mkdir -p $(MAPPED)
+	$(BIN)/thrunmap simulate -q --world loop --laser 180 --seed 2 --out $@
+$(MAPPED)/loop_loc/localize.png: $(MAPPED)/loop.mcap
+	$(BIN)/thrunmap localize $< -q --sensor laser --out $(@D) --force
+$(FIG)/fig3_interpretations.png: $(RUNS)/map1.mcap
+	mkdir -p $(FIG)
+	$(BIN)/thrunmap interpret $< --scan 40 --scan 300 --scan 500 --out $@
+$(FIG)/fig4_map1_relief.png: $(MAPPED)/map1_loc/map.npz
+	mkdir -p $(FIG) && cp $(<D)/map_relief.png $@
+$(FIG)/fig5_map1_localization.png: $(MAPPED)/map1_loc/map.npz
+	mkdir -p $(FIG) && cp $(<D)/localize.png $@
+$(FIG)/fig9_%_map.png: $(MAPPED)/%_loc/map.npz
+	mkdir -p $(FIG) && cp $(<D)/map.png $@
+$(FIG)/fig10_loop_laser.png: $(MAPPED)/loop_loc/localize.png
+	mkdir -p $(FIG) && cp $< $@
+$(FIG)/fig13-16_%_topology_mapped.png: $(MAPPED)/%_topo/topology.json
+	mkdir -p $(FIG) && cp $(<D)/topology.png $@
+$(FIG)/fig13-16_%_topology_ground_truth.png: $(TOPO)/%/topology.json
+	mkdir -p $(FIG) && cp $(<D)/topology.png $@
+$(FIG)/fig18_map1_loss.png: $(MAPPED)/map1_unpruned/loss.json
+	mkdir -p $(FIG) && cp $(<D)/loss.png $@
+$(FIG)/fig19_map2_loss.png: $(MAPPED)/map2_unpruned/loss.json
+	mkdir -p $(FIG) && cp $(<D)/loss.png $@
+$(FIG)/fig20_map3_loss.png: $(MAPPED)/map3_unpruned/loss.json
+	mkdir -p $(FIG) && cp $(<D)/loss.png $@
+FIGURES := $(FIG)/fig3_interpretations.png $(FIG)/fig4_map1_relief.png \
+	$(FIG)/fig5_map1_localization.png $(FIG)/fig9_map2_map.png $(FIG)/fig9_map3_map.png \
+	$(FIG)/fig10_loop_laser.png \
+	$(foreach w,map1 map2 map3,$(FIG)/fig13-16_$(w)_topology_mapped.png $(FIG)/fig13-16_$(w)_topology_ground_truth.png) \
+	$(FIG)/fig18_map1_loss.png $(FIG)/fig19_map2_loss.png $(FIG)/fig20_map3_loss.png
+figures: $(FIGURES)
 
 # The regression figures of the sample logs (tests/test_regression.py compares against them).
 regen-golden: install

@@ -1,7 +1,12 @@
-"""Tables 2 and 3 of [Thr98] from `make loss-tables`: our figures on the ground-truth C-space
-topologies of map1, map2 and map3 beside the paper's.
+"""Tables 2 and 3 of [Thr98]: our figures beside the paper's, for map1, map2 and map3.
 
-    python tools/loss_tables.py RESULTS_FOLDER
+    python tools/loss_tables.py GT_FOLDER                       # `make loss-tables`
+    python tools/loss_tables.py GT_FOLDER --mapped DIR --out results   # `make table2 table3`
+
+GT_FOLDER holds the runs on the ground-truth C-space topologies ({map}_unpruned, {map}_pruned,
+{map}_metric); --mapped the runs on the topologies of the localized sonar maps. With --out,
+OUT/table2.md and OUT/table3.md give both (mapped first: the paper's maps were built from
+estimated poses) and OUT/tables.json the figures behind them.
 """
 
 from __future__ import annotations
@@ -15,11 +20,11 @@ from thrunmap.pipeline.plan import PAPER, ROWS
 MAPS = ("map1", "map2", "map3")
 
 
-def table(folder: Path, pruned: bool) -> str:
+def table(folder: Path, pruned: bool, what: str = "ground-truth C-space") -> str:
     name = "pruned" if pruned else "unpruned"
     head = "| | " + " | ".join(f"{m} ours | {m} [Thr98]" for m in MAPS) + " |"
     lines = [
-        f"## Table {'3' if pruned else '2'}: {name} topological maps (ground-truth C-space)",
+        f"## Table {'3' if pruned else '2'}: {name} topological maps ({what})",
         "",
         head,
         "|---|" + "---|---|" * len(MAPS),
@@ -60,10 +65,39 @@ def metric(folder: Path) -> str:
 
 
 def main() -> int:
-    folder = Path(sys.argv[1])
-    text = table(folder, False) + "\n" + table(folder, True) + "\n" + metric(folder)
-    (folder / "tables.md").write_text(text)
-    print(text)
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("gt", type=Path)
+    parser.add_argument("--mapped", type=Path, default=None)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    gt = args.gt
+    if args.mapped is None or args.out is None:
+        text = table(gt, False) + "\n" + table(gt, True) + "\n" + metric(gt)
+        (gt / "tables.md").write_text(text)
+        print(text)
+        return 0
+    mapped_what = "localized sonar maps of one tour, seed 1"
+    figures: dict[str, dict[str, object]] = {}
+    for pruned, number in ((False, 2), (True, 3)):
+        name = "pruned" if pruned else "unpruned"
+        text = (
+            f"# Table {number} ({name})\n\n"
+            + table(args.mapped, pruned, mapped_what)
+            + "\n"
+            + table(gt, pruned)
+        )
+        (args.out / f"table{number}.md").write_text(text)
+        print(text)
+        for m in MAPS:
+            figures[f"{m}_{name}_mapped"] = json.loads(
+                (args.mapped / f"{m}_{name}" / "loss.json").read_text()
+            )
+            figures[f"{m}_{name}_ground_truth"] = json.loads(
+                (gt / f"{m}_{name}" / "loss.json").read_text()
+            )
+    (args.out / "tables.json").write_text(json.dumps(figures, indent=1, sort_keys=True) + "\n")
     return 0
 
 
