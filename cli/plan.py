@@ -99,7 +99,7 @@ def plan(
     default=4.0,
     show_default=True,
     help="Starts and goals are the free cells of a grid this many cells apart (need not be "
-    "whole: 2.36 gives map1 the paper's 23.9 million experiments).",
+    "whole: 2.34 gives map1's ground truth 24.4 million pairs, the paper had 23.9 million).",
 )
 @click.option("--all-pairs", is_flag=True, help="Every pair of free cells (--spacing 1).")
 @click.option(
