@@ -43,15 +43,19 @@ def _transform(types: Any, t: float, parent: str, child: str, pose: Pose) -> Any
     )
 
 
-@pytest.fixture(scope="module")
-def bag(tmp_path_factory: pytest.TempPathFactory, small_log: Path) -> Path:
+@pytest.fixture(scope="module", params=["mcap", "sqlite3"])
+def bag(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory, small_log: Path
+) -> Path:
     """The small log's laser scans on /base_scan and its odometry as TF on /tf, with the
-    transform interleaved with one the reader must ignore (map -> odom)."""
+    transform interleaved with one the reader must ignore (map -> odom); in a bag of MCAP or
+    of sqlite3 storage."""
     ts = get_typestore(Stores.ROS2_HUMBLE)
     T = ts.types
     path = tmp_path_factory.mktemp("bags") / "other_tool"
     records = list(LogReader(small_log).records(include=("laser", "odom")))
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+    plugin = StoragePlugin.MCAP if request.param == "mcap" else StoragePlugin.SQLITE3
+    with Writer(path, version=9, storage_plugin=plugin) as w:
         scan_conn = w.add_connection("/base_scan", LASER, typestore=ts)
         tf_conn = w.add_connection("/tf", TF, typestore=ts)
         for rec in records:
@@ -112,8 +116,11 @@ def test_folders_that_are_not_mcap_bags_are_clear_errors(tmp_path: Path) -> None
     with pytest.raises(LogError, match=r"metadata\.yaml"):
         LogReader(tmp_path)
     (tmp_path / "metadata.yaml").write_text(
-        "rosbag2_bagfile_information:\n  storage_identifier: sqlite3\n"
-        "  relative_file_paths: [a.db3]\n"
+        "rosbag2_bagfile_information:\n  storage_identifier: zstd_blob\n"
+        "  relative_file_paths: [a.blob]\n"
     )
     with pytest.raises(LogError, match="ros2 bag convert"):
+        LogReader(tmp_path)
+    (tmp_path / "metadata.yaml").write_text("rosbag2_bagfile_information: [not, a, mapping]\n")
+    with pytest.raises(LogError, match=r"metadata\.yaml cannot be read"):
         LogReader(tmp_path)

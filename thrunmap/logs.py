@@ -348,10 +348,12 @@ def _bag_file(folder: Path) -> Path:
         files = [str(f) for f in info.get("relative_file_paths", [])]
     except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
         raise LogError(f"Bag '{folder}': metadata.yaml cannot be read ({err}).") from err
+    if storage == "sqlite3":
+        return _mcap_copy(folder)
     if storage != "mcap":
         raise LogError(
-            f"Bag '{folder}' stores its messages in '{storage}', not MCAP; convert it with "
-            "'ros2 bag convert' (storage_id: mcap) and pass the result."
+            f"Bag '{folder}' stores its messages in '{storage}', which is not read; convert "
+            "it with 'ros2 bag convert' (storage_id: mcap) and pass the result."
         )
     if len(files) != 1:
         raise LogError(
@@ -359,6 +361,39 @@ def _bag_file(folder: Path) -> Path:
             "with 'ros2 bag convert'."
         )
     return folder / files[0]
+
+
+def _mcap_copy(folder: Path) -> Path:
+    """A sqlite3 rosbag2 bag copied, message by message, into an MCAP bag in a temporary
+    folder (removed when the program ends), so that one reader serves both storages."""
+    import atexit
+    import shutil
+    import tempfile
+
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    tmp = Path(tempfile.mkdtemp(prefix="thrunmap-bag-"))
+    atexit.register(shutil.rmtree, tmp, ignore_errors=True)
+    target = tmp / "bag"
+    try:
+        with (
+            Reader(folder) as src,
+            Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as dst,
+        ):
+            out = {
+                c.id: dst.add_connection(
+                    c.topic,
+                    c.msgtype,
+                    msgdef=c.msgdef.data if c.msgdef else None,
+                    rihs01=c.digest,
+                )
+                for c in src.connections
+            }
+            for conn, stamp, data in src.messages():
+                dst.write(out[conn.id], stamp, data)
+    except Exception as err:  # a damaged bag fails somewhere in rosbags or sqlite
+        raise LogError(f"Bag '{folder}' cannot be read: {_describe(err)}.") from err
+    return next(target.glob("*.mcap"))
 
 
 @dataclass
