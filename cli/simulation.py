@@ -91,6 +91,13 @@ from .options import (
     default=None,
     help="Override the world's robot radius (m).",
 )
+@click.option(
+    "--explore",
+    is_flag=True,
+    help="Explore instead of touring: map with the sonar network as it goes and move by "
+    "steepest descent in the exploration value function, until no unexplored cell is "
+    "reachable (or --duration).",
+)
 @quiet_option
 @json_option
 def simulate(
@@ -107,6 +114,7 @@ def simulate(
     scan_rate: float,
     odom_rate: float,
     robot_radius: float | None,
+    explore: bool,
     quiet: bool,
     as_json: bool,
 ) -> None:
@@ -123,8 +131,10 @@ def simulate(
       thrunmap simulate --world loop --laser 180 --out loop.mcap
       thrunmap simulate --world loop --laser 360 --laser-fov 360 --no-sonar --out ring.mcap
       thrunmap simulate --world office:7 --sonars 16 --out office7.mcap
+      thrunmap simulate --world map1 --explore --out explore.mcap
     """
     from thrunmap.pipeline import simulate_to_log
+    from thrunmap.pipeline.run import exploration_report, explore_driver
     from thrunmap.robot import DriveLimits, OdometryModel
     from thrunmap.simulator import SimConfig
     from thrunmap.sonar import LaserModel, SonarModel
@@ -148,15 +158,18 @@ def simulate(
         odom_rate=odom_rate,
     )
     console = err_console(quiet or as_json)
+    driver = explore_driver(w, config) if explore else None
     with progress_bar(duration or 0, f"simulating {w.name}", quiet=quiet or not duration) as tick:
-        w, summary, count = simulate_to_log(w, out, config, progress=tick)
-    result = {
+        w, summary, count = simulate_to_log(w, out, config, progress=tick, driver=driver)
+    result: dict[str, Any] = {
         "log": str(out),
         "world": w.name,
         "seed": seed,
         "messages": count,
         **summary.as_dict(),
     }
+    if driver is not None:
+        result["exploration"] = exploration_report(w, driver)
     if as_json:
         emit_json(result)
         return
@@ -170,6 +183,13 @@ def simulate(
         f"{summary.min_clearance:.2f} m (radius {w.robot_radius} m); "
         f"waypoints {summary.waypoints_reached} reached, {summary.waypoints_skipped} skipped"
     )
+    if driver is not None:
+        e = result["exploration"]
+        console.print(
+            f"exploration {'finished' if e['finished'] else 'stopped by --duration'}: "
+            f"{e['coverage']:.1%} of the free C-space explored; {e['goals']} goals, "
+            f"{e['value_updates']} value-function updates, {e['backups']:,} backups"
+        )
 
 
 @click.command()

@@ -376,7 +376,7 @@ class _Run:
         )
         assert self.follower is not None
         cmd_v, cmd_w, arrived = self.follower.command(self.pose, limits)
-        if arrived or self.leg_time > 240.0:
+        if arrived or self.leg_time > getattr(self.driver, "leg_timeout", 240.0):
             if arrived:
                 summary.waypoints_reached += 1
             else:

@@ -33,15 +33,47 @@ def simulate_to_log(
     config: SimConfig,
     *,
     progress: Callable[[float], None] | None = None,
+    driver: Any = None,
 ) -> tuple[World, SimSummary, int]:
-    """Simulate a run in ``world`` and write it to ``out`` (MCAP, via ``out.part``).
+    """Simulate a run in ``world`` and write it to ``out`` (MCAP, via ``out.part``); with
+    ``driver`` (for example an ExploreDriver) it chooses the goals instead of the tour.
 
     Returns the world, the run's summary and the number of messages written.
     """
     w = world if isinstance(world, World) else load_world(world)
     with LogWriter(out, metadata=config.metadata(w), world_text=w.source) as writer:
-        summary = run_simulation(w, config, writer.write, progress=progress)
+        summary = run_simulation(w, config, writer.write, driver=driver, progress=progress)
     return w, summary, writer.count
+
+
+def explore_driver(world: World, config: SimConfig, resolution: float = 0.15) -> Any:
+    """An exploration driver for ``world``: its map covers the world's extent (the only
+    thing it knows of the world) and interprets the ring the config simulates."""
+    from ..exploration import ExploreDriver
+    from ..raster import world_grid_spec
+    from ..sensor_model import SonarNetwork
+
+    if config.sonar is None:
+        raise ThrunmapError("Exploration maps with the sonar; leave out --no-sonar.")
+    net = SonarNetwork.load(count=config.sonar.count, resolution=resolution)
+    return ExploreDriver(world_grid_spec(world, resolution), net)
+
+
+def exploration_report(world: World, driver: Any) -> dict[str, Any]:
+    """Coverage of the ground-truth free C-space by the driver's map, and its costs."""
+    from ..raster import reachable_free
+
+    free = reachable_free(world, driver.grid.spec)
+    covered = int((driver.grid.explored & free).sum())
+    s = driver.stats
+    return {
+        "coverage": covered / max(int(free.sum()), 1),
+        "finished": s.finished,
+        "goals": s.goals,
+        "value_updates": s.updates,
+        "backups": s.backups,
+        "cells_reset": s.resets,
+    }
 
 
 def train_model(
