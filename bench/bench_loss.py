@@ -9,7 +9,6 @@ grid lengths alone would take 6 GB.
 
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 import time
@@ -19,6 +18,7 @@ import numpy as np
 
 from thrunmap.loss import evaluate_loss
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
+from thrunmap.pipeline.plan import load_topology
 from thrunmap.planning import move_graph
 from thrunmap.topology import TopologyOptions
 from thrunmap.world import load_world
@@ -34,14 +34,9 @@ def main() -> int:
     extract_topology_files(
         load_free_space(gt), tmp / "t", TopologyOptions(), prune_graph=False, force=True
     )
-    meta = json.loads((tmp / "t" / "topology.json").read_text())
-    labels = np.load(tmp / "t" / "regions.npy")
-    nbrs: list[set[int]] = [set() for _ in meta["nodes"]]
-    for link in meta["links"]:
-        nbrs[link["source"]].add(link["target"])
-        nbrs[link["target"]].add(link["source"])
+    labels, nbrs, res, _, _ = load_topology(tmp / "t", False)
     t0 = time.perf_counter()
-    report = evaluate_loss(labels, [sorted(s) for s in nbrs], 0.15, spacing=2.34, jobs=2)
+    report = evaluate_loss(labels, nbrs, res, spacing=2.34, jobs=2)
     total = time.perf_counter() - t0
     graph = move_graph(labels >= 0).tocsr()  # type: ignore[attr-defined]
     source = int(np.flatnonzero((labels >= 0).ravel())[len(labels) // 2])

@@ -25,6 +25,7 @@ BASE = {"errors", "geometry"}
 # Modules on the mapping side: they must work on logs without ground truth.
 MAPPING = {
     "logs",
+    "bags",
     "sensor_model",
     "metrics",
     "occupancy",

@@ -9,6 +9,7 @@ import pytest
 from thrunmap.hierarchy import path_length, plan_query
 from thrunmap.loss import evaluate_loss
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
+from thrunmap.pipeline.plan import load_topology
 from thrunmap.planning import shortest_costs
 from thrunmap.topology import TopologyOptions
 from thrunmap.world import load_world
@@ -24,13 +25,8 @@ def topo(
     extract_topology_files(
         load_free_space(gt), folder / "t", TopologyOptions(), prune_graph=False, force=True
     )
-    meta = json.loads((folder / "t" / "topology.json").read_text())
-    nbrs: list[set[int]] = [set() for _ in meta["nodes"]]
-    for link in meta["links"]:
-        nbrs[link["source"]].add(link["target"])
-        nbrs[link["target"]].add(link["source"])
-    labels = np.load(folder / "t" / "regions.npy")
-    return labels, [sorted(s) for s in nbrs], 0.15, meta["graph"]["statistics"]["cycles"]
+    labels, nbrs, res, _, meta = load_topology(folder / "t", False)
+    return labels, nbrs, res, meta["graph"]["statistics"]["cycles"]
 
 
 def test_fast_evaluation_matches_a_simple_one_pair_by_pair(
@@ -139,13 +135,8 @@ def test_invariants_on_procedural_offices(tmp_path: Path, seed: int) -> None:
     extract_topology_files(
         load_free_space(gt), tmp_path / "t", TopologyOptions(), prune_graph=False, force=True
     )
-    meta = json.loads((tmp_path / "t" / "topology.json").read_text())
-    nbrs: list[set[int]] = [set() for _ in meta["nodes"]]
-    for link in meta["links"]:
-        nbrs[link["source"]].add(link["target"])
-        nbrs[link["target"]].add(link["source"])
-    labels = np.load(tmp_path / "t" / "regions.npy")
-    report = evaluate_loss(labels, [sorted(s) for s in nbrs], 0.2, spacing=9, detail=True)
+    labels, nbrs, res, _, _ = load_topology(tmp_path / "t", False)
+    report = evaluate_loss(labels, nbrs, res, spacing=9, detail=True)
     assert report["experiments"] > 1000 and report["not_reached"] == 0
     d, c, h = (np.array([p[i] for p in report["pairs"]]) for i in (2, 3, 4))
     assert (c >= d - 1e-9).all()

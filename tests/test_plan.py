@@ -12,6 +12,7 @@ from click.testing import CliRunner
 from cli.main import main
 from thrunmap.hierarchy import hop_plan, path_length, plan_query
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
+from thrunmap.pipeline.plan import load_topology
 from thrunmap.planning import shortest_costs
 from thrunmap.topology import TopologyOptions
 from thrunmap.world import load_world
@@ -33,13 +34,8 @@ def topo(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactor
 
 
 def _load(topo: Path) -> tuple[np.ndarray, list[list[int]], dict]:
-    meta = json.loads((topo / "topology.json").read_text())
-    labels = np.load(topo / "regions.npy")
-    nbrs: list[set[int]] = [set() for _ in meta["nodes"]]
-    for link in meta["links"]:
-        nbrs[link["source"]].add(link["target"])
-        nbrs[link["target"]].add(link["source"])
-    return labels, [sorted(s) for s in nbrs], meta
+    labels, nbrs, _, _, meta = load_topology(topo, False)
+    return labels, nbrs, meta
 
 
 def _pairs(labels: np.ndarray, n: int, seed: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:

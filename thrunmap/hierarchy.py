@@ -32,6 +32,9 @@ __all__ = [
     "metric_plan",
     "path_length",
     "plan_query",
+    "plan_triples",
+    "region_plans",
+    "triplet_pointers",
 ]
 
 # Moves by the row-major index of the cell they lead to: the tie-break of PAPER_NOTES 3.2.
@@ -339,10 +342,25 @@ def build_tables(
     costs: dict[tuple[int, int], float] | None = None,
 ) -> PlanTables:
     """All region plans (hop count, or metric with ``costs``) and their triplet plans."""
-    from scipy.sparse.csgraph import dijkstra
+    from .planning import move_graph
 
-    from .planning import descent_pointers, move_graph, restrict_graph
+    plans = region_plans(neighbours, costs)
+    free = labels >= 0
+    graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
+    flat = labels.ravel()
+    moves: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
+    for triple in sorted(plan_triples(plans)):
+        pointer, _ = triplet_pointers(graph, labels, free, triple)
+        cells = np.flatnonzero(flat == triple[0])
+        moves[triple] = (cells, pointer[cells])
+    return PlanTables(plans, moves)
 
+
+def region_plans(
+    neighbours: list[list[int]], costs: dict[tuple[int, int], float] | None = None
+) -> dict[tuple[int, int], list[int]]:
+    """The plan of every ordered pair of connected regions: hop count, or metric with
+    ``costs``."""
     n = len(neighbours)
     plans: dict[tuple[int, int], list[int]] = {}
     for a in range(n):
@@ -354,24 +372,36 @@ def build_tables(
             )
             if p is not None:
                 plans[(a, b)] = p
+    return plans
+
+
+def plan_triples(plans: dict[tuple[int, int], list[int]]) -> set[tuple[int, int, int]]:
+    """The distinct triples <T_i, T_i+1, T_i+2> (T_n+1 := T_n) the plans use."""
     triples: set[tuple[int, int, int]] = set()
     for p in plans.values():
         padded = [*p, p[-1]]
         triples.update((padded[i], padded[i + 1], padded[i + 2]) for i in range(len(p) - 1))
-    free = labels >= 0
-    graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
-    flat = labels.ravel()
-    moves: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
-    for here, nxt, then in sorted(triples):
-        passable = np.isin(labels, [here, nxt, then])
-        values = dijkstra(
-            restrict_graph(graph, passable.ravel()).T,
-            directed=True,
-            indices=np.flatnonzero(flat == then),
-            min_only=True,
-        )
-        values = np.where(passable.ravel(), values, np.inf).reshape(labels.shape)
-        pointer, _ = descent_pointers(values, passable, free)
-        cells = np.flatnonzero(flat == here)
-        moves[(here, nxt, then)] = (cells, pointer[cells])
-    return PlanTables(plans, moves)
+    return triples
+
+
+def triplet_pointers(
+    graph: Any,
+    labels: NDArray[np.int32],
+    free: NDArray[np.bool_],
+    triple: tuple[int, int, int],
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """A triple's plan as the cell steepest descent moves to from every cell (row-major) and
+    the step's length: values by Dijkstra over the three regions towards the third."""
+    from scipy.sparse.csgraph import dijkstra
+
+    from .planning import descent_pointers, restrict_graph
+
+    passable = np.isin(labels, list(triple))
+    values = dijkstra(
+        restrict_graph(graph, passable.ravel()).T,
+        directed=True,
+        indices=np.flatnonzero(labels.ravel() == triple[2]),
+        min_only=True,
+    )
+    values = np.where(passable.ravel(), values, np.inf).reshape(labels.shape)
+    return descent_pointers(values, passable, free)

@@ -17,6 +17,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -125,6 +126,15 @@ class MatchField:
         return val * inside, dgx * inside, dgy * inside
 
 
+@lru_cache(maxsize=8)
+def _reach(size: int, resolution: float, margin: float) -> NDArray[np.bool_]:
+    """The local cells at least ``margin`` metres inside the local map's range (made once per
+    grid, not per scan)."""
+    half = size // 2
+    ring = np.hypot(*np.mgrid[-half : size - half, -half : size - half]) * resolution
+    return np.asarray(ring <= half * resolution - margin)
+
+
 class Objective:
     """J and its gradient for one scan (see the module docstring).
 
@@ -147,9 +157,7 @@ class Objective:
     ) -> None:
         self.match, self.prediction, self.options = match, prediction, options
         half = local.shape[0] // 2
-        size = local.shape[0]
-        ring = np.hypot(*np.mgrid[-half : size - half, -half : size - half]) * local_resolution
-        reach = ring <= half * local_resolution - options.match_margin
+        reach = _reach(local.shape[0], local_resolution, options.match_margin)
         rows, cols = np.nonzero((local - 0.5 > options.informative) & reach)
         self.qx = (cols - half) * local_resolution
         self.qy = (rows - half) * local_resolution

@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .hierarchy import hop_plan, metric_plan
-from .planning import descent_pointers, move_graph, restrict_graph
+from .hierarchy import plan_triples, region_plans, triplet_pointers
+from .planning import move_graph
 
 __all__ = ["LossResult", "evaluate_loss", "sample_cells"]
 
@@ -112,7 +112,6 @@ def evaluate_loss(
     from scipy.sparse.csgraph import dijkstra
 
     free = labels >= 0
-    rows, cols = free.shape
     flat_labels = labels.ravel()
     samples = sample_cells(free, spacing)
     n_regions = len(neighbours)
@@ -126,26 +125,12 @@ def evaluate_loss(
     # 2. Plans between regions, and the triplet tables.
     t0 = time.perf_counter()
 
-    def region_plan(s: int, g: int) -> list[int] | None:
-        if costs is None:
-            return hop_plan(neighbours, s, g)
-        return metric_plan(neighbours, costs, s, g)
-
-    plans = {(s, g): region_plan(s, g) for s in range(n_regions) for g in range(n_regions)}
-    triples: set[tuple[int, int, int]] = set()
-    for plan in plans.values():
-        if plan and len(plan) > 1:
-            padded = [*plan, plan[-1]]
-            triples.update((padded[i], padded[i + 1], padded[i + 2]) for i in range(len(plan) - 1))
+    plans = region_plans(neighbours, costs)
+    triples = plan_triples(plans)
     entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
-    for here, nxt_region, then in sorted(triples):
-        passable = np.isin(labels, [here, nxt_region, then])
-        goal_idx = np.flatnonzero(labels == then)
-        sub = restrict_graph(graph, passable.ravel())
-        values = dijkstra(sub.T, directed=True, indices=goal_idx, min_only=True)
-        values = np.where(passable.ravel(), values, np.inf).reshape(rows, cols)
-        nxt, step = descent_pointers(values, passable, free)
-        entry[(here, nxt_region, then)] = _legs(nxt, step, flat_labels == here)
+    for triple in sorted(triples):
+        nxt, step = triplet_pointers(graph, labels, free, triple)
+        entry[triple] = _legs(nxt, step, flat_labels == triple[0])
     res.seconds["triplet tables"] = time.perf_counter() - t0
 
     # 3. Per region pair: constrained and driven lengths for all its start/goal samples.
@@ -214,7 +199,7 @@ class _Context:
     graph: Any
     samples: NDArray[np.int64]
     by_region: list[NDArray[np.int64]]
-    plans: dict[tuple[int, int], list[int] | None]
+    plans: dict[tuple[int, int], list[int]]
     entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]]
     inside_dist: dict[int, NDArray[np.float64]]
     local: NDArray[np.int64]
@@ -256,7 +241,7 @@ def _region_pairs(a: int) -> LossResult:
     res.seconds["grid search"] = time.perf_counter() - t
     for b in range(n_regions):
         goals = by_region[b]
-        plan = plans[(a, b)]
+        plan = plans.get((a, b))
         if not len(goals) or plan is None:
             continue
         s_cells, g_cells = samples[starts], samples[goals]
@@ -271,7 +256,8 @@ def _region_pairs(a: int) -> LossResult:
         pos = s_cells.copy()
         driven = np.zeros(len(s_cells))
         stage = np.zeros(len(s_cells), dtype=np.int64)
-        where = {region: k for k, region in enumerate(plan)}
+        where = np.full(n_regions, -1, dtype=np.int64)  # region -> its place in the plan
+        where[plan] = np.arange(len(plan))
         padded = [*plan, plan[-1]]
         stuck = np.zeros(len(s_cells), dtype=bool)
         for _ in range(len(plan) + 1):
@@ -283,8 +269,7 @@ def _region_pairs(a: int) -> LossResult:
                 leave, length = entry[(padded[k], padded[k + 1], padded[k + 2])]
                 new = leave[pos[sel]]
                 driven[sel] += length[pos[sel]]
-                moved = flat_labels[new]
-                nk = np.array([where.get(int(m), -1) for m in moved])
+                nk = where[flat_labels[new]]
                 stuck[np.flatnonzero(sel)[(nk <= k)]] = True
                 pos[sel] = new
                 stage[sel] = np.where(nk > k, nk, stage[sel])

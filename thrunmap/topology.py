@@ -480,41 +480,19 @@ def prune(topo: TopoMap) -> TopoMap:
 
 
 def hop_plans(topo: TopoMap) -> dict[tuple[int, int], list[int]]:
-    """The hop-count plan (region sequence) for every ordered pair of connected regions: from
-    each region, the next region is the neighbour one hop nearer the goal with the smallest id
-    ([Thr98] section 3.2; ties broken as PAPER_NOTES fixes)."""
-    nbrs = [sorted(s) for s in topo.neighbours()]
-    plans: dict[tuple[int, int], list[int]] = {}
-    for goal in range(topo.regions):
-        dist = {goal: 0}
-        frontier = [goal]
-        while frontier:
-            nxt = []
-            for node in frontier:
-                for m in nbrs[node]:
-                    if m not in dist:
-                        dist[m] = dist[node] + 1
-                        nxt.append(m)
-            frontier = nxt
-        for start in dist:
-            path = [start]
-            while path[-1] != goal:
-                here = path[-1]
-                path.append(next(m for m in nbrs[here] if dist.get(m) == dist[here] - 1))
-            plans[(start, goal)] = path
-    return plans
+    """The hop-count plan (region sequence) for every ordered pair of connected regions, as
+    :func:`thrunmap.hierarchy.hop_plan` makes them ([Thr98] section 3.2; ties broken as
+    PAPER_NOTES fixes), so the statistics count the plans the planner follows."""
+    from .hierarchy import region_plans
+
+    return region_plans([sorted(s) for s in topo.neighbours()])
 
 
 def triplets(topo: TopoMap, plans: dict[tuple[int, int], list[int]] | None = None) -> int:
     """Distinct triples <T_i, T_i+1, T_i+2> (T_n+1 := T_n) used by the hop-count plans."""
-    seen: set[tuple[int, int, int]] = set()
-    for path in (plans or hop_plans(topo)).values():
-        if len(path) < 2:
-            continue
-        padded = [*path, path[-1]]
-        for i in range(len(path) - 1):
-            seen.add((padded[i], padded[i + 1], padded[i + 2]))
-    return len(seen)
+    from .hierarchy import plan_triples
+
+    return len(plan_triples(plans or hop_plans(topo)))
 
 
 def statistics(topo: TopoMap) -> dict[str, Any]:

@@ -42,26 +42,25 @@ def scan_lines(
     points lie within ``max_rms`` metres of their fitted line and span ``min_length``."""
     r = np.asarray(ranges, dtype=np.float64)
     ok = np.isfinite(r) & (r < max_range - 1e-6)
-    x, y = r * np.cos(angles), r * np.sin(angles)
-    n = len(r)
-    out = []
-    for start in range(n - window + 1):
-        sel = slice(start, start + window)
-        if not ok[sel].all():
-            continue
-        px, py = x[sel], y[sel]
-        cx, cy = px.mean(), py.mean()
-        dx, dy = px - cx, py - cy
-        cov = np.array([[dx @ dx, dx @ dy], [dx @ dy, dy @ dy]]) / window
-        evals, evecs = np.linalg.eigh(cov)
-        if math.sqrt(max(evals[0], 0.0)) > max_rms:
-            continue
-        span = 2.0 * math.sqrt(3.0 * max(evals[1], 0.0))
-        if span < min_length:
-            continue
-        d = evecs[:, 1]
-        out.append((math.atan2(d[1], d[0]) + math.pi / 2) % math.pi - math.pi / 2)
-    return np.array(out, dtype=np.float64)
+    if len(r) < window:
+        return np.zeros(0, dtype=np.float64)
+    r = np.where(ok, r, 0.0)
+    # Every window of adjacent readings at once: the 2 x 2 covariance of its end points in
+    # closed form, its eigenvalues and the direction of the larger one.
+    view = np.lib.stride_tricks.sliding_window_view
+    px, py = view(r * np.cos(angles), window), view(r * np.sin(angles), window)
+    dx = px - px.mean(axis=1, keepdims=True)
+    dy = py - py.mean(axis=1, keepdims=True)
+    sxx, syy, sxy = (dx * dx).mean(axis=1), (dy * dy).mean(axis=1), (dx * dy).mean(axis=1)
+    mid, rad = (sxx + syy) / 2, np.hypot((sxx - syy) / 2, sxy)
+    small, large = np.maximum(mid - rad, 0.0), np.maximum(mid + rad, 0.0)
+    keep = (
+        view(ok, window).all(axis=1)
+        & (np.sqrt(small) <= max_rms)
+        & (2.0 * np.sqrt(3.0 * large) >= min_length)
+    )
+    direction = 0.5 * np.arctan2(2 * sxy[keep], (sxx - syy)[keep])
+    return np.asarray((direction + math.pi / 2) % math.pi - math.pi / 2, dtype=np.float64)
 
 
 def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:

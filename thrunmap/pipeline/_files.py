@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ThrunmapError
-from ..occupancy import OccupancyGrid, write_map
+from ..occupancy import MapData, OccupancyGrid, write_map
 
 
 @contextmanager
@@ -73,3 +73,16 @@ def write_map_files(
     render_relief(grid.probabilities).save(folder / "map_relief.png", format="PNG")
     if score is not None:
         (folder / "map_score.json").write_text(json.dumps(score, indent=2, sort_keys=True) + "\n")
+
+
+def map_data(grid: OccupancyGrid, metadata: dict[str, Any]) -> MapData:
+    """A grid as the map files hold it (for scoring before it is written)."""
+    import numpy as np
+
+    return MapData(
+        grid.spec,
+        grid.probabilities.astype(np.float32),
+        grid.log_odds.astype(np.float32),
+        grid.explored,
+        metadata,
+    )

@@ -23,7 +23,7 @@ from ..sensor_model import (
     SonarNetwork,
 )
 from ..trajectory import Trajectory, read_tum
-from ._files import write_map_folder
+from ._files import map_data, write_map_folder
 from .run import check_sonar_layout
 
 
@@ -211,14 +211,7 @@ def build_grid(
         from ..scoring import score_map
         from ..world import world_from_text  # evaluation reads ground truth as data
 
-        data = MapData(
-            spec,
-            grid.probabilities.astype(np.float32),
-            grid.log_odds.astype(np.float32),
-            grid.explored,
-            metadata,
-        )
-        score = score_map(data, world_from_text(world_text), truth)
+        score = score_map(map_data(grid, metadata), world_from_text(world_text), truth)
     picture = render_map(grid.probabilities, grid.explored, path_xy=xy, spec=spec)
     write_map_folder(out, grid, metadata, picture, score, force=options.force)
     if options.mcap is not None:

@@ -17,9 +17,9 @@ from ..errors import ThrunmapError
 from ..geometry import Pose
 from ..localization import LocalizeOptions, localize
 from ..logs import LogReader, OdomRecord, ScanRecord, TopicNames
-from ..occupancy import MapData, OccupancyGrid
+from ..occupancy import OccupancyGrid
 from ..trajectory import Trajectory, trajectory_errors, write_tum
-from ._files import output_folder, write_map_files
+from ._files import map_data, output_folder, write_map_files
 from .grid import GridOptions, _grid_spec, _interpreter
 
 
@@ -179,10 +179,10 @@ def localize_log(
         from ..world import world_from_text  # evaluation reads ground truth as data
 
         world = world_from_text(world_text)
-        report["map_score"] = score_map(_map_data(grid, metadata), world, truth)
+        report["map_score"] = score_map(map_data(grid, metadata), world, truth)
         if dead is not None:
             report["dead_reckoning_map_score"] = score_map(
-                _map_data(dead, {**metadata, "poses": "odom"}), world, truth
+                map_data(dead, {**metadata, "poses": "odom"}), world, truth
             )
     est_xy = np.array([[p.x, p.y] for p in poses])
     true_path = [] if truth_xy is None else [(truth_xy, (0, 160, 0))]
@@ -221,13 +221,3 @@ def localize_log(
         "seconds": result.seconds,
         "scans_per_second": len(usable) / max(result.seconds, 1e-9),
     }
-
-
-def _map_data(grid: OccupancyGrid, metadata: dict[str, Any]) -> MapData:
-    return MapData(
-        grid.spec,
-        grid.probabilities.astype(np.float32),
-        grid.log_odds.astype(np.float32),
-        grid.explored,
-        metadata,
-    )

@@ -12,7 +12,7 @@ from ..errors import ThrunmapError
 from ..hierarchy import PlanTables, plan_query
 
 
-def _load(
+def load_topology(
     folder: Path, pruned: bool
 ) -> tuple[np.ndarray, list[list[int]], float, tuple[float, float], dict[str, Any]]:
     name = "topology_pruned" if pruned else "topology"
@@ -83,7 +83,7 @@ def plan_files(
     ``metric`` the region sequence minimises metric edge costs instead of hops."""
     from ..hierarchy import edge_costs
 
-    labels, neighbours, res, origin, meta = _load(topology, pruned)
+    labels, neighbours, res, origin, meta = load_topology(topology, pruned)
     start = _cell("start", start_xy, labels, res, origin)
     goal = _cell("goal", goal_xy, labels, res, origin)
     costs = edge_costs(meta) if metric else None
@@ -221,7 +221,7 @@ def evaluate_loss_files(
         raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
     from ..hierarchy import edge_costs
 
-    labels, neighbours, res, _, meta = _load(topology, pruned)
+    labels, neighbours, res, _, meta = load_topology(topology, pruned)
     report = evaluate_loss(
         labels,
         neighbours,
