@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -92,6 +91,18 @@ from .options import (
     help="Override the world's robot radius (m).",
 )
 @click.option(
+    "--no-people",
+    is_flag=True,
+    help="Leave the world's people out (to measure what moving obstacles do to a map).",
+)
+@click.option(
+    "--doors",
+    type=click.Choice(["schedule", "open", "closed"]),
+    default="schedule",
+    show_default=True,
+    help="Doors as the world's schedule says, or all open, or all closed, for the whole run.",
+)
+@click.option(
     "--explore",
     is_flag=True,
     help="Explore instead of touring: map with the sonar network as it goes and move by "
@@ -114,6 +125,8 @@ def simulate(
     scan_rate: float,
     odom_rate: float,
     robot_radius: float | None,
+    no_people: bool,
+    doors: str,
     explore: bool,
     quiet: bool,
     as_json: bool,
@@ -138,15 +151,15 @@ def simulate(
     from thrunmap.robot import DriveLimits, OdometryModel
     from thrunmap.simulator import SimConfig
     from thrunmap.sonar import LaserModel, SonarModel
-    from thrunmap.world import load_world
+    from thrunmap.world import load_world, world_variant
 
     if no_sonar and laser == "none":
         raise click.UsageError("--no-sonar needs --laser 180 or --laser 360: a log needs a sensor.")
     if out.suffix != ".mcap":
         raise click.UsageError(f"--out '{out}' must end in .mcap.")
     w = load_world(world)
-    if robot_radius is not None:
-        w = replace(w, robot_radius=robot_radius)
+    if robot_radius is not None or no_people or doors != "schedule":
+        w = world_variant(w, robot_radius=robot_radius, people=not no_people, doors=doors)
     config = SimConfig(
         seed=seed,
         duration=duration,

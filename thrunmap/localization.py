@@ -27,7 +27,15 @@ from .occupancy import OccupancyGrid
 from .sensor_model import Interpreter
 from .walls import scan_lines, wall_direction, wall_term
 
-__all__ = ["LocalizeOptions", "LocalizeResult", "MatchField", "Objective", "descend", "localize"]
+__all__ = [
+    "LocalizeOptions",
+    "LocalizeResult",
+    "MatchField",
+    "Objective",
+    "Tracker",
+    "descend",
+    "localize",
+]
 
 
 @dataclass(frozen=True)
@@ -227,6 +235,99 @@ def descend(objective: Objective, start: Pose, options: LocalizeOptions) -> Pose
     return Pose(float(p[0]), float(p[1]), float(wrap_angle(p[2])))
 
 
+class Tracker:
+    """Position tracking one scan at a time: :meth:`step` predicts the pose of the next scan,
+    corrects it against the map built so far and integrates the scan there. :func:`localize`
+    runs it over a log; the exploring robot runs it live.
+
+    Poses are in the frame of ``start`` (the first scan is placed at its odometry pose, or at
+    ``start`` when given). Without odometry the prediction is a constant-velocity model.
+    """
+
+    def __init__(
+        self,
+        *,
+        angles: NDArray[np.float64],
+        max_range: float,
+        grid: OccupancyGrid,
+        options: LocalizeOptions,
+        local_resolution: float,
+        start: Pose | None = None,
+    ) -> None:
+        self.grid, self.options, self.res = grid, options, local_resolution
+        self.angles, self.max_range = angles, max_range
+        self.start = start
+        self.result = LocalizeResult()
+        self.est: Pose | None = None
+        self._last_step = Pose(0.0, 0.0, 0.0)
+        self._last_odom: Pose | None = None
+        self._init_lines: list[NDArray[np.float64]] = []
+        self._match: MatchField | None = None
+        self._field_at = 0
+        self.use_walls = options.walls and options.a4 > 0
+        self.use_map = options.map_matching and options.a3 > 0
+        # Lines through five or more adjacent readings ([Thr98]); for a laser's dense beams, as
+        # many as span 10 degrees, so that a line is long enough to give a direction.
+        spacing = abs(float(angles[1] - angles[0])) if len(angles) > 1 else math.pi
+        self.window = max(5, math.ceil(math.radians(10.0) / spacing) + 1)
+
+    def step(
+        self, ranges: NDArray[np.float32], local: NDArray[np.float32], t: float, odom: Pose | None
+    ) -> Pose:
+        """Track one scan (its ranges, its local map, time and odometry pose or None);
+        integrate it into the grid at the corrected pose and return that pose."""
+        options, result = self.options, self.result
+        i = len(result.poses)
+        if i == 0:
+            first = self.start if self.start is not None else odom
+            prediction = first if first is not None else Pose(0.0, 0.0, 0.0)
+        else:
+            assert self.est is not None
+            if odom is not None and self._last_odom is not None:
+                prediction = self.est.compose(odom.relative_to(self._last_odom))
+            else:
+                prediction = self.est.compose(self._last_step)
+        lines = (
+            scan_lines(ranges, self.angles, max_range=self.max_range, window=self.window)
+            if self.use_walls
+            else None
+        )
+        result.lines += 0 if lines is None else len(lines)
+        theta_wall = result.theta_wall
+        if self.use_walls and theta_wall is None and lines is not None:
+            # The wall direction comes from the first scans, placed by odometry alone.
+            self._init_lines.append(lines + prediction.theta)
+            if i + 1 >= options.wall_init_scans:
+                result.theta_wall = wall_direction(np.concatenate(self._init_lines))
+        pose = prediction
+        if i > 0 and (self.use_map or theta_wall is not None):
+            if self.use_map and (self._match is None or i - self._field_at >= options.field_every):
+                self._match, self._field_at = MatchField(self.grid, options.smoothing), i
+            objective = Objective(
+                self._match if self.use_map else None,
+                local,
+                self.res,
+                prediction,
+                lines if lines is not None else np.zeros(0),
+                theta_wall,
+                options,
+            )
+            found = descend(objective, prediction, options)
+            if found is None or _too_far(found, prediction, options):
+                result.diverged += 1
+            else:
+                pose = found
+        if i > 0:
+            assert self.est is not None
+            self._last_step = pose.relative_to(self.est)
+        self.est = pose
+        self._last_odom = odom
+        self.grid.integrate(local, pose, local_resolution=self.res)
+        result.times.append(float(t))
+        result.poses.append(pose)
+        return pose
+
+
 def localize(
     scans: Sequence[NDArray[np.float32]],
     times: Sequence[float],
@@ -253,71 +354,27 @@ def localize(
     # search then corrects it against the map built from the scans before; the scan is
     # integrated at the corrected pose. Local maps come from the interpreter in batches.
     t0 = time.perf_counter()
-    result = LocalizeResult()
-    if start is None:
-        start = odometry[0] if odometry is not None else Pose(0.0, 0.0, 0.0)
-    est = start
-    last_step = Pose(0.0, 0.0, 0.0)
-    init_lines: list[NDArray[np.float64]] = []
-    match: MatchField | None = None
-    field_at = 0
-    chunk = 32
     res = interpreter.grid.resolution
-    use_walls = options.walls and options.a4 > 0
-    # Lines through five or more adjacent readings ([Thr98]); for a laser's dense beams, as
-    # many as span 10 degrees, so that a line is long enough to give a direction.
-    spacing = abs(float(angles[1] - angles[0])) if len(angles) > 1 else math.pi
-    window = max(5, math.ceil(math.radians(10.0) / spacing) + 1)
-    use_map = options.map_matching and options.a3 > 0
+    tracker = Tracker(
+        angles=angles,
+        max_range=max_range,
+        grid=grid,
+        options=options,
+        local_resolution=res,
+        start=start,
+    )
+    chunk = 32
     for base in range(0, len(scans), chunk):
         maps = interpreter.local_maps(np.stack(scans[base : base + chunk]))
         for k, local in enumerate(maps):
             i = base + k
-            if i == 0:
-                prediction = start
-            elif odometry is not None:
-                prediction = est.compose(odometry[i].relative_to(odometry[i - 1]))
-            else:
-                prediction = est.compose(last_step)
-            lines = (
-                scan_lines(scans[i], angles, max_range=max_range, window=window)
-                if use_walls
-                else None
-            )
-            result.lines += 0 if lines is None else len(lines)
-            theta_wall = result.theta_wall
-            if use_walls and theta_wall is None and lines is not None:
-                # The wall direction comes from the first scans, placed by odometry alone.
-                init_lines.append(lines + prediction.theta)
-                if i + 1 >= options.wall_init_scans:
-                    result.theta_wall = wall_direction(np.concatenate(init_lines))
-            pose = prediction
-            if i > 0 and (use_map or theta_wall is not None):
-                if use_map and (match is None or i - field_at >= options.field_every):
-                    match, field_at = MatchField(grid, options.smoothing), i
-                objective = Objective(
-                    match if use_map else None,
-                    local,
-                    res,
-                    prediction,
-                    lines if lines is not None else np.zeros(0),
-                    theta_wall,
-                    options,
-                )
-                found = descend(objective, prediction, options)
-                if found is None or _too_far(found, prediction, options):
-                    result.diverged += 1
-                else:
-                    pose = found
-            last_step = pose.relative_to(est) if i > 0 else last_step
-            est = pose
-            grid.integrate(local, est, local_resolution=res)
-            if dead_reckoning is not None and odometry is not None:
-                dead_reckoning.integrate(local, odometry[i], local_resolution=res)
-            result.times.append(float(times[i]))
-            result.poses.append(est)
+            odom = odometry[i] if odometry is not None else None
+            tracker.step(scans[i], local, times[i], odom)
+            if dead_reckoning is not None and odom is not None:
+                dead_reckoning.integrate(local, odom, local_resolution=res)
         if progress is not None:
             progress(min(base + chunk, len(scans)))
+    result = tracker.result
     result.seconds = time.perf_counter() - t0
     return result
 

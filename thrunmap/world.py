@@ -37,6 +37,7 @@ __all__ = [
     "load_world",
     "world_from_dict",
     "world_from_text",
+    "world_variant",
 ]
 
 FORMAT = "thrunmap-world/1"
@@ -406,6 +407,31 @@ def world_from_text(text: str, *, origin: str = "<world>") -> World:
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise WorldError(f"{origin}: not valid YAML ({first}).") from err
     return world_from_dict(data, origin=origin, source=text)
+
+
+def world_variant(
+    world: World,
+    *,
+    robot_radius: float | None = None,
+    people: bool = True,
+    doors: str = "schedule",
+) -> World:
+    """``world`` with the robot's radius replaced, its people left out (``people=False``) or
+    every door held ``"open"`` or ``"closed"`` for the whole run; the YAML text is edited
+    the same way, so the log's attached world says what was simulated."""
+    data = yaml.safe_load(world.source)
+    if robot_radius is not None:
+        data.setdefault("robot", {})["radius"] = robot_radius
+    if not people:
+        data.pop("people", None)
+    if doors != "schedule":
+        if doors not in ("open", "closed"):
+            raise ValueError(f"doors must be 'schedule', 'open' or 'closed', got {doors!r}")
+        for d in data.get("doors") or []:
+            d["open"] = doors == "open"
+            d.pop("schedule", None)
+    text = yaml.safe_dump(data, sort_keys=False)
+    return world_from_dict(data, origin=world.name, source=text)
 
 
 def bundled_world_names() -> list[str]:
