@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -109,3 +110,14 @@ def progress_bar(
     ) as bar:
         task = bar.add_task(description, total=total)
         yield lambda done: bar.update(task, completed=min(done, total))
+
+
+def parse_point(text: str, option: str) -> tuple[float, float]:
+    """An X,Y option value in metres (wrong usage otherwise)."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise click.BadParameter(f"'{text}' is not X,Y in metres.", param_hint=option) from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise click.BadParameter(f"'{text}' is not a finite point.", param_hint=option)
+    return (x, y)

@@ -6,15 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import emit_json, err_console, json_option, quiet_option
-
-
-def _point(text: str, option: str) -> tuple[float, float]:
-    try:
-        x, y = (float(v) for v in text.split(","))
-    except ValueError:
-        raise click.BadParameter(f"'{text}' is not X,Y in metres.", param_hint=option) from None
-    return (x, y)
+from .options import emit_json, err_console, json_option, parse_point, quiet_option
 
 
 @click.command("plan")
@@ -61,8 +53,8 @@ def plan(
 
     result = plan_files(
         topology,
-        _point(start, "--from"),
-        _point(goal, "--to"),
+        parse_point(start, "--from"),
+        parse_point(goal, "--to"),
         pruned=pruned,
         picture=png,
         metric=metric,

@@ -15,6 +15,7 @@ from .options import (
     json_option,
     out_console,
     out_option,
+    parse_point,
     progress_bar,
     quiet_option,
     seed_option,
@@ -109,6 +110,62 @@ from .options import (
     "steepest descent in the exploration value function, until no unexplored cell is "
     "reachable (or --duration).",
 )
+@click.option(
+    "--goal",
+    default=None,
+    metavar="X,Y",
+    help="Drive to this point (metres, world frame) by the value function over the robot's "
+    "own map, mapping on the way (point-to-point navigation).",
+)
+@click.option(
+    "--poses",
+    type=click.Choice(["truth", "estimated"]),
+    default="truth",
+    show_default=True,
+    help="With --explore/--goal: map at the true poses, or at the poses the robot tracks "
+    "itself (odometry, map matching and walls, as localize does).",
+)
+@click.option(
+    "--gamma",
+    type=click.FloatRange(min=0, max=1, min_open=True),
+    default=0.9999,
+    show_default=True,
+    help="With --explore/--goal: decay of the robot's map per scan (1: no decay).",
+)
+@click.option(
+    "--resolution",
+    type=click.FloatRange(min=0.05, max=0.5),
+    default=0.15,
+    show_default=True,
+    help="With --explore/--goal: cell size of the robot's map, metres.",
+)
+@click.option(
+    "--init-map",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    help="With --explore/--goal: start from this map folder (from --map-out or build-grid "
+    "--poses truth in the same world) instead of an empty map.",
+)
+@click.option(
+    "--map-out",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    help="With --explore/--goal: write the robot's final map as a map folder (build-grid's files).",
+)
+@click.option(
+    "--png",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    help="With --explore/--goal: draw the value function mid-run and the path over the "
+    "map ([Thr98] Fig. 12).",
+)
+@click.option(
+    "--compare-planners",
+    is_flag=True,
+    help="With --explore/--goal: also time every value-function update with the reset "
+    "alone and from scratch (with and without the bounding box), for the report.",
+)
+@click.option("--force", is_flag=True, help="Replace an existing --map-out folder.")
 @quiet_option
 @json_option
 def simulate(
@@ -128,6 +185,15 @@ def simulate(
     no_people: bool,
     doors: str,
     explore: bool,
+    goal: str | None,
+    poses: str,
+    gamma: float,
+    resolution: float,
+    init_map: Path | None,
+    map_out: Path | None,
+    png: Path | None,
+    compare_planners: bool,
+    force: bool,
     quiet: bool,
     as_json: bool,
 ) -> None:
@@ -147,7 +213,12 @@ def simulate(
       thrunmap simulate --world map1 --explore --out explore.mcap
     """
     from thrunmap.pipeline import simulate_to_log
-    from thrunmap.pipeline.run import exploration_report, explore_driver
+    from thrunmap.pipeline.run import (
+        DriveOptions,
+        driver_report,
+        make_driver,
+        write_driver_outputs,
+    )
     from thrunmap.robot import DriveLimits, OdometryModel
     from thrunmap.simulator import SimConfig
     from thrunmap.sonar import LaserModel, SonarModel
@@ -170,8 +241,41 @@ def simulate(
         scan_rate=scan_rate,
         odom_rate=odom_rate,
     )
+    drives = explore or goal is not None
+    if explore and goal is not None:
+        raise click.UsageError("--explore and --goal exclude each other: explore, or go to a goal.")
+    used = [
+        name
+        for name, on in (
+            ("--poses", poses != "truth"),
+            ("--gamma", gamma != 0.9999),
+            ("--resolution", resolution != 0.15),
+            ("--init-map", init_map is not None),
+            ("--map-out", map_out is not None),
+            ("--png", png is not None),
+            ("--compare-planners", compare_planners),
+        )
+        if on
+    ]
+    if used and not drives:
+        raise click.UsageError(f"{used[0]} applies to a mapping robot: add --explore or --goal.")
+    if map_out is not None and map_out.exists() and not force:
+        raise click.UsageError(f"--map-out '{map_out}' exists; pass --force to replace it.")
+    if png is not None and png.suffix != ".png":
+        raise click.UsageError(f"--png '{png}' must end in .png.")
     console = err_console(quiet or as_json)
-    driver = explore_driver(w, config) if explore else None
+    driver = None
+    if drives:
+        options = DriveOptions(
+            mode="goal" if goal is not None else "explore",
+            goal=parse_point(goal, "--goal") if goal is not None else None,
+            poses="estimated" if poses == "estimated" else "truth",
+            gamma=gamma,
+            resolution=resolution,
+            init_map=init_map,
+            compare_planners=compare_planners,
+        )
+        driver = make_driver(w, config, options)
     with progress_bar(duration or 0, f"simulating {w.name}", quiet=quiet or not duration) as tick:
         w, summary, count = simulate_to_log(w, out, config, progress=tick, driver=driver)
     result: dict[str, Any] = {
@@ -182,7 +286,8 @@ def simulate(
         **summary.as_dict(),
     }
     if driver is not None:
-        result["exploration"] = exploration_report(w, driver)
+        write_driver_outputs(w, driver, map_out=map_out, png=png, force=force)
+        result["exploration" if explore else "navigation"] = driver_report(w, driver)
     if as_json:
         emit_json(result)
         return
@@ -197,12 +302,7 @@ def simulate(
         f"waypoints {summary.waypoints_reached} reached, {summary.waypoints_skipped} skipped"
     )
     if driver is not None:
-        e = result["exploration"]
-        console.print(
-            f"exploration {'finished' if e['finished'] else 'stopped by --duration'}: "
-            f"{e['coverage']:.1%} of the free C-space explored; {e['goals']} goals, "
-            f"{e['value_updates']} value-function updates, {e['backups']:,} backups"
-        )
+        print_driver_report(console, result["exploration" if explore else "navigation"])
 
 
 @click.command()
@@ -413,3 +513,46 @@ def worlds(
         for key in ("png", "map"):
             if key in row:
                 console.print(f"wrote {row[key]}")
+
+
+def print_driver_report(console: Any, e: dict[str, Any]) -> None:
+    """The exploration or navigation part of simulate's summary."""
+    if e["mode"] == "goal":
+        if e["reached"]:
+            state = "reached the goal"
+        elif e["unreachable"]:
+            state = "found no way to the goal in its map"
+        else:
+            state = "stopped by --duration"
+        console.print(f"navigation {state}; {e['goals']} legs, {e['holds']} waits")
+    else:
+        state = "finished" if e["finished"] else "stopped by --duration"
+        console.print(
+            f"exploration {state}: {e['coverage']:.1%} of the free C-space explored; "
+            f"{e['goals']} goals"
+        )
+    at = ", ".join(f"{k} at {v:.0f} s" for k, v in e["coverage_reached_at"].items() if v)
+    console.print(
+        f"value function: {e['value_updates']} updates, {e['backups']:,} backups, "
+        f"{e['cells_reset']:,} cells reset; coverage {e['coverage']:.1%}"
+        + (f" ({at})" if at else "")
+    )
+    if "position_error" in e:
+        p = e["position_error"]
+        console.print(
+            f"own position estimate: RMSE {p['rmse']:.2f} m, max {p['max']:.2f} m, "
+            f"final {p['final']:.2f} m"
+        )
+    for name, cost in e.get("planner", {}).items():
+        if cost.get("updates"):
+            console.print(
+                f"re-planning, {name}: {cost['backups_mean']:,.0f} backups and "
+                f"{cost['seconds_mean'] * 1000:.1f} ms per update on average "
+                f"(max {cost['seconds_max'] * 1000:.1f} ms)"
+            )
+    for name, d in e.get("doors", {}).items():
+        if not d["open_at_start"]:
+            console.print(
+                f"{name} (closed): first cell occupied in the map at scan "
+                f"{d['first_cell_occupied_scan']}, all cells at scan {d['all_cells_occupied_scan']}"
+            )

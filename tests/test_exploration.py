@@ -1,13 +1,21 @@
 from __future__ import annotations
 
+import itertools
+import json
+import math
 from pathlib import Path
 
+import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.pipeline.run import exploration_report, explore_driver
+from thrunmap.errors import ThrunmapError
+from thrunmap.exploration import ExploreDriver, GoalDriver
+from thrunmap.pipeline.run import DriveOptions, driver_report, make_driver
+from thrunmap.planning import ValueIteration, descend_path
 from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.world import world_from_text
+from thrunmap.world import world_from_text, world_variant
 
 ROOMS = """format: thrunmap-world/1
 name: rooms
@@ -18,44 +26,219 @@ walls:
   - {points: [[5, 4], [5, 6]], thickness: 0.1}
 """
 
+# Two rooms joined by a door near the start and by a far opening at the top.
+DOOR = """format: thrunmap-world/1
+name: tworooms
+robot: {start: {x: 2.0, y: 1.5, heading_deg: 0}}
+walls:
+  - {points: [[0, 0], [10, 0], [10, 8], [0, 8]], closed: true, thickness: 0.15}
+  - {points: [[5, 0], [5, 1.0]], thickness: 0.1}
+  - {points: [[5, 2.2], [5, 6.5]], thickness: 0.1}
+doors:
+  - {from: [5, 1.0], to: [5, 2.2], thickness: 0.05, open: true}
+"""
+
+
+def _run(world_text: str, options: DriveOptions, *, seed: int = 2, duration: float = 600.0):
+    world = world_from_text(world_text, origin="test.yaml")
+    return _run_world(world, options, seed=seed, duration=duration)
+
+
+def _run_world(world, options: DriveOptions, *, seed: int = 2, duration: float = 600.0):
+    config = SimConfig(seed=seed, duration=duration)
+    driver = make_driver(world, config, options)
+    summary = run_simulation(world, config, lambda rec: None, driver=driver)
+    return world, driver, summary, driver_report(world, driver)
+
 
 def test_exploration_covers_a_small_world_and_stops_by_itself() -> None:
-    world = world_from_text(ROOMS, origin="rooms.yaml")
-    config = SimConfig(seed=2, duration=600.0)
-    driver = explore_driver(world, config)
-    records: list[object] = []
-    summary = run_simulation(world, config, records.append, driver=driver)
-    report = exploration_report(world, driver)
+    _, driver, summary, report = _run(ROOMS, DriveOptions(compare_planners=True))
+    assert isinstance(driver, ExploreDriver)
     assert report["finished"] is True
     assert summary.duration < 600.0  # it ended because nothing was left, not by the limit
     assert report["coverage"] > 0.97
     assert report["value_updates"] >= report["goals"] > 3
+    # Coverage over time never falls and ends where the final figure is.
+    shares = [f for _, f in report["coverage_series"]]
+    assert shares == sorted(shares) and shares[-1] == pytest.approx(report["coverage"], abs=0.02)
+    # Every update was also done three other ways, and the selective reset agreed with value
+    # iteration from scratch each time (the driver raises otherwise).
+    assert set(report["planner"]) == {"reset+box", "reset", "scratch+box", "scratch"}
+    assert report["planner"]["reset+box"]["updates"] == report["value_updates"] - 1
 
 
-def test_simulate_explore_writes_a_log_every_stage_reads(tmp_path: Path) -> None:
+def test_exploration_value_function_has_no_local_minima() -> None:
+    # The map after 40 s of exploring: steepest descent from every cell with a finite value
+    # must end at an unexplored cell (V = 0), never stall on the way.
+    _, driver, _, _ = _run(ROOMS, DriveOptions(), duration=40.0)
+    passable, goals, weight = driver._maps()
+    vi = ValueIteration(passable, goals, weight=weight)
+    vi.solve()
+    finite = np.argwhere(np.isfinite(vi.values) & ~goals)
+    assert len(finite) > 500
+    for r, c in finite[:: max(1, len(finite) // 400)]:
+        path = descend_path(vi.values, passable, (int(r), int(c)), weight)
+        end = path[-1]
+        assert vi.values[end] == 0.0 and goals[end], (r, c)
+        values = [vi.values[p] for p in path]
+        assert all(b < a for a, b in itertools.pairwise(values))
+
+
+def test_exploration_with_estimated_poses_tracks_itself() -> None:
+    _, driver, _, report = _run(ROOMS, DriveOptions(poses="estimated"))
+    assert driver.tracker is not None
+    assert report["finished"] and report["coverage"] > 0.95
+    assert report["position_error"]["rmse"] < 0.3
+    assert report["position_error"]["max"] < 0.6
+
+
+def test_goal_navigation_reaches_the_goal_through_unknown_space() -> None:
+    _world, driver, summary, report = _run(DOOR, DriveOptions(mode="goal", goal=(8.0, 1.5)))
+    assert isinstance(driver, GoalDriver) and report["reached"]
+    truth = driver.stats.truths[-1]
+    assert math.hypot(truth.x - 8.0, truth.y - 1.5) < 0.5
+    # The way through the open door: about 6 m, far shorter than round by the top.
+    assert summary.distance < 9.0
+
+
+def _true_map(world, folder: Path, strength: float = 50.0) -> None:
+    """A map folder holding the world as a long run would leave it: +strength log-odds on
+    obstacles, -strength on free cells."""
+    from thrunmap.occupancy import OccupancyGrid
+    from thrunmap.pipeline._files import write_map_folder
+    from thrunmap.raster import obstacle_grid, world_grid_spec
+    from thrunmap.render import render_map
+
+    spec = world_grid_spec(world, 0.15)
+    grid = OccupancyGrid(spec)
+    occupied = obstacle_grid(world, spec)
+    grid.set_log_odds(np.where(occupied, strength, -strength), np.ones(spec.shape, dtype=bool))
+    picture = render_map(grid.probabilities, grid.explored)
+    write_map_folder(folder, grid, {}, picture, None, force=False)
+
+
+def test_closed_door_is_learnt_and_the_robot_goes_round(tmp_path: Path) -> None:
+    open_world = world_variant(world_from_text(DOOR, origin="d.yaml"), doors="open")
+    closed = world_variant(open_world, doors="closed")
+
+    def closed_run(strength: float, gamma: float = 1.0) -> tuple[float, dict]:
+        folder = tmp_path / f"map{strength}"
+        if not folder.exists():
+            _true_map(open_world, folder, strength)
+        options = DriveOptions(mode="goal", goal=(8.0, 1.5), init_map=folder, gamma=gamma)
+        _, _, summary, report = _run_world(closed, options)
+        assert report["reached"] and report["doors"]["door0"]["open_at_start"] is False
+        return summary.distance, report
+
+    # With the door open, the map's way is the true one: straight through the door.
+    _true_map(open_world, tmp_path / "map300", 300.0)
+    goal = DriveOptions(mode="goal", goal=(8.0, 1.5), init_map=tmp_path / "map300")
+    _, _, before, report = _run_world(open_world, goal)
+    assert report["reached"] and report["holds"] == 0 and before.distance < 8.0
+    # Closed: the robot comes to the door, waits while its map learns the door is shut (the
+    # door's cells cross P = 0.5), then goes round by the top. The more evidence the map
+    # had for the open door, the more scans that takes; the decay shortens it.
+    distance, strong = closed_run(300.0)
+    _, weak = closed_run(30.0)
+    _, decayed = closed_run(300.0, gamma=0.98)
+    scans = {
+        name: r["doors"]["door0"]["all_cells_occupied_scan"]
+        for name, r in (("strong", strong), ("weak", weak), ("decayed", decayed))
+    }
+    assert strong["holds"] > 0
+    assert distance > before.distance + 6.0
+    assert scans["weak"] < scans["strong"] and scans["decayed"] < scans["strong"], scans
+
+
+def test_bad_goals_and_starts_are_clear_errors() -> None:
+    world = world_from_text(DOOR, origin="d.yaml")
+    config = SimConfig(seed=1)
+    with pytest.raises(ThrunmapError, match=r"in an obstacle.*nearest reachable point"):
+        make_driver(world, config, DriveOptions(mode="goal", goal=(5.0, 4.0)))
+    with pytest.raises(ThrunmapError, match="outside world"):
+        make_driver(world, config, DriveOptions(mode="goal", goal=(50.0, 4.0)))
+    boxed = world_from_text(
+        DOOR.replace(
+            "doors:",
+            "  - {points: [[7, 5], [9, 5], [9, 7.5], [7, 7.5]], closed: true, thickness: 0.1}\n"
+            "doors:",
+        ),
+        origin="boxed.yaml",
+    )
+    with pytest.raises(ThrunmapError, match="cannot be reached from the start"):
+        make_driver(boxed, config, DriveOptions(mode="goal", goal=(8.0, 6.2)))
+    stuck = world_from_text(DOOR.replace("{x: 2.0, y: 1.5", "{x: 5.0, y: 4.0"), origin="stuck.yaml")
+    with pytest.raises(ThrunmapError, match="no free space around its start"):
+        make_driver(stuck, config, DriveOptions())
+
+
+def test_simulate_explore_and_goal_from_the_command_line(tmp_path: Path) -> None:
     world = tmp_path / "rooms.yaml"
     world.write_text(ROOMS)
     log = tmp_path / "explore.mcap"
+    png = tmp_path / "fig12.png"
     result = CliRunner().invoke(
-        main, ["simulate", "--world", str(world), "--explore", "--out", str(log), "--json"]
-    )
-    assert result.exit_code == 0, result.output
-    grid = CliRunner().invoke(
-        main, ["build-grid", str(log), "--poses", "truth", "--out", str(tmp_path / "m"), "--json"]
-    )
-    assert grid.exit_code == 0, grid.output
-    bad = CliRunner().invoke(
         main,
         [
             "simulate",
             "--world",
             str(world),
             "--explore",
-            "--no-sonar",
-            "--laser",
-            "180",
             "--out",
-            str(tmp_path / "x.mcap"),
+            str(log),
+            "--png",
+            str(png),
+            "--map-out",
+            str(tmp_path / "own"),
+            "--json",
         ],
     )
-    assert bad.exit_code == 1 and "sonar" in bad.output
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)["exploration"]
+    assert report["finished"] and png.stat().st_size > 0
+    assert (tmp_path / "own" / "map.yaml").exists()
+    # Every stage reads the log.
+    grid = CliRunner().invoke(
+        main, ["build-grid", str(log), "--poses", "truth", "--out", str(tmp_path / "m"), "--json"]
+    )
+    assert grid.exit_code == 0, grid.output
+    # Point-to-point from the explored map.
+    goal = CliRunner().invoke(
+        main,
+        [
+            "simulate",
+            "--world",
+            str(world),
+            "--goal",
+            "8,4.5",
+            "--init-map",
+            str(tmp_path / "own"),
+            "--out",
+            str(tmp_path / "goal.mcap"),
+            "--json",
+        ],
+    )
+    assert goal.exit_code == 0, goal.output
+    assert json.loads(goal.output)["navigation"]["reached"] is True
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "text"),
+    [
+        (["--explore", "--no-sonar", "--laser", "180"], 1, "sonar"),
+        (["--goal", "5,1"], 1, "in an obstacle"),
+        (["--goal", "nowhere"], 2, "X,Y"),
+        (["--explore", "--goal", "8,4"], 2, "exclude each other"),
+        (["--poses", "estimated"], 2, "add --explore or --goal"),
+        (["--explore", "--png", "x.jpg"], 2, "must end in .png"),
+    ],
+)
+def test_simulate_bad_driver_options(tmp_path: Path, args: list[str], code: int, text: str) -> None:
+    world = tmp_path / "rooms.yaml"
+    world.write_text(ROOMS)
+    result = CliRunner().invoke(
+        main, ["simulate", "--world", str(world), "--out", str(tmp_path / "x.mcap"), *args]
+    )
+    assert result.exit_code == code, result.output
+    assert text in result.output
+    assert not (tmp_path / "x.mcap").exists()

@@ -38,6 +38,7 @@ MAPPING = {
     "planning",
     "hierarchy",
     "loss",
+    "exploration",
 }
 
 

@@ -1,123 +1,451 @@
-"""Autonomous exploration ([Thr98] section 2.5): a simulator driver that maps as it goes and
-moves by steepest descent in the exploration value function.
+"""Autonomous exploration and point-to-point navigation ([Thr98] section 2.5): simulator
+drivers that map as they go and move by steepest descent in a value function over their map.
 
-The driver integrates every sonar scan into its own occupancy grid (the shipped network and
-Bayes, at the true pose of the scan) and, whenever the simulator asks for the next goal, brings
-the value function up to date: V = 0 on unexplored cells, value iteration over the explored
-free cells (a step into cell b costs ``step * (1 + k P(occupied at b))``; cells above the
-occupancy threshold are impassable), with the selective reset and the bounding box of
-:class:`thrunmap.planning.ValueIteration` when the map changed. The goal is the point
-``lookahead`` metres along the steepest descent from the robot's cell (or where the descent
-reaches unexplored space, if sooner). The run ends when no unexplored cell is reachable.
+A driver integrates every sonar scan into its own occupancy grid (the shipped network and
+Bayes with decay), at the scan's true pose or at the pose its own position tracker
+(:class:`thrunmap.localization.Tracker`, odometry + map matching + walls) estimates. Whenever the
+simulator asks for the next goal it brings the value function up to date: V = 0 on the goal
+cells (unexplored cells when exploring, the goal when navigating), value iteration over the
+other passable cells (a step into cell b costs ``step * (1 + k P(occupied at b))``; explored
+cells at or above the occupancy threshold are impassable), with the selective reset and the
+bounding box of :class:`thrunmap.planning.ValueIteration` after the first time. The next goal
+is the point ``lookahead`` metres along the steepest descent from the robot's cell.
+
+The robot acts on its belief: the goal is handed to the simulator as a point relative to the
+robot (the same offset from the true pose as from the estimate). The simulator drives there on
+its own ground-truth planner but refuses a leg whose true path is much longer than the
+straight line (``max_detour``): that goal lies behind something the map has not seen yet.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
+from .errors import ThrunmapError
 from .geometry import GridSpec, Pose
+from .localization import LocalizeOptions, Tracker
 from .logs import OdomRecord, Record, ScanRecord
-from .occupancy import OccupancyGrid
+from .occupancy import MapData, OccupancyGrid
 from .planning import SweepStats, ValueIteration, descend_path
-from .sensor_model import Interpreter
+from .sensor_model import SonarNetwork
 
-__all__ = ["ExplorationStats", "ExploreDriver"]
+__all__ = [
+    "ExplorationStats",
+    "ExploreDriver",
+    "GoalDriver",
+    "MappingDriver",
+    "PlannerCost",
+    "init_log_odds",
+]
+
+PoseSource = Literal["truth", "estimated"]
+
+
+@dataclass
+class PlannerCost:
+    """Backups and wall-clock seconds of each value-function update, for one way of planning."""
+
+    backups: list[int] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+
+    def add(self, sweep: SweepStats, seconds: float) -> None:
+        self.backups.append(sweep.backups)
+        self.seconds.append(seconds)
+
+    def summary(self) -> dict[str, float]:
+        """Mean, median and largest figures per update (the first update, from scratch for
+        every method, is left out, so the figures say what a re-plan costs)."""
+        b, s = np.array(self.backups[1:], dtype=float), np.array(self.seconds[1:])
+        if len(b) == 0:
+            return {"updates": 0}
+        return {
+            "updates": len(b),
+            "backups_mean": float(b.mean()),
+            "backups_median": float(np.median(b)),
+            "backups_max": float(b.max()),
+            "seconds_mean": float(s.mean()),
+            "seconds_median": float(np.median(s)),
+            "seconds_max": float(s.max()),
+        }
 
 
 @dataclass
 class ExplorationStats:
-    """What exploring cost: goals chosen, value-iteration updates and their backups, the time
-    of the last goal, and why it stopped."""
+    """What a driver did and what its planning cost: goals chosen, value-function updates and
+    their backups and cells reset, whether it finished (nothing left to explore, or the goal
+    reached), coverage over time (time, explored cells, explored cells of the evaluation mask),
+    and the driver's estimated and true poses per scan."""
 
     goals: int = 0
     updates: int = 0
     backups: int = 0
     resets: int = 0
+    holds: int = 0
     finished: bool = False
-    coverage: list[tuple[float, int]] = field(default_factory=list)
+    unreachable: bool = False
+    coverage: list[tuple[float, int, int]] = field(default_factory=list)
+    scans: int = 0
+    times: list[float] = field(default_factory=list)
+    estimates: list[Pose] = field(default_factory=list)
+    truths: list[Pose] = field(default_factory=list)
+    planner: dict[str, PlannerCost] = field(default_factory=dict)
+    watch: dict[str, list[tuple[int, float, float]]] = field(default_factory=dict)
 
 
-class ExploreDriver:
-    """Chooses goals by the exploration value function over its own map."""
+def init_log_odds(data: MapData, spec: GridSpec) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """An initial map (``--init-map``) placed on the driver's grid: log-odds and explored
+    mask of ``spec``'s shape. The map must have the same resolution and cells on the same
+    lattice; cells outside it start unexplored."""
+    s = data.spec
+    if abs(s.resolution - spec.resolution) > 1e-9:
+        raise ThrunmapError(
+            f"The initial map has {s.resolution:g} m cells but the robot maps at "
+            f"{spec.resolution:g} m; pass --resolution {s.resolution:g} or rebuild the map."
+        )
+    dc = (s.origin_x - spec.origin_x) / spec.resolution
+    dr = (s.origin_y - spec.origin_y) / spec.resolution
+    if abs(dc - round(dc)) > 1e-6 or abs(dr - round(dr)) > 1e-6:
+        raise ThrunmapError(
+            "The initial map's cells do not line up with the world's grid; build it from a "
+            "run in the same world (thrunmap simulate --map-out, or build-grid --poses truth)."
+        )
+    r0, c0 = round(dr), round(dc)
+    log_odds = np.zeros(spec.shape)
+    explored = np.zeros(spec.shape, dtype=bool)
+    # Overlap of the two grids, in each one's cells.
+    a0, a1 = max(0, r0), min(spec.rows, r0 + s.rows)
+    b0, b1 = max(0, c0), min(spec.cols, c0 + s.cols)
+    if a0 >= a1 or b0 >= b1:
+        raise ThrunmapError("The initial map does not overlap the world; check its origin.")
+    log_odds[a0:a1, b0:b1] = data.log_odds[a0 - r0 : a1 - r0, b0 - c0 : b1 - c0]
+    explored[a0:a1, b0:b1] = data.explored[a0 - r0 : a1 - r0, b0 - c0 : b1 - c0]
+    return log_odds, explored
 
-    # A leg is 2 m: if it takes longer than this, the goal is dropped and a new one chosen.
+
+class MappingDriver:
+    """The part shared by exploring and navigating: the robot's own map, its pose, the value
+    function kept up to date, and the choice of the next goal along its steepest descent.
+
+    Subclasses say which cells are the value function's zeros (:meth:`_goals`) and what
+    happens when no goal is left (:meth:`_done`).
+    """
+
+    # A leg is about 2 m: if it takes longer than this, the goal is dropped and a new one chosen.
     leg_timeout = 15.0
+    # The simulator refuses a leg whose true path is longer than factor * straight + slack
+    # (metres): the goal then lies behind something the robot's map has not seen.
+    max_detour = (2.0, 1.0)
 
     def __init__(
         self,
         spec: GridSpec,
-        interpreter: Interpreter,
+        interpreter: SonarNetwork,
         *,
+        start: Pose,
+        poses: PoseSource = "truth",
+        gamma: float = 0.9999,
         occupied: float = 0.5,
         k: float = 2.0,
         lookahead: float = 2.0,
+        block: float = 40.0,
+        doubt: float = 10.0,
+        init: tuple[NDArray[np.float64], NDArray[np.bool_]] | None = None,
+        compare_planners: bool = False,
+        evaluate: NDArray[np.bool_] | None = None,
+        snapshot_every: int = 20,
+        replan_every: int = 5,
     ) -> None:
-        self.grid = OccupancyGrid(spec, gamma=1.0)
+        self.grid = OccupancyGrid(spec, gamma=gamma)
+        if init is not None:
+            self.grid.set_log_odds(*init)
         self.interpreter = interpreter
         self.occupied, self.k, self.lookahead = occupied, k, lookahead
-        self.pose: Pose | None = None
+        self.block, self.doubt = block, doubt
+        self.poses = poses
+        self.true_pose: Pose | None = None
+        self.estimate: Pose | None = None
+        self._odom: Pose | None = None
+        self.tracker: Tracker | None = None
+        if poses == "estimated":
+            self.tracker = Tracker(
+                angles=np.arange(interpreter.count, dtype=np.float64)
+                * (2 * math.pi / interpreter.count),
+                max_range=interpreter.max_range,
+                grid=self.grid,
+                options=LocalizeOptions.tuned("sonar"),
+                local_resolution=interpreter.grid.resolution,
+                start=start,
+            )
         self.vi: ValueIteration | None = None
         self.stats = ExplorationStats()
+        self.compare_planners = compare_planners
+        self._shadow: ValueIteration | None = None  # selective reset without the box
+        self.evaluate = evaluate
+        self.watch_cells: dict[str, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
+        self.snapshot_every = snapshot_every
+        self.replan_every = replan_every
+        self.snapshots: list[dict[str, Any]] = []
         self._banned = np.zeros(spec.shape, dtype=bool)
         self._last: tuple[float, tuple[int, int]] | None = None
 
-    def observe(self, record: Record) -> None:
-        if isinstance(record, OdomRecord) and record.source == "truth":
-            self.pose = record.pose
-        elif isinstance(record, ScanRecord) and record.kind == "sonar" and self.pose is not None:
-            local = self.interpreter.local_maps(record.ranges[None, :])[0]
-            self.grid.integrate(local, self.pose, local_resolution=self.interpreter.grid.resolution)
+    # -- mapping -------------------------------------------------------------------------
 
-    def _maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def observe(self, record: Record) -> None:
+        if isinstance(record, OdomRecord):
+            if record.source == "truth":
+                self.true_pose = record.pose
+            else:
+                self._odom = record.pose
+        elif isinstance(record, ScanRecord) and record.kind == "sonar":
+            if self.true_pose is None:
+                return
+            local = self.interpreter.local_maps(record.ranges[None, :])[0]
+            res = self.interpreter.grid.resolution
+            if self.tracker is None:
+                pose = self.true_pose
+                self.grid.integrate(local, pose, local_resolution=res)
+            else:
+                pose = self.tracker.step(record.ranges, local, record.t, self._odom)
+            self.estimate = pose
+            s = self.stats
+            s.scans += 1
+            s.times.append(record.t)
+            s.estimates.append(pose)
+            s.truths.append(self.true_pose)
+            if self.replan_every and s.scans % self.replan_every == 0 and not s.finished:
+                # The value function is kept up to date at regular intervals, interleaved
+                # with the map updates, not only when a goal is due.
+                self._refresh(self.belief(self.true_pose), record.t)
+            if self.watch_cells:
+                p = self.grid.probabilities
+                for name, cells in self.watch_cells.items():
+                    v = p[cells]
+                    s.watch.setdefault(name, []).append((s.scans, float(v.min()), float(v.max())))
+
+    def belief(self, pose: Pose) -> Pose:
+        """Where the robot thinks it is (the true pose when mapping at true poses)."""
+        if self.tracker is None or self.estimate is None or self.true_pose is None:
+            return pose
+        # The estimate is of the last scan; move it by the true motion since (the robot's
+        # odometry over a fraction of a second: negligible error).
+        return self.estimate.compose(pose.relative_to(self.true_pose))
+
+    def _to_world(self, pose: Pose, target: tuple[float, float]) -> tuple[float, float]:
+        """A goal in the map frame, as the point at the same offset from the true pose."""
+        if self.tracker is None:
+            return target
+        rel = Pose(target[0], target[1], 0.0).relative_to(self.belief(pose))
+        out = pose.compose(rel)
+        return out.x, out.y
+
+    # -- planning ------------------------------------------------------------------------
+
+    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        raise NotImplementedError
+
+    def _done(self, *, reached: bool) -> None:
+        self.stats.finished = True
+
+    def _maps(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
         explored = self.grid.explored
         p = self.grid.probabilities
-        passable = (~explored | (p < self.occupied)) & ~self._banned
-        goals = ~explored & passable
-        weight = np.where(explored, 1.0 + self.k * p, 1.0)
+        # A cell is an obstacle to the planner only when the evidence for it is strong (its
+        # log-odds above ``block``). Occupied cells with weaker evidence stay passable at a
+        # high cost: a doorway the wide sonar cone saw only from the side looks occupied,
+        # but with far less evidence than a wall, and the robot must go and look.
+        log_odds = self.grid.log_odds
+        doubtful = explored & (p >= self.occupied)
+        passable = (~explored | (log_odds < self.block)) & ~self._banned
+        goals = self._goals(explored, passable)
+        weight = np.where(explored, 1.0 + self.k * p, 1.0) + np.where(doubtful, self.doubt, 0.0)
         return passable, goals, weight
 
-    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
-        spec = self.grid.spec
-        cell = (
-            int(np.floor((pose.y - spec.origin_y) / spec.resolution)),
-            int(np.floor((pose.x - spec.origin_x) / spec.resolution)),
-        )
-        if self._last is not None:
-            r, c = self._last[1]
-            gx = spec.origin_x + (c + 0.5) * spec.resolution
-            gy = spec.origin_y + (r + 0.5) * spec.resolution
-            if math.hypot(pose.x - gx, pose.y - gy) > 0.8:
-                # The last goal was not reached (the simulator could not plan to it, or the
-                # leg timed out: it lies in something the map has not seen yet): leave its
-                # neighbourhood out of the value function.
-                self._banned[max(0, r - 3) : r + 4, max(0, c - 3) : c + 4] = True
-        passable, goals, weight = self._maps()
-        passable[cell] = True
+    def _update(self, passable: NDArray[np.bool_], goals: NDArray[np.bool_], weight: Any) -> None:
+        t0 = time.perf_counter()
         if self.vi is None:
             self.vi = ValueIteration(passable, goals, weight=weight)
             sweep: SweepStats = self.vi.solve()
         else:
             sweep = self.vi.update_map(passable, goals, weight)
-        self.stats.updates += 1
-        self.stats.backups += sweep.backups
-        self.stats.resets += sweep.resets
-        self.stats.coverage.append((t, int(self.grid.explored.sum())))
+        used = time.perf_counter() - t0
+        s = self.stats
+        s.updates += 1
+        s.backups += sweep.backups
+        s.resets += sweep.resets
+        if not self.compare_planners:
+            return
+        # The same update three other ways, for the report: the reset without the box, and
+        # from scratch with and without the box. Their values must agree.
+        s.planner.setdefault("reset+box", PlannerCost()).add(sweep, used)
+        t0 = time.perf_counter()
+        if self._shadow is None:
+            self._shadow = ValueIteration(passable, goals, weight=weight, bounding_box=False)
+            shadow = self._shadow.solve()
+        else:
+            shadow = self._shadow.update_map(passable, goals, weight)
+        s.planner.setdefault("reset", PlannerCost()).add(shadow, time.perf_counter() - t0)
+        for name, box in (("scratch+box", True), ("scratch", False)):
+            t0 = time.perf_counter()
+            fresh = ValueIteration(passable, goals, weight=weight, bounding_box=box)
+            sweep = fresh.solve()
+            s.planner.setdefault(name, PlannerCost()).add(sweep, time.perf_counter() - t0)
+        if not np.allclose(fresh.values, self.vi.values, rtol=0, atol=1e-6, equal_nan=True):
+            raise AssertionError("selective reset disagrees with value iteration from scratch")
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        spec = self.grid.spec
+        return (
+            min(max(int(np.floor((y - spec.origin_y) / spec.resolution)), 0), spec.rows - 1),
+            min(max(int(np.floor((x - spec.origin_x) / spec.resolution)), 0), spec.cols - 1),
+        )
+
+    def _unreached(self, pose: Pose, t: float) -> bool:
+        """True when the last goal was not reached (refused or timed out)."""
+        if self._last is None:
+            return False
+        r, c = self._last[1]
+        gx, gy = self.grid.spec.point_from_cell(r, c)
+        return math.hypot(pose.x - gx, pose.y - gy) > 0.8
+
+    def _on_unreached(self, cell: tuple[int, int], t: float) -> bool:
+        """What to do about an unreached goal; True: hold still for a moment."""
+        r, c = cell
+        # The goal lies in something the map has not seen yet: leave its neighbourhood out.
+        self._banned[max(0, r - 3) : r + 4, max(0, c - 3) : c + 4] = True
+        return False
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        me = self.belief(pose)
+        if self._unreached(me, t):
+            assert self._last is not None
+            if self._on_unreached(self._last[1], t):
+                self._last = None
+                self.stats.holds += 1
+                return pose.x, pose.y
+        if self._early_done(me):
+            return None
+        cell = self.cell_of(me.x, me.y)
+        passable, weight = self._refresh(me, t)
+        assert self.vi is not None
+        s = self.stats
         if not math.isfinite(self.vi.values[cell]):
-            self.stats.finished = True
+            self._done(reached=False)
             return None
         path = descend_path(self.vi.values, passable, cell, weight)
         if len(path) < 2:
-            self.stats.finished = True
+            self._done(reached=True)
             return None
-        steps = max(1, round(self.lookahead / spec.resolution))
+        steps = max(1, round(self.lookahead / self.grid.spec.resolution))
         target = path[min(len(path) - 1, steps)]
         self._last = (t, target)
-        self.stats.goals += 1
-        r, c = target
-        return (
-            spec.origin_x + (c + 0.5) * spec.resolution,
-            spec.origin_y + (r + 0.5) * spec.resolution,
+        s.goals += 1
+        return self._to_world(pose, self.grid.spec.point_from_cell(*target))
+
+    def _refresh(self, me: Pose, t: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """Bring the value function up to date with the map (the robot's cell counts as
+        passable); note coverage and, now and then, a snapshot for the picture."""
+        cell = self.cell_of(me.x, me.y)
+        passable, goals, weight = self._maps()
+        passable[cell] = True
+        self._update(passable, goals, weight)
+        assert self.vi is not None
+        s = self.stats
+        free_seen = (
+            int((self.grid.explored & self.evaluate).sum()) if self.evaluate is not None else 0
         )
+        s.coverage.append((t, int(self.grid.explored.sum()), free_seen))
+        if (s.updates - 1) % self.snapshot_every == 0:
+            self.snapshots.append(
+                {"t": t, "values": self.vi.values.astype(np.float32), "pose": me}
+            )
+        return passable, weight
+
+    def _early_done(self, me: Pose) -> bool:
+        return False
+
+
+class ExploreDriver(MappingDriver):
+    """Exploration: V = 0 on unexplored cells; the run ends when none is reachable."""
+
+    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        return ~explored & passable
+
+
+class GoalDriver(MappingDriver):
+    """Point-to-point navigation: V = 0 at the goal (unexplored cells count as free, the
+    optimistic assumption); the run ends when the robot is within ``tolerance`` of it, or when
+    the map leaves no way there. A refused leg makes the robot wait and look (it is in front of
+    something its map does not yet show, such as a door that closed) rather than give up the
+    way."""
+
+    def __init__(
+        self,
+        spec: GridSpec,
+        interpreter: SonarNetwork,
+        goal: tuple[float, float],
+        *,
+        tolerance: float = 0.3,
+        hold: float = 1.0,
+        **kwargs: Any,
+    ) -> None:
+        # Navigating, an occupied cell is an obstacle (no benefit of the doubt: the robot is
+        # not looking for doors, and a door that closed must stop being a way through).
+        kwargs.setdefault("block", 0.0)
+        kwargs.setdefault("doubt", 0.0)
+        super().__init__(spec, interpreter, **kwargs)
+        self.goal, self.tolerance, self.hold = goal, tolerance, hold
+        self.reached = False
+        self._hold_until = -math.inf
+        self._goal_cells = np.zeros(spec.shape, dtype=bool)
+        r, c = self.cell_of(*goal)
+        self._goal_cells[r, c] = True
+
+    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        passable |= self._goal_cells
+        return self._goal_cells
+
+    def _done(self, *, reached: bool) -> None:
+        self.stats.finished = True
+        self.reached = reached
+        self.stats.unreachable = not reached
+
+    def _refresh(self, me: Pose, t: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """Bring the value function up to date with the map (the robot's cell counts as
+        passable); note coverage and, now and then, a snapshot for the picture."""
+        cell = self.cell_of(me.x, me.y)
+        passable, goals, weight = self._maps()
+        passable[cell] = True
+        self._update(passable, goals, weight)
+        assert self.vi is not None
+        s = self.stats
+        free_seen = (
+            int((self.grid.explored & self.evaluate).sum()) if self.evaluate is not None else 0
+        )
+        s.coverage.append((t, int(self.grid.explored.sum()), free_seen))
+        if (s.updates - 1) % self.snapshot_every == 0:
+            self.snapshots.append(
+                {"t": t, "values": self.vi.values.astype(np.float32), "pose": me}
+            )
+        return passable, weight
+
+    def _early_done(self, me: Pose) -> bool:
+        if math.hypot(me.x - self.goal[0], me.y - self.goal[1]) <= self.tolerance:
+            self._done(reached=True)
+            return True
+        return False
+
+    def _on_unreached(self, cell: tuple[int, int], t: float) -> bool:
+        self._hold_until = t + self.hold
+        return True
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        if t < self._hold_until:
+            self.stats.holds += 1
+            return pose.x, pose.y
+        return super().next_goal(pose, t)

@@ -347,7 +347,16 @@ class _Run:
         path = g.path(a, b) if a >= 0 and b >= 0 else None
         if path is None:
             return None
-        return _Follower(np.vstack([[self.pose.x, self.pose.y], path]))
+        pts = np.vstack([[self.pose.x, self.pose.y], path])
+        detour = getattr(self.driver, "max_detour", None)
+        if detour is not None:
+            # A driver that plans on its own map asks for nearby points; a true path much
+            # longer than the straight line means the way it saw is blocked: refuse the leg.
+            length = float(np.hypot(*np.diff(pts, axis=0).T).sum())
+            straight = math.hypot(target[0] - self.pose.x, target[1] - self.pose.y)
+            if length > detour[0] * straight + detour[1]:
+                return None
+        return _Follower(pts)
 
     def choose_leg(self, t: float) -> bool:
         """Make sure there is a path to follow; False when the driver has nowhere left to go."""
@@ -356,6 +365,7 @@ class _Run:
             if self.goal is not None:
                 self.follower = self.plan_to(self.goal, t)
                 self.summary.replans += 1
+        refused = 0
         while self.follower is None:
             self.goal = self.driver.next_goal(self.pose, t)
             if self.goal is None:
@@ -364,6 +374,12 @@ class _Run:
             self.leg_time = 0.0
             if self.follower is None:
                 self.summary.waypoints_skipped += 1
+                refused += 1
+                if refused > 10_000:
+                    raise ThrunmapError(
+                        f"Simulation in '{self.world.name}': the driver asked for 10,000 "
+                        f"unreachable goals at t = {t:.1f} s without moving on."
+                    )
         return True
 
     def drive(self, t: float) -> None:
@@ -391,12 +407,19 @@ class _Run:
         self.crowd.update(cfg.dt, (pose.x, pose.y), r)
         obstacles = self.obstacles_at(t + cfg.dt, people=True)
         nxt = integrate_arc(pose, v * cfg.dt, omega * cfg.dt)
+        gap = obstacles.distance(nxt.x, nxt.y) if v != 0.0 else math.inf
         if v != 0.0 and (
-            obstacles.distance(nxt.x, nxt.y) < r + 0.02 or _crowding(self.crowd, pose, nxt, r)
+            # Too close, and closer than now: a step that moves away from the nearest obstacle
+            # is always allowed, so the robot cannot get pinned where it stands.
+            (gap < r + 0.02 and gap <= obstacles.distance(pose.x, pose.y))
+            or _crowding(self.crowd, pose, nxt, r)
         ):
             # Safety layer: refuse the translation, keep turning on the spot (always safe for
             # a round robot); replan after being blocked for a while.
             summary.safety_stops += 1
+            # Pure pursuit cut a corner: follow the path's cells (all clear of obstacles by
+            # the robot's radius and a margin) closely for the rest of the leg.
+            self.follower.lookahead = 0.15
             v = 0.0
             nxt = integrate_arc(pose, 0.0, omega * cfg.dt)
             self.blocked += cfg.dt

@@ -6,12 +6,14 @@ import json
 import math
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from ..errors import ThrunmapError
+from ..exploration import GoalDriver, MappingDriver
 from ..logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
 from ..sensor_model import (
     ClassicSonarModel,
@@ -46,34 +48,197 @@ def simulate_to_log(
     return w, summary, writer.count
 
 
-def explore_driver(world: World, config: SimConfig, resolution: float = 0.15) -> Any:
-    """An exploration driver for ``world``: its map covers the world's extent (the only
-    thing it knows of the world) and interprets the ring the config simulates."""
-    from ..exploration import ExploreDriver
-    from ..raster import world_grid_spec
-    from ..sensor_model import SonarNetwork
+@dataclass(frozen=True)
+class DriveOptions:
+    """How a mapping robot drives itself (``simulate --explore`` or ``--goal``): its map's
+    resolution and decay, true or estimated poses, an initial map, and whether to time the
+    other ways of re-planning beside the one it uses."""
+
+    mode: Literal["explore", "goal"] = "explore"
+    goal: tuple[float, float] | None = None
+    poses: Literal["truth", "estimated"] = "truth"
+    gamma: float = 0.9999
+    resolution: float = 0.15
+    init_map: Path | None = None
+    compare_planners: bool = False
+
+
+def make_driver(world: World, config: SimConfig, options: DriveOptions) -> MappingDriver:
+    """A driver for ``world``: its map covers the world's extent (the only thing it is told
+    of the world) and interprets the ring the config simulates. Checks the start and the goal
+    against the world, with one-line errors."""
+    from ..exploration import ExploreDriver, GoalDriver, init_log_odds
+    from ..occupancy import read_map
+    from ..raster import cspace_grid, reachable_free, world_grid_spec
 
     if config.sonar is None:
-        raise ThrunmapError("Exploration maps with the sonar; leave out --no-sonar.")
-    net = SonarNetwork.load(count=config.sonar.count, resolution=resolution)
-    return ExploreDriver(world_grid_spec(world, resolution), net)
+        raise ThrunmapError("A mapping robot maps with the sonar; leave out --no-sonar.")
+    spec = world_grid_spec(world, options.resolution)
+    # Evaluation and input checks only: the driver itself never sees these masks' source.
+    free = reachable_free(world, spec)
+    start = world.start
+    if free.sum() < 10:
+        raise ThrunmapError(
+            f"World '{world.name}': the robot (radius {world.robot_radius:g} m) has no free "
+            f"space around its start ({start.x:g}, {start.y:g}); move robot.start into the open."
+        )
+    init = None
+    if options.init_map is not None:
+        init = init_log_odds(read_map(options.init_map), spec)
+    net = SonarNetwork.load(count=config.sonar.count, resolution=options.resolution)
+    common: dict[str, Any] = {
+        "start": start,
+        "poses": options.poses,
+        "gamma": options.gamma,
+        "init": init,
+        "compare_planners": options.compare_planners,
+        "evaluate": free,
+    }
+    driver: MappingDriver
+    if options.mode == "goal":
+        if options.goal is None:
+            raise ThrunmapError("Point-to-point navigation needs a goal (--goal X,Y).")
+        gx, gy = options.goal
+        r, c = spec.cell_from_point(gx, gy)
+        if not spec.contains(r, c):
+            x0, y0, x1, y1 = world.bounds()
+            raise ThrunmapError(
+                f"Goal ({gx:g}, {gy:g}) is outside world '{world.name}' "
+                f"(x {x0:g}..{x1:g}, y {y0:g}..{y1:g})."
+            )
+        if not free[r, c]:
+            blocked = cspace_grid(world, spec)[r, c]
+            rr, cc = np.nonzero(free)
+            k = int(np.argmin((rr - r) ** 2 + (cc - c) ** 2))
+            nx, ny = spec.point_from_cell(int(rr[k]), int(cc[k]))
+            why = (
+                "is in an obstacle (or closer to one than the robot's radius)"
+                if blocked
+                else "cannot be reached from the start"
+            )
+            raise ThrunmapError(
+                f"Goal ({gx:g}, {gy:g}) {why}; the nearest reachable point is ({nx:.2f}, {ny:.2f})."
+            )
+        driver = GoalDriver(spec, net, (gx, gy), **common)
+    else:
+        driver = ExploreDriver(spec, net, **common)
+    for i, door in enumerate(world.doors):
+        n = max(2, math.ceil(math.dist(door.a, door.b) / (spec.resolution / 4)))
+        xs = np.linspace(door.a[0], door.b[0], n)
+        ys = np.linspace(door.a[1], door.b[1], n)
+        cells = sorted({driver.cell_of(float(x), float(y)) for x, y in zip(xs, ys, strict=True)})
+        rows = np.array([rc[0] for rc in cells], dtype=np.intp)
+        cols = np.array([rc[1] for rc in cells], dtype=np.intp)
+        driver.watch_cells[f"door{i}"] = (rows, cols)
+    return driver
 
 
-def exploration_report(world: World, driver: Any) -> dict[str, Any]:
-    """Coverage of the ground-truth free C-space by the driver's map, and its costs."""
-    from ..raster import reachable_free
-
-    free = reachable_free(world, driver.grid.spec)
+def driver_report(world: World, driver: MappingDriver, threshold: float = 0.5) -> dict[str, Any]:
+    """What a mapping run did: coverage of the ground-truth free C-space by the robot's map
+    (final and over time), whether it finished, goals and planning cost, the position error
+    when it tracked its own pose, and when each door's cells crossed ``threshold``."""
+    assert driver.evaluate is not None
+    free = driver.evaluate
+    total = max(int(free.sum()), 1)
     covered = int((driver.grid.explored & free).sum())
     s = driver.stats
-    return {
-        "coverage": covered / max(int(free.sum()), 1),
+    series = [(t, n / total) for t, _, n in s.coverage]
+    reached = {}
+    for share in (0.5, 0.9, 0.99):
+        first = next((t for t, f in series if f >= share), None)
+        reached[f"{round(share * 100)}%"] = first
+    out: dict[str, Any] = {
+        "mode": "goal" if isinstance(driver, GoalDriver) else "explore",
+        "poses": driver.poses,
+        "gamma": driver.grid.gamma,
+        "coverage": covered / total,
+        "coverage_reached_at": reached,
+        "coverage_series": [[round(t, 2), round(f, 5)] for t, f in series],
         "finished": s.finished,
         "goals": s.goals,
+        "holds": s.holds,
         "value_updates": s.updates,
         "backups": s.backups,
         "cells_reset": s.resets,
+        "scans": s.scans,
     }
+    if isinstance(driver, GoalDriver):
+        out["goal"] = list(driver.goal)
+        out["reached"] = driver.reached
+        out["unreachable"] = s.unreachable
+    if driver.tracker is not None and s.truths:
+        err = np.array(
+            [math.hypot(e.x - t.x, e.y - t.y) for e, t in zip(s.estimates, s.truths, strict=True)]
+        )
+        out["position_error"] = {
+            "rmse": float(np.sqrt(np.mean(err**2))),
+            "max": float(err.max()),
+            "final": float(err[-1]),
+            "diverged": driver.tracker.result.diverged,
+        }
+    if s.planner:
+        out["planner"] = {name: cost.summary() for name, cost in s.planner.items()}
+    doors = {}
+    for i, door in enumerate(world.doors):
+        history = s.watch.get(f"door{i}", [])
+        centre = ((door.a[0] + door.b[0]) / 2, (door.a[1] + door.b[1]) / 2)
+        seen = next(
+            (n + 1 for n, p in enumerate(s.truths) if math.dist((p.x, p.y), centre) < 3.0), None
+        )
+        doors[f"door{i}"] = {
+            "open_at_start": door.is_open(0.0),
+            "first_within_3m_scan": seen,
+            "first_cell_occupied_scan": next((n for n, _, hi in history if hi >= threshold), None),
+            "all_cells_occupied_scan": next((n for n, lo, _ in history if lo >= threshold), None),
+            "final_min_p": history[-1][1] if history else None,
+            "final_max_p": history[-1][2] if history else None,
+        }
+    if doors:
+        out["doors"] = doors
+    return out
+
+
+def write_driver_outputs(
+    world: World,
+    driver: MappingDriver,
+    *,
+    map_out: Path | None,
+    png: Path | None,
+    force: bool,
+) -> None:
+    """The robot's own map as a map folder (build-grid's files, ``--init-map`` reads it) and
+    the picture of [Thr98] Fig. 12: the value function mid-run and the path over the map."""
+    from ..render import atomic_save_image, render_exploration, render_map
+    from ._files import write_map_folder
+
+    s = driver.stats
+    true_xy = np.array([[p.x, p.y] for p in s.truths]).reshape(-1, 2)
+    est_xy = np.array([[p.x, p.y] for p in s.estimates]).reshape(-1, 2)
+    if map_out is not None:
+        metadata = {
+            "source": "thrunmap simulate",
+            "world": world.name,
+            "poses": driver.poses,
+            "gamma": driver.grid.gamma,
+            "scans": s.scans,
+        }
+        picture = render_map(
+            driver.grid.probabilities, driver.grid.explored, path_xy=est_xy, spec=driver.grid.spec
+        )
+        write_map_folder(map_out, driver.grid, metadata, picture, None, force=force)
+    if png is not None:
+        snap = driver.snapshots[len(driver.snapshots) // 3] if driver.snapshots else None
+        atomic_save_image(
+            render_exploration(
+                snap,
+                driver.grid.probabilities,
+                driver.grid.explored,
+                driver.grid.spec,
+                true_xy=true_xy,
+                est_xy=est_xy if driver.tracker is not None else None,
+            ),
+            png,
+        )
 
 
 def train_model(
