@@ -361,9 +361,7 @@ class MappingDriver:
         )
         s.coverage.append((t, int(self.grid.explored.sum()), free_seen))
         if (s.updates - 1) % self.snapshot_every == 0:
-            self.snapshots.append(
-                {"t": t, "values": self.vi.values.astype(np.float32), "pose": me}
-            )
+            self.snapshots.append({"t": t, "values": self.vi.values.astype(np.float32), "pose": me})
         return passable, weight
 
     def _early_done(self, me: Pose) -> bool:
@@ -414,25 +412,6 @@ class GoalDriver(MappingDriver):
         self.stats.finished = True
         self.reached = reached
         self.stats.unreachable = not reached
-
-    def _refresh(self, me: Pose, t: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """Bring the value function up to date with the map (the robot's cell counts as
-        passable); note coverage and, now and then, a snapshot for the picture."""
-        cell = self.cell_of(me.x, me.y)
-        passable, goals, weight = self._maps()
-        passable[cell] = True
-        self._update(passable, goals, weight)
-        assert self.vi is not None
-        s = self.stats
-        free_seen = (
-            int((self.grid.explored & self.evaluate).sum()) if self.evaluate is not None else 0
-        )
-        s.coverage.append((t, int(self.grid.explored.sum()), free_seen))
-        if (s.updates - 1) % self.snapshot_every == 0:
-            self.snapshots.append(
-                {"t": t, "values": self.vi.values.astype(np.float32), "pose": me}
-            )
-        return passable, weight
 
     def _early_done(self, me: Pose) -> bool:
         if math.hypot(me.x - self.goal[0], me.y - self.goal[1]) <= self.tolerance:

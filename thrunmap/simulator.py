@@ -419,7 +419,8 @@ class _Run:
             summary.safety_stops += 1
             # Pure pursuit cut a corner: follow the path's cells (all clear of obstacles by
             # the robot's radius and a margin) closely for the rest of the leg.
-            self.follower.lookahead = 0.15
+            if self.follower is not None:
+                self.follower.lookahead = 0.15
             v = 0.0
             nxt = integrate_arc(pose, 0.0, omega * cfg.dt)
             self.blocked += cfg.dt
