@@ -147,6 +147,15 @@ results/table2.md results/table3.md: $(MAPPED_LOSS) loss-tables tools/loss_table
 	$(BIN)/python tools/loss_tables.py $(LOSS) --mapped $(MAPPED) --out results
 table2 table3: results/table2.md
 
+# People walking through map1 (moving obstacles, docs/dynamic.md): the map from true poses and
+# localization with no people, the world's 2 and a crowd of 10, seeds 1-3: results/people.md
+# and results/people.json, the runs in results/people_runs, the picture docs/img/people_maps.png.
+.PHONY: people
+people: results/people.md
+
+results/people.md: tools/people_experiment.py | install
+	$(BIN)/python tools/people_experiment.py --out results --figure docs/img/people_maps.png
+
 # The paper's figures from our own runs (Fig. 12, exploration, does not exist yet).
 FIG := results/figures
 $(MAPPED)/loop.mcap: | install
