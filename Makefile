@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments intel loss-tables regen-golden table2 table3 figures clean
+.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
 
 install: $(STAMP)
 
@@ -39,6 +39,7 @@ bench: install
 	$(BIN)/python bench/bench_localize.py
 	$(BIN)/python bench/bench_import.py
 	$(BIN)/python bench/bench_planning.py
+	$(BIN)/python bench/bench_explore.py
 	$(BIN)/python bench/bench_loss.py
 	$(BIN)/python bench/bench_room_segmentation.py
 
@@ -110,6 +111,13 @@ tune-localize: install
 localize-experiments: install
 	$(BIN)/python tools/localize_experiments.py --out results
 
+# Exploration of map1, map2, map3 and campus, the planner's cost per update, and the door
+# experiment (docs/exploration.md): results/explore.md; runs and pictures in results/explore_runs.
+explore: results/explore.md
+
+results/explore.md: tools/explore_experiments.py | install
+	$(BIN)/python tools/explore_experiments.py --out results
+
 # The Intel Research Lab (a real laser log, ../shared/data/real_logs/intel_lab): import with
 # drifted odometry, localize with the laser, extract the topology, score the relation metric.
 INTEL_DATA := ../shared/data/real_logs/intel_lab
@@ -132,8 +140,25 @@ intel: $(INTEL)/topology/topology.json $(INTEL)/relations.md
 # map-scores), localized with sonar at the paper's resolutions, their topologies, and the loss
 # experiment with at least the paper's number of pairs; beside them the same on the
 # ground-truth C-space (loss-tables). Every stage is a file target (make -j2 works).
+# MAPPING=explore takes the mapping runs from exploration instead (`simulate --explore`, as
+# the paper's robot mapped), into results/explore_tables.
+MAPPING ?= tour
+EXPLORED := results/explored
+ifeq ($(MAPPING),explore)
+MAPPED := results/mapped_explore
+MAPPING_LOGS := $(EXPLORED)
+TABLES := results/explore_tables
+MAPPED_WHAT := localized sonar maps of one exploration, seed 1
+else
 MAPPED := results/mapped
-$(MAPPED)/%_loc/map.npz: $(RUNS)/%.mcap
+MAPPING_LOGS := $(RUNS)
+TABLES := results
+MAPPED_WHAT := localized sonar maps of one tour, seed 1
+endif
+$(EXPLORED)/%.mcap: | install
+	mkdir -p $(@D)
+	$(BIN)/thrunmap simulate -q --world $* --explore --seed 1 --png $(EXPLORED)/$*_fig12.png --out $@
+$(MAPPED)/%_loc/map.npz: $(MAPPING_LOGS)/%.mcap
 	mkdir -p $(MAPPED)
 	$(BIN)/thrunmap localize $< -q --resolution $(RES_$*) --out $(@D) --force
 $(MAPPED)/%_topo/topology.json: $(MAPPED)/%_loc/map.npz
@@ -143,9 +168,10 @@ $(MAPPED)/%_unpruned/loss.json: $(MAPPED)/%_topo/topology.json
 $(MAPPED)/%_pruned/loss.json: $(MAPPED)/%_topo/topology.json
 	$(BIN)/thrunmap evaluate-loss $(<D) -q --pruned --spacing $(SPACING_$*) --paper $* --out $(@D) --force
 MAPPED_LOSS := $(foreach w,map1 map2 map3,$(MAPPED)/$(w)_unpruned/loss.json $(MAPPED)/$(w)_pruned/loss.json)
-results/table2.md results/table3.md: $(MAPPED_LOSS) loss-tables tools/loss_tables.py
-	$(BIN)/python tools/loss_tables.py $(LOSS) --mapped $(MAPPED) --out results
-table2 table3: results/table2.md
+$(TABLES)/table2.md $(TABLES)/table3.md: $(MAPPED_LOSS) loss-tables tools/loss_tables.py
+	mkdir -p $(TABLES)
+	$(BIN)/python tools/loss_tables.py $(LOSS) --mapped $(MAPPED) --out $(TABLES) --what "$(MAPPED_WHAT)"
+table2 table3: $(TABLES)/table2.md
 
 # People walking through map1 (moving obstacles, docs/dynamic.md): the map from true poses and
 # localization with no people, the world's 2 and a crowd of 10, seeds 1-3: results/people.md
@@ -156,8 +182,8 @@ people: results/people.md
 results/people.md: tools/people_experiment.py | install
 	$(BIN)/python tools/people_experiment.py --out results --figure docs/img/people_maps.png
 
-# The paper's figures from our own runs (Fig. 12, exploration, does not exist yet).
-FIG := results/figures
+# The paper's figures from our own runs.
+FIG := $(TABLES)/figures
 $(MAPPED)/loop.mcap: | install
 	mkdir -p $(MAPPED)
 	$(BIN)/thrunmap simulate -q --world loop --laser 180 --seed 2 --out $@
@@ -174,6 +200,8 @@ $(FIG)/fig9_%_map.png: $(MAPPED)/%_loc/map.npz
 	mkdir -p $(FIG) && cp $(<D)/map.png $@
 $(FIG)/fig10_loop_laser.png: $(MAPPED)/loop_loc/localize.png
 	mkdir -p $(FIG) && cp $< $@
+$(FIG)/fig12_map1_exploration.png: $(EXPLORED)/map1.mcap
+	mkdir -p $(FIG) && cp $(EXPLORED)/map1_fig12.png $@
 $(FIG)/fig13-16_%_topology_mapped.png: $(MAPPED)/%_topo/topology.json
 	mkdir -p $(FIG) && cp $(<D)/topology.png $@
 $(FIG)/fig13-16_%_topology_ground_truth.png: $(TOPO)/%/topology.json
@@ -186,7 +214,7 @@ $(FIG)/fig20_map3_loss.png: $(MAPPED)/map3_unpruned/loss.json
 	mkdir -p $(FIG) && cp $(<D)/loss.png $@
 FIGURES := $(FIG)/fig3_interpretations.png $(FIG)/fig4_map1_relief.png \
 	$(FIG)/fig5_map1_localization.png $(FIG)/fig9_map2_map.png $(FIG)/fig9_map3_map.png \
-	$(FIG)/fig10_loop_laser.png \
+	$(FIG)/fig10_loop_laser.png $(FIG)/fig12_map1_exploration.png \
 	$(foreach w,map1 map2 map3,$(FIG)/fig13-16_$(w)_topology_mapped.png $(FIG)/fig13-16_$(w)_topology_ground_truth.png) \
 	$(FIG)/fig18_map1_loss.png $(FIG)/fig19_map2_loss.png $(FIG)/fig20_map3_loss.png
 figures: $(FIGURES)

@@ -554,5 +554,7 @@ def print_driver_report(console: Any, e: dict[str, Any]) -> None:
         if not d["open_at_start"]:
             console.print(
                 f"{name} (closed): first cell occupied in the map at scan "
-                f"{d['first_cell_occupied_scan']}, all cells at scan {d['all_cells_occupied_scan']}"
+                f"{d['first_cell_occupied_scan']}, closed for the planner at scan "
+                f"{d['closed_in_map_scan']}, every cell occupied at scan "
+                f"{d['all_cells_occupied_scan']}"
             )

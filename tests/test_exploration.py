@@ -142,7 +142,7 @@ def test_closed_door_is_learnt_and_the_robot_goes_round(tmp_path: Path) -> None:
     _, weak = closed_run(30.0)
     _, decayed = closed_run(300.0, gamma=0.98)
     scans = {
-        name: r["doors"]["door0"]["all_cells_occupied_scan"]
+        name: r["doors"]["door0"]["closed_in_map_scan"]
         for name, r in (("strong", strong), ("weak", weak), ("decayed", decayed))
     }
     assert strong["holds"] > 0

@@ -26,6 +26,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from .errors import ThrunmapError
 from .geometry import GridSpec, Pose
@@ -95,7 +96,7 @@ class ExplorationStats:
     estimates: list[Pose] = field(default_factory=list)
     truths: list[Pose] = field(default_factory=list)
     planner: dict[str, PlannerCost] = field(default_factory=dict)
-    watch: dict[str, list[tuple[int, float, float]]] = field(default_factory=dict)
+    watch: dict[str, list[tuple[int, float, float, bool]]] = field(default_factory=dict)
 
 
 def init_log_odds(data: MapData, spec: GridSpec) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -155,6 +156,7 @@ class MappingDriver:
         lookahead: float = 2.0,
         block: float = 40.0,
         doubt: float = 10.0,
+        radius: float = 0.25,
         init: tuple[NDArray[np.float64], NDArray[np.bool_]] | None = None,
         compare_planners: bool = False,
         evaluate: NDArray[np.bool_] | None = None,
@@ -167,6 +169,12 @@ class MappingDriver:
         self.interpreter = interpreter
         self.occupied, self.k, self.lookahead = occupied, k, lookahead
         self.block, self.doubt = block, doubt
+        reach = radius / spec.resolution
+        n = math.floor(reach)
+        offsets = np.arange(-n, n + 1)
+        disc = np.hypot(*np.meshgrid(offsets, offsets)) <= reach
+        self._disc = disc if disc.size > 1 else None
+        self.unbans = 0
         self.poses = poses
         self.true_pose: Pose | None = None
         self.estimate: Pose | None = None
@@ -192,7 +200,7 @@ class MappingDriver:
         self.replan_every = replan_every
         self.snapshots: list[dict[str, Any]] = []
         self._banned = np.zeros(spec.shape, dtype=bool)
-        self._last: tuple[float, tuple[int, int]] | None = None
+        self._last: tuple[float, tuple[int, int], list[tuple[int, int]]] | None = None
 
     # -- mapping -------------------------------------------------------------------------
 
@@ -226,7 +234,21 @@ class MappingDriver:
                 p = self.grid.probabilities
                 for name, cells in self.watch_cells.items():
                     v = p[cells]
-                    s.watch.setdefault(name, []).append((s.scans, float(v.min()), float(v.max())))
+                    entry = (s.scans, float(v.min()), float(v.max()), self._cut(cells))
+                    s.watch.setdefault(name, []).append(entry)
+
+    def _cut(self, cells: tuple[NDArray[np.intp], NDArray[np.intp]]) -> bool:
+        """True when none of ``cells`` is passable for the planner (each is an obstacle or
+        within the robot's radius of one): a door there is closed in the robot's map."""
+        rows, cols = cells
+        m = 0 if self._disc is None else self._disc.shape[0] // 2
+        r0, r1 = max(0, int(rows.min()) - m), int(rows.max()) + m + 1
+        c0, c1 = max(0, int(cols.min()) - m), int(cols.max()) + m + 1
+        g = self.grid
+        blocked = g.explored[r0:r1, c0:c1] & (g.log_odds[r0:r1, c0:c1] >= self.block)
+        if self._disc is not None:
+            blocked = ndimage.binary_dilation(blocked, structure=self._disc)
+        return bool(blocked[rows - r0, cols - c0].all())
 
     def belief(self, pose: Pose) -> Pose:
         """Where the robot thinks it is (the true pose when mapping at true poses)."""
@@ -261,7 +283,11 @@ class MappingDriver:
         # but with far less evidence than a wall, and the robot must go and look.
         log_odds = self.grid.log_odds
         doubtful = explored & (p >= self.occupied)
-        passable = (~explored | (log_odds < self.block)) & ~self._banned
+        blocked = explored & (log_odds >= self.block)
+        if self._disc is not None:
+            # The robot is a disc: cells closer to an obstacle than its radius are out too.
+            blocked = ndimage.binary_dilation(blocked, structure=self._disc)
+        passable = ~blocked & ~self._banned
         goals = self._goals(explored, passable)
         weight = np.where(explored, 1.0 + self.k * p, 1.0) + np.where(doubtful, self.doubt, 0.0)
         return passable, goals, weight
@@ -313,18 +339,31 @@ class MappingDriver:
         gx, gy = self.grid.spec.point_from_cell(r, c)
         return math.hypot(pose.x - gx, pose.y - gy) > 0.8
 
-    def _on_unreached(self, cell: tuple[int, int], t: float) -> bool:
-        """What to do about an unreached goal; True: hold still for a moment."""
-        r, c = cell
-        # The goal lies in something the map has not seen yet: leave its neighbourhood out.
-        self._banned[max(0, r - 3) : r + 4, max(0, c - 3) : c + 4] = True
+    def _on_unreached(self, cell: tuple[int, int], t: float, path: list[tuple[int, int]]) -> bool:
+        """What to do about an unreached goal (its way there was ``path``); True: hold still
+        for a moment.
+
+        The way crossed cells the map holds for occupied on weak evidence: they are, after
+        all; those cells and the doubtful ones around them (a wall's next cells) become
+        obstacles. A way over free cells only: the goal lies in something the map has not
+        seen; its immediate neighbourhood is left out.
+        """
+        g = self.grid
+        doubtful = g.explored & (g.probabilities >= self.occupied) & ~self._banned
+        crossed = [(r, c) for r, c in path if doubtful[r, c]]
+        for r, c in crossed:
+            window = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
+            self._banned[window] |= doubtful[window]
+        if not crossed:
+            r, c = cell
+            self._banned[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2] = True
         return False
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
         me = self.belief(pose)
         if self._unreached(me, t):
             assert self._last is not None
-            if self._on_unreached(self._last[1], t):
+            if self._on_unreached(self._last[1], t, self._last[2]):
                 self._last = None
                 self.stats.holds += 1
                 return pose.x, pose.y
@@ -334,6 +373,12 @@ class MappingDriver:
         passable, weight = self._refresh(me, t)
         assert self.vi is not None
         s = self.stats
+        if not math.isfinite(self.vi.values[cell]) and self._banned.any() and self.unbans < 3:
+            # Cut off, perhaps by cells left out after a refused leg that were not to blame
+            # (a door on the way to a goal behind a wall): forget what was left out, try again.
+            self.unbans += 1
+            self._banned[:] = False
+            passable, weight = self._refresh(me, t)
         if not math.isfinite(self.vi.values[cell]):
             self._done(reached=False)
             return None
@@ -343,7 +388,7 @@ class MappingDriver:
             return None
         steps = max(1, round(self.lookahead / self.grid.spec.resolution))
         target = path[min(len(path) - 1, steps)]
-        self._last = (t, target)
+        self._last = (t, target, path[: steps + 1])
         s.goals += 1
         return self._to_world(pose, self.grid.spec.point_from_cell(*target))
 
@@ -390,6 +435,7 @@ class GoalDriver(MappingDriver):
         *,
         tolerance: float = 0.3,
         hold: float = 1.0,
+        patience: float = 30.0,
         **kwargs: Any,
     ) -> None:
         # Navigating, an occupied cell is an obstacle (no benefit of the doubt: the robot is
@@ -397,7 +443,8 @@ class GoalDriver(MappingDriver):
         kwargs.setdefault("block", 0.0)
         kwargs.setdefault("doubt", 0.0)
         super().__init__(spec, interpreter, **kwargs)
-        self.goal, self.tolerance, self.hold = goal, tolerance, hold
+        self.goal, self.tolerance, self.hold, self.patience = goal, tolerance, hold, patience
+        self._waiting_since: float | None = None
         self.reached = False
         self._hold_until = -math.inf
         self._goal_cells = np.zeros(spec.shape, dtype=bool)
@@ -419,7 +466,27 @@ class GoalDriver(MappingDriver):
             return True
         return False
 
-    def _on_unreached(self, cell: tuple[int, int], t: float) -> bool:
+    def _on_unreached(self, cell: tuple[int, int], t: float, path: list[tuple[int, int]]) -> bool:
+        # The way led through unexplored cells, assumed free: they are not; leave them (and
+        # the unexplored cells next to them) out. A way over cells the map holds for free:
+        # the map is wrong there (a door that closed); wait and look, the map will learn.
+        unknown = ~self.grid.explored & ~self._banned & ~self._goal_cells
+        crossed = [(r, c) for r, c in path if unknown[r, c]]
+        for r, c in crossed:
+            window = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
+            self._banned[window] |= unknown[window]
+        if crossed:
+            return False
+        if self._waiting_since is None:
+            self._waiting_since = t
+        elif t - self._waiting_since > self.patience:
+            # Waited long enough and the way is still refused: the map is wrong somewhere the
+            # robot cannot see from here. Leave the way out beyond the robot's own cells.
+            for r, c in path[3:]:
+                self._banned[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2] = True
+            self._banned &= ~self._goal_cells
+            self._waiting_since = None
+            return False
         self._hold_until = t + self.hold
         return True
 
@@ -427,4 +494,6 @@ class GoalDriver(MappingDriver):
         if t < self._hold_until:
             self.stats.holds += 1
             return pose.x, pose.y
+        if not self._unreached(self.belief(pose), t) and self._last is not None:
+            self._waiting_since = None  # the last leg was driven: no longer waiting
         return super().next_goal(pose, t)

@@ -71,6 +71,7 @@ def main() -> int:
     parser.add_argument("gt", type=Path)
     parser.add_argument("--mapped", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--what", default="localized sonar maps of one tour, seed 1")
     args = parser.parse_args()
     gt = args.gt
     if args.mapped is None or args.out is None:
@@ -78,7 +79,7 @@ def main() -> int:
         (gt / "tables.md").write_text(text)
         print(text)
         return 0
-    mapped_what = "localized sonar maps of one tour, seed 1"
+    mapped_what = args.what
     figures: dict[str, dict[str, object]] = {}
     for pruned, number in ((False, 2), (True, 3)):
         name = "pruned" if pruned else "unpruned"

@@ -93,6 +93,7 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
         "init": init,
         "compare_planners": options.compare_planners,
         "evaluate": free,
+        "radius": world.robot_radius,
     }
     driver: MappingDriver
     if options.mode == "goal":
@@ -188,8 +189,13 @@ def driver_report(world: World, driver: MappingDriver, threshold: float = 0.5) -
         doors[f"door{i}"] = {
             "open_at_start": door.is_open(0.0),
             "first_within_3m_scan": seen,
-            "first_cell_occupied_scan": next((n for n, _, hi in history if hi >= threshold), None),
-            "all_cells_occupied_scan": next((n for n, lo, _ in history if lo >= threshold), None),
+            "first_cell_occupied_scan": next(
+                (n for n, _, hi, _ in history if hi >= threshold), None
+            ),
+            "closed_in_map_scan": next((n for n, _, _, cut in history if cut), None),
+            "all_cells_occupied_scan": next(
+                (n for n, lo, _, _ in history if lo >= threshold), None
+            ),
             "final_min_p": history[-1][1] if history else None,
             "final_max_p": history[-1][2] if history else None,
         }

@@ -1,0 +1,63 @@
+"""Re-planning cost inside the mapping loop: every value-function update of two simulated runs
+done four ways on the same map, the selective reset with and without the bounding box and
+value iteration from scratch with and without it (the driver checks that all agree).
+
+- exploring the door world (seed 1, doors open): V = 0 on every unexplored cell, so the zeros
+  move with every scan and whole regions of V rise at once;
+- navigating from a finished map of the door world to a goal beyond its door while the door is
+  closed: one zero, small changes far from it, the case the paper's reset was made for.
+
+[Thr98]: under 0.1 s typically after a reset, seconds from scratch (on 1990s hardware).
+Prints milliseconds and backups per update, and each method's time as a ratio of the reset
+with the box.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from thrunmap.exploration import MappingDriver
+from thrunmap.pipeline.run import DriveOptions, make_driver, write_driver_outputs
+from thrunmap.simulator import SimConfig, run_simulation
+from thrunmap.world import load_world, world_variant
+
+
+def _run(world_name: str, doors: str, options: DriveOptions) -> tuple[MappingDriver, float]:
+    world = world_variant(load_world(world_name), doors=doors)
+    config = SimConfig(seed=1, duration=900.0)
+    driver = make_driver(world, config, options)
+    t0 = time.perf_counter()
+    run_simulation(world, config, lambda rec: None, driver=driver)
+    return driver, time.perf_counter() - t0
+
+
+def _report(title: str, driver: MappingDriver, seconds: float) -> None:
+    costs = {name: c.summary() for name, c in driver.stats.planner.items()}
+    base = costs["reset+box"]["seconds_mean"]
+    print(f"{title}: {costs['reset+box']['updates']} updates, run {seconds:.1f} s")
+    for name, c in costs.items():
+        print(
+            f"  {name:12s} {c['seconds_mean'] * 1e3:7.2f} ms/update (max "
+            f"{c['seconds_max'] * 1e3:6.1f})  {c['backups_mean']:10,.0f} backups/update  "
+            f"ratio {c['seconds_mean'] / base:5.2f}"
+        )
+
+
+def main() -> int:
+    explore, seconds = _run("door", "open", DriveOptions(compare_planners=True))
+    _report("exploring the door world", explore, seconds)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "map"
+        world = world_variant(load_world("door"), doors="open")
+        write_driver_outputs(world, explore, map_out=folder, png=None, force=False)
+        goal = DriveOptions(mode="goal", goal=(3.0, 7.2), init_map=folder, compare_planners=True)
+        navigate, seconds = _run("door", "closed", goal)
+    _report("navigating to (3, 7.2), door closed", navigate, seconds)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
