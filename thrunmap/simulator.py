@@ -160,6 +160,18 @@ class _Crowd:
         n = len(p.waypoints)
         if reverse:
             self.step_dir[i] = -self.step_dir[i]
+            self._next_target(i)
+            here = np.asarray(p.waypoints[self.target[i]], dtype=float)
+            if float(np.hypot(*(here - self.xy[i]))) < 1e-6 and n > 1:
+                # Turned back onto the waypoint it stands on: it would "arrive" at once and
+                # walk on towards the robot again. Head for the one beyond instead.
+                self._next_target(i)
+            return
+        self._next_target(i)
+
+    def _next_target(self, i: int) -> None:
+        p = self.people[i]
+        n = len(p.waypoints)
         if p.loop:
             self.target[i] = (self.target[i] + self.step_dir[i]) % n
             return
@@ -277,6 +289,7 @@ class _Run:
         self.follower: _Follower | None = None
         self.goal: tuple[float, float] | None = None
         self.blocked = 0.0
+        self.crowded = 0.0
         self.leg_time = 0.0
         self.doors_now = _door_state(world, 0.0)
         # Walls, furniture and doors change only when a door does: one Obstacles per state.
@@ -408,11 +421,15 @@ class _Run:
         obstacles = self.obstacles_at(t + cfg.dt, people=True)
         nxt = integrate_arc(pose, v * cfg.dt, omega * cfg.dt)
         gap = obstacles.distance(nxt.x, nxt.y) if v != 0.0 else math.inf
+        polite = v != 0.0 and _crowding(self.crowd, pose, nxt, r)
+        self.crowded = self.crowded + cfg.dt if polite else 0.0
         if v != 0.0 and (
             # Too close, and closer than now: a step that moves away from the nearest obstacle
             # is always allowed, so the robot cannot get pinned where it stands.
             (gap < r + 0.02 and gap <= obstacles.distance(pose.x, pose.y))
-            or _crowding(self.crowd, pose, nxt, r)
+            # The polite gap to people; after 6 s of waiting on it (a person who waits for
+            # the robot in turn) only the hard margin above is kept.
+            or (polite and self.crowded < 6.0)
         ):
             # Safety layer: refuse the translation, keep turning on the spot (always safe for
             # a round robot); replan after being blocked for a while.
