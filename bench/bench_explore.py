@@ -25,9 +25,11 @@ from thrunmap.simulator import SimConfig, run_simulation
 from thrunmap.world import load_world, world_variant
 
 
-def _run(world_name: str, doors: str, options: DriveOptions) -> tuple[MappingDriver, float]:
+def _run(
+    world_name: str, doors: str, options: DriveOptions, duration: float
+) -> tuple[MappingDriver, float]:
     world = world_variant(load_world(world_name), doors=doors)
-    config = SimConfig(seed=1, duration=900.0)
+    config = SimConfig(seed=1, duration=duration)
     driver = make_driver(world, config, options)
     t0 = time.perf_counter()
     run_simulation(world, config, lambda rec: None, driver=driver)
@@ -47,14 +49,14 @@ def _report(title: str, driver: MappingDriver, seconds: float) -> None:
 
 
 def main() -> int:
-    explore, seconds = _run("door", "open", DriveOptions(compare_planners=True))
+    explore, seconds = _run("door", "open", DriveOptions(compare_planners=True), 600.0)
     _report("exploring the door world", explore, seconds)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "map"
         world = world_variant(load_world("door"), doors="open")
         write_driver_outputs(world, explore, map_out=folder, png=None, force=False)
         goal = DriveOptions(mode="goal", goal=(3.0, 7.2), init_map=folder, compare_planners=True)
-        navigate, seconds = _run("door", "closed", goal)
+        navigate, seconds = _run("door", "closed", goal, 300.0)
     _report("navigating to (3, 7.2), door closed", navigate, seconds)
     return 0
 

@@ -175,6 +175,7 @@ class MappingDriver:
         disc = np.hypot(*np.meshgrid(offsets, offsets)) <= reach
         self._disc = disc if disc.size > 1 else None
         self.unbans = 0
+        self._seen_at_unban = -1
         self.poses = poses
         self.true_pose: Pose | None = None
         self.estimate: Pose | None = None
@@ -373,10 +374,17 @@ class MappingDriver:
         passable, weight = self._refresh(me, t)
         assert self.vi is not None
         s = self.stats
-        if not math.isfinite(self.vi.values[cell]) and self._banned.any() and self.unbans < 3:
+        seen = int(self.grid.explored.sum())
+        if (
+            not math.isfinite(self.vi.values[cell])
+            and self._banned.any()
+            and seen > self._seen_at_unban
+        ):
             # Cut off, perhaps by cells left out after a refused leg that were not to blame
-            # (a door on the way to a goal behind a wall): forget what was left out, try again.
+            # (a door on the way to a goal behind a wall): forget what was left out and try
+            # again, as long as the map grew since the last time (so this ends).
             self.unbans += 1
+            self._seen_at_unban = seen
             self._banned[:] = False
             passable, weight = self._refresh(me, t)
         if not math.isfinite(self.vi.values[cell]):
