@@ -176,6 +176,7 @@ class MappingDriver:
         self._disc = disc if disc.size > 1 else None
         self.unbans = 0
         self._seen_at_unban = -1
+        self._obstacles = np.zeros(spec.shape, dtype=bool)
         self.poses = poses
         self.true_pose: Pose | None = None
         self.estimate: Pose | None = None
@@ -285,6 +286,7 @@ class MappingDriver:
         log_odds = self.grid.log_odds
         doubtful = explored & (p >= self.occupied)
         blocked = explored & (log_odds >= self.block)
+        self._obstacles = blocked
         if self._disc is not None:
             # The robot is a disc: cells closer to an obstacle than its radius are out too.
             blocked = ndimage.binary_dilation(blocked, structure=self._disc)
@@ -405,6 +407,12 @@ class MappingDriver:
         passable); note coverage and, now and then, a snapshot for the picture."""
         cell = self.cell_of(me.x, me.y)
         passable, goals, weight = self._maps()
+        # Where the robot stands is free whatever the map's margins say: around it only the
+        # obstacle cells themselves are out (else a robot close to a wall, in a doorway, would
+        # find itself cut off).
+        r, c = cell
+        near = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
+        passable[near] |= ~self._obstacles[near] & ~self._banned[near]
         passable[cell] = True
         self._update(passable, goals, weight)
         assert self.vi is not None

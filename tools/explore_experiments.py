@@ -55,7 +55,10 @@ def _simulate(name: str, args: list[str], runs: Path) -> dict[str, Any]:
 def _explore_runs(runs: Path, figures: Path) -> list[tuple[str, list[str]]]:
     jobs = []
     for world in EXPLORE:
-        args = ["--world", world, "--explore", "--seed", "1", "--duration", "7200"]
+        # campus: at most an hour of simulated time (the paper's robot explored its ring in
+        # under 15 minutes), so that the experiment ends in reasonable time.
+        limit = "3600" if world == "campus" else "7200"
+        args = ["--world", world, "--explore", "--seed", "1", "--duration", limit]
         args += ["--png", str(figures / f"fig12_{world}.png")]
         if world in COMPARE:
             args.append("--compare-planners")
