@@ -157,7 +157,7 @@ MAPPED_WHAT := localized sonar maps of one tour, seed 1
 endif
 $(EXPLORED)/%.mcap: | install
 	mkdir -p $(@D)
-	$(BIN)/thrunmap simulate -q --world $* --explore --seed 1 --png $(EXPLORED)/$*_fig12.png --out $@
+	$(BIN)/thrunmap simulate -q --world $* --explore --seed 1 --duration 1800 --png $(EXPLORED)/$*_fig12.png --out $@
 $(MAPPED)/%_loc/map.npz: $(MAPPING_LOGS)/%.mcap
 	mkdir -p $(MAPPED)
 	$(BIN)/thrunmap localize $< -q --resolution $(RES_$*) --out $(@D) --force
