@@ -177,6 +177,10 @@ class MappingDriver:
         self.unbans = 0
         self._seen_at_unban = -1
         self._obstacles = np.zeros(spec.shape, dtype=bool)
+        self._traversed = np.zeros(spec.shape, dtype=bool)
+        m = max(0, math.floor(0.5 * radius / spec.resolution))
+        foot = np.arange(-m, m + 1)
+        self._foot = np.hypot(*np.meshgrid(foot, foot)) <= max(m, 0.5)
         self.poses = poses
         self.true_pose: Pose | None = None
         self.estimate: Pose | None = None
@@ -223,6 +227,12 @@ class MappingDriver:
             else:
                 pose = self.tracker.step(record.ranges, local, record.t, self._odom)
             self.estimate = pose
+            # Where the robot has stood is free, whatever the sonar later says of it (a
+            # doorway seen from inside a room looks closed): its footprint stays passable.
+            r, c = self.cell_of(pose.x, pose.y)
+            n = self._foot.shape[0] // 2
+            if n <= r < self.grid.spec.rows - n and n <= c < self.grid.spec.cols - n:
+                self._traversed[r - n : r + n + 1, c - n : c + n + 1] |= self._foot
             s = self.stats
             s.scans += 1
             s.times.append(record.t)
@@ -290,7 +300,7 @@ class MappingDriver:
         if self._disc is not None:
             # The robot is a disc: cells closer to an obstacle than its radius are out too.
             blocked = ndimage.binary_dilation(blocked, structure=self._disc)
-        passable = ~blocked & ~self._banned
+        passable = (~blocked | self._traversed) & ~self._banned
         goals = self._goals(explored, passable)
         weight = np.where(explored, 1.0 + self.k * p, 1.0) + np.where(doubtful, self.doubt, 0.0)
         return passable, goals, weight
