@@ -352,6 +352,15 @@ class MappingDriver:
         gx, gy = self.grid.spec.point_from_cell(r, c)
         return math.hypot(pose.x - gx, pose.y - gy) > 0.8
 
+    def _leave_out(self, path: list[tuple[int, int]], suspect: NDArray[np.bool_]) -> bool:
+        """Leave out the ``suspect`` cells ``path`` crossed and the suspect cells within two
+        cells of them; True when the path crossed any."""
+        crossed = [(r, c) for r, c in path if suspect[r, c]]
+        for r, c in crossed:
+            window = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
+            self._banned[window] |= suspect[window]
+        return bool(crossed)
+
     def _on_unreached(self, cell: tuple[int, int], t: float, path: list[tuple[int, int]]) -> bool:
         """What to do about an unreached goal (its way there was ``path``); True: hold still
         for a moment.
@@ -363,10 +372,7 @@ class MappingDriver:
         """
         g = self.grid
         doubtful = g.explored & (g.probabilities >= self.occupied) & ~self._banned
-        crossed = [(r, c) for r, c in path if doubtful[r, c]]
-        for r, c in crossed:
-            window = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
-            self._banned[window] |= doubtful[window]
+        crossed = self._leave_out(path, doubtful)
         if not crossed:
             r, c = cell
             self._banned[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2] = True
@@ -497,11 +503,7 @@ class GoalDriver(MappingDriver):
         # the unexplored cells next to them) out. A way over cells the map holds for free:
         # the map is wrong there (a door that closed); wait and look, the map will learn.
         unknown = ~self.grid.explored & ~self._banned & ~self._goal_cells
-        crossed = [(r, c) for r, c in path if unknown[r, c]]
-        for r, c in crossed:
-            window = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
-            self._banned[window] |= unknown[window]
-        if crossed:
+        if self._leave_out(path, unknown):
             return False
         if self._waiting_since is None:
             self._waiting_since = t
