@@ -67,10 +67,34 @@ def test_exploration_covers_a_small_world_and_stops_by_itself() -> None:
     assert report["planner"]["reset+box"]["updates"] == report["value_updates"] - 1
 
 
+def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
+    # Unexplored cells beyond the outer wall (the map's margin) and cells the robot had within
+    # 2 m that the sonar still said nothing of are not goals: the same coverage in well under
+    # half the time of chasing every unexplored cell of the grid.
+    world = world_from_text(ROOMS, origin="test.yaml")
+    _, driver, summary, report = _run_world(world, DriveOptions())
+    assert isinstance(driver, ExploreDriver)
+    assert not driver.area.all() and driver.area.any()
+    plain_world = world_from_text(ROOMS, origin="test.yaml")
+    config = SimConfig(seed=2, duration=600.0)
+    plain = make_driver(plain_world, config, DriveOptions())
+    assert isinstance(plain, ExploreDriver)
+    plain.area[:] = True
+    plain._look_disc = np.ones((1, 1), dtype=bool)
+    plain_summary = run_simulation(plain_world, config, lambda rec: None, driver=plain)
+    plain_report = driver_report(plain_world, plain)
+    assert report["finished"] and plain_report["finished"]
+    assert report["coverage"] > 0.97 and plain_report["coverage"] > 0.97
+    assert summary.duration < 0.5 * plain_summary.duration
+    # The cells it gave up on are none of them free space the robot could stand in.
+    dropped = ~driver.grid.explored & (driver._looked | ~driver.area)
+    assert dropped.any() and not (dropped & driver.evaluate).any()
+
+
 def test_exploration_value_function_has_no_local_minima() -> None:
-    # The map after 40 s of exploring: steepest descent from every cell with a finite value
-    # must end at an unexplored cell (V = 0), never stall on the way.
-    _, driver, _, _ = _run(ROOMS, DriveOptions(), duration=40.0)
+    # The map after 8 s of exploring (of about 17): steepest descent from every cell with a
+    # finite value must end at an unexplored cell (V = 0), never stall on the way.
+    _, driver, _, _ = _run(ROOMS, DriveOptions(), duration=8.0)
     passable, goals, weight = driver._maps()
     vi = ValueIteration(passable, goals, weight=weight)
     vi.solve()

@@ -446,10 +446,49 @@ class MappingDriver:
 
 
 class ExploreDriver(MappingDriver):
-    """Exploration: V = 0 on unexplored cells; the run ends when none is reachable."""
+    """Exploration: V = 0 on the unexplored cells of ``area`` (the region to explore; default
+    the whole grid) that the robot has not yet had within ``look`` metres of itself; the run
+    ends when none is reachable."""
+
+    def __init__(
+        self,
+        spec: GridSpec,
+        interpreter: SonarNetwork,
+        *,
+        look: float = 2.0,
+        area: NDArray[np.bool_] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(spec, interpreter, **kwargs)
+        self.area = np.ones(spec.shape, dtype=bool) if area is None else area
+        n = math.floor(look / spec.resolution)
+        offsets = np.arange(-n, n + 1)
+        self._look_disc = np.hypot(*np.meshgrid(offsets, offsets)) * spec.resolution <= look
+        # Cells that were within ``look`` of the robot at some scan. One of them still
+        # unexplored is one the sonar cannot interpret even from close by (inside a wall, at
+        # the far side of a thick one): going back to it again teaches nothing, and chasing
+        # such cells along the walls cost map1 a thousand seconds for 0.1 % of its free space.
+        self._looked = np.zeros(spec.shape, dtype=bool)
+
+    def observe(self, record: Record) -> None:
+        if isinstance(record, ScanRecord) and record.kind == "sonar" and self.true_pose is not None:
+            me = self.belief(self.true_pose)
+            r, c = self.cell_of(me.x, me.y)
+            n = self._look_disc.shape[0] // 2
+            rows, cols = self.grid.spec.shape
+            r0, r1, c0, c1 = (
+                max(0, r - n),
+                min(rows, r + n + 1),
+                max(0, c - n),
+                min(cols, c + n + 1),
+            )
+            self._looked[r0:r1, c0:c1] |= self._look_disc[
+                r0 - r + n : r1 - r + n, c0 - c + n : c1 - c + n
+            ]
+        super().observe(record)
 
     def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
-        return ~explored & passable
+        return ~explored & passable & ~self._looked & self.area
 
 
 class GoalDriver(MappingDriver):
