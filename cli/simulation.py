@@ -107,8 +107,8 @@ from .options import (
     "--explore",
     is_flag=True,
     help="Explore instead of touring: map with the sonar network as it goes and move by "
-    "steepest descent in the exploration value function, until no unexplored cell is "
-    "reachable (or --duration).",
+    "steepest descent in the exploration value function, until no unexplored cell of the "
+    "world's extent that it has not yet had within 2 m is reachable (or --duration).",
 )
 @click.option(
     "--goal",

@@ -5,9 +5,10 @@ A driver integrates every sonar scan into its own occupancy grid (the shipped ne
 Bayes with decay), at the scan's true pose or at the pose its own position tracker
 (:class:`thrunmap.localization.Tracker`, odometry + map matching + walls) estimates. Whenever the
 simulator asks for the next goal it brings the value function up to date: V = 0 on the goal
-cells (unexplored cells when exploring, the goal when navigating), value iteration over the
-other passable cells (a step into cell b costs ``step * (1 + k P(occupied at b))``; explored
-cells at or above the occupancy threshold are impassable), with the selective reset and the
+cells (the unexplored cells worth a trip when exploring, the goal when navigating), value
+iteration over the other passable cells (a step into cell b costs ``step * (1 + k P(occupied
+at b))``; explored cells with strong evidence of occupancy are impassable, grown by the
+robot's radius), with the selective reset and the
 bounding box of :class:`thrunmap.planning.ValueIteration` after the first time. The next goal
 is the point ``lookahead`` metres along the steepest descent from the robot's cell.
 
