@@ -177,9 +177,6 @@ class MappingDriver:
         self._disc = disc if disc.size > 1 else None
         self.unbans = 0
         self._seen_at_unban = -1
-        # Set when the robot was cut off again before the map grew: refused ways then leave
-        # out only the cells around their goal, never the cells they crossed.
-        self._targets_only = False
         self._obstacles = np.zeros(spec.shape, dtype=bool)
         self._traversed = np.zeros(spec.shape, dtype=bool)
         m = max(0, math.floor(0.5 * radius / spec.resolution))
@@ -376,7 +373,7 @@ class MappingDriver:
         """
         g = self.grid
         doubtful = g.explored & (g.probabilities >= self.occupied) & ~self._banned
-        crossed = not self._targets_only and self._leave_out(path, doubtful)
+        crossed = self._leave_out(path, doubtful)
         if not crossed:
             r, c = cell
             self._banned[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2] = True
@@ -397,21 +394,14 @@ class MappingDriver:
         assert self.vi is not None
         s = self.stats
         seen = int(self.grid.explored.sum())
-        if seen > self._seen_at_unban:
-            self._targets_only = False
         if (
             not math.isfinite(self.vi.values[cell])
             and self._banned.any()
-            and (seen > self._seen_at_unban or not self._targets_only)
+            and seen > self._seen_at_unban
         ):
             # Cut off, perhaps by cells left out after a refused leg that were not to blame
             # (a door on the way to a goal behind a wall): forget what was left out and try
-            # again. Cut off a second time before the map grew (refused ways in a row, all
-            # in the same instant, left out the one door out of a room), the refused ways
-            # leave out only their goals' cells until the map grows: each refusal then takes
-            # away cells the way did not cross, so this ends.
-            if seen <= self._seen_at_unban:
-                self._targets_only = True
+            # again, as long as the map grew since the last time (so this ends).
             self.unbans += 1
             self._seen_at_unban = seen
             self._banned[:] = False
