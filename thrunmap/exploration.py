@@ -230,10 +230,7 @@ class MappingDriver:
             self.estimate = pose
             # Where the robot has stood is free, whatever the sonar later says of it (a
             # doorway seen from inside a room looks closed): its footprint stays passable.
-            r, c = self.cell_of(pose.x, pose.y)
-            n = self._foot.shape[0] // 2
-            if n <= r < self.grid.spec.rows - n and n <= c < self.grid.spec.cols - n:
-                self._traversed[r - n : r + n + 1, c - n : c + n + 1] |= self._foot
+            self._stamp(self._traversed, self._foot, pose)
             s = self.stats
             s.scans += 1
             s.times.append(record.t)
@@ -337,6 +334,15 @@ class MappingDriver:
             s.planner.setdefault(name, PlannerCost()).add(sweep, time.perf_counter() - t0)
         if not np.allclose(fresh.values, self.vi.values, rtol=0, atol=1e-6, equal_nan=True):
             raise AssertionError("selective reset disagrees with value iteration from scratch")
+
+    def _stamp(self, mask: NDArray[np.bool_], disc: NDArray[np.bool_], pose: Pose) -> None:
+        """Set ``mask`` on ``disc`` (odd-sized, centred) around the cell of ``pose``, clipped
+        at the grid's edges."""
+        r, c = self.cell_of(pose.x, pose.y)
+        n = disc.shape[0] // 2
+        rows, cols = self.grid.spec.shape
+        r0, r1, c0, c1 = max(0, r - n), min(rows, r + n + 1), max(0, c - n), min(cols, c + n + 1)
+        mask[r0:r1, c0:c1] |= disc[r0 - r + n : r1 - r + n, c0 - c + n : c1 - c + n]
 
     def cell_of(self, x: float, y: float) -> tuple[int, int]:
         spec = self.grid.spec
@@ -473,19 +479,7 @@ class ExploreDriver(MappingDriver):
 
     def observe(self, record: Record) -> None:
         if isinstance(record, ScanRecord) and record.kind == "sonar" and self.true_pose is not None:
-            me = self.belief(self.true_pose)
-            r, c = self.cell_of(me.x, me.y)
-            n = self._look_disc.shape[0] // 2
-            rows, cols = self.grid.spec.shape
-            r0, r1, c0, c1 = (
-                max(0, r - n),
-                min(rows, r + n + 1),
-                max(0, c - n),
-                min(cols, c + n + 1),
-            )
-            self._looked[r0:r1, c0:c1] |= self._look_disc[
-                r0 - r + n : r1 - r + n, c0 - c + n : c1 - c + n
-            ]
+            self._stamp(self._looked, self._look_disc, self.belief(self.true_pose))
         super().observe(record)
 
     def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:

@@ -125,9 +125,8 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
         # The robot is told the extent of the region to explore (its map's extent less the
         # margin): the cells beyond the outer wall are not worth a trip.
         x0, y0, x1, y1 = world.bounds()
-        xs = spec.origin_x + (np.arange(spec.cols) + 0.5) * spec.resolution
-        ys = spec.origin_y + (np.arange(spec.rows) + 0.5) * spec.resolution
-        area = ((ys >= y0) & (ys <= y1))[:, None] & ((xs >= x0) & (xs <= x1))[None, :]
+        cx, cy = spec.cell_centres()
+        area = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1)
         driver = ExploreDriver(spec, net, area=area, **common)
     for i, door in enumerate(world.doors):
         n = max(2, math.ceil(math.dist(door.a, door.b) / (spec.resolution / 4)))
