@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from scipy import ndimage
 
 from cli.main import main
 from thrunmap.errors import ThrunmapError
@@ -89,6 +90,21 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     # The cells it gave up on are none of them free space the robot could stand in.
     dropped = ~driver.grid.explored & (driver._looked | ~driver.area)
     assert dropped.any() and not (dropped & driver.evaluate).any()
+
+
+def test_the_trail_is_four_connected_and_never_left_out() -> None:
+    # Where the robot has been stays passable whatever the map says, and the trail is
+    # 4-connected: value iteration does not cut corners, so a diagonal trail
+    # through a doorway the map holds for closed would leave the robot shut in.
+    _, driver, _, _ = _run(ROOMS, DriveOptions(), duration=10.0)
+    trail = driver._traversed
+    assert trail.sum() > 20
+    _, pieces = ndimage.label(trail)  # 4-connectivity
+    assert pieces == 1
+    shape = driver.grid.spec.shape
+    driver.grid.set_log_odds(np.full(shape, 500.0), np.ones(shape, dtype=bool))  # all walls
+    passable, _, _ = driver._maps()
+    assert passable[trail].all() and not passable[~trail].any()
 
 
 def test_exploration_value_function_has_no_local_minima() -> None:

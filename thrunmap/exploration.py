@@ -143,6 +143,8 @@ class MappingDriver:
     # The simulator refuses a leg whose true path is longer than factor * straight + slack
     # (metres): the goal then lies behind something the robot's map has not seen.
     max_detour = (2.0, 1.0)
+    # Asked for a goal again at the instant of the last one: that leg was refused.
+    refused_at_once = True
 
     def __init__(
         self,
@@ -179,9 +181,13 @@ class MappingDriver:
         self._seen_at_unban = -1
         self._obstacles = np.zeros(spec.shape, dtype=bool)
         self._traversed = np.zeros(spec.shape, dtype=bool)
-        m = max(0, math.floor(0.5 * radius / spec.resolution))
+        # The cells within half the robot's radius of its centre, and at least the centre's
+        # cell and its four neighbours (the robot's body covered them): the trail is then
+        # 4-connected, as the planner needs (it does not cut corners; a diagonal trail through
+        # a doorway the map holds for closed would not connect).
+        m = max(1, math.floor(0.5 * radius / spec.resolution))
         foot = np.arange(-m, m + 1)
-        self._foot = np.hypot(*np.meshgrid(foot, foot)) <= max(m, 0.5)
+        self._foot = np.hypot(*np.meshgrid(foot, foot)) <= m
         self.poses = poses
         self.true_pose: Pose | None = None
         self.estimate: Pose | None = None
@@ -355,6 +361,10 @@ class MappingDriver:
         """True when the last goal was not reached (refused or timed out)."""
         if self._last is None:
             return False
+        if self.refused_at_once and t == self._last[0]:
+            # Asked again at the instant the goal was given: the leg was refused, however
+            # near the goal (else a refused goal within reach would come back for ever).
+            return True
         r, c = self._last[1]
         gx, gy = self.grid.spec.point_from_cell(r, c)
         return math.hypot(pose.x - gx, pose.y - gy) > 0.8
@@ -378,11 +388,15 @@ class MappingDriver:
         seen; its immediate neighbourhood is left out.
         """
         g = self.grid
-        doubtful = g.explored & (g.probabilities >= self.occupied) & ~self._banned
+        # Never the robot's trail (it has been there), unless nothing else is left to blame.
+        trail = self._traversed
+        doubtful = g.explored & (g.probabilities >= self.occupied) & ~self._banned & ~trail
         crossed = self._leave_out(path, doubtful)
         if not crossed:
             r, c = cell
-            self._banned[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2] = True
+            window = (slice(max(0, r - 1), r + 2), slice(max(0, c - 1), c + 2))
+            fresh = ~self._banned[window] & ~trail[window]
+            self._banned[window] |= fresh if fresh.any() else True
         return False
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
@@ -492,6 +506,9 @@ class GoalDriver(MappingDriver):
     the map leaves no way there. A refused leg makes the robot wait and look (it is in front of
     something its map does not yet show, such as a door that closed) rather than give up the
     way."""
+
+    # A refused leg near the goal is driven again after a wait: the door may be opening.
+    refused_at_once = False
 
     def __init__(
         self,
