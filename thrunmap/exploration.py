@@ -507,7 +507,8 @@ class GoalDriver(MappingDriver):
     something its map does not yet show, such as a door that closed) rather than give up the
     way."""
 
-    # A refused leg near the goal is driven again after a wait: the door may be opening.
+    # Navigating judges an unreached leg by distance alone (within 0.8 m of its point it
+    # counts as reached), as the door experiment was measured.
     refused_at_once = False
 
     def __init__(
