@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from thrunmap.geometry import GridSpec
-from thrunmap.logs import LogReader, OdomRecord, ScanRecord
-from thrunmap.occupancy import OccupancyGrid
+from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.pipeline import GridOptions, build_grid, simulate_to_log
-from thrunmap.sensor_model import SonarNetwork
-from thrunmap.simulator import SimConfig
+from thrunmap.sensing.sensor_model import SonarNetwork
+from thrunmap.sim.simulator import SimConfig
 
 TARGET = 500.0
 

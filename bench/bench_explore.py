@@ -19,10 +19,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from thrunmap.exploration import MappingDriver
+from thrunmap.exploration.drivers import MappingDriver
 from thrunmap.pipeline.run import DriveOptions, make_driver, write_driver_outputs
-from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.world import load_world, world_variant
+from thrunmap.sim.simulator import SimConfig, run_simulation
+from thrunmap.sim.world import world_variant
+from thrunmap.sim.worlds import load_world
 
 
 def _run(

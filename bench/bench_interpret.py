@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from thrunmap.logs import ScanRecord
-from thrunmap.sensor_model import ClassicSonarModel, SonarNetwork, sonar_features
-from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.world import load_world
+from thrunmap.io.logs import ScanRecord
+from thrunmap.sensing.sensor_model import ClassicSonarModel, SonarNetwork, sonar_features
+from thrunmap.sim.simulator import SimConfig, run_simulation
+from thrunmap.sim.worlds import load_world
 
 TARGET = 1000.0
 

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from thrunmap.pipeline import GridOptions, LocalizeJob, build_grid, localize_log, simulate_to_log
-from thrunmap.simulator import SimConfig
+from thrunmap.sim.simulator import SimConfig
 
 TARGET = 100.0
 

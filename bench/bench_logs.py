@@ -17,9 +17,9 @@ from pathlib import Path
 
 from mcap.writer import Writer
 
-from thrunmap.logs import LogReader, LogWriter
-from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.world import load_world
+from thrunmap.io.logs import LogReader, LogWriter
+from thrunmap.sim.simulator import SimConfig, run_simulation
+from thrunmap.sim.worlds import load_world
 
 TARGET = 50_000
 

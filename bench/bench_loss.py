@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from thrunmap.loss import evaluate_loss
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
 from thrunmap.pipeline.plan import load_topology
-from thrunmap.planning import move_graph
-from thrunmap.topology import TopologyOptions
-from thrunmap.world import load_world
+from thrunmap.planning.grid import move_graph
+from thrunmap.planning.loss import evaluate_loss
+from thrunmap.sim.worlds import load_world
+from thrunmap.topology.extract import TopologyOptions
 
 TARGET = 20.0
 

@@ -13,9 +13,9 @@ import time
 
 import numpy as np
 
-from thrunmap.planning import ValueIteration, descend_path, shortest_costs
-from thrunmap.raster import reachable_free, world_grid_spec
-from thrunmap.world import load_world
+from thrunmap.planning.grid import ValueIteration, descend_path, shortest_costs
+from thrunmap.sim.raster import reachable_free, world_grid_spec
+from thrunmap.sim.worlds import load_world
 
 
 def _timed(fn: object) -> tuple[float, object]:

@@ -21,7 +21,7 @@ from .options import (
 
 
 def _gain(name: str, text: str) -> Any:
-    from thrunmap.localization import TUNED
+    from thrunmap.mapping.localization import TUNED
 
     sonar, laser = TUNED["sonar"][name], TUNED["laser"][name]
     return click.option(
@@ -141,8 +141,8 @@ def localize(
     """
     from dataclasses import replace
 
-    from thrunmap.localization import LocalizeOptions
-    from thrunmap.logs import TopicNames
+    from thrunmap.io.logs import TopicNames
+    from thrunmap.mapping.localization import LocalizeOptions
     from thrunmap.pipeline import LocalizeJob, localize_log
 
     if sensor == "laser" and model is not None:
@@ -221,8 +221,8 @@ def score_relations(
       thrunmap score-relations runs/intel/trajectory.tum intel.relations \\
           --time-offset -976052857.337
     """
-    from thrunmap.relations import read_relations, relation_errors
-    from thrunmap.trajectory import read_tum
+    from thrunmap.evaluation.relations import read_relations, relation_errors
+    from thrunmap.mapping.trajectory import read_tum
 
     result = relation_errors(
         read_tum(trajectory),

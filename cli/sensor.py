@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from thrunmap.training import EVALUATION_WORLDS, TrainConfig
+from thrunmap.sensing.training import EVALUATION_WORLDS, TrainConfig
 
 from .options import (
     emit_json,
@@ -257,7 +257,7 @@ def interpret(
       thrunmap interpret run.mcap --scan 10 --model my_model.npz --out scan10.png
       thrunmap interpret loop.mcap --sensor laser --scan 5 --out laser5.png
     """
-    from thrunmap.logs import TopicNames
+    from thrunmap.io.logs import TopicNames
     from thrunmap.pipeline import interpret_log
 
     if out.suffix != ".png":

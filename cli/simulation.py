@@ -219,10 +219,11 @@ def simulate(
         make_driver,
         write_driver_outputs,
     )
-    from thrunmap.robot import DriveLimits, OdometryModel
-    from thrunmap.simulator import SimConfig
-    from thrunmap.sonar import LaserModel, SonarModel
-    from thrunmap.world import load_world, world_variant
+    from thrunmap.sim.robot import DriveLimits, OdometryModel
+    from thrunmap.sim.simulator import SimConfig
+    from thrunmap.sim.sonar import LaserModel, SonarModel
+    from thrunmap.sim.world import world_variant
+    from thrunmap.sim.worlds import load_world
 
     if no_sonar and laser == "none":
         raise click.UsageError("--no-sonar needs --laser 180 or --laser 360: a log needs a sensor.")
@@ -343,16 +344,17 @@ def info(
       thrunmap info run.mcap --json | jq .dead_reckoning
       thrunmap info other.mcap --odom-topic /wheel_odom --sonar-topic /sonar_ring
     """
-    from thrunmap.info import log_info
-    from thrunmap.logs import TopicNames
+    from thrunmap.evaluation.info import log_info
+    from thrunmap.io.logs import TopicNames
 
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     result = log_info(log, topics=topics, sonar_stats=not no_sonar_stats)
     if png is not None:
+        from thrunmap.pipeline.pictures import world_picture
         from thrunmap.render import atomic_save_image, render_run
 
         picture = render_run(
-            result.world,
+            None if result.world is None else world_picture(result.world),
             truth_xy=result.truth_xy,
             odom_xy=result.odom_xy,
             scan_points=result.sonar_points,
@@ -456,9 +458,10 @@ def worlds(
       thrunmap worlds office:3 --png office3.png
       thrunmap worlds map1 --export-map maps/gt_map1 --resolution 0.15
     """
-    from thrunmap.raster import grid_stats
+    from thrunmap.pipeline.pictures import world_picture
     from thrunmap.render import atomic_save_image, render_world
-    from thrunmap.world import bundled_world_names, load_world
+    from thrunmap.sim.raster import grid_stats
+    from thrunmap.sim.worlds import bundled_world_names, load_world
 
     selected = list(names) or bundled_world_names()
     many = len(selected) > 1
@@ -479,7 +482,8 @@ def worlds(
             row.update(grid_stats(w, resolution).as_dict())
         if png is not None:
             target = png / f"{w.name.replace(':', '_')}.png" if many else png
-            atomic_save_image(render_world(w, resolution=resolution, t=at_time), target)
+            picture = world_picture(w, resolution=resolution, t=at_time)
+            atomic_save_image(render_world(picture), target)
             row["png"] = str(target)
         if export_map is not None:
             from thrunmap.pipeline import export_ground_truth_map

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from thrunmap.topology import TopologyOptions
+from thrunmap.topology.extract import TopologyOptions
 
 from .options import emit_json, err_console, json_option, quiet_option
 

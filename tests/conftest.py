@@ -4,10 +4,11 @@ from pathlib import Path
 
 import pytest
 
-from thrunmap.logs import LogWriter
-from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.sonar import LaserModel
-from thrunmap.world import World, load_world
+from thrunmap.io.logs import LogWriter
+from thrunmap.sim.simulator import SimConfig, run_simulation
+from thrunmap.sim.sonar import LaserModel
+from thrunmap.sim.world import World
+from thrunmap.sim.worlds import load_world
 
 DATA = Path(__file__).parent / "data"
 

@@ -10,11 +10,11 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.carmen import CarmenError, read_carmen
+from thrunmap.evaluation.relations import Relation, read_relations, relation_errors
 from thrunmap.geometry import Pose, wrap_angle
-from thrunmap.logs import LogReader, OdomRecord, ScanRecord
-from thrunmap.relations import Relation, read_relations, relation_errors
-from thrunmap.trajectory import Trajectory, read_tum, write_tum
+from thrunmap.io.carmen import CarmenError, read_carmen
+from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.mapping.trajectory import Trajectory, read_tum, write_tum
 
 
 def run(*args: object) -> object:

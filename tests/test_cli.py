@@ -128,7 +128,7 @@ def test_worlds_list_stats_and_render(runner: CliRunner, tmp_path: Path) -> None
 
 
 def _write(path: Path, records: list, **kwargs) -> Path:
-    from thrunmap.logs import LogWriter
+    from thrunmap.io.logs import LogWriter
 
     with LogWriter(path, **kwargs) as w:
         for r in records:
@@ -142,7 +142,7 @@ def test_info_on_logs_without_the_needed_topics_or_with_wrong_types(
     import numpy as np
 
     from thrunmap.geometry import Pose
-    from thrunmap.logs import OdomRecord, PeopleRecord, ScanRecord, TopicNames
+    from thrunmap.io.logs import OdomRecord, PeopleRecord, ScanRecord, TopicNames
 
     people = _write(tmp_path / "people.mcap", [PeopleRecord(0.0, np.zeros((1, 2)))])
     result = runner.invoke(main, ["info", str(people)])
@@ -165,7 +165,7 @@ def test_info_on_logs_without_the_needed_topics_or_with_wrong_types(
 def test_info_reports_skipped_ranges(runner: CliRunner, tmp_path: Path) -> None:
     import numpy as np
 
-    from thrunmap.logs import ScanRecord
+    from thrunmap.io.logs import ScanRecord
 
     ranges = np.ones(24, np.float32)
     ranges[:3] = [np.nan, -2.0, np.inf]

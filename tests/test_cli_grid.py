@@ -7,9 +7,9 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.logs import LogReader, LogWriter, OdomRecord
-from thrunmap.occupancy import read_map, read_map_server, trinary
-from thrunmap.trajectory import Trajectory, write_tum
+from thrunmap.io.logs import LogReader, LogWriter, OdomRecord
+from thrunmap.mapping.occupancy import read_map, read_map_server, trinary
+from thrunmap.mapping.trajectory import Trajectory, write_tum
 
 
 def run(*args: str) -> object:

@@ -7,9 +7,9 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.logs import LogReader, LogWriter, OdomRecord, ScanRecord
-from thrunmap.occupancy import read_map
-from thrunmap.trajectory import read_tum
+from thrunmap.io.logs import LogReader, LogWriter, OdomRecord, ScanRecord
+from thrunmap.mapping.occupancy import read_map
+from thrunmap.mapping.trajectory import read_tum
 
 
 def run(*args: object) -> object:

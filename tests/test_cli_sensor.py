@@ -7,7 +7,7 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.sensor_model import default_model_path
+from thrunmap.sensing.sensor_model import default_model_path
 
 TINY = [
     "--train-worlds",
@@ -124,7 +124,7 @@ def test_interpret_rejects_another_sonar_layout(
 
     import numpy as np
 
-    from thrunmap.logs import LogWriter, ScanRecord
+    from thrunmap.io.logs import LogWriter, ScanRecord
 
     log = tmp_path / "other.mcap"
     with LogWriter(log) as w:

@@ -12,11 +12,11 @@ from scipy import ndimage
 
 from cli.main import main
 from thrunmap.errors import ThrunmapError
-from thrunmap.exploration import ExploreDriver, GoalDriver
+from thrunmap.exploration.drivers import ExploreDriver, GoalDriver
 from thrunmap.pipeline.run import DriveOptions, driver_report, make_driver
-from thrunmap.planning import ValueIteration, descend_path
-from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.world import world_from_text, world_variant
+from thrunmap.planning.grid import ValueIteration, descend_path
+from thrunmap.sim.simulator import SimConfig, run_simulation
+from thrunmap.sim.world import world_from_text, world_variant
 
 ROOMS = """format: thrunmap-world/1
 name: rooms
@@ -144,10 +144,10 @@ def test_goal_navigation_reaches_the_goal_through_unknown_space() -> None:
 def _true_map(world, folder: Path, strength: float = 50.0) -> None:
     """A map folder holding the world as a long run would leave it: +strength log-odds on
     obstacles, -strength on free cells."""
-    from thrunmap.occupancy import OccupancyGrid
+    from thrunmap.mapping.occupancy import OccupancyGrid
     from thrunmap.pipeline._files import write_map_folder
-    from thrunmap.raster import obstacle_grid, world_grid_spec
     from thrunmap.render import render_map
+    from thrunmap.sim.raster import obstacle_grid, world_grid_spec
 
     spec = world_grid_spec(world, 0.15)
     grid = OccupancyGrid(spec)

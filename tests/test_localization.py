@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 
 from thrunmap.geometry import GridSpec, Pose
-from thrunmap.localization import LocalizeOptions, MatchField, Objective, descend, localize
-from thrunmap.logs import LogReader, OdomRecord, ScanRecord
-from thrunmap.occupancy import OccupancyGrid
-from thrunmap.sensor_model import LaserBeamModel
-from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.sonar import LaserModel
-from thrunmap.trajectory import Trajectory, trajectory_errors
-from thrunmap.walls import fold, scan_lines, wall_direction, wall_term
-from thrunmap.world import World
+from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.mapping.localization import LocalizeOptions, MatchField, Objective, descend, localize
+from thrunmap.mapping.occupancy import OccupancyGrid
+from thrunmap.mapping.trajectory import Trajectory, trajectory_errors
+from thrunmap.mapping.walls import fold, scan_lines, wall_direction, wall_term
+from thrunmap.sensing.sensor_model import LaserBeamModel
+from thrunmap.sim.simulator import SimConfig, run_simulation
+from thrunmap.sim.sonar import LaserModel
+from thrunmap.sim.world import World
 
 RES = 0.1
 
@@ -251,7 +251,7 @@ def test_descend_gives_up_on_a_non_finite_objective() -> None:
 
 def test_sonar_log_without_odometry_topic_is_a_clear_error(tmp_path: Path) -> None:
     from thrunmap.errors import ThrunmapError
-    from thrunmap.logs import LogWriter
+    from thrunmap.io.logs import LogWriter
     from thrunmap.pipeline import LocalizeJob, localize_log
 
     log = tmp_path / "scans_only.mcap"

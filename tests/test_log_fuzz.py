@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from thrunmap.errors import LogError
-from thrunmap.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord
+from thrunmap.io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord
 
 
 def _read_all(path: Path) -> None:

@@ -11,7 +11,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from thrunmap.errors import LogError, LogFormatError
 from thrunmap.geometry import Pose
-from thrunmap.logs import LogReader, LogWriter, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+from thrunmap.io.logs import LogReader, LogWriter, OdomRecord, PeopleRecord, ScanRecord, TopicNames
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types

@@ -6,13 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from thrunmap.hierarchy import path_length, plan_query
-from thrunmap.loss import evaluate_loss
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
 from thrunmap.pipeline.plan import load_topology
-from thrunmap.planning import shortest_costs
-from thrunmap.topology import TopologyOptions
-from thrunmap.world import load_world
+from thrunmap.planning.grid import shortest_costs
+from thrunmap.planning.hierarchy import path_length, plan_query
+from thrunmap.planning.loss import evaluate_loss
+from thrunmap.sim.worlds import load_world
+from thrunmap.topology.extract import TopologyOptions
 
 
 @pytest.fixture(scope="module", params=["map2", "map3"])
@@ -83,7 +83,7 @@ def test_boundary_chains_equal_the_layered_dijkstra(
 
 
 def test_metric_plans_take_the_cheaper_way_round() -> None:
-    from thrunmap.hierarchy import metric_plan
+    from thrunmap.planning.hierarchy import metric_plan
 
     # A ring 0-1-2-3-0 plus a chord 0-4-2: by hops 0-1-2 and 0-4-2 tie (1 wins), by cost the
     # short chord wins.

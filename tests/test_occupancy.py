@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from thrunmap.geometry import GridSpec, Pose
-from thrunmap.occupancy import (
+from thrunmap.mapping.occupancy import (
     MapError,
     OccupancyGrid,
     read_map,
@@ -15,7 +15,7 @@ from thrunmap.occupancy import (
     trinary,
     write_map,
 )
-from thrunmap.sensor_model import LocalGrid
+from thrunmap.sensing.sensor_model import LocalGrid
 
 LOCAL = LocalGrid(0.1, 2.0)
 SPEC = GridSpec(0.1, -5.05, -5.05, 101, 101)  # cell centres on multiples of 0.1 m

@@ -10,14 +10,14 @@ from functools import cache
 import numpy as np
 from numpy.typing import NDArray
 
-from thrunmap.logs import OdomRecord, PeopleRecord, ScanRecord
-from thrunmap.occupancy import MapData, OccupancyGrid
-from thrunmap.raster import distance_field, world_grid_spec
-from thrunmap.scoring import score_map
-from thrunmap.sensor_model import SonarNetwork
-from thrunmap.simulator import SimConfig, run_simulation
-from thrunmap.trajectory import Trajectory
-from thrunmap.world import World, world_from_text
+from thrunmap.evaluation.scoring import score_map
+from thrunmap.io.logs import OdomRecord, PeopleRecord, ScanRecord
+from thrunmap.mapping.occupancy import MapData, OccupancyGrid
+from thrunmap.mapping.trajectory import Trajectory
+from thrunmap.sensing.sensor_model import SonarNetwork
+from thrunmap.sim.raster import distance_field, world_grid_spec
+from thrunmap.sim.simulator import SimConfig, run_simulation
+from thrunmap.sim.world import World, world_from_text
 
 # A 12 x 4.4 m corridor: the robot drives back and forth along y = 1.2, a person walks along
 # y = 3.2, in full view of the robot's side sonars, 2 m from the robot's lane.

@@ -10,12 +10,12 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.hierarchy import hop_plan, path_length, plan_query
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
 from thrunmap.pipeline.plan import load_topology
-from thrunmap.planning import shortest_costs
-from thrunmap.topology import TopologyOptions
-from thrunmap.world import load_world
+from thrunmap.planning.grid import shortest_costs
+from thrunmap.planning.hierarchy import hop_plan, path_length, plan_query
+from thrunmap.sim.worlds import load_world
+from thrunmap.topology.extract import TopologyOptions
 
 
 def run(*args: object) -> object:
@@ -116,7 +116,7 @@ def test_plan_bad_points_name_the_nearest_free_cell(tmp_path: Path, topo: Path) 
 
 
 def test_tabulated_plans_give_the_same_paths(topo: Path) -> None:
-    from thrunmap.hierarchy import PlanTables
+    from thrunmap.planning.hierarchy import PlanTables
 
     labels, nbrs, _ = _load(topo)
     tables = PlanTables.load(topo / "plans.npz")

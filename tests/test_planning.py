@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from thrunmap.planning import (
+from thrunmap.planning.grid import (
     MOVES,
     ValueIteration,
     descend_path,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from thrunmap.geometry import Pose
-from thrunmap.robot import DriveLimits, Odometer, OdometryModel, integrate_arc
+from thrunmap.sim.robot import DriveLimits, Odometer, OdometryModel, integrate_arc
 
 
 def drive(model: OdometryModel, *, metres: float, turn: float = 0.0, seed: int = 0) -> Odometer:

@@ -16,7 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 from cli.main import main
 from thrunmap.errors import LogError
 from thrunmap.geometry import Pose, quaternion_from_yaw
-from thrunmap.logs import LogReader, OdomRecord, ScanRecord, TopicNames
+from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord, TopicNames
 
 LASER = "sensor_msgs/msg/LaserScan"
 TF = "tf2_msgs/msg/TFMessage"

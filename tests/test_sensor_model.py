@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from thrunmap.metrics import auc, cross_entropy
-from thrunmap.sensor_model import (
+from thrunmap.evaluation.metrics import auc, cross_entropy
+from thrunmap.sensing.sensor_model import (
     ClassicSonarModel,
     LaserBeamModel,
     LocalGrid,
@@ -16,8 +16,8 @@ from thrunmap.sensor_model import (
     default_model_path,
     sonar_features,
 )
-from thrunmap.training import TrainConfig, train_network
-from thrunmap.world import world_from_text
+from thrunmap.sensing.training import TrainConfig, train_network
+from thrunmap.sim.world import world_from_text
 
 SPACING = 2 * math.pi / 24
 

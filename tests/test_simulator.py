@@ -3,12 +3,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from thrunmap.generator import office_world
 from thrunmap.geometry import Pose
-from thrunmap.logs import OdomRecord, PeopleRecord, ScanRecord
-from thrunmap.robot import OdometryModel
-from thrunmap.simulator import SimConfig, TourDriver, run_simulation
-from thrunmap.world import World
+from thrunmap.io.logs import OdomRecord, PeopleRecord, ScanRecord
+from thrunmap.sim.generator import office_world
+from thrunmap.sim.robot import OdometryModel
+from thrunmap.sim.simulator import SimConfig, TourDriver, run_simulation
+from thrunmap.sim.world import World
 
 
 def run(world: World, config: SimConfig) -> tuple[list, object]:

@@ -6,9 +6,15 @@ import numpy as np
 import pytest
 
 from thrunmap.geometry import Pose
-from thrunmap.raycast import cast_rays
-from thrunmap.sonar import LaserModel, SonarModel, simulate_laser, simulate_sonar, sonar_true_ranges
-from thrunmap.world import world_from_text
+from thrunmap.sim.raycast import cast_rays
+from thrunmap.sim.sonar import (
+    LaserModel,
+    SonarModel,
+    simulate_laser,
+    simulate_sonar,
+    sonar_true_ranges,
+)
+from thrunmap.sim.world import world_from_text
 
 WALL = world_from_text(
     "format: thrunmap-world/1\nrobot: {start: {x: 0, y: 0}}\n"

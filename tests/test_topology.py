@@ -9,9 +9,9 @@ from click.testing import CliRunner
 from PIL import Image
 
 from cli.main import main
-from thrunmap.generator import office_world
-from thrunmap.raster import reachable_free, world_grid_spec
-from thrunmap.topology import TopologyError, TopoMap, extract_topology, prune, statistics
+from thrunmap.sim.generator import office_world
+from thrunmap.sim.raster import reachable_free, world_grid_spec
+from thrunmap.topology.extract import TopologyError, TopoMap, extract_topology, prune, statistics
 
 
 def two_rooms_with_a_door() -> np.ndarray:

@@ -7,8 +7,9 @@ import pytest
 
 from thrunmap.errors import WorldError
 from thrunmap.geometry import GridSpec
-from thrunmap.raster import cspace_grid, grid_stats, independent_cycles, obstacle_grid
-from thrunmap.world import load_world, world_from_text
+from thrunmap.sim.raster import cspace_grid, grid_stats, independent_cycles, obstacle_grid
+from thrunmap.sim.world import world_from_text
+from thrunmap.sim.worlds import load_world
 
 HEADER = "format: thrunmap-world/1\nrobot: {start: {x: 0.5, y: 0.5}, radius: 0.25}\n"
 

@@ -9,10 +9,11 @@ import pytest
 from scipy import ndimage
 
 from thrunmap.errors import WorldError
-from thrunmap.generator import office_world
 from thrunmap.geometry import GridSpec
-from thrunmap.raster import cspace_grid, distance_field, grid_stats, world_grid_spec
-from thrunmap.world import World, bundled_world_names, load_world, world_from_text
+from thrunmap.sim.generator import office_world
+from thrunmap.sim.raster import cspace_grid, distance_field, grid_stats, world_grid_spec
+from thrunmap.sim.world import World, world_from_text
+from thrunmap.sim.worlds import bundled_world_names, load_world
 
 # name: (resolution, free-cell range or None, cycle range)
 TARGETS: dict[str, tuple[float, tuple[int, int] | None, tuple[int, int]]] = {

@@ -1,16 +1,21 @@
 """thrunmap: metric-topological maps from sonar and odometry logs, after S. Thrun (1998).
 
+The subpackages are the pipeline's stages (docs/architecture.md): ``sim`` (the simulator and
+its worlds), ``io`` (every file format), ``sensing`` (sonar and laser interpretation),
+``mapping`` (occupancy grids, walls, position tracking), ``topology``, ``planning``,
+``exploration``, ``evaluation`` (scores against ground truth), ``render`` (pictures) and
+``pipeline`` (what the command line calls: files in, files out).
+
 .. [Thr98] S. Thrun, "Learning Maps for Indoor Mobile Robot Navigation",
    Artificial Intelligence 99(1), 1998.
 """
 
 from __future__ import annotations
 
+__version__ = "0.1.0"
+
 from .errors import LogError, LogFormatError, ThrunmapError, WorldError
 from .geometry import GridSpec, Pose
-from .world import World, bundled_world_names, load_world
-
-__version__ = "0.1.0"
 
 __all__ = [
     "GridSpec",
@@ -18,9 +23,6 @@ __all__ = [
     "LogFormatError",
     "Pose",
     "ThrunmapError",
-    "World",
     "WorldError",
     "__version__",
-    "bundled_world_names",
-    "load_world",
 ]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 _A = TypeVar("_A", float, NDArray[np.float64])
 
@@ -94,11 +94,53 @@ class GridSpec:
         rows = max(1, math.ceil((ymax - ymin) / resolution - 1e-9))
         return cls(resolution, xmin, ymin, rows, cols)
 
+    def xs_of_cols(self, cols: ArrayLike) -> NDArray[np.float64]:
+        """World x (metres) of the centres of columns ``cols`` (any shape of ints)."""
+        return self.origin_x + (np.asarray(cols) + 0.5) * self.resolution
+
+    def ys_of_rows(self, rows: ArrayLike) -> NDArray[np.float64]:
+        """World y (metres) of the centres of rows ``rows`` (any shape of ints)."""
+        return self.origin_y + (np.asarray(rows) + 0.5) * self.resolution
+
     def cell_centres(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World coordinates (x, y) of every cell centre, each an array of shape (rows, cols)."""
-        xs = self.origin_x + (np.arange(self.cols) + 0.5) * self.resolution
-        ys = self.origin_y + (np.arange(self.rows) + 0.5) * self.resolution
-        return np.meshgrid(xs, ys)
+        return np.meshgrid(
+            self.xs_of_cols(np.arange(self.cols)), self.ys_of_rows(np.arange(self.rows))
+        )
+
+    def points_from_cells(self, cells: ArrayLike) -> NDArray[np.float64]:
+        """World points of cell centres.
+
+        Parameters
+        ----------
+        cells : (N, 2) array_like of int
+            (row, col) per cell; cells off the grid are allowed.
+
+        Returns
+        -------
+        (N, 2) ndarray of float64
+            (x, y) of each cell's centre, metres, world frame.
+        """
+        rc = np.asarray(cells).reshape(-1, 2)
+        return np.stack([self.xs_of_cols(rc[:, 1]), self.ys_of_rows(rc[:, 0])], axis=1)
+
+    def cells_from_points(self, points: ArrayLike) -> NDArray[np.int64]:
+        """Cells containing world points.
+
+        Parameters
+        ----------
+        points : (N, 2) array_like of float
+            (x, y) per point, metres, world frame.
+
+        Returns
+        -------
+        (N, 2) ndarray of int64
+            (row, col) of the cell containing each point (may lie outside the grid).
+        """
+        xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        rows = np.floor((xy[:, 1] - self.origin_y) / self.resolution)
+        cols = np.floor((xy[:, 0] - self.origin_x) / self.resolution)
+        return np.stack([rows, cols], axis=1).astype(np.int64)
 
     def cell_from_point(self, x: float, y: float) -> tuple[int, int]:
         """(row, col) of the cell containing the point (may lie outside the grid)."""

@@ -171,9 +171,10 @@ def _door_picture(runs: Path, figures: Path) -> None:
     """Fig. 11: the route with the door open and with it closed, over the world."""
     import numpy as np
 
-    from thrunmap.logs import LogReader, OdomRecord, TopicNames
+    from thrunmap.io.logs import LogReader, OdomRecord, TopicNames
+    from thrunmap.pipeline.pictures import world_picture
     from thrunmap.render import atomic_save_image, render_run
-    from thrunmap.world import world_from_text
+    from thrunmap.sim.world import world_from_text
 
     panels = []
     for name in (f"door_open_after{PASSES}", f"door_closed_after{PASSES}_g0.9999"):
@@ -186,7 +187,7 @@ def _door_picture(runs: Path, figures: Path) -> None:
             ]
         )
         world = world_from_text(reader.world_text() or "", origin=name)
-        panels.append(render_run(world, truth_xy=xy, odom_xy=None, scan_points=None))
+        panels.append(render_run(world_picture(world), truth_xy=xy, odom_xy=None, scan_points=None))
     from PIL import Image
 
     sheet = Image.new("RGB", (sum(p.width for p in panels) + 10, max(p.height for p in panels)))

@@ -13,9 +13,9 @@ import json
 import sys
 from pathlib import Path
 
+from thrunmap.evaluation.relations import read_relations, relation_errors
+from thrunmap.mapping.trajectory import read_tum
 from thrunmap.pipeline import CarmenImport, LocalizeJob, import_carmen, localize_log
-from thrunmap.relations import read_relations, relation_errors
-from thrunmap.trajectory import read_tum
 
 # Kümmerle et al. (2009), Table 2 ("Intel"), absolute translational error in metres.
 PUBLISHED = [

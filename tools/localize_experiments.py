@@ -25,7 +25,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from thrunmap.localization import LocalizeOptions
+from thrunmap.mapping.localization import LocalizeOptions
 from thrunmap.pipeline import (
     GridOptions,
     LocalizeJob,
@@ -33,8 +33,8 @@ from thrunmap.pipeline import (
     localize_log,
     simulate_to_log,
 )
-from thrunmap.simulator import SimConfig
-from thrunmap.sonar import LaserModel
+from thrunmap.sim.simulator import SimConfig
+from thrunmap.sim.sonar import LaserModel
 
 MAP1_SEEDS = (1, 2, 3, 4)
 LOOP_SEEDS = (1, 2, 3, 4, 5)

@@ -42,13 +42,14 @@ import yaml
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from thrunmap.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
-from thrunmap.occupancy import read_map
-from thrunmap.raster import distance_field
+from thrunmap.io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+from thrunmap.mapping.occupancy import read_map
 from thrunmap.render import atomic_save_image, render_localization
-from thrunmap.route import plan_tour
-from thrunmap.simulator import SimConfig
-from thrunmap.world import World, load_world, world_from_text
+from thrunmap.sim.raster import distance_field
+from thrunmap.sim.route import plan_tour
+from thrunmap.sim.simulator import SimConfig
+from thrunmap.sim.world import World, world_from_text
+from thrunmap.sim.worlds import load_world
 
 WORLD = "map1"
 SEEDS = (1, 2, 3)

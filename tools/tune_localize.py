@@ -18,10 +18,10 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
-from thrunmap.localization import LocalizeOptions
+from thrunmap.mapping.localization import LocalizeOptions
 from thrunmap.pipeline import LocalizeJob, localize_log, simulate_to_log
-from thrunmap.simulator import SimConfig
-from thrunmap.sonar import LaserModel
+from thrunmap.sim.simulator import SimConfig
+from thrunmap.sim.sonar import LaserModel
 
 GRIDS = {
     "network": {"a1": (40.0, 200.0, 1000.0), "a3": (0.0, 0.3, 1.0), "a4": (1.0, 3.0)},

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ThrunmapError
-from ..occupancy import MapData, OccupancyGrid, write_map
+from ..mapping.occupancy import MapData, OccupancyGrid, write_map
 
 
 @contextmanager

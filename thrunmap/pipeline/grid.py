@@ -14,17 +14,11 @@ from numpy.typing import NDArray
 from .. import __version__
 from ..errors import ThrunmapError
 from ..geometry import GridSpec, Pose
-from ..logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
-from ..occupancy import MapData, OccupancyGrid, read_map
-from ..sensor_model import (
-    ClassicSonarModel,
-    Interpreter,
-    LaserBeamModel,
-    SonarNetwork,
-)
-from ..trajectory import Trajectory, read_tum
+from ..io.logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
+from ..mapping.occupancy import MapData, OccupancyGrid, read_map
+from ..mapping.trajectory import Trajectory, read_tum
 from ._files import map_data, write_map_folder
-from .run import check_sonar_layout
+from .sensors import interpreter_for
 
 
 @dataclass(frozen=True)
@@ -93,25 +87,7 @@ def _scan_poses(
     return scans, track, truth
 
 
-def _interpreter(log: Path, options: GridOptions, first: ScanRecord) -> Interpreter:
-    if options.sensor == "laser":
-        return LaserBeamModel(
-            first.angle_min,
-            first.angle_increment,
-            len(first.ranges),
-            max_range=first.range_max,
-            resolution=options.resolution,
-        )
-    net = SonarNetwork.load(options.model, resolution=options.resolution, count=len(first.ranges))
-    check_sonar_layout(log, first, net)
-    if options.sensor == "classic":
-        return ClassicSonarModel(
-            count=net.count, max_range=net.max_range, resolution=options.resolution
-        )
-    return net
-
-
-def _grid_spec(
+def grid_spec_for(
     options: GridOptions, xy: NDArray[np.float64], reach: float, init: MapData | None
 ) -> GridSpec:
     if options.extent is not None:
@@ -165,7 +141,9 @@ def build_grid(
             f"{init.spec.resolution:g} to continue it."
         )
     scans, track, truth = _scan_poses(log, reader, options, kind)
-    interp = _interpreter(log, options, scans[0])
+    interp = interpreter_for(
+        log, scans[0], sensor=options.sensor, model=options.model, resolution=options.resolution
+    )
     placed = [(scan, track.at(scan.t, tolerance=0.25)) for scan in scans]
     usable = [(scan, pose) for scan, pose in placed if pose is not None]
     if not usable:
@@ -173,7 +151,7 @@ def build_grid(
             f"Log '{log}': no scan has a pose (scans and poses do not overlap in time)."
         )
     xy = np.array([[p.x, p.y] for _, p in usable])
-    spec = _grid_spec(options, xy, interp.grid.max_range, init)
+    spec = grid_spec_for(options, xy, interp.grid.max_range, init)
     grid = OccupancyGrid(spec, gamma=options.gamma, update_margin=options.update_margin)
     if init is not None:
         r0 = round((init.spec.origin_y - spec.origin_y) / spec.resolution)
@@ -208,8 +186,8 @@ def build_grid(
     score = None
     world_text = reader.world_text() if options.score else None
     if world_text is not None and truth is not None:
-        from ..scoring import score_map
-        from ..world import world_from_text  # evaluation reads ground truth as data
+        from ..evaluation.scoring import score_map
+        from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
         score = score_map(map_data(grid, metadata), world_from_text(world_text), truth)
     picture = render_map(grid.probabilities, grid.explored, path_xy=xy, spec=spec)
@@ -237,8 +215,8 @@ def score_map_files(
     map_folder: Path, log: Path, *, topics: TopicNames | None = None
 ) -> dict[str, Any]:
     """Score a map folder against a log's world and true poses."""
-    from ..scoring import score_map
-    from ..world import world_from_text  # evaluation reads ground truth as data
+    from ..evaluation.scoring import score_map
+    from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
     data = read_map(map_folder)
     reader = LogReader(log, topics or TopicNames())

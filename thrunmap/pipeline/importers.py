@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..carmen import read_carmen
 from ..errors import ThrunmapError
 from ..geometry import Pose, wrap_angle
-from ..logs import LogWriter, OdomRecord, Record, ScanRecord
+from ..io.carmen import read_carmen
+from ..io.logs import LogWriter, OdomRecord, Record, ScanRecord
 
 __all__ = ["CarmenImport", "drifted", "import_carmen"]
 
@@ -41,7 +41,7 @@ def drifted(poses: list[Pose], factor: float, seed: int) -> list[Pose]:
     a turn towards where the robot went, a straight drive there and a turn to its new
     heading (exact for any increment, sideways or backwards too, when the error is 0), and the
     measured motions are integrated from the first pose."""
-    from ..robot import DriveLimits, Odometer, OdometryModel
+    from ..sim.robot import DriveLimits, Odometer, OdometryModel
 
     odometer = Odometer(OdometryModel().scaled(factor), DriveLimits(), np.random.default_rng(seed))
     out = [poses[0]]
@@ -109,7 +109,7 @@ def import_carmen(src: Path, out: Path, options: CarmenImport) -> dict[str, Any]
         for _, _, message in records:
             writer.write(message)
     if options.tum is not None:
-        from ..trajectory import Trajectory, write_tum
+        from ..mapping.trajectory import Trajectory, write_tum
 
         write_tum(options.tum, Trajectory.of([s.t for s in log.scans], [s.pose for s in log.scans]))
     seconds = time.perf_counter() - t0

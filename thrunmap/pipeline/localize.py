@@ -15,12 +15,13 @@ import numpy as np
 from .. import __version__
 from ..errors import ThrunmapError
 from ..geometry import Pose
-from ..localization import LocalizeOptions, localize
-from ..logs import LogReader, OdomRecord, ScanRecord, TopicNames
-from ..occupancy import OccupancyGrid
-from ..trajectory import Trajectory, trajectory_errors, write_tum
+from ..io.logs import LogReader, OdomRecord, ScanRecord, TopicNames
+from ..mapping.localization import LocalizeOptions, localize
+from ..mapping.occupancy import OccupancyGrid
+from ..mapping.trajectory import Trajectory, trajectory_errors, write_tum
 from ._files import map_data, output_folder, write_map_files
-from .grid import GridOptions, _grid_spec, _interpreter
+from .grid import GridOptions, grid_spec_for
+from .sensors import interpreter_for
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,13 @@ def localize_log(
                 f"({odom.start:.2f} .. {odom.end:.2f} s); check the log or pass --no-odometry."
             )
     grid_options = GridOptions(sensor=job.sensor, model=job.model, resolution=job.resolution)
-    interp = _interpreter(log, grid_options, scans[0])
+    interp = interpreter_for(
+        log,
+        scans[0],
+        sensor=grid_options.sensor,
+        model=grid_options.model,
+        resolution=grid_options.resolution,
+    )
     odo_poses = [p for _, p in usable if p is not None] if odom is not None else None
     # Localized poses leave the odometry's box by its drift: leave room for that (without
     # odometry the map grows from the start, so give it room in every direction).
@@ -112,7 +119,7 @@ def localize_log(
     span = float(np.ptp(xy, axis=0).max())
     room = max(5.0, 0.1 * span) if odo_poses else 30.0
     margin = GridOptions(extent_margin=room, resolution=job.resolution)
-    spec = _grid_spec(margin, xy, interp.grid.max_range, None)
+    spec = grid_spec_for(margin, xy, interp.grid.max_range, None)
     grid = OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
     dead = (
         OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
@@ -175,8 +182,8 @@ def localize_log(
     }
     world_text = reader.world_text() if job.score else None
     if world_text is not None and truth is not None:
-        from ..scoring import score_map
-        from ..world import world_from_text  # evaluation reads ground truth as data
+        from ..evaluation.scoring import score_map
+        from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
         world = world_from_text(world_text)
         report["map_score"] = score_map(map_data(grid, metadata), world, truth)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ThrunmapError
-from ..hierarchy import PlanTables, plan_query
+from ..planning.hierarchy import PlanTables, plan_query
 
 
 def load_topology(
@@ -81,7 +81,7 @@ def plan_files(
 ) -> dict[str, Any]:
     """Plan between two world points on a topology folder; optionally draw both paths. With
     ``metric`` the region sequence minimises metric edge costs instead of hops."""
-    from ..hierarchy import edge_costs
+    from ..planning.hierarchy import edge_costs
 
     labels, neighbours, res, origin, meta = load_topology(topology, pruned)
     start = _cell("start", start_xy, labels, res, origin)
@@ -213,13 +213,13 @@ def evaluate_loss_files(
 ) -> dict[str, Any]:
     """Run the loss experiment on a topology folder and write ``out``: loss.json, loss.csv
     (the loss by shortest-path length), loss.md (the table) and loss.png (Fig. 18-20)."""
-    from ..loss import evaluate_loss
+    from ..planning.loss import evaluate_loss
     from ..render import render_loss_plot
     from ._files import output_folder
 
     if out.exists() and not force:
         raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
-    from ..hierarchy import edge_costs
+    from ..planning.hierarchy import edge_costs
 
     labels, neighbours, res, _, meta = load_topology(topology, pruned)
     report = evaluate_loss(

@@ -13,20 +13,22 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from ..errors import ThrunmapError
-from ..exploration import GoalDriver, MappingDriver
-from ..logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
-from ..sensor_model import (
+from ..exploration.drivers import GoalDriver, MappingDriver
+from ..io.logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
+from ..sensing.sensor_model import (
     ClassicSonarModel,
     Interpreter,
     LaserBeamModel,
     LocalGrid,
     SonarNetwork,
 )
-from ..simulator import SimConfig, SimSummary, run_simulation
-from ..world import World, load_world
+from ..sim.simulator import SimConfig, SimSummary, run_simulation
+from ..sim.world import World
+from ..sim.worlds import load_world
+from .sensors import check_sonar_layout
 
 if TYPE_CHECKING:
-    from ..training import TrainConfig, TrainReport
+    from ..sensing.training import TrainConfig, TrainReport
 
 
 def simulate_to_log(
@@ -67,9 +69,9 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
     """A driver for ``world``: its map covers the world's extent (the only thing it is told
     of the world) and interprets the ring the config simulates. Checks the start and the goal
     against the world, with one-line errors."""
-    from ..exploration import ExploreDriver, GoalDriver, init_log_odds
-    from ..occupancy import read_map
-    from ..raster import cspace_grid, reachable_free, world_grid_spec
+    from ..exploration.drivers import ExploreDriver, GoalDriver, init_log_odds
+    from ..mapping.occupancy import read_map
+    from ..sim.raster import cspace_grid, reachable_free, world_grid_spec
 
     if config.sonar is None:
         raise ThrunmapError("A mapping robot maps with the sonar; leave out --no-sonar.")
@@ -260,7 +262,7 @@ def train_model(
 ) -> tuple[TrainReport, Path, Path]:
     """Train the sonar network, write the model to ``out`` and its report beside it
     (``OUT.report.json`` and ``OUT.report.txt``). Returns the report and the two report paths."""
-    from ..training import train_network
+    from ..sensing.training import train_network
 
     model, report = train_network(config, progress=progress)
     model.save(out)
@@ -369,28 +371,12 @@ def interpret_log(
     }
 
 
-def check_sonar_layout(log: Path, scan: ScanRecord, net: SonarNetwork) -> None:
-    """The scans must come from the ring the network was trained for."""
-    count = len(scan.ranges)
-    if abs(scan.range_max - net.max_range) > 1e-3:
-        raise ThrunmapError(
-            f"Log '{log}': the sonar reports ranges up to {scan.range_max:g} m but the model was "
-            f"trained for {net.max_range:g} m; train one for this sonar with 'thrunmap train-net'."
-        )
-    if abs(scan.angle_min) > 1e-3 or abs(scan.angle_increment - 2 * math.pi / count) > 1e-3:
-        raise ThrunmapError(
-            f"Log '{log}': the sonar scans start at {math.degrees(scan.angle_min):.1f} deg with "
-            f"{math.degrees(scan.angle_increment):.2f} deg spacing; the sonar models expect an "
-            f"even ring from 0 deg ({360 / count:.2f} deg spacing)."
-        )
-
-
 def _true_window(world_text: str, truth: list[OdomRecord], t: float, grid: LocalGrid) -> Any:
     """Ground-truth obstacle cells of a robot-centred window at time ``t`` (None without truth)."""
     if not truth:
         return None
-    from ..raster import obstacle_grid, world_grid_spec  # evaluation reads ground truth as data
-    from ..world import world_from_text
+    from ..sim.raster import obstacle_grid, world_grid_spec  # evaluation reads ground truth as data
+    from ..sim.world import world_from_text
 
     pose = min(truth, key=lambda r: abs(r.t - t)).pose
     world = world_from_text(world_text)

@@ -12,9 +12,9 @@ from numpy.typing import NDArray
 
 from .. import __version__
 from ..errors import ThrunmapError
-from ..occupancy import OccupancyGrid, read_map, read_map_server
-from ..topology import TopologyOptions, extract_topology, prune, statistics, to_node_link
-from ..world import World
+from ..mapping.occupancy import OccupancyGrid, read_map, read_map_server
+from ..sim.world import World
+from ..topology.extract import TopologyOptions, extract_topology, prune, statistics, to_node_link
 from ._files import output_folder, write_map_folder
 
 
@@ -92,7 +92,7 @@ def extract_topology_files(
     pruned = prune(topo) if prune_graph else None
     extra = {"source": space.source, "options": asdict(options)}
     result: dict[str, Any] = {"topology": str(out), "unpruned": statistics(topo)}
-    from ..hierarchy import build_tables
+    from ..planning.hierarchy import build_tables
 
     def tables(t: Any) -> Any:
         return build_tables(t.labels, [sorted(s) for s in t.neighbours()])
@@ -117,8 +117,8 @@ def _write_json(path: Path, data: Any) -> None:
 def export_ground_truth_map(world: World, out: Path, *, resolution: float, force: bool) -> Path:
     """Write a world's ground-truth C-space as a map folder (free where the robot can reach
     and stand, occupied elsewhere; everything explored), for extract-topology and Nav2."""
-    from ..raster import reachable_free, world_grid_spec
     from ..render import render_map
+    from ..sim.raster import reachable_free, world_grid_spec
 
     spec = world_grid_spec(world, resolution)
     free = reachable_free(world, spec)

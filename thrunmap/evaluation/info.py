@@ -1,0 +1,252 @@
+"""``thrunmap info``: what a log holds, and, when it carries ground truth, how good it is.
+
+Like ``ros2 bag info`` plus the figures a mapping user wants first: distance driven, how far
+dead reckoning drifted from the truth, and how often the sonar told the truth (its readings
+compared with noise-free ranges cast in the log's own world at the true poses).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from bisect import bisect_left
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import LogError, ThrunmapError
+from ..geometry import Pose, wrap_angle
+from ..io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+from ..mapping.trajectory import Trajectory
+
+__all__ = ["LogInfo", "SonarStats", "log_info"]
+
+
+@dataclass
+class SonarStats:
+    """Sonar readings against the noise-free range, for readings whose true range is within
+    the sensor's reach; ``out_of_range`` counts those with nothing to see."""
+
+    readings: int = 0
+    correct: int = 0
+    short: int = 0
+    long: int = 0
+    no_echo: int = 0
+    out_of_range: int = 0
+    tolerance: float = 0.10
+
+    def fractions(self) -> dict[str, float]:
+        n = max(self.readings, 1)
+        return {
+            "correct": self.correct / n,
+            "short": self.short / n,
+            "long": self.long / n,
+            "no_echo": self.no_echo / n,
+        }
+
+
+@dataclass
+class LogInfo:
+    """The summary ``thrunmap info`` prints."""
+
+    path: str
+    size_bytes: int
+    topics: dict[str, dict[str, Any]]
+    start: float
+    end: float
+    metadata: dict[str, str]
+    has_world: bool
+    scans: dict[str, int] = field(default_factory=dict)
+    invalid_ranges: dict[str, int] = field(default_factory=dict)
+    distance: float | None = None
+    dead_reckoning: dict[str, float] | None = None
+    sonar: SonarStats | None = None
+    world: Any = None
+    # Paths for pictures (not part of the JSON): truth, and odometry anchored at the first
+    # true pose, (N, 2) metres in the map frame; the first sonar scans' end points.
+    truth_xy: np.ndarray | None = None
+    odom_xy: np.ndarray | None = None
+    sonar_points: np.ndarray | None = None
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {
+            "path": self.path,
+            "size_bytes": self.size_bytes,
+            "topics": self.topics,
+            "start": self.start,
+            "end": self.end,
+            "duration": self.duration,
+            "metadata": self.metadata,
+            "has_world": self.has_world,
+            "scans": self.scans,
+            "invalid_ranges": self.invalid_ranges,
+            "distance": self.distance,
+            "dead_reckoning": self.dead_reckoning,
+        }
+        if self.sonar is not None:
+            out["sonar"] = {
+                "readings": self.sonar.readings,
+                "out_of_range": self.sonar.out_of_range,
+                "tolerance": self.sonar.tolerance,
+                **self.sonar.fractions(),
+            }
+        return out
+
+
+def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool = True) -> LogInfo:
+    """Read the whole log and summarise it (see module docstring)."""
+    reader = LogReader(path, topics or TopicNames())
+    names = reader.topics
+    if not any(reader.has(t) for t in (names.sonar, names.laser, names.odom)):
+        found = ", ".join(sorted(reader.topic_info)) or "none"
+        raise LogError(
+            f"Log '{path}' has none of the topics thrunmap reads ({names.sonar}, {names.laser}, "
+            f"{names.odom}; found: {found}); name them with --sonar-topic, --laser-topic or "
+            "--odom-topic."
+        )
+    info = LogInfo(
+        path=str(path),
+        size_bytes=Path(path).stat().st_size,
+        topics={
+            k: {"type": v.msgtype, "count": v.count} for k, v in sorted(reader.topic_info.items())
+        },
+        start=reader.start_time,
+        end=reader.end_time,
+        metadata=reader.metadata(),
+        has_world=False,
+    )
+    world_text = reader.world_text()
+    world = None
+    if world_text is not None:
+        from ..sim.world import world_from_text  # evaluation reads ground truth as data
+
+        try:
+            world = world_from_text(world_text, origin=f"{path} (attached world)")
+        except ThrunmapError:
+            world = None
+    info.has_world = world is not None
+
+    odom_t: list[float] = []
+    odom_p: list[Pose] = []
+    truth_t: list[float] = []
+    truth_p: list[Pose] = []
+    people: list[PeopleRecord] = []
+    sonar_scans: list[ScanRecord] = []
+    for rec in reader.records():
+        if isinstance(rec, OdomRecord):
+            (odom_t if rec.source == "odom" else truth_t).append(rec.t)
+            (odom_p if rec.source == "odom" else truth_p).append(rec.pose)
+        elif isinstance(rec, ScanRecord):
+            info.scans[rec.kind] = info.scans.get(rec.kind, 0) + 1
+            if rec.kind == "sonar":
+                sonar_scans.append(rec)
+        else:
+            people.append(rec)
+    info.invalid_ranges = dict(reader.invalid_ranges)
+
+    track = truth_p if truth_p else odom_p
+    if len(track) > 1:
+        xy = np.array([[p.x, p.y] for p in track])
+        info.distance = float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    info.world = world
+    truth = Trajectory.of(truth_t, truth_p)
+    if truth_p:
+        info.truth_xy = np.array([[p.x, p.y] for p in truth_p])
+        info.sonar_points = _scan_points(sonar_scans[::10], truth)
+    if truth_p and odom_p:
+        info.dead_reckoning, anchored = _drift(odom_t, odom_p, truth)
+        info.odom_xy = np.array([[p.x, p.y] for p in anchored])
+    elif odom_p:
+        info.odom_xy = np.array([[p.x, p.y] for p in odom_p])
+    if sonar_stats and world is not None and truth_p and sonar_scans:
+        info.sonar = _sonar_stats(world, info.metadata, sonar_scans, truth, people)
+    return info
+
+
+def _scan_points(scans: list[ScanRecord], truth: Trajectory) -> np.ndarray:
+    """(K, 2) end points (map frame) of the echoes in ``scans`` seen from the true poses."""
+    pts = []
+    for scan in scans:
+        pose = truth.at(scan.t)
+        ok = np.isfinite(scan.ranges) & (scan.ranges < scan.range_max - 1e-6)
+        if pose is None or not ok.any():
+            continue
+        a = pose.theta + scan.angles[ok]
+        r = scan.ranges[ok].astype(np.float64)
+        pts.append(np.stack([pose.x + r * np.cos(a), pose.y + r * np.sin(a)], axis=1))
+    return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+
+def _drift(
+    odom_t: list[float], odom_p: list[Pose], truth: Trajectory
+) -> tuple[dict[str, float], list[Pose]]:
+    """Dead-reckoning error: odometry anchored at the first true pose, against the truth.
+    Returns the figures and the anchored odometry poses."""
+    # Anchor at the first odometry message the truth covers (in imported logs the odometry
+    # may start before the reference trajectory does).
+    first = next((k for k, t in enumerate(odom_t) if truth.at(t) is not None), None)
+    if first is None:
+        return {}, list(odom_p)
+    anchor = truth.at(odom_t[first])
+    assert anchor is not None
+    base = anchor.compose(odom_p[first].inverse())
+    anchored = [base.compose(p) for p in odom_p]
+    errs, heads = [], []
+    for t, est in zip(odom_t, anchored, strict=True):
+        true = truth.at(t)
+        if true is None:
+            continue
+        errs.append(math.hypot(est.x - true.x, est.y - true.y))
+        heads.append(abs(float(wrap_angle(est.theta - true.theta))))
+    if not errs:
+        return {}, anchored
+    return {
+        "final_position": errs[-1],
+        "max_position": max(errs),
+        "final_heading_deg": math.degrees(heads[-1]),
+        "max_heading_deg": math.degrees(max(heads)),
+    }, anchored
+
+
+def _sonar_stats(
+    world: Any,
+    metadata: dict[str, str],
+    scans: list[ScanRecord],
+    truth: Trajectory,
+    people: list[PeopleRecord],
+) -> SonarStats:
+    from ..sim.sonar import SonarModel, sonar_true_ranges  # evaluation reads ground truth as data
+
+    params = json.loads(metadata.get("sonar", "null") or "null")
+    model = (
+        SonarModel(**params) if isinstance(params, dict) else SonarModel(count=len(scans[0].ranges))
+    )
+    stats = SonarStats()
+    people_t = [p.t for p in people]
+    for scan in scans:
+        pose = truth.at(scan.t)
+        if pose is None or len(scan.ranges) != model.count:
+            continue
+        xy = None
+        if people:
+            k = min(max(bisect_left(people_t, scan.t), 0), len(people) - 1)
+            xy = people[k].xy
+        true = sonar_true_ranges(model, world.obstacles(scan.t, people_xy=xy), pose)
+        r = scan.ranges.astype(np.float64)
+        ok = np.isfinite(r)
+        seen = ok & (true < model.max_range - 1e-6)
+        stats.out_of_range += int((ok & ~seen).sum())
+        rs, ts = r[seen], true[seen]
+        stats.readings += len(rs)
+        no_echo = rs >= model.max_range - 1e-6
+        stats.no_echo += int(no_echo.sum())
+        stats.correct += int((~no_echo & (np.abs(rs - ts) <= stats.tolerance)).sum())
+        stats.short += int((~no_echo & (rs < ts - stats.tolerance)).sum())
+        stats.long += int((~no_echo & (rs > ts + stats.tolerance)).sum())
+    return stats

@@ -1,0 +1,579 @@
+"""Autonomous exploration and point-to-point navigation ([Thr98] section 2.5): simulator
+drivers that map as they go and move by steepest descent in a value function over their map.
+
+A driver integrates every sonar scan into its own occupancy grid (the shipped network and
+Bayes with decay), at the scan's true pose or at the pose its own position tracker
+(:class:`thrunmap.localization.Tracker`, odometry + map matching + walls) estimates. Whenever the
+simulator asks for the next goal it brings the value function up to date: V = 0 on the goal
+cells (the unexplored cells worth a trip when exploring, the goal when navigating), value
+iteration over the other passable cells (a step into cell b costs ``step * (1 + k P(occupied
+at b))``; explored cells with strong evidence of occupancy are impassable, grown by the
+robot's radius), with the selective reset and the
+bounding box of :class:`thrunmap.planning.ValueIteration` after the first time. The next goal
+is the point ``lookahead`` metres along the steepest descent from the robot's cell.
+
+The robot acts on its belief: the goal is handed to the simulator as a point relative to the
+robot (the same offset from the true pose as from the estimate). The simulator drives there on
+its own ground-truth planner but refuses a leg whose true path is much longer than the
+straight line (``max_detour``): that goal lies behind something the map has not seen yet.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from ..errors import ThrunmapError
+from ..geometry import GridSpec, Pose
+from ..io.logs import OdomRecord, Record, ScanRecord
+from ..mapping.localization import LocalizeOptions, Tracker
+from ..mapping.occupancy import MapData, OccupancyGrid
+from ..planning.grid import SweepStats, ValueIteration, descend_path
+from ..sensing.sensor_model import SonarNetwork
+
+__all__ = [
+    "ExplorationStats",
+    "ExploreDriver",
+    "GoalDriver",
+    "MappingDriver",
+    "PlannerCost",
+    "init_log_odds",
+]
+
+PoseSource = Literal["truth", "estimated"]
+
+
+@dataclass
+class PlannerCost:
+    """Backups and wall-clock seconds of each value-function update, for one way of planning."""
+
+    backups: list[int] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+
+    def add(self, sweep: SweepStats, seconds: float) -> None:
+        self.backups.append(sweep.backups)
+        self.seconds.append(seconds)
+
+    def summary(self) -> dict[str, float]:
+        """Mean, median and largest figures per update (the first update, from scratch for
+        every method, is left out, so the figures say what a re-plan costs)."""
+        b, s = np.array(self.backups[1:], dtype=float), np.array(self.seconds[1:])
+        if len(b) == 0:
+            return {"updates": 0}
+        return {
+            "updates": len(b),
+            "backups_mean": float(b.mean()),
+            "backups_median": float(np.median(b)),
+            "backups_max": float(b.max()),
+            "seconds_mean": float(s.mean()),
+            "seconds_median": float(np.median(s)),
+            "seconds_max": float(s.max()),
+        }
+
+
+@dataclass
+class ExplorationStats:
+    """What a driver did and what its planning cost: goals chosen, value-function updates and
+    their backups and cells reset, whether it finished (nothing left to explore, or the goal
+    reached), coverage over time (time, explored cells, explored cells of the evaluation mask),
+    and the driver's estimated and true poses per scan."""
+
+    goals: int = 0
+    updates: int = 0
+    backups: int = 0
+    resets: int = 0
+    holds: int = 0
+    finished: bool = False
+    unreachable: bool = False
+    coverage: list[tuple[float, int, int]] = field(default_factory=list)
+    scans: int = 0
+    times: list[float] = field(default_factory=list)
+    estimates: list[Pose] = field(default_factory=list)
+    truths: list[Pose] = field(default_factory=list)
+    planner: dict[str, PlannerCost] = field(default_factory=dict)
+    watch: dict[str, list[tuple[int, float, float, bool]]] = field(default_factory=dict)
+
+
+def init_log_odds(data: MapData, spec: GridSpec) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """An initial map (``--init-map``) placed on the driver's grid: log-odds and explored
+    mask of ``spec``'s shape. The map must have the same resolution and cells on the same
+    lattice; cells outside it start unexplored."""
+    s = data.spec
+    if abs(s.resolution - spec.resolution) > 1e-9:
+        raise ThrunmapError(
+            f"The initial map has {s.resolution:g} m cells but the robot maps at "
+            f"{spec.resolution:g} m; pass --resolution {s.resolution:g} or rebuild the map."
+        )
+    dc = (s.origin_x - spec.origin_x) / spec.resolution
+    dr = (s.origin_y - spec.origin_y) / spec.resolution
+    if abs(dc - round(dc)) > 1e-6 or abs(dr - round(dr)) > 1e-6:
+        raise ThrunmapError(
+            "The initial map's cells do not line up with the world's grid; build it from a "
+            "run in the same world (thrunmap simulate --map-out, or build-grid --poses truth)."
+        )
+    r0, c0 = round(dr), round(dc)
+    log_odds = np.zeros(spec.shape)
+    explored = np.zeros(spec.shape, dtype=bool)
+    # Overlap of the two grids, in each one's cells.
+    a0, a1 = max(0, r0), min(spec.rows, r0 + s.rows)
+    b0, b1 = max(0, c0), min(spec.cols, c0 + s.cols)
+    if a0 >= a1 or b0 >= b1:
+        raise ThrunmapError("The initial map does not overlap the world; check its origin.")
+    log_odds[a0:a1, b0:b1] = data.log_odds[a0 - r0 : a1 - r0, b0 - c0 : b1 - c0]
+    explored[a0:a1, b0:b1] = data.explored[a0 - r0 : a1 - r0, b0 - c0 : b1 - c0]
+    return log_odds, explored
+
+
+class MappingDriver:
+    """The part shared by exploring and navigating: the robot's own map, its pose, the value
+    function kept up to date, and the choice of the next goal along its steepest descent.
+
+    Subclasses say which cells are the value function's zeros (:meth:`_goals`) and what
+    happens when no goal is left (:meth:`_done`).
+    """
+
+    # A leg is about 2 m: if it takes longer than this, the goal is dropped and a new one chosen.
+    leg_timeout = 15.0
+    # The simulator refuses a leg whose true path is longer than factor * straight + slack
+    # (metres): the goal then lies behind something the robot's map has not seen.
+    max_detour = (2.0, 1.0)
+    # Asked for a goal again at the instant of the last one: that leg was refused.
+    refused_at_once = True
+
+    def __init__(
+        self,
+        spec: GridSpec,
+        interpreter: SonarNetwork,
+        *,
+        start: Pose,
+        poses: PoseSource = "truth",
+        gamma: float = 0.9999,
+        occupied: float = 0.5,
+        k: float = 2.0,
+        lookahead: float = 2.0,
+        block: float = 40.0,
+        doubt: float = 10.0,
+        radius: float = 0.25,
+        init: tuple[NDArray[np.float64], NDArray[np.bool_]] | None = None,
+        compare_planners: bool = False,
+        evaluate: NDArray[np.bool_] | None = None,
+        snapshot_every: int = 20,
+        replan_every: int = 5,
+    ) -> None:
+        self.grid = OccupancyGrid(spec, gamma=gamma)
+        if init is not None:
+            self.grid.set_log_odds(*init)
+        self.interpreter = interpreter
+        self.occupied, self.k, self.lookahead = occupied, k, lookahead
+        self.block, self.doubt = block, doubt
+        reach = radius / spec.resolution
+        n = math.floor(reach)
+        offsets = np.arange(-n, n + 1)
+        disc = np.hypot(*np.meshgrid(offsets, offsets)) <= reach
+        self._disc = disc if disc.size > 1 else None
+        self.unbans = 0
+        self._seen_at_unban = -1
+        self._obstacles = np.zeros(spec.shape, dtype=bool)
+        self._traversed = np.zeros(spec.shape, dtype=bool)
+        # The cells within half the robot's radius of its centre, and at least the centre's
+        # cell and its four neighbours (the robot's body covered them): the trail is then
+        # 4-connected, as the planner needs (it does not cut corners; a diagonal trail through
+        # a doorway the map holds for closed would not connect).
+        m = max(1, math.floor(0.5 * radius / spec.resolution))
+        foot = np.arange(-m, m + 1)
+        self._foot = np.hypot(*np.meshgrid(foot, foot)) <= m
+        self.poses = poses
+        self.true_pose: Pose | None = None
+        self.estimate: Pose | None = None
+        self._odom: Pose | None = None
+        self.tracker: Tracker | None = None
+        if poses == "estimated":
+            self.tracker = Tracker(
+                angles=np.arange(interpreter.count, dtype=np.float64)
+                * (2 * math.pi / interpreter.count),
+                max_range=interpreter.max_range,
+                grid=self.grid,
+                options=LocalizeOptions.tuned("sonar"),
+                local_resolution=interpreter.grid.resolution,
+                start=start,
+            )
+        self.vi: ValueIteration | None = None
+        self.stats = ExplorationStats()
+        self.compare_planners = compare_planners
+        self._shadow: ValueIteration | None = None  # selective reset without the box
+        self.evaluate = evaluate
+        self.watch_cells: dict[str, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
+        self.snapshot_every = snapshot_every
+        self.replan_every = replan_every
+        self.snapshots: list[dict[str, Any]] = []
+        self._banned = np.zeros(spec.shape, dtype=bool)
+        self._last: tuple[float, tuple[int, int], list[tuple[int, int]]] | None = None
+
+    # -- mapping -------------------------------------------------------------------------
+
+    def observe(self, record: Record) -> None:
+        if isinstance(record, OdomRecord):
+            if record.source == "truth":
+                self.true_pose = record.pose
+            else:
+                self._odom = record.pose
+        elif isinstance(record, ScanRecord) and record.kind == "sonar":
+            if self.true_pose is None:
+                return
+            local = self.interpreter.local_maps(record.ranges[None, :])[0]
+            res = self.interpreter.grid.resolution
+            if self.tracker is None:
+                pose = self.true_pose
+                self.grid.integrate(local, pose, local_resolution=res)
+            else:
+                pose = self.tracker.step(record.ranges, local, record.t, self._odom)
+            self.estimate = pose
+            # Where the robot has stood is free, whatever the sonar later says of it (a
+            # doorway seen from inside a room looks closed): its footprint stays passable.
+            self._stamp(self._traversed, self._foot, pose)
+            s = self.stats
+            s.scans += 1
+            s.times.append(record.t)
+            s.estimates.append(pose)
+            s.truths.append(self.true_pose)
+            if self.replan_every and s.scans % self.replan_every == 0 and not s.finished:
+                # The value function is kept up to date at regular intervals, interleaved
+                # with the map updates, not only when a goal is due.
+                self._refresh(self.belief(self.true_pose), record.t)
+            if self.watch_cells:
+                p = self.grid.probabilities
+                for name, cells in self.watch_cells.items():
+                    v = p[cells]
+                    entry = (s.scans, float(v.min()), float(v.max()), self._cut(cells))
+                    s.watch.setdefault(name, []).append(entry)
+
+    def _cut(self, cells: tuple[NDArray[np.intp], NDArray[np.intp]]) -> bool:
+        """True when none of ``cells`` is passable for the planner (each is an obstacle or
+        within the robot's radius of one): a door there is closed in the robot's map."""
+        rows, cols = cells
+        m = 0 if self._disc is None else self._disc.shape[0] // 2
+        r0, r1 = max(0, int(rows.min()) - m), int(rows.max()) + m + 1
+        c0, c1 = max(0, int(cols.min()) - m), int(cols.max()) + m + 1
+        g = self.grid
+        blocked = g.explored[r0:r1, c0:c1] & (g.log_odds[r0:r1, c0:c1] >= self.block)
+        if self._disc is not None:
+            blocked = ndimage.binary_dilation(blocked, structure=self._disc)
+        return bool(blocked[rows - r0, cols - c0].all())
+
+    def belief(self, pose: Pose) -> Pose:
+        """Where the robot thinks it is (the true pose when mapping at true poses)."""
+        if self.tracker is None or self.estimate is None or self.true_pose is None:
+            return pose
+        # The estimate is of the last scan; move it by the true motion since (the robot's
+        # odometry over a fraction of a second: negligible error).
+        return self.estimate.compose(pose.relative_to(self.true_pose))
+
+    def _to_world(self, pose: Pose, target: tuple[float, float]) -> tuple[float, float]:
+        """A goal in the map frame, as the point at the same offset from the true pose."""
+        if self.tracker is None:
+            return target
+        rel = Pose(target[0], target[1], 0.0).relative_to(self.belief(pose))
+        out = pose.compose(rel)
+        return out.x, out.y
+
+    # -- planning ------------------------------------------------------------------------
+
+    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        raise NotImplementedError
+
+    def _done(self, *, reached: bool) -> None:
+        self.stats.finished = True
+
+    def _maps(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
+        explored = self.grid.explored
+        p = self.grid.probabilities
+        # A cell is an obstacle to the planner only when the evidence for it is strong (its
+        # log-odds above ``block``). Occupied cells with weaker evidence stay passable at a
+        # high cost: a doorway the wide sonar cone saw only from the side looks occupied,
+        # but with far less evidence than a wall, and the robot must go and look.
+        log_odds = self.grid.log_odds
+        doubtful = explored & (p >= self.occupied)
+        blocked = explored & (log_odds >= self.block)
+        self._obstacles = blocked
+        if self._disc is not None:
+            # The robot is a disc: cells closer to an obstacle than its radius are out too.
+            blocked = ndimage.binary_dilation(blocked, structure=self._disc)
+        passable = (~blocked | self._traversed) & ~self._banned
+        goals = self._goals(explored, passable)
+        weight = np.where(explored, 1.0 + self.k * p, 1.0) + np.where(doubtful, self.doubt, 0.0)
+        return passable, goals, weight
+
+    def _update(self, passable: NDArray[np.bool_], goals: NDArray[np.bool_], weight: Any) -> None:
+        t0 = time.perf_counter()
+        if self.vi is None:
+            self.vi = ValueIteration(passable, goals, weight=weight)
+            sweep: SweepStats = self.vi.solve()
+        else:
+            sweep = self.vi.update_map(passable, goals, weight)
+        used = time.perf_counter() - t0
+        s = self.stats
+        s.updates += 1
+        s.backups += sweep.backups
+        s.resets += sweep.resets
+        if not self.compare_planners:
+            return
+        # The same update three other ways, for the report: the reset without the box, and
+        # from scratch with and without the box. Their values must agree.
+        s.planner.setdefault("reset+box", PlannerCost()).add(sweep, used)
+        t0 = time.perf_counter()
+        if self._shadow is None:
+            self._shadow = ValueIteration(passable, goals, weight=weight, bounding_box=False)
+            shadow = self._shadow.solve()
+        else:
+            shadow = self._shadow.update_map(passable, goals, weight)
+        s.planner.setdefault("reset", PlannerCost()).add(shadow, time.perf_counter() - t0)
+        for name, box in (("scratch+box", True), ("scratch", False)):
+            t0 = time.perf_counter()
+            fresh = ValueIteration(passable, goals, weight=weight, bounding_box=box)
+            sweep = fresh.solve()
+            s.planner.setdefault(name, PlannerCost()).add(sweep, time.perf_counter() - t0)
+        if not np.allclose(fresh.values, self.vi.values, rtol=0, atol=1e-6, equal_nan=True):
+            raise AssertionError("selective reset disagrees with value iteration from scratch")
+
+    def _stamp(self, mask: NDArray[np.bool_], disc: NDArray[np.bool_], pose: Pose) -> None:
+        """Set ``mask`` on ``disc`` (odd-sized, centred) around the cell of ``pose``, clipped
+        at the grid's edges."""
+        r, c = self.cell_of(pose.x, pose.y)
+        n = disc.shape[0] // 2
+        rows, cols = self.grid.spec.shape
+        r0, r1, c0, c1 = max(0, r - n), min(rows, r + n + 1), max(0, c - n), min(cols, c + n + 1)
+        mask[r0:r1, c0:c1] |= disc[r0 - r + n : r1 - r + n, c0 - c + n : c1 - c + n]
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        spec = self.grid.spec
+        return (
+            min(max(int(np.floor((y - spec.origin_y) / spec.resolution)), 0), spec.rows - 1),
+            min(max(int(np.floor((x - spec.origin_x) / spec.resolution)), 0), spec.cols - 1),
+        )
+
+    def _unreached(self, pose: Pose, t: float) -> bool:
+        """True when the last goal was not reached (refused or timed out)."""
+        if self._last is None:
+            return False
+        if self.refused_at_once and t == self._last[0]:
+            # Asked again at the instant the goal was given: the leg was refused, however
+            # near the goal (else a refused goal within reach would come back for ever).
+            return True
+        r, c = self._last[1]
+        gx, gy = self.grid.spec.point_from_cell(r, c)
+        return math.hypot(pose.x - gx, pose.y - gy) > 0.8
+
+    def _leave_out(self, path: list[tuple[int, int]], suspect: NDArray[np.bool_]) -> bool:
+        """Leave out the ``suspect`` cells ``path`` crossed and the suspect cells within two
+        cells of them; True when the path crossed any."""
+        crossed = [(r, c) for r, c in path if suspect[r, c]]
+        for r, c in crossed:
+            window = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
+            self._banned[window] |= suspect[window]
+        return bool(crossed)
+
+    def _on_unreached(self, cell: tuple[int, int], t: float, path: list[tuple[int, int]]) -> bool:
+        """What to do about an unreached goal (its way there was ``path``); True: hold still
+        for a moment.
+
+        The way crossed cells the map holds for occupied on weak evidence: they are, after
+        all; those cells and the doubtful ones around them (a wall's next cells) become
+        obstacles. A way over free cells only: the goal lies in something the map has not
+        seen; its immediate neighbourhood is left out.
+        """
+        g = self.grid
+        # Never the robot's trail (it has been there), unless nothing else is left to blame.
+        trail = self._traversed
+        doubtful = g.explored & (g.probabilities >= self.occupied) & ~self._banned & ~trail
+        crossed = self._leave_out(path, doubtful)
+        if not crossed:
+            r, c = cell
+            window = (slice(max(0, r - 1), r + 2), slice(max(0, c - 1), c + 2))
+            fresh = ~self._banned[window] & ~trail[window]
+            self._banned[window] |= fresh if fresh.any() else True
+        return False
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        me = self.belief(pose)
+        if self._unreached(me, t):
+            assert self._last is not None
+            if self._on_unreached(self._last[1], t, self._last[2]):
+                self._last = None
+                self.stats.holds += 1
+                return pose.x, pose.y
+        if self._early_done(me):
+            return None
+        cell = self.cell_of(me.x, me.y)
+        passable, weight = self._refresh(me, t)
+        assert self.vi is not None
+        s = self.stats
+        seen = int(self.grid.explored.sum())
+        if (
+            not math.isfinite(self.vi.values[cell])
+            and self._banned.any()
+            and seen > self._seen_at_unban
+        ):
+            # Cut off, perhaps by cells left out after a refused leg that were not to blame
+            # (a door on the way to a goal behind a wall): forget what was left out and try
+            # again, as long as the map grew since the last time (so this ends).
+            self.unbans += 1
+            self._seen_at_unban = seen
+            self._banned[:] = False
+            passable, weight = self._refresh(me, t)
+        if not math.isfinite(self.vi.values[cell]):
+            self._done(reached=False)
+            return None
+        path = descend_path(self.vi.values, passable, cell, weight)
+        if len(path) < 2:
+            self._done(reached=True)
+            return None
+        steps = max(1, round(self.lookahead / self.grid.spec.resolution))
+        target = path[min(len(path) - 1, steps)]
+        self._last = (t, target, path[: steps + 1])
+        s.goals += 1
+        return self._to_world(pose, self.grid.spec.point_from_cell(*target))
+
+    def _refresh(self, me: Pose, t: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """Bring the value function up to date with the map (the robot's cell counts as
+        passable); note coverage and, now and then, a snapshot for the picture."""
+        cell = self.cell_of(me.x, me.y)
+        passable, goals, weight = self._maps()
+        # Where the robot stands is free whatever the map's margins say: around it only the
+        # obstacle cells themselves are out (else a robot close to a wall, in a doorway, would
+        # find itself cut off).
+        r, c = cell
+        near = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
+        passable[near] |= ~self._obstacles[near] & ~self._banned[near]
+        passable[cell] = True
+        self._update(passable, goals, weight)
+        assert self.vi is not None
+        s = self.stats
+        free_seen = (
+            int((self.grid.explored & self.evaluate).sum()) if self.evaluate is not None else 0
+        )
+        s.coverage.append((t, int(self.grid.explored.sum()), free_seen))
+        if (s.updates - 1) % self.snapshot_every == 0:
+            self.snapshots.append({"t": t, "values": self.vi.values.astype(np.float32), "pose": me})
+        return passable, weight
+
+    def _early_done(self, me: Pose) -> bool:
+        return False
+
+
+class ExploreDriver(MappingDriver):
+    """Exploration: V = 0 on the unexplored cells of ``area`` (the region to explore; default
+    the whole grid) that the robot has not yet had within ``look`` metres of itself; the run
+    ends when none is reachable."""
+
+    def __init__(
+        self,
+        spec: GridSpec,
+        interpreter: SonarNetwork,
+        *,
+        look: float = 2.0,
+        area: NDArray[np.bool_] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(spec, interpreter, **kwargs)
+        self.area = np.ones(spec.shape, dtype=bool) if area is None else area
+        n = math.floor(look / spec.resolution)
+        offsets = np.arange(-n, n + 1)
+        self._look_disc = np.hypot(*np.meshgrid(offsets, offsets)) * spec.resolution <= look
+        # Cells that were within ``look`` of the robot at some scan. One of them still
+        # unexplored is one the sonar cannot interpret even from close by (inside a wall, at
+        # the far side of a thick one): going back to it again teaches nothing, and chasing
+        # such cells along the walls cost map1 a thousand seconds for 0.1 % of its free space.
+        self._looked = np.zeros(spec.shape, dtype=bool)
+
+    def observe(self, record: Record) -> None:
+        if isinstance(record, ScanRecord) and record.kind == "sonar" and self.true_pose is not None:
+            self._stamp(self._looked, self._look_disc, self.belief(self.true_pose))
+        super().observe(record)
+
+    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        return ~explored & passable & ~self._looked & self.area
+
+
+class GoalDriver(MappingDriver):
+    """Point-to-point navigation: V = 0 at the goal (unexplored cells count as free, the
+    optimistic assumption); the run ends when the robot is within ``tolerance`` of it, or when
+    the map leaves no way there. A refused leg makes the robot wait and look (it is in front of
+    something its map does not yet show, such as a door that closed) rather than give up the
+    way."""
+
+    # Navigating judges an unreached leg by distance alone (within 0.8 m of its point it
+    # counts as reached), as the door experiment was measured.
+    refused_at_once = False
+
+    def __init__(
+        self,
+        spec: GridSpec,
+        interpreter: SonarNetwork,
+        goal: tuple[float, float],
+        *,
+        tolerance: float = 0.3,
+        hold: float = 1.0,
+        patience: float = 30.0,
+        **kwargs: Any,
+    ) -> None:
+        # Navigating, an occupied cell is an obstacle (no benefit of the doubt: the robot is
+        # not looking for doors, and a door that closed must stop being a way through).
+        kwargs.setdefault("block", 0.0)
+        kwargs.setdefault("doubt", 0.0)
+        super().__init__(spec, interpreter, **kwargs)
+        self.goal, self.tolerance, self.hold, self.patience = goal, tolerance, hold, patience
+        self._waiting_since: float | None = None
+        self.reached = False
+        self._hold_until = -math.inf
+        self._goal_cells = np.zeros(spec.shape, dtype=bool)
+        r, c = self.cell_of(*goal)
+        self._goal_cells[r, c] = True
+
+    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        passable |= self._goal_cells
+        return self._goal_cells
+
+    def _done(self, *, reached: bool) -> None:
+        self.stats.finished = True
+        self.reached = reached
+        self.stats.unreachable = not reached
+
+    def _early_done(self, me: Pose) -> bool:
+        if math.hypot(me.x - self.goal[0], me.y - self.goal[1]) <= self.tolerance:
+            self._done(reached=True)
+            return True
+        return False
+
+    def _on_unreached(self, cell: tuple[int, int], t: float, path: list[tuple[int, int]]) -> bool:
+        # The way led through unexplored cells, assumed free: they are not; leave them (and
+        # the unexplored cells next to them) out. A way over cells the map holds for free:
+        # the map is wrong there (a door that closed); wait and look, the map will learn.
+        unknown = ~self.grid.explored & ~self._banned & ~self._goal_cells
+        if self._leave_out(path, unknown):
+            return False
+        if self._waiting_since is None:
+            self._waiting_since = t
+        elif t - self._waiting_since > self.patience:
+            # Waited long enough and the way is still refused: the map is wrong somewhere the
+            # robot cannot see from here. Leave the way out beyond the robot's own cells.
+            for r, c in path[3:]:
+                self._banned[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2] = True
+            self._banned &= ~self._goal_cells
+            self._waiting_since = None
+            return False
+        self._hold_until = t + self.hold
+        return True
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        if t < self._hold_until:
+            self.stats.holds += 1
+            return pose.x, pose.y
+        if not self._unreached(self.belief(pose), t) and self._last is not None:
+            self._waiting_since = None  # the last leg was driven: no longer waiting
+        return super().next_goal(pose, t)

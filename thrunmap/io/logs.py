@@ -1,0 +1,628 @@
+"""MCAP logs of ROS 2 messages: the typed records every stage reads, and their writer/reader.
+
+A log is one bare ``.mcap`` file, profile ``ros2``, schemas ``ros2msg`` and messages ``cdr``,
+with standard message types only (schema text and CDR from the rosbags typestore), so Foxglove,
+``ros2 bag`` and rosbags open it. Topics (names configurable for logs from other tools):
+``/sonar`` and ``/scan`` (sensor_msgs/msg/LaserScan), ``/odom`` and ``/ground_truth``
+(nav_msgs/msg/Odometry), ``/tf`` (tf2_msgs/msg/TFMessage), ``/people``
+(geometry_msgs/msg/PoseArray). A metadata record ``thrunmap`` and a ``world.yaml`` attachment
+make simulated logs self-describing.
+
+Readers yield time-ordered records. Malformed bytes of any kind end in :class:`LogFormatError`
+naming the file; NaN, infinite or negative ranges inside a good log become NaN in the record and
+are counted (:attr:`LogReader.invalid_ranges`), never passed on as numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from functools import lru_cache
+from itertools import pairwise
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any, Literal
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+from numpy.typing import NDArray
+from rosbags.typesys import Stores, get_typestore
+
+from ..errors import LogError, LogFormatError
+from ..geometry import GridSpec, Pose, quaternion_from_yaw, yaw_from_quaternion
+
+__all__ = [
+    "METADATA_NAME",
+    "WORLD_ATTACHMENT",
+    "LogReader",
+    "LogWriter",
+    "OdomRecord",
+    "PeopleRecord",
+    "Record",
+    "ScanRecord",
+    "TopicNames",
+]
+
+METADATA_NAME = "thrunmap"
+WORLD_ATTACHMENT = "world.yaml"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+LASER_SCAN = "sensor_msgs/msg/LaserScan"
+ODOMETRY = "nav_msgs/msg/Odometry"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+POSE_ARRAY = "geometry_msgs/msg/PoseArray"
+OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
+
+ScanKind = Literal["sonar", "laser"]
+
+
+@lru_cache(maxsize=1)
+def _typestore() -> Any:
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass(frozen=True)
+class TopicNames:
+    """Where each stream lives in a log."""
+
+    sonar: str = "/sonar"
+    laser: str = "/scan"
+    odom: str = "/odom"
+    truth: str = "/ground_truth"
+    tf: str = "/tf"
+    people: str = "/people"
+
+
+@dataclass(frozen=True)
+class ScanRecord:
+    """One range scan. ``ranges`` (N,) float32 metres from the sensor centre, NaN where the
+    log held an invalid value; ``range_max`` means no echo. Beam i points at
+    ``angle_min + i * angle_increment`` radians from the robot heading."""
+
+    t: float
+    kind: ScanKind
+    ranges: NDArray[np.float32]
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+
+    @property
+    def angles(self) -> NDArray[np.float64]:
+        return self.angle_min + np.arange(len(self.ranges), dtype=np.float64) * self.angle_increment
+
+
+@dataclass(frozen=True)
+class OdomRecord:
+    """A pose with velocities: wheel odometry (``source='odom'``, frame odom) or simulator
+    truth (``source='truth'``, frame map). ``v`` m/s forward, ``omega`` rad/s."""
+
+    t: float
+    source: Literal["odom", "truth"]
+    pose: Pose
+    v: float = 0.0
+    omega: float = 0.0
+
+
+@dataclass(frozen=True)
+class PeopleRecord:
+    """Positions (P, 2) metres, map frame, of the simulated people at time ``t``."""
+
+    t: float
+    xy: NDArray[np.float64]
+
+
+Record = ScanRecord | OdomRecord | PeopleRecord
+
+
+def _stamp(t: float) -> tuple[int, int]:
+    ns = round(t * 1e9)
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def _ns(t: float) -> int:
+    return round(t * 1e9)
+
+
+class LogWriter:
+    """Writes records to ``path`` through ``path.part``; the file appears only on success.
+
+    Use as a context manager; an exception inside the block removes the partial file.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        metadata: Mapping[str, str] | None = None,
+        world_text: str | None = None,
+        topics: TopicNames | None = None,
+        scan_frames: Mapping[str, str] | None = None,
+    ) -> None:
+        self.path = Path(path)
+        self.part = self.path.with_name(self.path.name + ".part")
+        self.topics = topics or TopicNames()
+        self.metadata = dict(metadata or {})
+        self.world_text = world_text
+        self.count = 0
+        self._file: IO[bytes] | None = None
+        self._writer: Writer | None = None
+        self._channels: dict[str, int] = {}
+        self._schemas: dict[str, int] = {}
+        ts = _typestore()
+        t = ts.types
+        self._T = t
+        self._ser = ts.serialize_cdr
+        self._cov = np.zeros(36, dtype=np.float64)
+        self._no_intensities = np.zeros(0, dtype=np.float32)
+
+    def __enter__(self) -> LogWriter:
+        try:
+            self._file = open(self.part, "wb")
+        except OSError as err:
+            raise LogError(f"Cannot write log '{self.path}': {err.strerror}.") from err
+        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer.start(profile="ros2", library="thrunmap")
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        assert self._writer is not None and self._file is not None
+        try:
+            if exc_type is None:
+                if self.metadata:
+                    self._writer.add_metadata(METADATA_NAME, self.metadata)
+                if self.world_text is not None:
+                    self._writer.add_attachment(
+                        0, 0, WORLD_ATTACHMENT, "application/yaml", self.world_text.encode()
+                    )
+                self._writer.finish()
+            self._file.close()
+            if exc_type is None:
+                os.replace(self.part, self.path)
+        finally:
+            if exc_type is not None or self.part.exists():
+                self.part.unlink(missing_ok=True)
+
+    def _channel(self, topic: str, msgtype: str) -> int:
+        if topic in self._channels:
+            return self._channels[topic]
+        assert self._writer is not None
+        if msgtype not in self._schemas:
+            text, _ = _typestore().generate_msgdef(msgtype, ros_version=2)
+            self._schemas[msgtype] = self._writer.register_schema(
+                name=msgtype, encoding="ros2msg", data=text.encode()
+            )
+        cid = self._writer.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype]
+        )
+        self._channels[topic] = cid
+        return cid
+
+    def _write(self, topic: str, msgtype: str, t: float, data: bytes) -> None:
+        assert self._writer is not None
+        ns = _ns(t)
+        self._writer.add_message(
+            self._channel(topic, msgtype),
+            log_time=ns,
+            data=data,
+            publish_time=ns,
+            sequence=self.count,
+        )
+        self.count += 1
+
+    def _header(self, t: float, frame: str) -> Any:
+        sec, nsec = _stamp(t)
+        return self._T["std_msgs/msg/Header"](
+            stamp=self._T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec), frame_id=frame
+        )
+
+    def scan(self, rec: ScanRecord, *, frame: str = "base_link", scan_time: float = 0.0) -> None:
+        """Write a sonar or laser scan as sensor_msgs/msg/LaserScan."""
+        n = len(rec.ranges)
+        msg = self._T[LASER_SCAN](
+            header=self._header(rec.t, frame),
+            angle_min=rec.angle_min,
+            angle_max=rec.angle_min + (n - 1) * rec.angle_increment,
+            angle_increment=rec.angle_increment,
+            time_increment=0.0,
+            scan_time=scan_time,
+            range_min=rec.range_min,
+            range_max=rec.range_max,
+            ranges=np.asarray(rec.ranges, dtype=np.float32),
+            intensities=self._no_intensities,
+        )
+        topic = self.topics.sonar if rec.kind == "sonar" else self.topics.laser
+        self._write(topic, LASER_SCAN, rec.t, self._ser(msg, LASER_SCAN))
+
+    def _pose_msg(self, pose: Pose) -> Any:
+        qx, qy, qz, qw = quaternion_from_yaw(pose.theta)
+        return self._T["geometry_msgs/msg/Pose"](
+            position=self._T["geometry_msgs/msg/Point"](x=pose.x, y=pose.y, z=0.0),
+            orientation=self._T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+        )
+
+    def odometry(self, rec: OdomRecord) -> None:
+        """Write odometry (frame odom, plus its /tf) or truth (frame map) as nav_msgs/Odometry."""
+        T = self._T
+        frame = "odom" if rec.source == "odom" else "map"
+        vec = T["geometry_msgs/msg/Vector3"]
+        msg = T[ODOMETRY](
+            header=self._header(rec.t, frame),
+            child_frame_id="base_link",
+            pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                pose=self._pose_msg(rec.pose), covariance=self._cov
+            ),
+            twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=T["geometry_msgs/msg/Twist"](
+                    linear=vec(x=rec.v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=rec.omega)
+                ),
+                covariance=self._cov,
+            ),
+        )
+        topic = self.topics.odom if rec.source == "odom" else self.topics.truth
+        self._write(topic, ODOMETRY, rec.t, self._ser(msg, ODOMETRY))
+        if rec.source == "odom":
+            qx, qy, qz, qw = quaternion_from_yaw(rec.pose.theta)
+            tf = T["geometry_msgs/msg/TransformStamped"](
+                header=self._header(rec.t, "odom"),
+                child_frame_id="base_link",
+                transform=T["geometry_msgs/msg/Transform"](
+                    translation=vec(x=rec.pose.x, y=rec.pose.y, z=0.0),
+                    rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+                ),
+            )
+            self._write(
+                self.topics.tf,
+                TF_MESSAGE,
+                rec.t,
+                self._ser(T[TF_MESSAGE](transforms=[tf]), TF_MESSAGE),
+            )
+
+    def people(self, rec: PeopleRecord) -> None:
+        """Write people's positions as geometry_msgs/msg/PoseArray (frame map)."""
+        poses = [self._pose_msg(Pose(float(x), float(y), 0.0)) for x, y in rec.xy]
+        msg = self._T[POSE_ARRAY](header=self._header(rec.t, "map"), poses=poses)
+        self._write(self.topics.people, POSE_ARRAY, rec.t, self._ser(msg, POSE_ARRAY))
+
+    def occupancy_grid(
+        self,
+        t: float,
+        spec: GridSpec,
+        probabilities: NDArray[np.floating],
+        explored: NDArray[np.bool_],
+        *,
+        topic: str = "/map",
+    ) -> None:
+        """Write a map as nav_msgs/msg/OccupancyGrid (frame map): 0..100 percent occupied,
+        -1 where unexplored; row 0 of the data is the lowest y, as in ROS."""
+        T = self._T
+        data = np.where(explored, np.rint(np.asarray(probabilities) * 100.0), -1).astype(np.int8)
+        sec, nsec = _stamp(t)
+        info = T["nav_msgs/msg/MapMetaData"](
+            map_load_time=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
+            resolution=float(spec.resolution),
+            width=spec.cols,
+            height=spec.rows,
+            origin=self._pose_msg(Pose(spec.origin_x, spec.origin_y, 0.0)),
+        )
+        msg = T[OCCUPANCY_GRID](header=self._header(t, "map"), info=info, data=data.ravel())
+        self._write(topic, OCCUPANCY_GRID, t, self._ser(msg, OCCUPANCY_GRID))
+
+    def write(self, rec: Record) -> None:
+        if isinstance(rec, ScanRecord):
+            self.scan(rec)
+        elif isinstance(rec, OdomRecord):
+            self.odometry(rec)
+        else:
+            self.people(rec)
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    topic: str
+    msgtype: str
+    count: int
+
+
+@dataclass
+class LogReader:
+    """Reads a log written by :class:`LogWriter` or by any tool that records the same standard
+    message types (topic names from ``topics``).
+
+    Opening checks that the file exists and is an MCAP with a readable summary; iteration checks
+    every message. Every failure is a :class:`LogError` naming the file.
+    """
+
+    path: Path
+    topics: TopicNames = field(default_factory=TopicNames)
+    invalid_ranges: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.path = Path(self.path)
+        if not self.path.exists():
+            raise LogError(f"Log '{self.path}' does not exist; check the path.")
+        if self.path.is_dir():
+            from .rosbag2 import bag_file
+
+            self.path = bag_file(self.path)
+        self._info: dict[str, TopicInfo] = {}
+        self._start = self._end = 0
+        self._sequential = False
+        self._check_magic()
+        with self._open() as reader:
+            summary = self._guard(reader.get_summary)
+            if summary is None:
+                raise self._format_error("it has no summary section (the file is truncated)")
+            counts = summary.statistics.channel_message_counts if summary.statistics else {}
+            for cid, channel in summary.channels.items():
+                schema = summary.schemas.get(channel.schema_id)
+                msgtype = _normalise_type(schema.name) if schema else ""
+                if channel.message_encoding != "cdr":  # not decodable as CDR: never matches
+                    msgtype = f"{msgtype} ({channel.message_encoding})"
+                self._info[channel.topic] = TopicInfo(channel.topic, msgtype, counts.get(cid, 0))
+            chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+            self._sequential = all(
+                a.message_end_time <= b.message_start_time for a, b in pairwise(chunks)
+            )
+            if summary.statistics:
+                self._start = summary.statistics.message_start_time
+                self._end = summary.statistics.message_end_time
+
+    def _check_magic(self) -> None:
+        try:
+            with open(self.path, "rb") as f:
+                head = f.read(len(MCAP_MAGIC))
+                f.seek(0, os.SEEK_END)
+                size = f.tell()
+                f.seek(max(0, size - len(MCAP_MAGIC)))
+                tail = f.read(len(MCAP_MAGIC))
+        except OSError as err:
+            raise LogError(f"Log '{self.path}' cannot be read: {err.strerror}.") from err
+        if size == 0:
+            raise self._format_error("the file is empty")
+        if head != MCAP_MAGIC:
+            raise self._format_error(
+                "it does not start with the MCAP magic bytes (not an MCAP file)"
+            )
+        if tail != MCAP_MAGIC:
+            raise self._format_error(
+                "it does not end with the MCAP magic bytes (the file is truncated)"
+            )
+
+    def _format_error(self, what: str) -> LogFormatError:
+        return LogFormatError(
+            f"Log '{self.path}' is not a valid MCAP log: {what}; "
+            "re-record it or run 'thrunmap simulate' again."
+        )
+
+    def _guard(self, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except LogError:
+            raise
+        # Decoding untrusted bytes can fail in any layer (mcap records, decompression, CDR);
+        # each such failure means the same thing to the user: the file is damaged.
+        except Exception as err:
+            raise self._format_error(_describe(err)) from err
+
+    @contextmanager
+    def _open(self) -> Iterator[Any]:
+        try:
+            f = open(self.path, "rb")  # noqa: SIM115 - closed below
+        except OSError as err:
+            raise LogError(f"Log '{self.path}' cannot be read: {err.strerror}.") from err
+        try:
+            yield self._guard(make_reader, f, validate_crcs=True)
+        finally:
+            f.close()
+
+    @property
+    def topic_info(self) -> dict[str, TopicInfo]:
+        """Topic -> (type, message count), from the log's summary."""
+        return dict(self._info)
+
+    @property
+    def start_time(self) -> float:
+        return self._start / 1e9
+
+    @property
+    def end_time(self) -> float:
+        return self._end / 1e9
+
+    def has(self, topic: str) -> bool:
+        return topic in self._info and self._info[topic].count > 0
+
+    def require(self, topic: str, msgtype: str, *, option: str, what: str) -> None:
+        """Fail unless ``topic`` exists with messages of ``msgtype``."""
+        if topic not in self._info:
+            found = ", ".join(sorted(self._info)) or "none"
+            raise LogError(
+                f"Log '{self.path}' has no topic '{topic}' (found: {found}); "
+                f"record {what} or pass {option}."
+            )
+        got = self._info[topic].msgtype
+        if got != msgtype:
+            raise LogError(
+                f"Log '{self.path}': topic '{topic}' has type '{got}', expected "
+                f"'{msgtype}'; pass {option} to name the right topic."
+            )
+
+    def metadata(self) -> dict[str, str]:
+        """The ``thrunmap`` metadata record, or {} for logs from other tools."""
+        with self._open() as reader:
+            for record in self._guard(lambda: list(reader.iter_metadata())):
+                if record.name == METADATA_NAME:
+                    return dict(record.metadata)
+        return {}
+
+    def world_text(self) -> str | None:
+        """The world definition attached by the simulator, or None."""
+        with self._open() as reader:
+            for att in self._guard(lambda: list(reader.iter_attachments())):
+                if att.name == WORLD_ATTACHMENT:
+                    try:
+                        return bytes(att.data).decode()
+                    except UnicodeDecodeError as err:
+                        raise self._format_error("the world attachment is not UTF-8 text") from err
+        return None
+
+    def records(
+        self, *, include: tuple[str, ...] = ("sonar", "laser", "odom", "truth", "people")
+    ) -> Iterator[Record]:
+        """Time-ordered records of the selected streams present in the log.
+
+        Raises :class:`LogFormatError` for damaged bytes, wrong message types, non-finite poses,
+        or time going backwards within a topic.
+        """
+        wanted: dict[str, tuple[str, str]] = {}
+        names = {
+            "sonar": (self.topics.sonar, LASER_SCAN),
+            "laser": (self.topics.laser, LASER_SCAN),
+            "odom": (self.topics.odom, ODOMETRY),
+            "truth": (self.topics.truth, ODOMETRY),
+            "people": (self.topics.people, POSE_ARRAY),
+        }
+        for key in include:
+            topic, msgtype = names[key]
+            if topic in self._info:
+                if key == "odom" and self._info[topic].msgtype == TF_MESSAGE:
+                    msgtype = TF_MESSAGE  # odometry as the odom -> base_link transform
+                self.require(topic, msgtype, option=f"--{key}-topic", what=key)
+                wanted[topic] = (key, msgtype)
+        if not wanted:
+            return
+        self.invalid_ranges = {}
+        deserialize = _typestore().deserialize_cdr
+        last: dict[str, float] = {}
+        with self._open() as reader:
+            # Merging chunks by log time costs a heap operation per message; when the chunks
+            # follow each other in time (as every sequential recorder writes them), file order
+            # already is time order.
+            it = self._guard(
+                reader.iter_messages, topics=list(wanted), log_time_order=not self._sequential
+            )
+            while True:
+                # One guard around the decoding of a message (not around the yield).
+                try:
+                    item = next(it, None)
+                    if item is None:
+                        return
+                    _, channel, message = item
+                    key, msgtype = wanted[channel.topic]
+                    msg = deserialize(message.data, msgtype)
+                    if msgtype == TF_MESSAGE:
+                        found = self._from_tf(msg, channel.topic)
+                        if found is None:
+                            continue
+                        rec: Record = found
+                    else:
+                        rec = self._convert(key, msg, channel.topic)
+                except LogError:
+                    raise
+                except Exception as err:
+                    raise self._format_error(_describe(err)) from err
+                if rec.t < last.get(channel.topic, -math.inf):
+                    raise LogFormatError(
+                        f"Log '{self.path}': time goes backwards on '{channel.topic}' "
+                        f"({rec.t:.3f} s after {last[channel.topic]:.3f} s); the log must be "
+                        "in time order."
+                    )
+                last[channel.topic] = rec.t
+                yield rec
+
+    def require_odometry(self) -> None:
+        """Fail unless the odometry topic holds nav_msgs/Odometry or tf2_msgs/TFMessage."""
+        topic = self.topics.odom
+        if topic in self._info and self._info[topic].msgtype == TF_MESSAGE:
+            return
+        self.require(topic, ODOMETRY, option="--odom-topic", what="odometry")
+
+    def _from_tf(self, msg: Any, topic: str) -> OdomRecord | None:
+        """The odom -> base_link (or base_footprint) transform of a TF message as odometry;
+        None when the message carries other transforms only."""
+        for tf in msg.transforms:
+            parent = tf.header.frame_id.lstrip("/")
+            child = tf.child_frame_id.lstrip("/")
+            if parent != "odom" or child not in ("base_link", "base_footprint"):
+                continue
+            t = tf.header.stamp.sec + tf.header.stamp.nanosec * 1e-9
+            p, q = tf.transform.translation, tf.transform.rotation
+            if not all(math.isfinite(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)):
+                raise LogFormatError(
+                    f"Log '{self.path}': a transform on '{topic}' at {t:.3f} s is not "
+                    "finite; the log is damaged."
+                )
+            return OdomRecord(t, "odom", Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        return None
+
+    def _convert(self, key: str, msg: Any, topic: str) -> Record:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if key in ("sonar", "laser"):
+            ranges = np.array(msg.ranges, dtype=np.float32)
+            bad = ~np.isfinite(ranges) | (ranges < 0)
+            nbad = int(bad.sum())
+            if nbad:
+                ranges[bad] = np.nan
+                self.invalid_ranges[topic] = self.invalid_ranges.get(topic, 0) + nbad
+            geometry = (msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
+            if not all(math.isfinite(v) for v in geometry) or msg.range_max <= 0:
+                raise LogFormatError(
+                    f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has "
+                    "non-finite angles or range limits; the log is damaged."
+                )
+            kind: ScanKind = "sonar" if key == "sonar" else "laser"
+            return ScanRecord(
+                t,
+                kind,
+                ranges,
+                float(msg.angle_min),
+                float(msg.angle_increment),
+                float(msg.range_min),
+                float(msg.range_max),
+            )
+        if key == "people":
+            xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(
+                -1, 2
+            )
+            return PeopleRecord(t, xy)
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        values = (p.x, p.y, q.x, q.y, q.z, q.w, msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+        if not all(math.isfinite(v) for v in values):
+            raise LogFormatError(
+                f"Log '{self.path}': an odometry message on '{topic}' at "
+                f"{t:.3f} s has a non-finite pose or velocity; the log is damaged."
+            )
+        source: Literal["odom", "truth"] = "odom" if key == "odom" else "truth"
+        return OdomRecord(
+            t,
+            source,
+            Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)),
+            float(msg.twist.twist.linear.x),
+            float(msg.twist.twist.angular.z),
+        )
+
+
+def _normalise_type(name: str) -> str:
+    """'sensor_msgs/LaserScan' and 'sensor_msgs/msg/LaserScan' name the same type."""
+    parts = name.split("/")
+    if len(parts) == 2:
+        return f"{parts[0]}/msg/{parts[1]}"
+    return name
+
+
+def _describe(err: Exception) -> str:
+    text = str(err).strip().splitlines()[0] if str(err).strip() else ""
+    name = type(err).__name__
+    if name in ("EndOfFile", "EOFError"):
+        return "it ends early (the file is truncated)"
+    if name == "InvalidMagic":
+        return "it does not start with the MCAP magic bytes"
+    return f"{name}: {text}" if text else name

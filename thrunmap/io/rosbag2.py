@@ -1,0 +1,74 @@
+"""rosbag2 folders: the one MCAP file a folder's metadata.yaml names, or, for sqlite3
+storage, a temporary MCAP copy, so that :class:`thrunmap.logs.LogReader` reads both."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import LogError
+
+__all__ = ["bag_file"]
+
+
+def bag_file(folder: Path) -> Path:
+    """The MCAP file of a rosbag2 folder (metadata.yaml plus its storage file)."""
+    import yaml
+
+    meta = folder / "metadata.yaml"
+    if not meta.exists():
+        raise LogError(
+            f"Log '{folder}' is a folder without metadata.yaml (not a rosbag2 bag); give the "
+            ".mcap file inside it."
+        )
+    try:
+        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        storage = str(info.get("storage_identifier", ""))
+        files = [str(f) for f in info.get("relative_file_paths", [])]
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
+        raise LogError(f"Bag '{folder}': metadata.yaml cannot be read ({err}).") from err
+    if storage == "sqlite3":
+        return _mcap_copy(folder)
+    if storage != "mcap":
+        raise LogError(
+            f"Bag '{folder}' stores its messages in '{storage}', which is not read; convert "
+            "it with 'ros2 bag convert' (storage_id: mcap) and pass the result."
+        )
+    if len(files) != 1:
+        raise LogError(
+            f"Bag '{folder}' is split into {len(files)} files; merge them into one MCAP file "
+            "with 'ros2 bag convert'."
+        )
+    return folder / files[0]
+
+
+def _mcap_copy(folder: Path) -> Path:
+    """A sqlite3 rosbag2 bag copied, message by message, into an MCAP bag in a temporary
+    folder (removed when the program ends), so that one reader serves both storages."""
+    import atexit
+    import shutil
+    import tempfile
+
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    tmp = Path(tempfile.mkdtemp(prefix="thrunmap-bag-"))
+    atexit.register(shutil.rmtree, tmp, ignore_errors=True)
+    target = tmp / "bag"
+    try:
+        with (
+            Reader(folder) as src,
+            Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as dst,
+        ):
+            out = {
+                c.id: dst.add_connection(
+                    c.topic,
+                    c.msgtype,
+                    msgdef=c.msgdef.data if c.msgdef else None,
+                    rihs01=c.digest,
+                )
+                for c in src.connections
+            }
+            for conn, stamp, data in src.messages():
+                dst.write(out[conn.id], stamp, data)
+    except Exception as err:  # a damaged bag fails somewhere in rosbags or sqlite
+        raise LogError(f"Bag '{folder}' cannot be read: {type(err).__name__}: {err}.") from err
+    return next(target.glob("*.mcap"))

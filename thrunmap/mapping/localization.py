@@ -1,0 +1,385 @@
+"""Position tracking interleaved with mapping ([Thr98] section 2.3, equation (4)).
+
+For every scan: predict the pose from odometry, then minimise
+
+    J = a1 |xy - xy*|^2 + a2 (theta - theta*)^2 - a3 corr(pose) - a4 sum phi(Delta)
+
+by gradient descent from the prediction within an iteration budget (anytime), and integrate
+the scan into the global map at the corrected pose. ``corr`` correlates the scan's local map
+with the global map built so far: the informative local cells are placed in the world at the
+pose and the global map is read there by bilinear interpolation, so corr is differentiable in
+the pose. ``phi`` is the wall-orientation reward of :mod:`thrunmap.walls`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry import Pose, wrap_angle
+from ..sensing.sensor_model import Interpreter
+from .occupancy import OccupancyGrid
+from .walls import scan_lines, wall_direction, wall_term
+
+__all__ = [
+    "LocalizeOptions",
+    "LocalizeResult",
+    "MatchField",
+    "Objective",
+    "Tracker",
+    "descend",
+    "localize",
+]
+
+
+@dataclass(frozen=True)
+class LocalizeOptions:
+    """Gains of J and the search budget; :meth:`tuned` gives the defaults per sensor, chosen
+    on training worlds (``make tune-localize``; docs/localization.md has the table).
+
+    a1 per square metre and a2 per square radian weigh the odometry prediction; a3 the map
+    correlation (a mean of P - 0.5 values, so at most 0.5); a4 the wall reward (per square
+    radian and line). ``iterations``: evaluations of J per scan, the anytime budget.
+    ``max_correction`` (m, rad): a search that ends farther from the prediction, or meets a
+    value that is not finite, is taken as diverged and the prediction is used instead.
+    ``match_margin``: local cells within this many metres of the local map's edge are left
+    out of the correlation (beyond the map's frontier, they would slide scans backwards).
+    ``smoothing``: the Gaussian (cells) over the map that widens the basin of attraction;
+    the map is re-read every ``field_every`` scans. ``wall_init_scans``: the scans whose lines
+    give the building's wall direction.
+    """
+
+    a1: float = 200.0
+    a2: float = 8.0
+    a3: float = 0.3
+    a4: float = 3.0
+    iterations: int = 25
+    map_matching: bool = True
+    walls: bool = True
+    wall_init_scans: int = 25
+    informative: float = 0.15
+    max_correction: tuple[float, float] = (1.0, 0.35)
+    step: tuple[float, float] = (0.02, 0.01)
+    smoothing: float = 1.5
+    field_every: int = 5
+    match_margin: float = 2.0
+
+    @classmethod
+    def tuned(cls, sensor: str) -> LocalizeOptions:
+        """The default gains for "sonar" (the network or the classic model) or "laser"."""
+        gains = TUNED["laser" if sensor == "laser" else "sonar"]
+        return cls(a1=gains["a1"], a2=gains["a2"], a3=gains["a3"], a4=gains["a4"])
+
+
+# The best of a grid of gains by mean position error over three 5-minute runs in training
+# worlds (office:0..2), tools/tune_localize.py: sonar 0.335 m, laser 0.071 m.
+TUNED: dict[str, dict[str, float]] = {
+    "sonar": {"a1": 200.0, "a2": 8.0, "a3": 0.3, "a4": 3.0},
+    "laser": {"a1": 1000.0, "a2": 8.0, "a3": 3.0, "a4": 1.0},
+}
+
+
+@dataclass
+class LocalizeResult:
+    """The corrected trajectory (scan times and poses), the map, and what happened."""
+
+    times: list[float] = field(default_factory=list)
+    poses: list[Pose] = field(default_factory=list)
+    theta_wall: float | None = None
+    diverged: int = 0
+    lines: int = 0
+    seconds: float = 0.0
+
+
+class MatchField:
+    """The global map as scans are matched against it: max(P - 0.5, 0) on explored cells (0 on
+    free and unexplored ones), smoothed by a Gaussian of ``sigma`` cells for a wider basin of
+    attraction."""
+
+    def __init__(self, grid: OccupancyGrid, sigma: float) -> None:
+        from scipy import ndimage
+
+        occ = np.where(grid.explored, np.maximum(grid.probabilities - 0.5, 0.0), 0.0)
+        if sigma > 0:
+            occ = ndimage.gaussian_filter(occ, sigma)
+        self.spec = grid.spec
+        self.values = np.asarray(occ, dtype=np.float64)
+
+    def sample(
+        self, wx: NDArray[np.float64], wy: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The field at world points by bilinear interpolation, and its x and y derivatives;
+        0 outside the grid. (Written out rather than scipy's map_coordinates because the
+        descent needs the derivatives of the same interpolant.)"""
+        spec = self.spec
+        fx = (wx - spec.origin_x) / spec.resolution - 0.5
+        fy = (wy - spec.origin_y) / spec.resolution - 0.5
+        c0 = np.floor(fx).astype(np.int64)
+        r0 = np.floor(fy).astype(np.int64)
+        ax, ay = fx - c0, fy - r0
+        inside = (c0 >= 0) & (r0 >= 0) & (c0 + 1 < spec.cols) & (r0 + 1 < spec.rows)
+        c0, r0 = np.where(inside, c0, 0), np.where(inside, r0, 0)
+        f = self.values
+        g00, g01 = f[r0, c0], f[r0, c0 + 1]
+        g10, g11 = f[r0 + 1, c0], f[r0 + 1, c0 + 1]
+        val = g00 * (1 - ax) * (1 - ay) + g01 * ax * (1 - ay) + g10 * (1 - ax) * ay + g11 * ax * ay
+        dgx = ((g01 - g00) * (1 - ay) + (g11 - g10) * ay) / spec.resolution
+        dgy = ((g10 - g00) * (1 - ax) + (g11 - g01) * ax) / spec.resolution
+        return val * inside, dgx * inside, dgy * inside
+
+
+@lru_cache(maxsize=8)
+def _reach(size: int, resolution: float, margin: float) -> NDArray[np.bool_]:
+    """The local cells at least ``margin`` metres inside the local map's range (made once per
+    grid, not per scan)."""
+    half = size // 2
+    ring = np.hypot(*np.mgrid[-half : size - half, -half : size - half]) * resolution
+    return np.asarray(ring <= half * resolution - margin)
+
+
+class Objective:
+    """J and its gradient for one scan (see the module docstring).
+
+    corr is the mean, weighted by the scan's confidence w = P_local - 0.5, of the match field
+    under the scan's occupied cells. Only walls are matched with walls: with the signed
+    product of (P_local - 0.5)(P_global - 0.5) over all cells, free cells pulled scans towards
+    wherever the map was already free (most cells are free) and biased each match by a cell
+    or more; so did normalising the field by the explored area.
+    """
+
+    def __init__(
+        self,
+        match: MatchField | None,
+        local: NDArray[np.float32],
+        local_resolution: float,
+        prediction: Pose,
+        lines: NDArray[np.float64],
+        theta_wall: float | None,
+        options: LocalizeOptions,
+    ) -> None:
+        self.match, self.prediction, self.options = match, prediction, options
+        half = local.shape[0] // 2
+        reach = _reach(local.shape[0], local_resolution, options.match_margin)
+        rows, cols = np.nonzero((local - 0.5 > options.informative) & reach)
+        self.qx = (cols - half) * local_resolution
+        self.qy = (rows - half) * local_resolution
+        self.w = local[rows, cols].astype(np.float64) - 0.5
+        self.lines = lines
+        self.theta_wall = theta_wall
+
+    def correlation(self, pose: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """corr at ``pose`` (x, y, theta) and its gradient."""
+        if self.match is None or len(self.w) == 0:
+            return 0.0, np.zeros(3)
+        x, y, th = (float(v) for v in pose)
+        c, s = math.cos(th), math.sin(th)
+        wx = x + c * self.qx - s * self.qy
+        wy = y + s * self.qx + c * self.qy
+        g, gx, gy = self.match.sample(wx, wy)
+        dwx_dth = -s * self.qx - c * self.qy
+        dwy_dth = c * self.qx - s * self.qy
+        w = self.w / self.w.sum()
+        grad = np.array([gx @ w, gy @ w, (gx * dwx_dth + gy * dwy_dth) @ w])
+        return float(g @ w), grad
+
+    def __call__(self, pose: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        x, y, th = (float(v) for v in pose)
+        o = self.options
+        p = self.prediction
+        dth = float(wrap_angle(th - p.theta))
+        j = o.a1 * ((x - p.x) ** 2 + (y - p.y) ** 2) + o.a2 * dth**2
+        grad = np.array([2 * o.a1 * (x - p.x), 2 * o.a1 * (y - p.y), 2 * o.a2 * dth])
+        if o.map_matching and o.a3:
+            corr, dcorr = self.correlation(pose)
+            j -= o.a3 * corr
+            grad = grad - o.a3 * dcorr
+        if o.walls and self.theta_wall is not None and len(self.lines):
+            phi, dphi = wall_term(th, self.lines, self.theta_wall)
+            j -= o.a4 * phi
+            grad[2] -= o.a4 * dphi
+        return j, grad
+
+
+def descend(objective: Objective, start: Pose, options: LocalizeOptions) -> Pose | None:
+    """Gradient descent on J from ``start`` within ``options.iterations`` evaluations.
+
+    Each coordinate moves against the sign of its derivative by its own step, which grows by
+    1.3 after a step that lowered J and halves after one that did not (x and y in metres,
+    theta in radians, so the gradient's mixed units never have to be balanced). Every iterate
+    is at least as good as the last, so the search can stop at any time: an anytime
+    algorithm as [Thr98] asks. None when J or its gradient is not finite.
+    """
+    p = np.array([start.x, start.y, start.theta])
+    j, g = objective(p)
+    if not (math.isfinite(j) and np.isfinite(g).all()):
+        return None
+    steps = np.array([options.step[0], options.step[0], options.step[1]])
+    for _ in range(options.iterations):
+        trial = p - steps * np.sign(g)
+        jt, gt = objective(trial)
+        if not (math.isfinite(jt) and np.isfinite(gt).all()):
+            return None
+        if jt < j:
+            p, j, g = trial, jt, gt
+            steps *= 1.3
+        else:
+            steps *= 0.5
+            if steps.max() < 1e-5:
+                break
+    return Pose(float(p[0]), float(p[1]), float(wrap_angle(p[2])))
+
+
+class Tracker:
+    """Position tracking one scan at a time: :meth:`step` predicts the pose of the next scan,
+    corrects it against the map built so far and integrates the scan there. :func:`localize`
+    runs it over a log; the exploring robot runs it live.
+
+    Poses are in the frame of ``start`` (the first scan is placed at its odometry pose, or at
+    ``start`` when given). Without odometry the prediction is a constant-velocity model.
+    """
+
+    def __init__(
+        self,
+        *,
+        angles: NDArray[np.float64],
+        max_range: float,
+        grid: OccupancyGrid,
+        options: LocalizeOptions,
+        local_resolution: float,
+        start: Pose | None = None,
+    ) -> None:
+        self.grid, self.options, self.res = grid, options, local_resolution
+        self.angles, self.max_range = angles, max_range
+        self.start = start
+        self.result = LocalizeResult()
+        self.est: Pose | None = None
+        self._last_step = Pose(0.0, 0.0, 0.0)
+        self._last_odom: Pose | None = None
+        self._init_lines: list[NDArray[np.float64]] = []
+        self._match: MatchField | None = None
+        self._field_at = 0
+        self.use_walls = options.walls and options.a4 > 0
+        self.use_map = options.map_matching and options.a3 > 0
+        # Lines through five or more adjacent readings ([Thr98]); for a laser's dense beams, as
+        # many as span 10 degrees, so that a line is long enough to give a direction.
+        spacing = abs(float(angles[1] - angles[0])) if len(angles) > 1 else math.pi
+        self.window = max(5, math.ceil(math.radians(10.0) / spacing) + 1)
+
+    def step(
+        self, ranges: NDArray[np.float32], local: NDArray[np.float32], t: float, odom: Pose | None
+    ) -> Pose:
+        """Track one scan (its ranges, its local map, time and odometry pose or None);
+        integrate it into the grid at the corrected pose and return that pose."""
+        options, result = self.options, self.result
+        i = len(result.poses)
+        if i == 0:
+            first = self.start if self.start is not None else odom
+            prediction = first if first is not None else Pose(0.0, 0.0, 0.0)
+        else:
+            assert self.est is not None
+            if odom is not None and self._last_odom is not None:
+                prediction = self.est.compose(odom.relative_to(self._last_odom))
+            else:
+                prediction = self.est.compose(self._last_step)
+        lines = (
+            scan_lines(ranges, self.angles, max_range=self.max_range, window=self.window)
+            if self.use_walls
+            else None
+        )
+        result.lines += 0 if lines is None else len(lines)
+        theta_wall = result.theta_wall
+        if self.use_walls and theta_wall is None and lines is not None:
+            # The wall direction comes from the first scans, placed by odometry alone.
+            self._init_lines.append(lines + prediction.theta)
+            if i + 1 >= options.wall_init_scans:
+                result.theta_wall = wall_direction(np.concatenate(self._init_lines))
+        pose = prediction
+        if i > 0 and (self.use_map or theta_wall is not None):
+            if self.use_map and (self._match is None or i - self._field_at >= options.field_every):
+                self._match, self._field_at = MatchField(self.grid, options.smoothing), i
+            objective = Objective(
+                self._match if self.use_map else None,
+                local,
+                self.res,
+                prediction,
+                lines if lines is not None else np.zeros(0),
+                theta_wall,
+                options,
+            )
+            found = descend(objective, prediction, options)
+            if found is None or _too_far(found, prediction, options):
+                result.diverged += 1
+            else:
+                pose = found
+        if i > 0:
+            assert self.est is not None
+            self._last_step = pose.relative_to(self.est)
+        self.est = pose
+        self._last_odom = odom
+        self.grid.integrate(local, pose, local_resolution=self.res)
+        result.times.append(float(t))
+        result.poses.append(pose)
+        return pose
+
+
+def localize(
+    scans: Sequence[NDArray[np.float32]],
+    times: Sequence[float],
+    odometry: Sequence[Pose] | None,
+    *,
+    interpreter: Interpreter,
+    angles: NDArray[np.float64],
+    max_range: float,
+    grid: OccupancyGrid,
+    options: LocalizeOptions,
+    start: Pose | None = None,
+    dead_reckoning: OccupancyGrid | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> LocalizeResult:
+    """Track the pose through ``scans`` (each with its time and odometry pose) and build
+    ``grid`` on the way.
+
+    Poses are in the odometry frame: the first scan is placed at its odometry pose (or at
+    ``start``). Without odometry (None) the prediction is a constant-velocity model, the
+    last estimated motion repeated. ``dead_reckoning``, when given, integrates the same local
+    maps at the raw odometry poses (the map one would have without localization).
+    """
+    # Strategy: odometry increments between consecutive scans move the last estimate; the
+    # search then corrects it against the map built from the scans before; the scan is
+    # integrated at the corrected pose. Local maps come from the interpreter in batches.
+    t0 = time.perf_counter()
+    res = interpreter.grid.resolution
+    tracker = Tracker(
+        angles=angles,
+        max_range=max_range,
+        grid=grid,
+        options=options,
+        local_resolution=res,
+        start=start,
+    )
+    chunk = 32
+    for base in range(0, len(scans), chunk):
+        maps = interpreter.local_maps(np.stack(scans[base : base + chunk]))
+        for k, local in enumerate(maps):
+            i = base + k
+            odom = odometry[i] if odometry is not None else None
+            tracker.step(scans[i], local, times[i], odom)
+            if dead_reckoning is not None and odom is not None:
+                dead_reckoning.integrate(local, odom, local_resolution=res)
+        if progress is not None:
+            progress(min(base + chunk, len(scans)))
+    result = tracker.result
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+def _too_far(pose: Pose, prediction: Pose, options: LocalizeOptions) -> bool:
+    moved = math.hypot(pose.x - prediction.x, pose.y - prediction.y)
+    turned = abs(float(wrap_angle(pose.theta - prediction.theta)))
+    return moved > options.max_correction[0] or turned > options.max_correction[1]

@@ -1,0 +1,407 @@
+"""The hierarchical planner of [Thr98] section 3.2 for one query: the topological plan (hop
+count over the region graph), the triplet plans that drive the robot through it, and the
+final-goal plan inside the last region; beside it the grid-optimal path.
+
+For the plan T_1 .. T_n and each triple <T_i, T_i+1, T_i+2> (T_n+1 := T_n), a plan over the
+cells of T_i, T_i+1 and T_i+2 leads to the cost-nearest cell of T_i+2; the robot follows it
+(steepest descent) while in T_i and hands over to the next triple when it enters T_i+1. In
+T_n a plan to the goal, moving only through T_n, takes it home. Ties go to the smallest
+region id (plans) and the smallest row-major cell index (moves), as PAPER_NOTES 3.2 fixes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import pairwise
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ThrunmapError
+from .grid import MOVES, ValueIteration, shortest_costs
+
+__all__ = [
+    "HierarchicalPlan",
+    "PlanError",
+    "PlanTables",
+    "build_tables",
+    "edge_costs",
+    "hop_plan",
+    "metric_plan",
+    "path_length",
+    "plan_query",
+    "plan_triples",
+    "region_plans",
+    "triplet_pointers",
+]
+
+# Moves by the row-major index of the cell they lead to: the tie-break of PAPER_NOTES 3.2.
+_ROW_MAJOR = sorted(MOVES, key=lambda m: (m[0], m[1]))
+
+
+class PlanError(ThrunmapError):
+    """A query that cannot be planned (bad point, unreachable goal)."""
+
+
+@dataclass
+class HierarchicalPlan:
+    regions: list[int]
+    path: list[tuple[int, int]]
+    optimal: list[tuple[int, int]]
+
+    def as_dict(self, resolution: float) -> dict[str, Any]:
+        hier = path_length(self.path) * resolution
+        best = path_length(self.optimal) * resolution
+        return {
+            "regions": self.regions,
+            "hierarchical_length": hier,
+            "optimal_length": best,
+            "loss": hier - best,
+            "loss_percent": 100.0 * (hier - best) / best if best > 0 else 0.0,
+            "hierarchical_cells": len(self.path) - 1,
+            "optimal_cells": len(self.optimal) - 1,
+        }
+
+
+def path_length(path: list[tuple[int, int]]) -> float:
+    """Length in cells of a path of 8-connected moves."""
+    total = 0.0
+    for (r0, c0), (r1, c1) in pairwise(path):
+        total += math.sqrt(2.0) if (r0 != r1 and c0 != c1) else 1.0
+    return total
+
+
+def hop_plan(neighbours: list[list[int]], start: int, goal: int) -> list[int] | None:
+    """The hop-count region sequence from ``start`` to ``goal``: from the smaller-numbered
+    of the two regions, the neighbour one hop nearer the other with the smallest id; the
+    plan the other way is the same sequence reversed (plans are symmetric, as [Thr98]'s
+    are). None when the goal is not connected."""
+    if start > goal:
+        back = _hop_plan(neighbours, goal, start)
+        return None if back is None else back[::-1]
+    return _hop_plan(neighbours, start, goal)
+
+
+def _hop_plan(neighbours: list[list[int]], start: int, goal: int) -> list[int] | None:
+    dist = {goal: 0}
+    frontier = [goal]
+    while frontier:
+        nxt = []
+        for node in frontier:
+            for m in neighbours[node]:
+                if m not in dist:
+                    dist[m] = dist[node] + 1
+                    nxt.append(m)
+        frontier = nxt
+    if start not in dist:
+        return None
+    path = [start]
+    while path[-1] != goal:
+        here = path[-1]
+        path.append(min(m for m in neighbours[here] if dist.get(m) == dist[here] - 1))
+    return path
+
+
+def metric_plan(
+    neighbours: list[list[int]],
+    costs: dict[tuple[int, int], float],
+    start: int,
+    goal: int,
+) -> list[int] | None:
+    """The region sequence of least total edge cost (``costs[(a, b)]``, symmetric), ties to
+    the smaller total hop count, then to the smallest next region; symmetric like
+    :func:`hop_plan`. None when the goal is not connected. Dijkstra written out: the graphs
+    have tens of nodes, and the tie-breaking must be exact."""
+    if start > goal:
+        back = metric_plan(neighbours, costs, goal, start)
+        return None if back is None else back[::-1]
+    import heapq
+
+    best: dict[int, tuple[float, int]] = {goal: (0.0, 0)}
+    heap = [(0.0, 0, goal)]
+    while heap:
+        cost, hops, node = heapq.heappop(heap)
+        if (cost, hops) > best[node]:
+            continue
+        for m in neighbours[node]:
+            cand = (cost + costs[(m, node)], hops + 1)
+            if m not in best or cand < best[m]:
+                best[m] = cand
+                heapq.heappush(heap, (cand[0], cand[1], m))
+    if start not in best:
+        return None
+    path = [start]
+    while path[-1] != goal:
+        here = path[-1]
+        cost_here, hops_here = best[here]
+        path.append(
+            min(
+                m
+                for m in neighbours[here]
+                if m in best
+                and abs(best[m][0] + costs[(here, m)] - cost_here) < 1e-9
+                and best[m][1] == hops_here - 1
+            )
+        )
+    return path
+
+
+def edge_costs(meta: dict[str, Any]) -> dict[tuple[int, int], float]:
+    """Metric edge costs of a topology (node-link JSON): from one region's centroid to the
+    critical point of the line between them and on to the other's centroid (m), the
+    cheapest line where there are several."""
+    centroid = {int(n["id"]): n["centroid"] for n in meta["nodes"]}
+    out: dict[tuple[int, int], float] = {}
+    for link in meta["links"]:
+        a, b = int(link["source"]), int(link["target"])
+        px, py = link["critical_point"]
+        cost = math.dist(centroid[a], (px, py)) + math.dist((px, py), centroid[b])
+        for key in ((a, b), (b, a)):
+            out[key] = min(out.get(key, math.inf), cost)
+    return out
+
+
+def _descend(
+    values: NDArray[np.float64],
+    passable: NDArray[np.bool_],
+    start: tuple[int, int],
+    stop: NDArray[np.bool_],
+    free: NDArray[np.bool_],
+) -> list[tuple[int, int]]:
+    """Steepest descent in V from ``start`` until a cell of ``stop`` (or V = 0)."""
+    rows, cols = values.shape
+    path = [start]
+    r, c = start
+    for _ in range(rows * cols):
+        if stop[r, c] or values[r, c] <= 0.0:
+            break
+        best, nxt = math.inf, None
+        for dr, dc, step in _ROW_MAJOR:
+            rr, cc = r + dr, c + dc
+            if not (0 <= rr < rows and 0 <= cc < cols and passable[rr, cc]):
+                continue
+            if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                continue
+            cand = values[rr, cc] + step
+            if cand < best - 1e-9:
+                best, nxt = cand, (rr, cc)
+        if nxt is None or not values[nxt] < values[r, c]:
+            raise PlanError(f"the plan is stuck at cell {r, c} (no descending move)")
+        r, c = nxt
+        path.append(nxt)
+    return path
+
+
+def _values(
+    passable: NDArray[np.bool_], goals: NDArray[np.bool_], free: NDArray[np.bool_]
+) -> NDArray[np.float64]:
+    """Value iteration over the bounding box of ``passable`` (the rest stays infinite);
+    diagonals may cut past any free cell."""
+    out = np.full(passable.shape, np.inf)
+    rr, cc = np.nonzero(passable)
+    if len(rr) == 0:
+        return out
+    r0, r1 = max(0, rr.min() - 1), rr.max() + 2
+    c0, c1 = max(0, cc.min() - 1), cc.max() + 2
+    vi = ValueIteration(passable[r0:r1, c0:c1], goals[r0:r1, c0:c1], clear=free[r0:r1, c0:c1])
+    vi.solve()
+    out[r0:r1, c0:c1] = vi.values
+    return out
+
+
+def _walk(
+    moves: tuple[NDArray[np.int64], NDArray[np.int64]],
+    start: tuple[int, int],
+    labels: NDArray[np.int32],
+    here: int,
+) -> list[tuple[int, int]]:
+    """Follow a triplet table from ``start`` while in region ``here``."""
+    cells, nxt = moves
+    cols = labels.shape[1]
+    lookup = dict(zip(cells.tolist(), nxt.tolist(), strict=True))
+    out: list[tuple[int, int]] = []
+    cell = start[0] * cols + start[1]
+    for _ in range(len(cells) + 1):
+        r, c = divmod(cell, cols)
+        if labels[r, c] != here:
+            return out
+        step = lookup[cell]
+        if step == cell:
+            raise PlanError(f"the triplet plan is stuck at cell {(r, c)}")
+        cell = step
+        out.append(divmod(cell, cols))
+    raise PlanError("the triplet plan runs in a circle")
+
+
+def plan_query(
+    labels: NDArray[np.int32],
+    neighbours: list[list[int]],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    costs: dict[tuple[int, int], float] | None = None,
+    tables: PlanTables | None = None,
+) -> HierarchicalPlan:
+    """Plan from cell ``start`` to cell ``goal`` over the regions ``labels`` (-1: not free);
+    with ``costs`` the region sequence minimises metric edge costs instead of hops. With
+    ``tables`` (made with the same costs) the region plan and the triplet legs are looked
+    up; only the final-goal plan is computed."""
+    free = labels >= 0
+    a, b = int(labels[start]), int(labels[goal])
+    if tables is not None:
+        regions = tables.plans.get((a, b))
+    elif costs is None:
+        regions = hop_plan(neighbours, a, b)
+    else:
+        regions = metric_plan(neighbours, costs, a, b)
+    if regions is None:
+        raise PlanError(f"the goal's region {b} is not connected to the start's region {a}")
+    goal_mask = np.zeros_like(free)
+    goal_mask[goal] = True
+    optimal_v = shortest_costs(free, goal_mask)
+    if not np.isfinite(optimal_v[start]):
+        raise PlanError("the goal cannot be reached from the start on the grid")
+    optimal = _descend(optimal_v, free, start, goal_mask, free)
+    path = [start]
+    padded = [*regions, regions[-1]]
+    i = 0
+    while i < len(regions) - 1:
+        here, nxt, then = padded[i], padded[i + 1], padded[i + 2]
+        if tables is not None:
+            path.extend(_walk(tables.moves[(here, nxt, then)], path[-1], labels, here))
+        else:
+            passable = np.isin(labels, [here, nxt, then])
+            values = _values(passable, labels == then, free)
+            leg = _descend(values, passable, path[-1], labels == nxt, free)
+            path.extend(leg[1:])
+        # Entered T_i+1 (or, cutting a corner, a region further along): the next triple.
+        reached = int(labels[path[-1]])
+        i = regions.index(reached, i + 1) if reached in regions[i + 1 :] else i + 1
+    final = _values(labels == b, goal_mask, free)
+    if not np.isfinite(final[path[-1]]):
+        raise PlanError(f"the goal cannot be reached inside its region {b}")
+    path.extend(_descend(final, labels == b, path[-1], goal_mask, free)[1:])
+    return HierarchicalPlan(regions, path, optimal)
+
+
+@dataclass
+class PlanTables:
+    """Every region plan and every triplet plan of a topology, pre-computed so that a query
+    is a table look-up ([Thr98] section 3.2): ``plans[(a, b)]`` the region sequence, and for
+    each triple of those plans the cell steepest descent moves to from every cell of its
+    first region (row-major indices)."""
+
+    plans: dict[tuple[int, int], list[int]]
+    moves: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.int64]]]
+
+    def save(self, path: Any) -> None:
+        pairs = sorted(self.plans)
+        flat = [r for p in pairs for r in self.plans[p]]
+        offsets = np.cumsum([0] + [len(self.plans[p]) for p in pairs])
+        triples = sorted(self.moves)
+        cells = [self.moves[t][0] for t in triples]
+        nexts = [self.moves[t][1] for t in triples]
+        cell_offsets = np.cumsum([0] + [len(c) for c in cells])
+        np.savez_compressed(
+            path,
+            format=np.array("thrunmap-plans/1"),
+            pairs=np.array(pairs, dtype=np.int32).reshape(-1, 2),
+            plan_regions=np.array(flat, dtype=np.int32),
+            plan_offsets=offsets.astype(np.int64),
+            triples=np.array(triples, dtype=np.int32).reshape(-1, 3),
+            cells=np.concatenate(cells).astype(np.int64) if cells else np.zeros(0, np.int64),
+            next=np.concatenate(nexts).astype(np.int64) if nexts else np.zeros(0, np.int64),
+            cell_offsets=cell_offsets.astype(np.int64),
+        )
+
+    @classmethod
+    def load(cls, path: Any) -> PlanTables:
+        with np.load(path) as z:
+            if str(z["format"]) != "thrunmap-plans/1":
+                raise PlanError(f"'{path}' is not a thrunmap plan table (thrunmap-plans/1)")
+            po, pr = z["plan_offsets"], z["plan_regions"]
+            plans = {
+                (int(a), int(b)): pr[po[i] : po[i + 1]].tolist()
+                for i, (a, b) in enumerate(z["pairs"])
+            }
+            co, cells, nxt = z["cell_offsets"], z["cells"], z["next"]
+            moves = {
+                (int(t[0]), int(t[1]), int(t[2])): (
+                    cells[co[i] : co[i + 1]],
+                    nxt[co[i] : co[i + 1]],
+                )
+                for i, t in enumerate(z["triples"])
+            }
+        return cls(plans, moves)
+
+
+def build_tables(
+    labels: NDArray[np.int32],
+    neighbours: list[list[int]],
+    costs: dict[tuple[int, int], float] | None = None,
+) -> PlanTables:
+    """All region plans (hop count, or metric with ``costs``) and their triplet plans."""
+    from .grid import move_graph
+
+    plans = region_plans(neighbours, costs)
+    free = labels >= 0
+    graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
+    flat = labels.ravel()
+    moves: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
+    for triple in sorted(plan_triples(plans)):
+        pointer, _ = triplet_pointers(graph, labels, free, triple)
+        cells = np.flatnonzero(flat == triple[0])
+        moves[triple] = (cells, pointer[cells])
+    return PlanTables(plans, moves)
+
+
+def region_plans(
+    neighbours: list[list[int]], costs: dict[tuple[int, int], float] | None = None
+) -> dict[tuple[int, int], list[int]]:
+    """The plan of every ordered pair of connected regions: hop count, or metric with
+    ``costs``."""
+    n = len(neighbours)
+    plans: dict[tuple[int, int], list[int]] = {}
+    for a in range(n):
+        for b in range(n):
+            p = (
+                hop_plan(neighbours, a, b)
+                if costs is None
+                else metric_plan(neighbours, costs, a, b)
+            )
+            if p is not None:
+                plans[(a, b)] = p
+    return plans
+
+
+def plan_triples(plans: dict[tuple[int, int], list[int]]) -> set[tuple[int, int, int]]:
+    """The distinct triples <T_i, T_i+1, T_i+2> (T_n+1 := T_n) the plans use."""
+    triples: set[tuple[int, int, int]] = set()
+    for p in plans.values():
+        padded = [*p, p[-1]]
+        triples.update((padded[i], padded[i + 1], padded[i + 2]) for i in range(len(p) - 1))
+    return triples
+
+
+def triplet_pointers(
+    graph: Any,
+    labels: NDArray[np.int32],
+    free: NDArray[np.bool_],
+    triple: tuple[int, int, int],
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """A triple's plan as the cell steepest descent moves to from every cell (row-major) and
+    the step's length: values by Dijkstra over the three regions towards the third."""
+    from scipy.sparse.csgraph import dijkstra
+
+    from .grid import descent_pointers, restrict_graph
+
+    passable = np.isin(labels, list(triple))
+    values = dijkstra(
+        restrict_graph(graph, passable.ravel()).T,
+        directed=True,
+        indices=np.flatnonzero(labels.ravel() == triple[2]),
+        min_only=True,
+    )
+    values = np.where(passable.ravel(), values, np.inf).reshape(labels.shape)
+    return descent_pointers(values, passable, free)

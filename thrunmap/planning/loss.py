@@ -1,0 +1,526 @@
+"""The loss and efficiency experiment of [Thr98] section 4 (Tables 2 and 3; PAPER_NOTES 4).
+
+For start/goal pairs of an evenly spaced grid of free cells, three lengths:
+
+- the grid-shortest path (8-connected, no corner cutting), by Dijkstra from every start;
+- the plan-constrained shortest path: the shortest path through the regions of the
+  hop-count plan in the plan's order, by Dijkstra on a layered graph (layer k: the cells of
+  the plan's k-th region; moves within a layer or on to the next), from all starts of a
+  region at once;
+- the length the triplet and final-goal planners drive (:mod:`thrunmap.hierarchy`): per
+  triple, the next cell of every cell by steepest descent (ties to the smallest row-major
+  index), the leg to the entry into the next region by pointer doubling, then the
+  distance inside the goal's region from the entry cell to the goal.
+
+The topological loss is the second minus the first, the triplet loss the third minus the
+second. Pairs whose driven path does not reach the goal are counted, never dropped silently.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .grid import move_graph
+from .hierarchy import plan_triples, region_plans, triplet_pointers
+
+__all__ = ["LossResult", "evaluate_loss", "sample_cells"]
+
+
+def sample_cells(free: NDArray[np.bool_], spacing: float) -> NDArray[np.int64]:
+    """Row-major indices of the free cells on a grid ``spacing`` cells apart (rows and
+    columns at the rounded multiples of ``spacing``, so it need not be a whole number)."""
+    rows, cols = free.shape
+    grid = np.zeros_like(free)
+    r = np.unique(np.round(np.arange(0, rows, spacing)).astype(np.int64))
+    c = np.unique(np.round(np.arange(0, cols, spacing)).astype(np.int64))
+    grid[np.ix_(r[r < rows], c[c < cols])] = True
+    return np.flatnonzero(free & grid)
+
+
+@dataclass
+class LossResult:
+    experiments: int = 0
+    not_reached: int = 0
+    sum_shortest: float = 0.0
+    sum_constrained: float = 0.0
+    sum_driven: float = 0.0
+    sum_plan_regions: float = 0.0
+    sum_ratio_topo: float = 0.0
+    sum_ratio_triplet: float = 0.0
+    loss_free: int = 0
+    max_loss: float = 0.0
+    bins: dict[int, list[float]] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+    pairs: list[tuple[int, int, float, float, float]] = field(default_factory=list)
+
+    def merge(self, other: LossResult) -> None:
+        for name in (
+            "experiments",
+            "not_reached",
+            "sum_shortest",
+            "sum_constrained",
+            "sum_driven",
+            "sum_plan_regions",
+            "sum_ratio_topo",
+            "sum_ratio_triplet",
+            "loss_free",
+        ):
+            setattr(self, name, getattr(self, name) + getattr(other, name))
+        self.max_loss = max(self.max_loss, other.max_loss)
+        for k, v in other.bins.items():
+            acc = self.bins.setdefault(k, [0.0, 0.0, 0.0, 0.0])
+            for i in range(4):
+                acc[i] += v[i]
+        self.pairs.extend(other.pairs)
+
+
+def _legs(
+    nxt: NDArray[np.int64], step: NDArray[np.float64], inside: NDArray[np.bool_]
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Following ``nxt`` from every cell while it is ``inside``: where it leaves (or gets
+    stuck) and the length driven, by pointer doubling."""
+    pos = np.where(inside, nxt, np.arange(len(nxt)))
+    length = np.where(inside, step, 0.0)
+    for _ in range(64):
+        more = inside[pos]
+        if not more.any():
+            break
+        length = length + np.where(more, length[pos], 0.0)
+        pos = np.where(more, pos[pos], pos)
+    return pos, length
+
+
+def evaluate_loss(
+    labels: NDArray[np.int32],
+    neighbours: list[list[int]],
+    resolution: float,
+    *,
+    spacing: float = 1.0,
+    bin_width: float = 2.0,
+    detail: bool = False,
+    reference: bool = False,
+    jobs: int = 1,
+    costs: dict[tuple[int, int], float] | None = None,
+) -> dict[str, Any]:
+    """Every row of Tables 2 and 3 for the pairs of a ``spacing``-cell grid of free cells."""
+    from scipy.sparse.csgraph import dijkstra
+
+    free = labels >= 0
+    flat_labels = labels.ravel()
+    samples = sample_cells(free, spacing)
+    n_regions = len(neighbours)
+    res = LossResult()
+    t0 = time.perf_counter()
+    graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
+    # 1. Grid-shortest lengths from the starts of one region at a time to all samples (so
+    # that memory stays at one region's rows), in blocks spread over ``jobs`` processes
+    # (scipy's Dijkstra holds the interpreter while it runs).
+
+    # 2. Plans between regions, and the triplet tables.
+    t0 = time.perf_counter()
+
+    plans = region_plans(neighbours, costs)
+    triples = plan_triples(plans)
+    entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+    for triple in sorted(triples):
+        nxt, step = triplet_pointers(graph, labels, free, triple)
+        entry[triple] = _legs(nxt, step, flat_labels == triple[0])
+    res.seconds["triplet tables"] = time.perf_counter() - t0
+
+    # 3. Per region pair: constrained and driven lengths for all its start/goal samples.
+    t0 = time.perf_counter()
+    sample_region = flat_labels[samples]
+    by_region = [np.flatnonzero(sample_region == r) for r in range(n_regions)]
+    # Distances inside each region from its samples (the final-goal planner), over the
+    # region's own cells (``local`` numbers the cells of each region from 0). The move graph
+    # is symmetric (unit weights), so distances to the samples are distances from them too.
+    blocks = _Blocks(graph, flat_labels)
+    local = np.full(len(flat_labels), -1, dtype=np.int64)
+    inside_dist: dict[int, NDArray[np.float64]] = {}
+    for r in range(n_regions):
+        cells_r = blocks.region(r)
+        local[cells_r] = np.arange(len(cells_r))
+        if len(by_region[r]):
+            inside_dist[r] = np.atleast_2d(
+                dijkstra(blocks.block(r, r), directed=True, indices=local[samples[by_region[r]]])
+            )
+    chains = _Chains(blocks, inside_dist, local, neighbours)
+    ctx = _Context(
+        graph,
+        samples,
+        by_region,
+        plans,
+        entry,
+        inside_dist,
+        local,
+        flat_labels,
+        blocks,
+        chains,
+        resolution,
+        bin_width,
+        detail,
+        reference,
+    )
+    global _CTX
+    _CTX = ctx
+    if jobs > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # Each start region is independent: the workers inherit the tables by fork.
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+            parts = list(pool.map(_region_pairs, range(n_regions)))
+    else:
+        parts = [_region_pairs(a) for a in range(n_regions)]
+    _CTX = None
+    for part in parts:  # merged in region order, so the sums do not depend on ``jobs``
+        res.merge(part)
+    # Wall-clock of stage 3, split by the workers' share of their time in each part.
+    wall = time.perf_counter() - t0
+    busy = sum(p.seconds.get("total", 0.0) for p in parts) or 1.0
+    grid = sum(p.seconds["grid search"] for p in parts) / busy * wall
+    cons = sum(p.seconds["constrained search"] for p in parts) / busy * wall
+    res.seconds.update({"grid search": grid, "constrained search": cons})
+    res.seconds["pairs"] = wall - grid - cons
+    report = _report(res, free, resolution, n_regions, len(triples), samples, spacing, bin_width)
+    if detail:
+        report["pairs"] = res.pairs
+    return report
+
+
+@dataclass
+class _Context:
+    graph: Any
+    samples: NDArray[np.int64]
+    by_region: list[NDArray[np.int64]]
+    plans: dict[tuple[int, int], list[int]]
+    entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]]
+    inside_dist: dict[int, NDArray[np.float64]]
+    local: NDArray[np.int64]
+    flat_labels: NDArray[np.int32]
+    blocks: Any
+    chains: Any
+    resolution: float
+    bin_width: float
+    detail: bool
+    reference: bool
+
+
+_CTX: _Context | None = None
+
+
+def _region_pairs(a: int) -> LossResult:
+    """Every pair whose start is in region ``a`` (the state comes from the module's context,
+    which forked workers inherit)."""
+    ctx = _CTX
+    assert ctx is not None
+    graph, samples, by_region, plans = ctx.graph, ctx.samples, ctx.by_region, ctx.plans
+    entry, inside_dist, local, flat_labels = ctx.entry, ctx.inside_dist, ctx.local, ctx.flat_labels
+    blocks, chains, resolution, bin_width = ctx.blocks, ctx.chains, ctx.resolution, ctx.bin_width
+    detail, reference = ctx.detail, ctx.reference
+    n_regions = len(by_region)
+    res = LossResult()
+    res.seconds = {"grid search": 0.0, "constrained search": 0.0}
+    t_all = time.perf_counter()
+    starts = by_region[a]
+    if not len(starts):
+        return res
+    t = time.perf_counter()
+    shortest_a = np.concatenate(
+        [
+            _search((graph, samples[starts[k : k + 256]], samples))
+            for k in range(0, len(starts), 256)
+        ]
+    )
+    res.seconds["grid search"] = time.perf_counter() - t
+    for b in range(n_regions):
+        goals = by_region[b]
+        plan = plans.get((a, b))
+        if not len(goals) or plan is None:
+            continue
+        s_cells, g_cells = samples[starts], samples[goals]
+        # Plan-constrained shortest: the layered graph of the plan's regions.
+        tc = time.perf_counter()
+        if reference:
+            constrained = _constrained(blocks, plan, s_cells, g_cells)
+        else:
+            constrained = chains.lengths(plan, g_cells)
+        res.seconds["constrained search"] += time.perf_counter() - tc
+        # Driven: the triplet legs, then the final-goal plan inside b.
+        pos = s_cells.copy()
+        driven = np.zeros(len(s_cells))
+        stage = np.zeros(len(s_cells), dtype=np.int64)
+        where = np.full(n_regions, -1, dtype=np.int64)  # region -> its place in the plan
+        where[plan] = np.arange(len(plan))
+        padded = [*plan, plan[-1]]
+        stuck = np.zeros(len(s_cells), dtype=bool)
+        for _ in range(len(plan) + 1):
+            todo = (stage < len(plan) - 1) & ~stuck
+            if not todo.any():
+                break
+            for k in np.unique(stage[todo]):
+                sel = todo & (stage == k)
+                leave, length = entry[(padded[k], padded[k + 1], padded[k + 2])]
+                new = leave[pos[sel]]
+                driven[sel] += length[pos[sel]]
+                nk = where[flat_labels[new]]
+                stuck[np.flatnonzero(sel)[(nk <= k)]] = True
+                pos[sel] = new
+                stage[sel] = np.where(nk > k, nk, stage[sel])
+        final = inside_dist[b][:, local[pos]].T  # (starts, goals): entry -> goal in b
+        h_all = driven[:, None] + final
+        h_all[stuck] = np.inf
+        d_all = shortest_a[:, goals]
+        # A pair counts when it is two cells and the goal is reachable on the grid; it
+        # reaches its goal when the driven length is finite. (One pass per test; most
+        # blocks have every pair valid, and then nothing is copied.)
+        valid = np.isfinite(d_all) & (d_all > 0)
+        reached = np.isfinite(h_all)
+        res.not_reached += int(np.count_nonzero(valid & ~reached))
+        ok = valid & reached
+        n_ok = int(np.count_nonzero(ok))
+        if n_ok == 0:
+            continue
+        if n_ok == ok.size:
+            d, c, h = d_all.ravel(), constrained.ravel(), h_all.ravel()
+        else:
+            d, c, h = d_all[ok], constrained[ok], h_all[ok]
+        if detail:
+            si, gi = np.nonzero(ok)
+            res.pairs.extend(
+                zip(
+                    s_cells[si].tolist(),
+                    g_cells[gi].tolist(),
+                    d.tolist(),
+                    c.tolist(),
+                    h.tolist(),
+                    strict=True,
+                )
+            )
+        topo = c - d
+        trip = h - c
+        inv = 1.0 / d
+        total = topo + trip
+        res.experiments += n_ok
+        res.sum_shortest += float(d.sum())
+        res.sum_constrained += float(c.sum())
+        res.sum_driven += float(h.sum())
+        res.sum_plan_regions += len(plan) * n_ok
+        res.sum_ratio_topo += float(np.dot(topo, inv))
+        res.sum_ratio_triplet += float(np.dot(trip, inv))
+        res.loss_free += int(np.count_nonzero(total <= 1e-6))
+        res.max_loss = max(res.max_loss, float(total.max()))
+        bins = (d * (resolution / bin_width)).astype(np.int64)  # d > 0: floor
+        size = int(bins.max()) + 1
+        counts = np.bincount(bins, minlength=size)
+        topo_sum = np.bincount(bins, weights=topo, minlength=size)
+        trip_sum = np.bincount(bins, weights=trip, minlength=size)
+        for k in np.flatnonzero(counts):
+            acc = res.bins.setdefault(int(k), [0.0, 0.0, 0.0, 0.0])
+            acc[0] += float(counts[k])
+            acc[2] += float(topo_sum[k])
+            acc[3] += float(trip_sum[k])
+    res.seconds["total"] = time.perf_counter() - t_all
+    return res
+
+
+def _search(args: tuple[Any, NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.float64]:
+    """Dijkstra from some starts, kept at the sample cells."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph, starts, samples = args
+    return np.asarray(dijkstra(graph, directed=True, indices=starts)[:, samples])
+
+
+class _Blocks:
+    """The move graph cut into region-to-region blocks, cut once and kept."""
+
+    def __init__(self, graph: Any, flat_labels: NDArray[np.int32]) -> None:
+        self.graph, self.labels = graph, flat_labels
+        self.cells: dict[int, NDArray[np.int64]] = {}
+        self.blocks: dict[tuple[int, int], Any] = {}
+
+    def region(self, r: int) -> NDArray[np.int64]:
+        if r not in self.cells:
+            self.cells[r] = np.flatnonzero(self.labels == r)
+        return self.cells[r]
+
+    def block(self, a: int, b: int) -> Any:
+        if (a, b) not in self.blocks:
+            self.blocks[(a, b)] = self.graph[self.region(a)][:, self.region(b)]
+        return self.blocks[(a, b)]
+
+
+def _minplus(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(a x m) min-plus (m x b)."""
+    out = np.full((x.shape[0], y.shape[1]), np.inf)
+    for k in range(x.shape[1]):
+        np.minimum(out, x[:, k : k + 1] + y[k : k + 1, :], out=out)
+    return out
+
+
+class _Chains:
+    """Plan-constrained shortest lengths by the region boundaries: a path through the plan's
+    regions crosses from each region to the next by one move, so the lengths are min-plus
+    products of small matrices: inside a region, from the cells it was entered by to the
+    cells it is left from (Dijkstra inside the region), and the crossing moves themselves.
+    Chains with the same start region and plan prefix are computed once."""
+
+    def __init__(
+        self,
+        blocks: _Blocks,
+        inside_dist: dict[int, NDArray[np.float64]],
+        local: NDArray[np.int64],
+        neighbours: list[list[int]],
+    ) -> None:
+        self.blocks, self.inside, self.local = blocks, inside_dist, local
+        self.neighbours = neighbours
+        self.cross: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.int64], Any]] = {}
+        self.land_dist: dict[int, tuple[dict[int, int], NDArray[np.float64]]] = {}
+        self.prefix: dict[tuple[int, ...], NDArray[np.float64]] = {}
+
+    def crossing(self, r: int, q: int) -> tuple[NDArray[np.int64], NDArray[np.int64], Any]:
+        """Exit cells of r towards q, landing cells in q, and the move costs between them."""
+        if (r, q) not in self.cross:
+            block = self.blocks.block(r, q).tocoo()
+            exits = np.unique(block.row)
+            lands = np.unique(block.col)
+            cost = np.full((len(exits), len(lands)), np.inf)
+            cost[np.searchsorted(exits, block.row), np.searchsorted(lands, block.col)] = block.data
+            self.cross[(r, q)] = (
+                self.blocks.region(r)[exits],
+                self.blocks.region(q)[lands],
+                cost,
+            )
+        return self.cross[(r, q)]
+
+    def from_landings(self, r: int) -> tuple[dict[int, int], NDArray[np.float64]]:
+        """Distances inside r from every cell of r that a move from a neighbour lands on."""
+        if r not in self.land_dist:
+            from scipy.sparse.csgraph import dijkstra
+
+            cells: set[int] = set()
+            for p in self.neighbours[r]:
+                cells.update(self.crossing(p, r)[1].tolist())
+            order = sorted(cells)
+            dist = dijkstra(self.blocks.block(r, r), directed=True, indices=self.local[order])
+            self.land_dist[r] = ({c: i for i, c in enumerate(order)}, np.atleast_2d(dist))
+        return self.land_dist[r]
+
+    def lengths(self, plan: list[int], goals: NDArray[np.int64]) -> NDArray[np.float64]:
+        a = plan[0]
+        if len(plan) == 1:
+            return self.inside[a][:, self.local[goals]]
+        for k in range(len(plan) - 1):
+            self.crossing(plan[k], plan[k + 1])
+        key = tuple(plan)
+        u = self._landed(key)
+        index, dist = self.from_landings(plan[-1])
+        _, lands, _ = self.crossing(plan[-2], plan[-1])
+        rows = [index[int(c)] for c in lands]
+        return _minplus(u, dist[rows][:, self.local[goals]])
+
+    def _landed(self, plan: tuple[int, ...]) -> NDArray[np.float64]:
+        """Costs from the start samples of plan[0] to the landing cells of the last crossing."""
+        if plan in self.prefix:
+            return self.prefix[plan]
+        exits, _, cost = self.crossing(plan[-2], plan[-1])
+        if len(plan) == 2:
+            before = self.inside[plan[0]][:, self.local[exits]]
+        else:
+            u = self._landed(plan[:-1])
+            index, dist = self.from_landings(plan[-2])
+            _, prev_lands, _ = self.crossing(plan[-3], plan[-2])
+            rows = [index[int(c)] for c in prev_lands]
+            before = _minplus(u, dist[rows][:, self.local[exits]])
+        self.prefix[plan] = _minplus(before, cost)
+        return self.prefix[plan]
+
+
+def _constrained(
+    blocks_of: _Blocks,
+    plan: list[int],
+    starts: NDArray[np.int64],
+    goals: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """Shortest lengths (starts x goals) through the plan's regions in order: Dijkstra on a
+    layered graph whose layer k holds the cells of plan[k]."""
+    from scipy.sparse import bmat, csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    cells = [blocks_of.region(r) for r in plan]
+    n = len(plan)
+    blocks: list[list[Any]] = [[None] * n for _ in range(n)]
+    for k in range(n):
+        blocks[k][k] = blocks_of.block(plan[k], plan[k])
+        if k + 1 < n:
+            blocks[k][k + 1] = blocks_of.block(plan[k], plan[k + 1])
+    layered = csr_matrix(bmat(blocks, format="csr"))
+    offset = np.cumsum([0] + [len(c) for c in cells])
+    first = {int(c): i for i, c in enumerate(cells[0])}
+    last = {int(c): i for i, c in enumerate(cells[-1])}
+    src = np.array([first[int(s)] for s in starts])
+    dst = np.array([offset[-2] + last[int(g)] for g in goals])
+    dist = dijkstra(layered, directed=True, indices=src)
+    return np.asarray(dist[:, dst], dtype=np.float64)
+
+
+def _report(
+    res: LossResult,
+    free: NDArray[np.bool_],
+    resolution: float,
+    regions: int,
+    triplets: int,
+    samples: NDArray[np.int64],
+    spacing: float,
+    bin_width: float,
+) -> dict[str, Any]:
+    n = max(res.experiments, 1)
+    mean_d = res.sum_shortest / n
+    mean_c = res.sum_constrained / n
+    mean_h = res.sum_driven / n
+    plan_regions = res.sum_plan_regions / n
+    grid_complexity = int(free.sum()) * mean_d
+    topo_complexity = regions * plan_regions
+    return {
+        "grid_cells": int(free.sum()),
+        "resolution": resolution,
+        "spacing": spacing,
+        "samples": len(samples),
+        "regions": regions,
+        "triplets": triplets,
+        "experiments": res.experiments,
+        "not_reached": res.not_reached,
+        "shortest_path_m": mean_d * resolution,
+        "shortest_path_cells": mean_d,
+        "topological_path_regions": plan_regions,
+        "path_with_topological_map_m": mean_h * resolution,
+        "plan_constrained_path_m": mean_c * resolution,
+        "loss_topological_percent": 100.0 * res.sum_ratio_topo / n,
+        "loss_triplet_percent": 100.0 * res.sum_ratio_triplet / n,
+        "loss_total_percent": 100.0 * (res.sum_ratio_topo + res.sum_ratio_triplet) / n,
+        "loss_topological_percent_of_means": 100.0 * (mean_c - mean_d) / mean_d if mean_d else 0.0,
+        "loss_triplet_percent_of_means": 100.0 * (mean_h - mean_c) / mean_d if mean_d else 0.0,
+        "loss_free_fraction": res.loss_free / n,
+        "max_loss_m": res.max_loss * resolution,
+        "complexity_grid": grid_complexity,
+        "complexity_topological": topo_complexity,
+        "complexity_factor": grid_complexity / topo_complexity if topo_complexity else math.inf,
+        "loss_by_length": [
+            {
+                "from_m": k * bin_width,
+                "to_m": (k + 1) * bin_width,
+                "experiments": int(v[0]),
+                "topological_m": v[2] / v[0] * resolution,
+                "triplet_m": v[3] / v[0] * resolution,
+            }
+            for k, v in sorted(res.bins.items())
+        ],
+        "seconds": res.seconds,
+    }

@@ -1,0 +1,107 @@
+"""Occupancy maps: grey levels, the relief ([Thr98] Fig. 4), localization beside dead
+reckoning (Fig. 5)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image, ImageDraw
+
+from ..geometry import GridSpec
+from .common import _grey
+
+__all__ = ["render_localization", "render_map", "render_relief"]
+
+
+def render_map(
+    probabilities: NDArray[np.floating],
+    explored: NDArray[np.bool_],
+    *,
+    path_xy: NDArray[np.float64] | None = None,
+    spec: GridSpec | None = None,
+    scale: int | None = None,
+) -> Image.Image:
+    """An occupancy grid for people: grey levels by P(occupied) (white free, black occupied),
+    unexplored cells pale blue; optionally a path (map frame) in orange."""
+    g = _grey(np.asarray(probabilities, dtype=np.float32))
+    rgb = np.stack([g, g, g], axis=-1)
+    rgb[~explored[::-1]] = (215, 228, 240)
+    rows, cols = g.shape
+    k = scale or max(1, min(6, 1200 // max(rows, cols)))
+    img = Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST)
+    if path_xy is not None and spec is not None and len(path_xy) > 1:
+        u = (path_xy[:, 0] - spec.origin_x) / spec.resolution * k
+        v = (rows - (path_xy[:, 1] - spec.origin_y) / spec.resolution) * k
+        ImageDraw.Draw(img).line(
+            list(zip(u.tolist(), v.tolist(), strict=True)), fill=(255, 120, 0), width=max(1, k // 2)
+        )
+    return img
+
+
+def render_relief(probabilities: NDArray[np.floating], *, scale: int | None = None) -> Image.Image:
+    """The map as a shaded surface whose height is P(occupied), lit from the north-west, in
+    the spirit of [Thr98] Fig. 4: walls stand up as ridges, free space is the floor."""
+    p = np.asarray(probabilities, dtype=np.float64)
+    height = p * 4.0  # exaggeration, in cells
+    dy, dx = np.gradient(height)
+    light = np.array([-1.0, 1.0, 1.5])
+    light /= np.linalg.norm(light)
+    shade = (-dx * light[0] - dy * light[1] + light[2]) / np.sqrt(dx * dx + dy * dy + 1.0)
+    shade = np.clip(shade, 0.0, 1.0)
+    base = np.stack([0.55 + 0.35 * p, 0.62 + 0.2 * (1 - p), 0.75 - 0.35 * p], axis=-1)
+    rgb = np.clip(base * (0.35 + 0.65 * shade[..., None]), 0, 1)
+    img8 = (rgb[::-1] * 255).astype(np.uint8)
+    rows, cols = p.shape
+    k = scale or max(1, min(6, 1200 // max(rows, cols)))
+    return Image.fromarray(img8).resize((cols * k, rows * k), Image.Resampling.BILINEAR)
+
+
+def render_localization(
+    panels: Sequence[
+        tuple[
+            str,
+            NDArray[Any],
+            NDArray[np.bool_],
+            Sequence[tuple[NDArray[np.float64], tuple[int, int, int]]],
+        ]
+    ],
+    spec: GridSpec,
+    *,
+    margin: float = 1.0,
+    scale: int | None = None,
+) -> Image.Image:
+    """[Thr98] Fig. 5: maps side by side, each (title, probabilities, explored, paths) with its
+    paths (map-frame x, y and a colour) drawn over it, cropped to what was explored."""
+    seen = np.zeros(spec.shape, dtype=bool)
+    for _, _, explored, _ in panels:
+        seen |= explored
+    rows_any, cols_any = np.nonzero(seen)
+    pad = math.ceil(margin / spec.resolution)
+    if len(rows_any):
+        r0, r1 = max(0, rows_any.min() - pad), min(spec.rows, rows_any.max() + 1 + pad)
+        c0, c1 = max(0, cols_any.min() - pad), min(spec.cols, cols_any.max() + 1 + pad)
+    else:
+        r0, r1, c0, c1 = 0, spec.rows, 0, spec.cols
+    rows, cols = r1 - r0, c1 - c0
+    k = scale or max(1, min(4, 800 // max(rows, cols)))
+    title = 18
+    sheet = Image.new("RGB", (len(panels) * (cols * k + 10) - 10, rows * k + title), "white")
+    x_min = spec.origin_x + c0 * spec.resolution
+    y_min = spec.origin_y + r0 * spec.resolution
+    for n, (name, prob, explored, paths) in enumerate(panels):
+        img = render_map(prob[r0:r1, c0:c1], explored[r0:r1, c0:c1], scale=k)
+        draw = ImageDraw.Draw(img)
+        for xy, colour in paths:
+            if len(xy) < 2:
+                continue
+            u = (xy[:, 0] - x_min) / spec.resolution * k
+            v = (rows - (xy[:, 1] - y_min) / spec.resolution) * k
+            draw.line(list(zip(u.tolist(), v.tolist(), strict=True)), fill=colour, width=2)
+        x0 = n * (cols * k + 10)
+        sheet.paste(img, (x0, title))
+        ImageDraw.Draw(sheet).text((x0 + 4, 3), name, fill=(0, 0, 0))
+    return sheet

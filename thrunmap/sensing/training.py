@@ -1,0 +1,354 @@
+"""Training and evaluating sonar interpretations with simulated scans in known worlds.
+
+Examples come from the simulator ([Thr98] section 2.1): robot poses drawn in the free
+configuration space of procedural office worlds, a simulated scan at each, and for every cell
+of the local grid within range the network's inputs with a target from ground truth.
+
+Target of a cell: its C-space occupancy (1 unless the robot can reach and stand at the cell's
+centre) where the scan could have told it, i.e. where the cell lies no more than a robot radius
+behind the first surface in its direction; 0.5 (a soft label) for cells hidden further behind
+a surface. So the network learns to say "don't know" behind walls instead of guessing from the
+share of free space in other rooms. Scores (cross-entropy, AUC, accuracy) are taken on the
+cells with a definite target.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ThrunmapError
+from ..evaluation.metrics import accuracy, auc, cross_entropy
+from ..geometry import Pose
+from ..sim.raster import reachable_free, world_grid_spec
+from ..sim.raycast import cast_rays
+from ..sim.sonar import SonarModel, simulate_sonar
+from ..sim.world import World
+from ..sim.worlds import load_world
+from .sensor_model import Interpreter, LocalGrid, SonarNetwork, sonar_features
+
+__all__ = [
+    "EVALUATION_WORLDS",
+    "ScanSet",
+    "TrainConfig",
+    "evaluate_interpreters",
+    "sample_scans",
+    "train_network",
+]
+
+# Worlds the network is judged on and never trained on.
+EVALUATION_WORLDS = ("map1", "map2", "map3", "loop", "campus", "door")
+_VISIBILITY_RAYS = 720
+
+
+@dataclass(frozen=True)
+class ScanSet:
+    """Simulated scans with the ground truth of their local grids.
+
+    ranges (S, count) float32; over the grid's in-range cells, occupied (S, C) the ground-truth
+    C-space occupancy and seen (S, C) whether the scan could know it (the cell lies at most a
+    robot radius behind the first surface in its direction); poses (S, 3) x, y, theta.
+    """
+
+    ranges: NDArray[np.float32]
+    occupied: NDArray[np.bool_]
+    seen: NDArray[np.bool_]
+    poses: NDArray[np.float64]
+    grid: LocalGrid
+
+    def targets(self, hidden: float | None) -> NDArray[np.float32]:
+        """Training targets: the occupancy where seen, ``hidden`` elsewhere (None: the
+        occupancy everywhere)."""
+        occ = self.occupied.astype(np.float32)
+        return occ if hidden is None else np.where(self.seen, occ, np.float32(hidden))
+
+
+def sample_scans(
+    world: World,
+    sonar: SonarModel,
+    count: int,
+    grid: LocalGrid,
+    rng: np.random.Generator,
+    *,
+    truth_resolution: float = 0.05,
+) -> ScanSet:
+    """``count`` scans from poses drawn uniformly in the reachable free C-space of ``world``."""
+    spec = world_grid_spec(world, truth_resolution)
+    free = reachable_free(world, spec)
+    cells = np.flatnonzero(free)
+    if len(cells) == 0:
+        raise ThrunmapError(f"World '{world.name}' has no free space around its start to sample.")
+    obstacles = world.obstacles(0.0)
+    pick = rng.choice(cells, size=count)
+    rows, cols = np.divmod(pick, spec.cols)
+    jitter = rng.uniform(-0.5, 0.5, size=(count, 2)) * truth_resolution
+    xs = spec.origin_x + (cols + 0.5) * truth_resolution + jitter[:, 0]
+    ys = spec.origin_y + (rows + 0.5) * truth_resolution + jitter[:, 1]
+    thetas = rng.uniform(-math.pi, math.pi, size=count)
+    ray_step = 2 * math.pi / _VISIBILITY_RAYS
+    ray_angles = np.arange(_VISIBILITY_RAYS, dtype=np.float64) * ray_step
+    ray_of_cell = np.rint(grid.bearing / ray_step).astype(np.int64) % _VISIBILITY_RAYS
+    ranges = np.empty((count, sonar.count), dtype=np.float32)
+    occupied_all = np.empty((count, len(grid.distance)), dtype=bool)
+    seen_all = np.empty((count, len(grid.distance)), dtype=bool)
+    for i in range(count):
+        pose = Pose(float(xs[i]), float(ys[i]), float(thetas[i]))
+        ranges[i] = simulate_sonar(sonar, obstacles, pose, rng)
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        wx = pose.x + c * grid.x - s * grid.y
+        wy = pose.y + s * grid.x + c * grid.y
+        occupied = ~spec.lookup(free, wx, wy, outside=False)
+        # What the scan could know: cells at most a robot radius behind the first surface.
+        hit, _ = cast_rays(
+            obstacles,
+            np.repeat([[pose.x, pose.y]], _VISIBILITY_RAYS, axis=0),
+            pose.theta + ray_angles,
+            max_range=grid.max_range + 1.0,
+        )
+        seen = grid.distance <= hit[ray_of_cell] + world.robot_radius
+        occupied_all[i] = occupied
+        seen_all[i] = seen
+    poses = np.stack([xs, ys, thetas], axis=1)
+    return ScanSet(ranges, occupied_all, seen_all, poses, grid)
+
+
+def _examples(
+    sets: Sequence[ScanSet],
+    sonar: SonarModel,
+    per_scan: int,
+    rng: np.random.Generator,
+    hidden: float | None,
+) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    xs, ys = [], []
+    for scan_set in sets:
+        g = scan_set.grid
+        targets = scan_set.targets(hidden)
+        for i in range(len(scan_set.ranges)):
+            idx = rng.choice(len(g.distance), size=min(per_scan, len(g.distance)), replace=False)
+            x, _ = sonar_features(
+                g.bearing[idx],
+                g.distance[idx],
+                scan_set.ranges[i : i + 1],
+                count=sonar.count,
+                max_range=sonar.max_range,
+            )
+            xs.append(x[0])
+            ys.append(targets[i, idx])
+    return np.concatenate(xs), np.concatenate(ys)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What ``thrunmap train-net`` trains on and how."""
+
+    sonars: int = 24
+    train_seeds: tuple[int, ...] = tuple(range(32))
+    validation_seeds: tuple[int, ...] = tuple(range(1000, 1008))
+    scans_per_world: int = 150
+    cells_per_scan: int = 1500
+    validation_scans_per_world: int = 60
+    hidden: tuple[int, ...] = (32, 16)
+    epochs: int = 60
+    batch_size: int = 4096
+    learning_rate: float = 1e-3
+    patience: int = 6
+    resolution: float = 0.15
+    seed: int = 0
+    test_worlds: tuple[str, ...] = ("map1", "map2", "map3")
+    test_scans_per_world: int = 60
+    hidden_target: float | None = 0.5
+
+    def __post_init__(self) -> None:
+        bad = sorted(set(self.test_worlds) - set(EVALUATION_WORLDS))
+        if bad:
+            raise ThrunmapError(
+                f"Test worlds must be evaluation worlds ({', '.join(EVALUATION_WORLDS)}); "
+                f"got {', '.join(bad)}."
+            )
+
+
+@dataclass
+class TrainReport:
+    """What training did and how well the result interprets held-out scans."""
+
+    config: dict[str, Any]
+    examples: int = 0
+    validation_examples: int = 0
+    epochs_run: int = 0
+    best_epoch: int = 0
+    history: list[dict[str, float]] = field(default_factory=list)
+    seconds: float = 0.0
+    scores: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def summary(self) -> str:
+        lines = [
+            f"trained on {self.examples:,} cells from {len(self.config['train_seeds'])} "
+            f"office worlds in {self.seconds:.0f} s; best epoch {self.best_epoch} of "
+            f"{self.epochs_run}"
+        ]
+        for where, by_model in self.scores.items():
+            parts = [
+                f"{name}: CE {m['cross_entropy']:.3f}, AUC {m['auc']:.3f}, acc {m['accuracy']:.3f}"
+                for name, m in by_model.items()
+            ]
+            lines.append(f"{where}: " + "; ".join(parts))
+        return "\n".join(lines)
+
+
+def evaluate_interpreters(
+    interpreters: dict[str, Interpreter], sets: Sequence[ScanSet]
+) -> dict[str, dict[str, float]]:
+    """Cross-entropy, AUC and accuracy of each interpreter's local maps on the cells of
+    ``sets`` that have a definite target (the same cells for every interpreter)."""
+    out: dict[str, dict[str, float]] = {}
+    for name, model in interpreters.items():
+        ps, ys = [], []
+        for scan_set in sets:
+            maps = model.local_maps(scan_set.ranges)
+            p = maps[:, scan_set.grid.in_range]
+            ps.append(p[scan_set.seen])
+            ys.append(scan_set.occupied[scan_set.seen].astype(np.float32))
+        p_all, y_all = np.concatenate(ps), np.concatenate(ys)
+        out[name] = {
+            "cross_entropy": cross_entropy(p_all, y_all),
+            "auc": auc(p_all, y_all),
+            "accuracy": accuracy(p_all, y_all),
+            "cells": float(len(y_all)),
+        }
+    return out
+
+
+def train_network(
+    config: TrainConfig,
+    *,
+    progress: Callable[[str, float, float], None] | None = None,
+    worlds: Callable[[int], World] | None = None,
+) -> tuple[SonarNetwork, TrainReport]:
+    """Generate data, train the MLP with early stopping, score it against the classic model.
+
+    ``progress(stage, done, total)`` is called as work advances; ``worlds`` maps a seed to a
+    training world (the procedural office by default).
+    """
+    # Strategy: all randomness from config.seed (numpy for data and shuffling, torch for the
+    # initial weights); full-batch validation after every epoch, keeping the best weights.
+    import torch  # training alone needs torch
+
+    from .sensor_model import ClassicSonarModel
+
+    t0 = time.perf_counter()
+    make_world = worlds or (lambda s: load_world(f"office:{s}"))
+    rng = np.random.default_rng(config.seed)
+    sonar = SonarModel(count=config.sonars)
+    grid = LocalGrid(config.resolution, sonar.max_range)
+    tick = progress or (lambda stage, done, total: None)
+
+    def scan_sets(
+        seeds: Sequence[Any], per_world: int, stage: str, loader: Callable[[Any], World]
+    ) -> list[ScanSet]:
+        out = []
+        for i, s in enumerate(seeds):
+            out.append(sample_scans(loader(s), sonar, per_world, grid, rng))
+            tick(stage, i + 1, len(seeds))
+        return out
+
+    train_sets = scan_sets(config.train_seeds, config.scans_per_world, "training scans", make_world)
+    val_sets = scan_sets(
+        config.validation_seeds, config.validation_scans_per_world, "validation scans", make_world
+    )
+    x_train, y_train = _examples(
+        train_sets, sonar, config.cells_per_scan, rng, config.hidden_target
+    )
+    x_val, y_val = _examples(val_sets, sonar, config.cells_per_scan, rng, config.hidden_target)
+    mean = x_train.mean(axis=0)
+    std = np.maximum(x_train.std(axis=0), 1e-6)
+
+    torch.manual_seed(config.seed)
+    layers: list[torch.nn.Module] = []
+    width = x_train.shape[1]
+    for h in config.hidden:
+        layers += [torch.nn.Linear(width, h), torch.nn.ReLU()]
+        width = h
+    layers.append(torch.nn.Linear(width, 1))
+    net = torch.nn.Sequential(*layers)
+    optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+    loss_fn = torch.nn.BCEWithLogitsLoss()
+    xt = torch.from_numpy((x_train - mean) / std)
+    yt = torch.from_numpy(y_train)
+    xv = torch.from_numpy((x_val - mean) / std)
+    yv = torch.from_numpy(y_val)
+    report = TrainReport(
+        config=asdict(config), examples=len(y_train), validation_examples=len(y_val)
+    )
+    best = (math.inf, 0, [p.detach().clone() for p in net.parameters()])
+    for epoch in range(1, config.epochs + 1):
+        net.train()
+        order = torch.from_numpy(rng.permutation(len(yt)))
+        total = 0.0
+        for start in range(0, len(order), config.batch_size):
+            idx = order[start : start + config.batch_size]
+            optimiser.zero_grad()
+            loss = loss_fn(net(xt[idx])[:, 0], yt[idx])
+            loss.backward()
+            optimiser.step()
+            total += loss.item() * len(idx)
+        net.eval()
+        with torch.no_grad():
+            val = float(loss_fn(net(xv)[:, 0], yv))
+        report.history.append(
+            {"epoch": epoch, "train_loss": total / len(yt), "validation_loss": val}
+        )
+        report.epochs_run = epoch
+        tick("epochs", epoch, config.epochs)
+        if val < best[0] - 1e-5:
+            best = (val, epoch, [p.detach().clone() for p in net.parameters()])
+        elif epoch - best[1] >= config.patience:
+            break
+    with torch.no_grad():
+        for p, saved in zip(net.parameters(), best[2], strict=True):
+            p.copy_(saved)
+    report.best_epoch = best[1]
+    linear = [m for m in net if isinstance(m, torch.nn.Linear)]
+    metadata = {
+        "count": sonar.count,
+        "max_range": sonar.max_range,
+        "radius": 0.25,
+        "hidden": list(config.hidden),
+        "train_worlds": [f"office:{s}" for s in config.train_seeds],
+        "validation_worlds": [f"office:{s}" for s in config.validation_seeds],
+        "seed": config.seed,
+        "sonar": sonar.as_dict(),
+        "examples": len(y_train),
+        "hidden_target": config.hidden_target,
+    }
+    model = SonarNetwork(
+        [m.weight.detach().numpy().astype(np.float32).copy() for m in linear],
+        [m.bias.detach().numpy().astype(np.float32).copy() for m in linear],
+        mean.astype(np.float32),
+        std.astype(np.float32),
+        metadata,
+        config.resolution,
+    )
+    classic = ClassicSonarModel(
+        count=sonar.count, max_range=sonar.max_range, resolution=config.resolution
+    )
+    judges: dict[str, Interpreter] = {"network": model, "classic": classic}
+    report.scores["validation (held-out office worlds)"] = evaluate_interpreters(judges, val_sets)
+    if config.test_worlds:
+        test_sets = scan_sets(
+            config.test_worlds, config.test_scans_per_world, "test scans", load_world
+        )
+        report.scores[f"test ({', '.join(config.test_worlds)})"] = evaluate_interpreters(
+            judges, test_sets
+        )
+    report.seconds = time.perf_counter() - t0
+    model.metadata["validation"] = report.scores
+    return model, report
