@@ -140,7 +140,7 @@ intel: $(INTEL)/topology/topology.json $(INTEL)/relations.md
 # map-scores), localized with sonar at the paper's resolutions, their topologies, and the loss
 # experiment with at least the paper's number of pairs; beside them the same on the
 # ground-truth C-space (loss-tables). Every stage is a file target (make -j2 works).
-# MAPPING=explore takes the mapping runs from exploration instead (`simulate --explore`, as
+# MAPPING=explore takes the mapping runs from exploration instead (`thrunmap explore`, as
 # the paper's robot mapped), into results/explore_tables.
 MAPPING ?= tour
 EXPLORED := results/explored
@@ -157,7 +157,7 @@ MAPPED_WHAT := localized sonar maps of one tour, seed 1
 endif
 $(EXPLORED)/%.mcap: | install
 	mkdir -p $(@D)
-	$(BIN)/thrunmap simulate -q --world $* --explore --seed 1 --duration 1800 --png $(EXPLORED)/$*_fig12.png --out $@
+	$(BIN)/thrunmap explore -q --world $* --seed 1 --duration 1800 --png $(EXPLORED)/$*_fig12.png --out $@
 $(MAPPED)/%_loc/map.npz: $(MAPPING_LOGS)/%.mcap
 	mkdir -p $(MAPPED)
 	$(BIN)/thrunmap localize $< -q --resolution $(RES_$*) --out $(@D) --force

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from thrunmap.exploration.drivers import MappingDriver
-from thrunmap.pipeline.run import DriveOptions, make_driver, write_driver_outputs
+from thrunmap.pipeline.explore import DriveOptions, TruthWatch, make_driver, write_driver_outputs
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.world import world_variant
 from thrunmap.sim.worlds import load_world
@@ -28,13 +28,13 @@ from thrunmap.sim.worlds import load_world
 
 def _run(
     world_name: str, doors: str, options: DriveOptions, duration: float
-) -> tuple[MappingDriver, float]:
+) -> tuple[TruthWatch, float]:
     world = world_variant(load_world(world_name), doors=doors)
     config = SimConfig(seed=1, duration=duration)
-    driver = make_driver(world, config, options)
+    watch = TruthWatch(world, make_driver(world, config, options))
     t0 = time.perf_counter()
-    run_simulation(world, config, lambda rec: None, driver=driver)
-    return driver, time.perf_counter() - t0
+    run_simulation(world, config, lambda rec: None, driver=watch)
+    return watch, time.perf_counter() - t0
 
 
 def _report(title: str, driver: MappingDriver, seconds: float) -> None:
@@ -51,14 +51,13 @@ def _report(title: str, driver: MappingDriver, seconds: float) -> None:
 
 def main() -> int:
     explore, seconds = _run("door", "open", DriveOptions(compare_planners=True), 600.0)
-    _report("exploring the door world", explore, seconds)
+    _report("exploring the door world", explore.driver, seconds)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "map"
-        world = world_variant(load_world("door"), doors="open")
-        write_driver_outputs(world, explore, map_out=folder, png=None, force=False)
+        write_driver_outputs(explore, map_out=folder, png=None, force=False)
         goal = DriveOptions(mode="goal", goal=(3.0, 7.2), init_map=folder, compare_planners=True)
         navigate, seconds = _run("door", "closed", goal, 300.0)
-    _report("navigating to (3, 7.2), door closed", navigate, seconds)
+    _report("navigating to (3, 7.2), door closed", navigate.driver, seconds)
     return 0
 
 

@@ -36,7 +36,7 @@ def main() -> int:
     summary: dict[str, object] = {}
 
     def localize_once() -> None:
-        summary.update(localize_log(log, tmp / "loc", job))
+        summary.update(localize_log(log, tmp / "loc", job).as_dict())
 
     t_loc = _best(localize_once)
     t_grid = _best(

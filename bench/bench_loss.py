@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from thrunmap.io.topology import read_topology
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
-from thrunmap.pipeline.plan import load_topology
 from thrunmap.planning.grid import move_graph
 from thrunmap.planning.loss import evaluate_loss
 from thrunmap.sim.worlds import load_world
@@ -34,9 +34,10 @@ def main() -> int:
     extract_topology_files(
         load_free_space(gt), tmp / "t", TopologyOptions(), prune_graph=False, force=True
     )
-    labels, nbrs, res, _, _ = load_topology(tmp / "t", False)
+    topo = read_topology(tmp / "t")
+    labels = topo.labels
     t0 = time.perf_counter()
-    report = evaluate_loss(labels, nbrs, res, spacing=2.34, jobs=2)
+    report = evaluate_loss(labels, topo.neighbours, topo.spec.resolution, spacing=2.34, jobs=2)
     total = time.perf_counter() - t0
     graph = move_graph(labels >= 0).tocsr()  # type: ignore[attr-defined]
     source = int(np.flatnonzero((labels >= 0).ravel())[len(labels) // 2])
@@ -44,11 +45,11 @@ def main() -> int:
     for _ in range(20):
         dijkstra(graph, directed=True, indices=source)
     single = (time.perf_counter() - t1) / 20
-    s = report["seconds"]
-    n = report["experiments"]
-    per_start = s["grid search"] / report["samples"]
-    print(f"map1 topology: {report['regions']} regions, {report['samples']:,} sample cells")
-    print(f"experiments {n:,} (not reaching the goal: {report['not_reached']})")
+    s = report.seconds
+    n = report.experiments
+    per_start = s["grid search"] / report.samples
+    print(f"map1 topology: {report.regions} regions, {report.samples:,} sample cells")
+    print(f"experiments {n:,} (not reaching the goal: {report.not_reached})")
     for stage, sec in s.items():
         print(f"  {stage:<20} {sec:6.2f} s")
     verdict = "met" if total <= TARGET else "NOT met"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -17,6 +17,9 @@ from .options import (
     quiet_option,
     topic_options,
 )
+
+if TYPE_CHECKING:
+    from thrunmap.evaluation.scoring import MapScore
 
 
 def _extent(text: str | None) -> tuple[float, float, float, float] | None:
@@ -35,11 +38,11 @@ def _extent(text: str | None) -> tuple[float, float, float, float] | None:
     return (x0, y0, x1, y1)
 
 
-def _print_score(console: Any, score: dict[str, Any]) -> None:
+def _print_score(console: Any, score: MapScore) -> None:
     console.print(
-        f"score on {score['explored_cells']:,} explored cells: cross-entropy "
-        f"{score['cross_entropy']:.3f}, accuracy {score['accuracy']:.3f}, AUC {score['auc']:.3f}; "
-        f"{score['free_explored_fraction']:.1%} of the free C-space explored"
+        f"score on {score.explored_cells:,} explored cells: cross-entropy "
+        f"{score.cross_entropy:.3f}, accuracy {score.accuracy:.3f}, AUC {score.auc:.3f}; "
+        f"{score.free_explored_fraction:.1%} of the free C-space explored"
     )
 
 
@@ -178,15 +181,15 @@ def build_grid(
     with progress_bar(0, "integrating", quiet=True) as tick:
         result = run_build(log, out, options, topics=topics, progress=tick)
     if as_json:
-        emit_json(result)
+        emit_json(result.as_dict())
         return
     console.print(
-        f"[bold]{out}[/]: {result['scans']} scans ({poses} poses, {sensor}) into "
-        f"{result['cols']} x {result['rows']} cells at {resolution:g} m, "
-        f"{result['explored_cells']:,} explored"
+        f"[bold]{out}[/]: {result.scans} scans ({poses} poses, {sensor}) into "
+        f"{result.cols} x {result.rows} cells at {resolution:g} m, "
+        f"{result.explored_cells:,} explored"
     )
-    if result["score"] is not None:
-        _print_score(console, result["score"])
+    if result.score is not None:
+        _print_score(console, result.score)
 
 
 @click.command("score-map")
@@ -216,6 +219,6 @@ def score_map(
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     score = score_map_files(map_folder, log, topics=topics)
     if as_json:
-        emit_json(score)
+        emit_json(score.as_dict())
         return
     _print_score(out_console(), score)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -19,6 +19,9 @@ from .options import (
     topic_options,
 )
 
+if TYPE_CHECKING:
+    from thrunmap.evaluation.trajectory import TrajectoryErrors
+
 
 def _gain(name: str, text: str) -> Any:
     from thrunmap.mapping.localization import TUNED
@@ -32,12 +35,12 @@ def _gain(name: str, text: str) -> Any:
     )
 
 
-def _print_errors(console: Any, name: str, e: dict[str, float] | None) -> None:
+def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
     if e is None:
         return
     console.print(
-        f"{name}: position error RMSE {e['ate_rmse']:.3f} m, max {e['max_position']:.3f} m, "
-        f"final {e['final_position']:.3f} m; final heading error {e['final_heading_deg']:.2f} deg"
+        f"{name}: position error RMSE {e.ate_rmse:.3f} m, max {e.max_position:.3f} m, "
+        f"final {e.final_position:.3f} m; final heading error {e.final_heading_deg:.2f} deg"
     )
 
 
@@ -169,23 +172,24 @@ def localize(
     with progress_bar(0, "localizing", quiet=True) as tick:
         result = localize_log(log, out, job, topics=topics, progress=tick)
     if as_json:
-        emit_json(result)
+        emit_json(result.as_dict())
         return
+    report = result.report
     console.print(
-        f"[bold]{out}[/]: {result['scans']} scans localized at "
-        f"{result['scans_per_second']:.0f} scans/s ({1000 / result['scans_per_second']:.1f} ms "
-        f"per scan), {result['diverged']} searches fell back to odometry"
+        f"[bold]{out}[/]: {report.scans} scans localized at "
+        f"{result.scans_per_second:.0f} scans/s ({1000 / result.scans_per_second:.1f} ms "
+        f"per scan), {report.diverged} searches fell back to odometry"
     )
-    if result["scans_without_odometry"]:
-        console.print(f"{result['scans_without_odometry']} scans without odometry were left out")
-    _print_errors(console, "localized", result["localized"])
-    _print_errors(console, "dead reckoning", result["dead_reckoning"])
-    if result["map_score"] is not None:
+    if report.scans_without_odometry:
+        console.print(f"{report.scans_without_odometry} scans without odometry were left out")
+    _print_errors(console, "localized", report.localized)
+    _print_errors(console, "dead reckoning", report.dead_reckoning)
+    if report.map_score is not None:
         console.print("localized map:", end=" ")
-        _print_score(console, result["map_score"])
-    if result["dead_reckoning_map_score"] is not None:
+        _print_score(console, report.map_score)
+    if report.dead_reckoning_map_score is not None:
         console.print("dead-reckoning map:", end=" ")
-        _print_score(console, result["dead_reckoning_map_score"])
+        _print_score(console, report.dead_reckoning_map_score)
 
 
 @click.command("score-relations")
@@ -221,8 +225,9 @@ def score_relations(
       thrunmap score-relations runs/intel/trajectory.tum intel.relations \\
           --time-offset -976052857.337
     """
-    from thrunmap.evaluation.relations import read_relations, relation_errors
-    from thrunmap.mapping.trajectory import read_tum
+    from thrunmap.evaluation.relations import relation_errors
+    from thrunmap.io.relations import read_relations
+    from thrunmap.io.tum import read_tum
 
     result = relation_errors(
         read_tum(trajectory),

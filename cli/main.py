@@ -10,6 +10,7 @@ import click
 from thrunmap import __version__
 from thrunmap.errors import ThrunmapError
 
+from .exploration import explore, navigate
 from .grid import build_grid, score_map
 from .importers import import_group
 from .localize import localize, score_relations
@@ -39,14 +40,16 @@ def main() -> None:
     """Maps a robot can plan with, from sonar and odometry logs (Thrun 1998).
 
     \b
-    Pipeline:  simulate -> LOG.mcap -> build-grid / localize -> map -> extract-topology
-               -> plan / evaluate-loss
+    Pipeline:  simulate / explore / navigate -> LOG.mcap -> build-grid / localize -> map
+               -> extract-topology -> plan / evaluate-loss
     Start with:  thrunmap simulate --world map1 --out run.mcap && thrunmap info run.mcap
     """
 
 
 for _command in (
     simulate,
+    explore,
+    navigate,
     info,
     worlds,
     train_net,

@@ -8,11 +8,15 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+if TYPE_CHECKING:
+    from thrunmap.sim.simulator import SimConfig
+    from thrunmap.sim.world import World
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -121,3 +125,230 @@ def parse_point(text: str, option: str) -> tuple[float, float]:
     if not (math.isfinite(x) and math.isfinite(y)):
         raise click.BadParameter(f"'{text}' is not a finite point.", param_hint=option)
     return (x, y)
+
+
+# -- simulated runs: simulate, explore, navigate ------------------------------------------------
+
+world_option = click.option(
+    "--world",
+    "-w",
+    default="map1",
+    show_default=True,
+    help="Bundled world name, office:SEED (procedural office), or a world file.",
+)
+
+
+def duration_option(help_text: str) -> Callable[[F], F]:
+    """--duration: simulated seconds (positive), default None."""
+    return click.option(
+        "--duration",
+        type=click.FloatRange(min=0, min_open=True),
+        default=None,
+        help=help_text,
+    )
+
+
+def robot_options(*, no_sonar: bool) -> Callable[[F], F]:
+    """The simulated robot and world variant: --sonars, --laser, --laser-fov, (--no-sonar),
+    --odom-noise, --max-speed, --scan-rate, --odom-rate, --robot-radius, --no-people, --doors.
+    Their values go to :func:`sim_setup` as they are."""
+    stack: list[Callable[[F], F]] = [
+        sonars_option,
+        click.option(
+            "--laser",
+            type=click.Choice(["none", "180", "360"]),
+            default="none",
+            show_default=True,
+            help="Also simulate a laser range finder with this many beams on /scan "
+            "(over --laser-fov: 180 beams 1 degree apart, 360 beams 0.5 degrees apart).",
+        ),
+        click.option(
+            "--laser-fov",
+            type=click.Choice(["180", "360"]),
+            default="180",
+            show_default=True,
+            help="Laser field of view in degrees, centred on the heading.",
+        ),
+    ]
+    if no_sonar:
+        stack.append(
+            click.option("--no-sonar", is_flag=True, help="Leave the sonar out (laser-only logs).")
+        )
+    stack += [
+        click.option(
+            "--odom-noise",
+            type=click.FloatRange(min=0),
+            default=1.0,
+            show_default=True,
+            help="Multiplier of every odometry error (0: perfect dead reckoning).",
+        ),
+        click.option(
+            "--max-speed",
+            type=click.FloatRange(min=0.05, max=2.0),
+            default=0.9,
+            show_default=True,
+            help="Top speed, m/s.",
+        ),
+        click.option(
+            "--scan-rate",
+            type=click.FloatRange(min=0.5, max=50),
+            default=5.0,
+            show_default=True,
+            help="Scans per second.",
+        ),
+        click.option(
+            "--odom-rate",
+            type=click.FloatRange(min=1, max=100),
+            default=10.0,
+            show_default=True,
+            help="Odometry, /tf and ground-truth messages per second.",
+        ),
+        click.option(
+            "--robot-radius",
+            type=click.FloatRange(min=0.1, max=1.0),
+            default=None,
+            help="Override the world's robot radius (m).",
+        ),
+        click.option(
+            "--no-people",
+            is_flag=True,
+            help="Leave the world's people out (to measure what moving obstacles do to a map).",
+        ),
+        click.option(
+            "--doors",
+            type=click.Choice(["schedule", "open", "closed"]),
+            default="schedule",
+            show_default=True,
+            help="Doors as the world's schedule says, or all open, or all closed, for the "
+            "whole run.",
+        ),
+    ]
+
+    def decorate(func: F) -> F:
+        for option in reversed(stack):
+            func = option(func)
+        return func
+
+    return decorate
+
+
+def mapping_robot_options(prefix: str = "") -> Callable[[F], F]:
+    """The mapping robot's options (explore, navigate; ``simulate --explore/--goal``, whose
+    help texts start with ``prefix``): --poses, --gamma, --resolution, --init-map, --map-out,
+    --png, --compare-planners, --force."""
+    stack = [
+        click.option(
+            "--poses",
+            type=click.Choice(["truth", "estimated"]),
+            default="truth",
+            show_default=True,
+            help=f"{prefix}Map at the true poses, or at the poses the robot tracks itself "
+            "(odometry, map matching and walls, as localize does).",
+        ),
+        click.option(
+            "--gamma",
+            type=click.FloatRange(min=0, max=1, min_open=True),
+            default=0.9999,
+            show_default=True,
+            help=f"{prefix}Decay of the robot's map per scan (1: no decay).",
+        ),
+        click.option(
+            "--resolution",
+            type=click.FloatRange(min=0.05, max=0.5),
+            default=0.15,
+            show_default=True,
+            help=f"{prefix}Cell size of the robot's map, metres.",
+        ),
+        click.option(
+            "--init-map",
+            type=click.Path(path_type=Path, file_okay=False),
+            default=None,
+            help=f"{prefix}Start from this map folder (from --map-out or build-grid --poses "
+            "truth in the same world) instead of an empty map.",
+        ),
+        click.option(
+            "--map-out",
+            type=click.Path(path_type=Path, file_okay=False),
+            default=None,
+            help=f"{prefix}Write the robot's final map as a map folder (build-grid's files).",
+        ),
+        click.option(
+            "--png",
+            type=click.Path(path_type=Path, dir_okay=False),
+            default=None,
+            help=f"{prefix}Draw the value function mid-run and the path over the map "
+            "([Thr98] Fig. 12).",
+        ),
+        click.option(
+            "--compare-planners",
+            is_flag=True,
+            help=f"{prefix}Also time every value-function update with the reset alone and from "
+            "scratch (with and without the bounding box), for the report.",
+        ),
+        click.option("--force", is_flag=True, help="Replace an existing --map-out folder."),
+    ]
+
+    def decorate(func: F) -> F:
+        for option in reversed(stack):
+            func = option(func)
+        return func
+
+    return decorate
+
+
+def sim_setup(
+    world: str,
+    *,
+    seed: int,
+    duration: float | None,
+    sonars: str,
+    laser: str,
+    laser_fov: str,
+    odom_noise: float,
+    max_speed: float,
+    scan_rate: float,
+    odom_rate: float,
+    robot_radius: float | None,
+    no_people: bool,
+    doors: str,
+    no_sonar: bool = False,
+) -> tuple[World, SimConfig]:
+    """The world (with its variant applied) and the ``SimConfig`` the options describe.
+
+    Parameters
+    ----------
+    world : str
+        A bundled world's name, ``office:SEED`` or a world file.
+    seed, duration, sonars, laser, laser_fov, odom_noise, max_speed, scan_rate, odom_rate, \
+robot_radius, no_people, doors, no_sonar
+        The option values of :func:`robot_options` and ``--seed``, ``--duration``.
+
+    Returns
+    -------
+    world : thrunmap.sim.world.World
+        The loaded world (radius, people and doors as the options say).
+    config : thrunmap.sim.simulator.SimConfig
+        The run's settings.
+    """
+    from thrunmap.sim.robot import DriveLimits, OdometryModel
+    from thrunmap.sim.simulator import SimConfig
+    from thrunmap.sim.sonar import LaserModel, SonarModel
+    from thrunmap.sim.world import world_variant
+    from thrunmap.sim.worlds import load_world
+
+    if no_sonar and laser == "none":
+        raise click.UsageError("--no-sonar needs --laser 180 or --laser 360: a log needs a sensor.")
+    w = load_world(world)
+    if robot_radius is not None or no_people or doors != "schedule":
+        w = world_variant(w, robot_radius=robot_radius, people=not no_people, doors=doors)
+    config = SimConfig(
+        seed=seed,
+        duration=duration,
+        sonar=None if no_sonar else SonarModel(count=int(sonars)),
+        laser=None if laser == "none" else LaserModel(beams=int(laser), fov_deg=float(laser_fov)),
+        odometry=OdometryModel().scaled(odom_noise),
+        limits=DriveLimits(max_speed=max_speed),
+        scan_rate=scan_rate,
+        odom_rate=odom_rate,
+    )
+    return w, config

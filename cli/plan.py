@@ -60,13 +60,14 @@ def plan(
         metric=metric,
     )
     if as_json:
-        emit_json(result)
+        emit_json(result.to_json())
         return
     console = err_console(quiet)
+    s = result.summary
     console.print(
-        f"regions {' -> '.join(str(r) for r in result['regions'])}: hierarchical "
-        f"{result['hierarchical_length']:.2f} m, grid-optimal {result['optimal_length']:.2f} m, "
-        f"loss {result['loss']:.2f} m ({result['loss_percent']:.1f} %)"
+        f"regions {' -> '.join(str(r) for r in s.regions)}: hierarchical "
+        f"{s.hierarchical_length:.2f} m, grid-optimal {s.optimal_length:.2f} m, "
+        f"loss {s.loss:.2f} m ({s.loss_percent:.1f} %)"
     )
 
 
@@ -160,22 +161,23 @@ def evaluate_loss(
         metric=metric,
     )
     if as_json:
-        emit_json(result)
+        emit_json(result.to_json())
         return
     console = err_console(quiet)
-    console.print(loss_table(result, paper, pruned), markup=False)
-    seconds = result["seconds"]
+    report = result.report
+    console.print(loss_table(report, paper, pruned), markup=False)
+    seconds = report.seconds
     total = sum(seconds.values())
-    per_pair = 1e9 * total / max(result["experiments"], 1)
+    per_pair = 1e9 * total / max(report.experiments, 1)
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items())
     console.print(f"{total:.1f} s ({stages}); {per_pair:,.0f} ns per pair", markup=False)
     # One query: grid planning needs a search from its start; the hierarchical planner looks
     # its plan and legs up (the triplet tables are built once).
-    grid_ms = 1000 * seconds.get("grid search", 0.0) * jobs / max(result["samples"], 1)
-    lookup_ns = 1e9 * seconds.get("pairs", 0.0) / max(result["experiments"], 1)
+    grid_ms = 1000 * seconds.get("grid search", 0.0) * jobs / max(report.samples, 1)
+    lookup_ns = 1e9 * seconds.get("pairs", 0.0) / max(report.experiments, 1)
     console.print(
         f"per query: grid planning {grid_ms:.2f} ms (one Dijkstra, one core) against "
         f"hierarchical look-up {lookup_ns:,.0f} ns; backup-count complexity ratio "
-        f"{result['complexity_factor']:.3g}",
+        f"{report.complexity_factor:.3g}",
         markup=False,
     )

@@ -2,170 +2,50 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
 import click
 from rich.table import Table
 
+from .exploration import run_robot
 from .options import (
+    duration_option,
     emit_json,
-    err_console,
     json_option,
+    mapping_robot_options,
     out_console,
     out_option,
     parse_point,
-    progress_bar,
     quiet_option,
+    robot_options,
     seed_option,
-    sonars_option,
+    sim_setup,
     topic_options,
+    world_option,
 )
 
 
 @click.command()
-@click.option(
-    "--world",
-    "-w",
-    default="map1",
-    show_default=True,
-    help="Bundled world name, office:SEED (procedural office), or a world file.",
-)
+@world_option
 @out_option(help_text="Log to write (.mcap).")
 @seed_option
-@click.option(
-    "--duration",
-    type=click.FloatRange(min=0, min_open=True),
-    default=None,
-    help="Seconds to drive (the tour repeats); default: one tour of the world.",
-)
-@sonars_option
-@click.option(
-    "--laser",
-    type=click.Choice(["none", "180", "360"]),
-    default="none",
-    show_default=True,
-    help="Also simulate a laser range finder with this many beams on /scan "
-    "(over --laser-fov: 180 beams 1 degree apart, 360 beams 0.5 degrees apart).",
-)
-@click.option(
-    "--laser-fov",
-    type=click.Choice(["180", "360"]),
-    default="180",
-    show_default=True,
-    help="Laser field of view in degrees, centred on the heading.",
-)
-@click.option("--no-sonar", is_flag=True, help="Leave the sonar out (laser-only logs).")
-@click.option(
-    "--odom-noise",
-    type=click.FloatRange(min=0),
-    default=1.0,
-    show_default=True,
-    help="Multiplier of every odometry error (0: perfect dead reckoning).",
-)
-@click.option(
-    "--max-speed",
-    type=click.FloatRange(min=0.05, max=2.0),
-    default=0.9,
-    show_default=True,
-    help="Top speed, m/s.",
-)
-@click.option(
-    "--scan-rate",
-    type=click.FloatRange(min=0.5, max=50),
-    default=5.0,
-    show_default=True,
-    help="Scans per second.",
-)
-@click.option(
-    "--odom-rate",
-    type=click.FloatRange(min=1, max=100),
-    default=10.0,
-    show_default=True,
-    help="Odometry, /tf and ground-truth messages per second.",
-)
-@click.option(
-    "--robot-radius",
-    type=click.FloatRange(min=0.1, max=1.0),
-    default=None,
-    help="Override the world's robot radius (m).",
-)
-@click.option(
-    "--no-people",
-    is_flag=True,
-    help="Leave the world's people out (to measure what moving obstacles do to a map).",
-)
-@click.option(
-    "--doors",
-    type=click.Choice(["schedule", "open", "closed"]),
-    default="schedule",
-    show_default=True,
-    help="Doors as the world's schedule says, or all open, or all closed, for the whole run.",
-)
+@duration_option("Seconds to drive (the tour repeats); default: one tour of the world.")
+@robot_options(no_sonar=True)
 @click.option(
     "--explore",
     is_flag=True,
-    help="Explore instead of touring: map with the sonar network as it goes and move by "
-    "steepest descent in the exploration value function, until no unexplored cell of the "
-    "world's extent that it has not yet had within 2 m is reachable (or --duration).",
+    help="Deprecated (use thrunmap explore, with the same options; this one goes in the next "
+    "release): explore instead of touring.",
 )
 @click.option(
     "--goal",
     default=None,
     metavar="X,Y",
-    help="Drive to this point (metres, world frame) by the value function over the robot's "
-    "own map, mapping on the way (point-to-point navigation).",
+    help="Deprecated (use thrunmap navigate --goal X,Y; this one goes in the next release): "
+    "drive to this point by the value function over the robot's own map.",
 )
-@click.option(
-    "--poses",
-    type=click.Choice(["truth", "estimated"]),
-    default="truth",
-    show_default=True,
-    help="With --explore/--goal: map at the true poses, or at the poses the robot tracks "
-    "itself (odometry, map matching and walls, as localize does).",
-)
-@click.option(
-    "--gamma",
-    type=click.FloatRange(min=0, max=1, min_open=True),
-    default=0.9999,
-    show_default=True,
-    help="With --explore/--goal: decay of the robot's map per scan (1: no decay).",
-)
-@click.option(
-    "--resolution",
-    type=click.FloatRange(min=0.05, max=0.5),
-    default=0.15,
-    show_default=True,
-    help="With --explore/--goal: cell size of the robot's map, metres.",
-)
-@click.option(
-    "--init-map",
-    type=click.Path(path_type=Path, file_okay=False),
-    default=None,
-    help="With --explore/--goal: start from this map folder (from --map-out or build-grid "
-    "--poses truth in the same world) instead of an empty map.",
-)
-@click.option(
-    "--map-out",
-    type=click.Path(path_type=Path, file_okay=False),
-    default=None,
-    help="With --explore/--goal: write the robot's final map as a map folder (build-grid's files).",
-)
-@click.option(
-    "--png",
-    type=click.Path(path_type=Path, dir_okay=False),
-    default=None,
-    help="With --explore/--goal: draw the value function mid-run and the path over the "
-    "map ([Thr98] Fig. 12).",
-)
-@click.option(
-    "--compare-planners",
-    is_flag=True,
-    help="With --explore/--goal: also time every value-function update with the reset "
-    "alone and from scratch (with and without the bounding box), for the report.",
-)
-@click.option("--force", is_flag=True, help="Replace an existing --map-out folder.")
+@mapping_robot_options(prefix="With --explore/--goal (deprecated): ")
 @quiet_option
 @json_option
 def simulate(
@@ -173,17 +53,7 @@ def simulate(
     out: Path,
     seed: int,
     duration: float | None,
-    sonars: str,
-    laser: str,
-    laser_fov: str,
     no_sonar: bool,
-    odom_noise: float,
-    max_speed: float,
-    scan_rate: float,
-    odom_rate: float,
-    robot_radius: float | None,
-    no_people: bool,
-    doors: str,
     explore: bool,
     goal: str | None,
     poses: str,
@@ -196,12 +66,14 @@ def simulate(
     force: bool,
     quiet: bool,
     as_json: bool,
+    **robot: Any,
 ) -> None:
     """Drive the simulated robot through a world and record an MCAP log.
 
     The robot tours the world on a route planned on the ground-truth configuration space,
     recording /sonar, /scan (with --laser), /odom, /tf, /ground_truth and /people, with the
-    world attached. The log is written to OUT.part and renamed when complete.
+    world attached. The log is written to OUT.part and renamed when complete. A robot that
+    maps as it goes is ``thrunmap explore`` and ``thrunmap navigate``.
 
     \b
     Examples:
@@ -210,38 +82,13 @@ def simulate(
       thrunmap simulate --world loop --laser 180 --out loop.mcap
       thrunmap simulate --world loop --laser 360 --laser-fov 360 --no-sonar --out ring.mcap
       thrunmap simulate --world office:7 --sonars 16 --out office7.mcap
-      thrunmap simulate --world map1 --explore --out explore.mcap
     """
-    from thrunmap.pipeline import simulate_to_log
-    from thrunmap.pipeline.run import (
-        DriveOptions,
-        driver_report,
-        make_driver,
-        write_driver_outputs,
-    )
-    from thrunmap.sim.robot import DriveLimits, OdometryModel
-    from thrunmap.sim.simulator import SimConfig
-    from thrunmap.sim.sonar import LaserModel, SonarModel
-    from thrunmap.sim.world import world_variant
-    from thrunmap.sim.worlds import load_world
+    from thrunmap.pipeline.explore import DriveOptions
 
-    if no_sonar and laser == "none":
+    if no_sonar and robot["laser"] == "none":
         raise click.UsageError("--no-sonar needs --laser 180 or --laser 360: a log needs a sensor.")
     if out.suffix != ".mcap":
         raise click.UsageError(f"--out '{out}' must end in .mcap.")
-    w = load_world(world)
-    if robot_radius is not None or no_people or doors != "schedule":
-        w = world_variant(w, robot_radius=robot_radius, people=not no_people, doors=doors)
-    config = SimConfig(
-        seed=seed,
-        duration=duration,
-        sonar=None if no_sonar else SonarModel(count=int(sonars)),
-        laser=None if laser == "none" else LaserModel(beams=int(laser), fov_deg=float(laser_fov)),
-        odometry=OdometryModel().scaled(odom_noise),
-        limits=DriveLimits(max_speed=max_speed),
-        scan_rate=scan_rate,
-        odom_rate=odom_rate,
-    )
     drives = explore or goal is not None
     if explore and goal is not None:
         raise click.UsageError("--explore and --goal exclude each other: explore, or go to a goal.")
@@ -259,51 +106,40 @@ def simulate(
         if on
     ]
     if used and not drives:
-        raise click.UsageError(f"{used[0]} applies to a mapping robot: add --explore or --goal.")
-    if map_out is not None and map_out.exists() and not force:
-        raise click.UsageError(f"--map-out '{map_out}' exists; pass --force to replace it.")
-    if png is not None and png.suffix != ".png":
-        raise click.UsageError(f"--png '{png}' must end in .png.")
-    console = err_console(quiet or as_json)
-    driver = None
+        raise click.UsageError(
+            f"{used[0]} applies to a mapping robot: use thrunmap explore or thrunmap navigate "
+            "(or, deprecated, add --explore or --goal)."
+        )
+    point = parse_point(goal, "--goal") if goal is not None else None
+    w, config = sim_setup(world, seed=seed, duration=duration, no_sonar=no_sonar, **robot)
+    drive = None
     if drives:
-        options = DriveOptions(
-            mode="goal" if goal is not None else "explore",
-            goal=parse_point(goal, "--goal") if goal is not None else None,
+        new = "thrunmap explore" if explore else "thrunmap navigate --goal X,Y"
+        click.echo(
+            f"Note: simulate {'--explore' if explore else '--goal'} is deprecated and goes in "
+            f"the next release; use '{new}' (same options).",
+            err=True,
+        )
+        drive = DriveOptions(
+            mode="goal" if point is not None else "explore",
+            goal=point,
             poses="estimated" if poses == "estimated" else "truth",
             gamma=gamma,
             resolution=resolution,
             init_map=init_map,
             compare_planners=compare_planners,
         )
-        driver = make_driver(w, config, options)
-    with progress_bar(duration or 0, f"simulating {w.name}", quiet=quiet or not duration) as tick:
-        w, summary, count = simulate_to_log(w, out, config, progress=tick, driver=driver)
-    result: dict[str, Any] = {
-        "log": str(out),
-        "world": w.name,
-        "seed": seed,
-        "messages": count,
-        **summary.as_dict(),
-    }
-    if driver is not None:
-        write_driver_outputs(w, driver, map_out=map_out, png=png, force=force)
-        result["exploration" if explore else "navigation"] = driver_report(w, driver)
-    if as_json:
-        emit_json(result)
-        return
-    console.print(
-        f"[bold]{out}[/]: {w.name}, seed {seed}, {summary.duration:.1f} s, "
-        f"{summary.distance:.1f} m driven, {summary.scans} sonar scans, {count} messages"
+    run_robot(
+        w,
+        config,
+        out,
+        drive=drive,
+        map_out=map_out,
+        png=png,
+        force=force,
+        quiet=quiet,
+        as_json=as_json,
     )
-    console.print(
-        f"dead reckoning at the end: {summary.final_error:.2f} m, "
-        f"{math.degrees(summary.final_heading_error):.1f} deg off; smallest clearance "
-        f"{summary.min_clearance:.2f} m (radius {w.robot_radius} m); "
-        f"waypoints {summary.waypoints_reached} reached, {summary.waypoints_skipped} skipped"
-    )
-    if driver is not None:
-        print_driver_report(console, result["exploration" if explore else "navigation"])
 
 
 @click.command()
@@ -517,48 +353,3 @@ def worlds(
         for key in ("png", "map"):
             if key in row:
                 console.print(f"wrote {row[key]}")
-
-
-def print_driver_report(console: Any, e: dict[str, Any]) -> None:
-    """The exploration or navigation part of simulate's summary."""
-    if e["mode"] == "goal":
-        if e["reached"]:
-            state = "reached the goal"
-        elif e["unreachable"]:
-            state = "found no way to the goal in its map"
-        else:
-            state = "stopped by --duration"
-        console.print(f"navigation {state}; {e['goals']} legs, {e['holds']} waits")
-    else:
-        state = "finished" if e["finished"] else "stopped by --duration"
-        console.print(
-            f"exploration {state}: {e['coverage']:.1%} of the free C-space explored; "
-            f"{e['goals']} goals"
-        )
-    at = ", ".join(f"{k} at {v:.0f} s" for k, v in e["coverage_reached_at"].items() if v)
-    console.print(
-        f"value function: {e['value_updates']} updates, {e['backups']:,} backups, "
-        f"{e['cells_reset']:,} cells reset; coverage {e['coverage']:.1%}"
-        + (f" ({at})" if at else "")
-    )
-    if "position_error" in e:
-        p = e["position_error"]
-        console.print(
-            f"own position estimate: RMSE {p['rmse']:.2f} m, max {p['max']:.2f} m, "
-            f"final {p['final']:.2f} m"
-        )
-    for name, cost in e.get("planner", {}).items():
-        if cost.get("updates"):
-            console.print(
-                f"re-planning, {name}: {cost['backups_mean']:,.0f} backups and "
-                f"{cost['seconds_mean'] * 1000:.1f} ms per update on average "
-                f"(max {cost['seconds_max'] * 1000:.1f} ms)"
-            )
-    for name, d in e.get("doors", {}).items():
-        if not d["open_at_start"]:
-            console.print(
-                f"{name} (closed): first cell occupied in the map at scan "
-                f"{d['first_cell_occupied_scan']}, closed for the planner at scan "
-                f"{d['closed_in_map_scan']}, every cell occupied at scan "
-                f"{d['all_cells_occupied_scan']}"
-            )

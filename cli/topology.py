@@ -159,15 +159,14 @@ def extract_topology(
         space, out, options, prune_graph=prune_graph, force=force, largest_only=not all_components
     )
     if as_json:
-        emit_json(result)
+        emit_json(result.to_json())
         return
     console = err_console(quiet)
-    for name in ("unpruned", "pruned"):
-        if name in result:
-            s = result[name]
+    for name, s in (("unpruned", result.unpruned), ("pruned", result.pruned)):
+        if s is not None:
             console.print(
-                f"{name}: {s['regions']} regions, {s['edges']} edges, "
-                f"{s['cycles']} cycles, {s['triplets']} triplets, mean plan "
-                f"{s['mean_plan_regions']:.2f} regions"
+                f"{name}: {s.regions} regions, {s.edges} edges, "
+                f"{s.cycles} cycles, {s.triplets} triplets, mean plan "
+                f"{s.mean_plan_regions:.2f} regions"
             )
     console.print(f"wrote {out}")

@@ -10,11 +10,13 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.evaluation.relations import Relation, read_relations, relation_errors
+from thrunmap.evaluation.relations import relation_errors
 from thrunmap.geometry import Pose, wrap_angle
 from thrunmap.io.carmen import CarmenError, read_carmen
 from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
-from thrunmap.mapping.trajectory import Trajectory, read_tum, write_tum
+from thrunmap.io.relations import Relation, read_relations
+from thrunmap.io.tum import read_tum, write_tum
+from thrunmap.trajectory import Trajectory
 
 
 def run(*args: object) -> object:

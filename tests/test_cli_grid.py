@@ -8,8 +8,9 @@ from click.testing import CliRunner
 
 from cli.main import main
 from thrunmap.io.logs import LogReader, LogWriter, OdomRecord
-from thrunmap.mapping.occupancy import read_map, read_map_server, trinary
-from thrunmap.mapping.trajectory import Trajectory, write_tum
+from thrunmap.io.maps import read_map, read_map_server, trinary
+from thrunmap.io.tum import write_tum
+from thrunmap.trajectory import Trajectory
 
 
 def run(*args: str) -> object:

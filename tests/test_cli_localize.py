@@ -8,8 +8,8 @@ from click.testing import CliRunner
 
 from cli.main import main
 from thrunmap.io.logs import LogReader, LogWriter, OdomRecord, ScanRecord
-from thrunmap.mapping.occupancy import read_map
-from thrunmap.mapping.trajectory import read_tum
+from thrunmap.io.maps import read_map
+from thrunmap.io.tum import read_tum
 
 
 def run(*args: object) -> object:

@@ -13,7 +13,7 @@ from scipy import ndimage
 from cli.main import main
 from thrunmap.errors import ThrunmapError
 from thrunmap.exploration.drivers import ExploreDriver, GoalDriver
-from thrunmap.pipeline.run import DriveOptions, driver_report, make_driver
+from thrunmap.pipeline.explore import DriveOptions, TruthWatch, driver_report, make_driver
 from thrunmap.planning.grid import ValueIteration, descend_path
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.world import world_from_text, world_variant
@@ -46,10 +46,12 @@ def _run(world_text: str, options: DriveOptions, *, seed: int = 2, duration: flo
 
 
 def _run_world(world, options: DriveOptions, *, seed: int = 2, duration: float = 600.0):
+    """The run's truth watch, its driver, the simulator's summary and the report."""
     config = SimConfig(seed=seed, duration=duration)
     driver = make_driver(world, config, options)
-    summary = run_simulation(world, config, lambda rec: None, driver=driver)
-    return world, driver, summary, driver_report(world, driver)
+    watch = TruthWatch(world, driver)
+    summary = run_simulation(world, config, lambda rec: None, driver=watch)
+    return watch, driver, summary, driver_report(watch)
 
 
 def test_exploration_covers_a_small_world_and_stops_by_itself() -> None:
@@ -73,7 +75,7 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     # 2 m that the sonar still said nothing of are not goals: the same coverage in well under
     # half the time of chasing every unexplored cell of the grid.
     world = world_from_text(ROOMS, origin="test.yaml")
-    _, driver, summary, report = _run_world(world, DriveOptions())
+    watch, driver, summary, report = _run_world(world, DriveOptions())
     assert isinstance(driver, ExploreDriver)
     assert not driver.area.all() and driver.area.any()
     plain_world = world_from_text(ROOMS, origin="test.yaml")
@@ -82,14 +84,15 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     assert isinstance(plain, ExploreDriver)
     plain.area[:] = True
     plain._look_disc = np.ones((1, 1), dtype=bool)
-    plain_summary = run_simulation(plain_world, config, lambda rec: None, driver=plain)
-    plain_report = driver_report(plain_world, plain)
+    plain_watch = TruthWatch(plain_world, plain)
+    plain_summary = run_simulation(plain_world, config, lambda rec: None, driver=plain_watch)
+    plain_report = driver_report(plain_watch)
     assert report["finished"] and plain_report["finished"]
     assert report["coverage"] > 0.97 and plain_report["coverage"] > 0.97
     assert summary.duration < 0.5 * plain_summary.duration
     # The cells it gave up on are none of them free space the robot could stand in.
     dropped = ~driver.grid.explored & (driver._looked | ~driver.area)
-    assert dropped.any() and not (dropped & driver.evaluate).any()
+    assert dropped.any() and not (dropped & watch.free).any()
 
 
 def test_the_trail_is_four_connected_and_never_left_out() -> None:
@@ -133,9 +136,9 @@ def test_exploration_with_estimated_poses_tracks_itself() -> None:
 
 
 def test_goal_navigation_reaches_the_goal_through_unknown_space() -> None:
-    _world, driver, summary, report = _run(DOOR, DriveOptions(mode="goal", goal=(8.0, 1.5)))
+    watch, driver, summary, report = _run(DOOR, DriveOptions(mode="goal", goal=(8.0, 1.5)))
     assert isinstance(driver, GoalDriver) and report["reached"]
-    truth = driver.stats.truths[-1]
+    truth = watch.truths[-1]
     assert math.hypot(truth.x - 8.0, truth.y - 1.5) < 0.5
     # The way through the open door: about 6 m, far shorter than round by the top.
     assert summary.distance < 9.0
@@ -212,7 +215,7 @@ def test_bad_goals_and_starts_are_clear_errors() -> None:
         make_driver(stuck, config, DriveOptions())
 
 
-def test_simulate_explore_and_goal_from_the_command_line(tmp_path: Path) -> None:
+def test_deprecated_simulate_explore_and_goal_from_the_command_line(tmp_path: Path) -> None:
     world = tmp_path / "rooms.yaml"
     world.write_text(ROOMS)
     log = tmp_path / "explore.mcap"
@@ -234,7 +237,8 @@ def test_simulate_explore_and_goal_from_the_command_line(tmp_path: Path) -> None
         ],
     )
     assert result.exit_code == 0, result.output
-    report = json.loads(result.output)["exploration"]
+    assert "deprecated" in result.stderr and "thrunmap explore" in result.stderr
+    report = json.loads(result.stdout)["exploration"]
     assert report["finished"] and png.stat().st_size > 0
     assert (tmp_path / "own" / "map.yaml").exists()
     # Every stage reads the log.
@@ -259,7 +263,8 @@ def test_simulate_explore_and_goal_from_the_command_line(tmp_path: Path) -> None
         ],
     )
     assert goal.exit_code == 0, goal.output
-    assert json.loads(goal.output)["navigation"]["reached"] is True
+    assert "thrunmap navigate" in goal.stderr
+    assert json.loads(goal.stdout)["navigation"]["reached"] is True
 
 
 @pytest.mark.parametrize(

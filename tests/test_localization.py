@@ -6,16 +6,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from thrunmap.evaluation.trajectory import trajectory_errors
 from thrunmap.geometry import GridSpec, Pose
 from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
 from thrunmap.mapping.localization import LocalizeOptions, MatchField, Objective, descend, localize
 from thrunmap.mapping.occupancy import OccupancyGrid
-from thrunmap.mapping.trajectory import Trajectory, trajectory_errors
 from thrunmap.mapping.walls import fold, scan_lines, wall_direction, wall_term
 from thrunmap.sensing.sensor_model import LaserBeamModel
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.sonar import LaserModel
 from thrunmap.sim.world import World
+from thrunmap.trajectory import Trajectory
 
 RES = 0.1
 
@@ -190,12 +191,9 @@ def _track(
     assert all(p is not None for p in odo)
     grid = OccupancyGrid(GridSpec.covering(-8.0, -8.0, 14.0, 14.0, RES))
     result = localize(
-        [s.ranges for s in scans],
-        [s.t for s in scans],
+        scans,
         [p for p in odo if p is not None],
         interpreter=model,
-        angles=scans[0].angles,
-        max_range=scans[0].range_max,
         grid=grid,
         options=options,
     )
@@ -213,8 +211,8 @@ def test_with_perfect_odometry_the_trajectory_stays_on_it(
     errors = trajectory_errors([s.t for s in scans], poses, truth)
     assert diverged == 0
     assert errors is not None
-    assert errors["ate_rmse"] < 0.5 * RES and errors["max_position"] < RES
-    assert errors["max_heading_deg"] < 1.0
+    assert errors.ate_rmse < 0.5 * RES and errors.max_position < RES
+    assert errors.max_heading_deg < 1.0
 
 
 def test_localization_beats_dead_reckoning_with_noisy_odometry(
@@ -226,8 +224,8 @@ def test_localization_beats_dead_reckoning_with_noisy_odometry(
     dr = trajectory_errors(times, [odometry.at(t) or Pose(0, 0, 0) for t in times], truth)
     loc = trajectory_errors(times, poses, truth)
     assert dr is not None and loc is not None
-    assert loc["ate_rmse"] < dr["ate_rmse"]
-    assert loc["final_heading_deg"] < 1.0
+    assert loc.ate_rmse < dr.ate_rmse
+    assert loc.final_heading_deg < 1.0
 
 
 def test_a_search_that_runs_away_falls_back_to_the_prediction(

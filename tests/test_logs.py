@@ -157,6 +157,52 @@ def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
     assert not (tmp_path / "a.mcap.part").exists()
 
 
+def test_read_gathers_scans_and_trajectories_in_one_pass(tmp_path: Path) -> None:
+    recs = _records()
+    path = write(tmp_path / "a.mcap", recs)
+    reader = LogReader(path)
+    data = reader.read("sonar", odometry=True, truth=True)
+    sonar = [r for r in recs if isinstance(r, ScanRecord) and r.kind == "sonar"]
+    assert [s.t for s in data.scans] == pytest.approx([s.t for s in sonar])
+    assert all(s.kind == "sonar" for s in data.scans)
+    for source, got in (("odom", data.odometry), ("truth", data.truth)):
+        want = [r for r in recs if isinstance(r, OdomRecord) and r.source == source]
+        assert got is not None and len(got) == len(want)
+        assert got.times == pytest.approx(tuple(r.t for r in want))
+        array = got.array()
+        assert array.shape == (len(want), 3) and array.dtype == np.float64
+        np.testing.assert_allclose(array, [[r.pose.x, r.pose.y, r.pose.theta] for r in want])
+    # Only what is asked for.
+    laser = reader.read("laser")
+    assert len(laser.scans) == 10 and {s.kind for s in laser.scans} == {"laser"}
+    assert laser.odometry is None and laser.truth is None
+    truth_only = reader.read(truth=True)
+    assert truth_only.scans == () and truth_only.odometry is None
+    assert truth_only.truth is not None and len(truth_only.truth) == 20
+
+
+def test_read_without_the_streams_gives_none(tmp_path: Path) -> None:
+    scans = [r for r in _records() if isinstance(r, ScanRecord) and r.kind == "sonar"]
+    data = LogReader(write(tmp_path / "s.mcap", scans)).read("sonar", odometry=True, truth=True)
+    assert len(data.scans) == len(scans)
+    assert data.odometry is None and data.truth is None
+
+
+def test_info_json_gives_the_metadata_as_json_values(tmp_path: Path) -> None:
+    from thrunmap.evaluation.info import log_info
+
+    metadata = {"world": "x", "seed": "3", "sonar": '{"count": 24}', "laser": "null"}
+    path = write(tmp_path / "m.mcap", _records(), metadata=metadata)
+    info = log_info(path, sonar_stats=False)
+    assert info.metadata == metadata  # the record as the log holds it
+    assert info.as_dict()["metadata"] == {
+        "world": "x",
+        "seed": 3,
+        "sonar": {"count": 24},
+        "laser": None,
+    }
+
+
 def test_logs_decode_with_rosbags_and_mcap_ros2(small_log: Path) -> None:
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.rosbag2 import Reader

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from thrunmap.io.topology import read_topology
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
-from thrunmap.pipeline.plan import load_topology
 from thrunmap.planning.grid import shortest_costs
 from thrunmap.planning.hierarchy import path_length, plan_query
 from thrunmap.planning.loss import evaluate_loss
@@ -25,8 +25,8 @@ def topo(
     extract_topology_files(
         load_free_space(gt), folder / "t", TopologyOptions(), prune_graph=False, force=True
     )
-    labels, nbrs, res, _, meta = load_topology(folder / "t", False)
-    return labels, nbrs, res, meta["graph"]["statistics"]["cycles"]
+    t = read_topology(folder / "t")
+    return t.labels, t.neighbours, t.spec.resolution, t.statistics.cycles
 
 
 def test_fast_evaluation_matches_a_simple_one_pair_by_pair(
@@ -34,8 +34,8 @@ def test_fast_evaluation_matches_a_simple_one_pair_by_pair(
 ) -> None:
     labels, nbrs, res, _ = topo
     report = evaluate_loss(labels, nbrs, res, spacing=12, detail=True)
-    pairs = report["pairs"]
-    assert report["experiments"] == len(pairs) > 100 and report["not_reached"] == 0
+    pairs = report.pairs
+    assert report.experiments == len(pairs) > 100 and report.not_reached == 0
     free = labels >= 0
     cols = labels.shape[1]
     rng = np.random.default_rng(0)
@@ -56,17 +56,17 @@ def test_invariants_and_no_topological_loss_without_cycles(
 ) -> None:
     labels, nbrs, res, cycles = topo
     report = evaluate_loss(labels, nbrs, res, spacing=8, detail=True)
-    d, c, h = (np.array([p[i] for p in report["pairs"]]) for i in (2, 3, 4))
+    d, c, h = (np.array([p[i] for p in report.pairs]) for i in (2, 3, 4))
     assert (c >= d - 1e-9).all() and (h >= c - 1e-9).all()
-    assert report["loss_total_percent"] == pytest.approx(
-        report["loss_topological_percent"] + report["loss_triplet_percent"]
+    assert report.loss_total_percent == pytest.approx(
+        report.loss_topological_percent + report.loss_triplet_percent
     )
-    assert 0.0 <= report["loss_free_fraction"] <= 1.0
-    assert sum(b["experiments"] for b in report["loss_by_length"]) == report["experiments"]
+    assert 0.0 <= report.loss_free_fraction <= 1.0
+    assert sum(b.experiments for b in report.loss_by_length) == report.experiments
     if cycles == 0:
         # Only one region sequence joins two regions of a tree; what the plan costs is the
         # odd shortest path that cuts through a third region, well under a per mille.
-        assert report["loss_topological_percent"] < 0.1
+        assert report.loss_topological_percent < 0.1
 
 
 def test_boundary_chains_equal_the_layered_dijkstra(
@@ -75,11 +75,11 @@ def test_boundary_chains_equal_the_layered_dijkstra(
     labels, nbrs, res, _ = topo
     fast = evaluate_loss(labels, nbrs, res, spacing=10, detail=True)
     slow = evaluate_loss(labels, nbrs, res, spacing=10, detail=True, reference=True)
-    assert len(fast["pairs"]) == len(slow["pairs"]) > 100
-    a = np.array([p[3] for p in fast["pairs"]])
-    b = np.array([p[3] for p in slow["pairs"]])
+    assert len(fast.pairs) == len(slow.pairs) > 100
+    a = np.array([p[3] for p in fast.pairs])
+    b = np.array([p[3] for p in slow.pairs])
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
-    assert fast["loss_topological_percent"] == pytest.approx(slow["loss_topological_percent"])
+    assert fast.loss_topological_percent == pytest.approx(slow.loss_topological_percent)
 
 
 def test_metric_plans_take_the_cheaper_way_round() -> None:
@@ -135,10 +135,11 @@ def test_invariants_on_procedural_offices(tmp_path: Path, seed: int) -> None:
     extract_topology_files(
         load_free_space(gt), tmp_path / "t", TopologyOptions(), prune_graph=False, force=True
     )
-    labels, nbrs, res, _, _ = load_topology(tmp_path / "t", False)
+    t = read_topology(tmp_path / "t")
+    labels, nbrs, res = t.labels, t.neighbours, t.spec.resolution
     report = evaluate_loss(labels, nbrs, res, spacing=9, detail=True)
-    assert report["experiments"] > 1000 and report["not_reached"] == 0
-    d, c, h = (np.array([p[i] for p in report["pairs"]]) for i in (2, 3, 4))
+    assert report.experiments > 1000 and report.not_reached == 0
+    d, c, h = (np.array([p[i] for p in report.pairs]) for i in (2, 3, 4))
     assert (c >= d - 1e-9).all()
     assert (h >= c - 1e-9).all()
 
@@ -149,6 +150,6 @@ def test_results_do_not_depend_on_the_number_of_processes(
     labels, nbrs, res, _ = topo
     one = evaluate_loss(labels, nbrs, res, spacing=11, jobs=1)
     two = evaluate_loss(labels, nbrs, res, spacing=11, jobs=2)
-    one.pop("seconds")
-    two.pop("seconds")
-    assert json.dumps(one, sort_keys=True) == json.dumps(two, sort_keys=True)
+    assert json.dumps(one.to_json(seconds=False), sort_keys=True) == json.dumps(
+        two.to_json(seconds=False), sort_keys=True
+    )

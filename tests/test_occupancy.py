@@ -7,14 +7,8 @@ import numpy as np
 import pytest
 
 from thrunmap.geometry import GridSpec, Pose
-from thrunmap.mapping.occupancy import (
-    MapError,
-    OccupancyGrid,
-    read_map,
-    read_map_server,
-    trinary,
-    write_map,
-)
+from thrunmap.io.maps import MapError, read_map, read_map_server, trinary, write_map
+from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.sensing.sensor_model import LocalGrid
 
 LOCAL = LocalGrid(0.1, 2.0)

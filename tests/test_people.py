@@ -10,14 +10,15 @@ from functools import cache
 import numpy as np
 from numpy.typing import NDArray
 
-from thrunmap.evaluation.scoring import score_map
+from thrunmap.evaluation.scoring import MapScore, score_map
 from thrunmap.io.logs import OdomRecord, PeopleRecord, ScanRecord
-from thrunmap.mapping.occupancy import MapData, OccupancyGrid
-from thrunmap.mapping.trajectory import Trajectory
+from thrunmap.io.maps import MapData
+from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.sensing.sensor_model import SonarNetwork
 from thrunmap.sim.raster import distance_field, world_grid_spec
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.world import World, world_from_text
+from thrunmap.trajectory import Trajectory
 
 # A 12 x 4.4 m corridor: the robot drives back and forth along y = 1.2, a person walks along
 # y = 3.2, in full view of the robot's side sonars, 2 m from the robot's lane.
@@ -47,7 +48,7 @@ def _world(person: dict[str, object] | None) -> World:
 
 
 @cache
-def _mapped(kind: str) -> tuple[World, MapData, dict[str, float], int]:
+def _mapped(kind: str) -> tuple[World, MapData, MapScore, int]:
     """Simulate the corridor with no person, the walker or the stander, and map it with the
     shipped network from the true poses. Returns the world, the map, its score, and how many
     sonar readings ended on the person (within 0.1 m of its circle)."""
@@ -117,9 +118,9 @@ def test_a_person_walking_costs_the_map_little() -> None:
     _, _, walker, _ = _mapped("walker")
     # Measured: accuracy 0.703 without the person, 0.699 with it; cross-entropy 1.86 / 1.85
     # (most wrong cells of this small map lie outside the corridor, as in docs/occupancy.md).
-    assert walker["accuracy"] > without["accuracy"] - 0.02
-    assert walker["cross_entropy"] < without["cross_entropy"] + 0.1
-    assert walker["free_explored_fraction"] > without["free_explored_fraction"] - 0.01
+    assert walker.accuracy > without.accuracy - 0.02
+    assert walker.cross_entropy < without.cross_entropy + 0.1
+    assert walker.free_explored_fraction > without.free_explored_fraction - 0.01
 
 
 def test_a_person_standing_still_is_mapped_so_the_measure_can_fail() -> None:

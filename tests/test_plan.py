@@ -10,8 +10,9 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
+from thrunmap.geometry import GridSpec
+from thrunmap.io.topology import read_plan_tables, read_topology
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
-from thrunmap.pipeline.plan import load_topology
 from thrunmap.planning.grid import shortest_costs
 from thrunmap.planning.hierarchy import hop_plan, path_length, plan_query
 from thrunmap.sim.worlds import load_world
@@ -33,9 +34,9 @@ def topo(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactor
     return folder / "topo"
 
 
-def _load(topo: Path) -> tuple[np.ndarray, list[list[int]], dict]:
-    labels, nbrs, _, _, meta = load_topology(topo, False)
-    return labels, nbrs, meta
+def _load(topo: Path) -> tuple[np.ndarray, list[list[int]], GridSpec]:
+    topology = read_topology(topo)
+    return topology.labels, topology.neighbours, topology.spec
 
 
 def _pairs(labels: np.ndarray, n: int, seed: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
@@ -82,10 +83,10 @@ def test_hop_plan_takes_fewest_regions_with_smallest_ids_on_ties() -> None:
 
 
 def test_plan_command_prints_lengths_and_draws(tmp_path: Path, topo: Path) -> None:
-    labels, _, meta = _load(topo)
+    labels, _, spec = _load(topo)
     (start, goal), *_ = _pairs(labels, 1, 9)
-    res = meta["graph"]["resolution"]
-    ox, oy = meta["graph"]["origin"]
+    res = spec.resolution
+    ox, oy = spec.origin_x, spec.origin_y
 
     def xy(cell: tuple[int, int]) -> str:
         return f"{ox + (cell[1] + 0.5) * res},{oy + (cell[0] + 0.5) * res}"
@@ -116,10 +117,9 @@ def test_plan_bad_points_name_the_nearest_free_cell(tmp_path: Path, topo: Path) 
 
 
 def test_tabulated_plans_give_the_same_paths(topo: Path) -> None:
-    from thrunmap.planning.hierarchy import PlanTables
-
     labels, nbrs, _ = _load(topo)
-    tables = PlanTables.load(topo / "plans.npz")
+    tables = read_plan_tables(topo)
+    assert tables is not None
     regions = int(labels.max()) + 1
     assert len(tables.plans) == regions * regions  # one topology component: every pair
     for start, goal in _pairs(labels, 8, 5):

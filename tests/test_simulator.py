@@ -89,6 +89,9 @@ def test_tour_driver_goes_back_and_forth() -> None:
 class _OneGoal:
     """A driver that sends the robot to one point and counts what it observes."""
 
+    max_detour: tuple[float, float] | None = None
+    leg_timeout: float = 240.0
+
     def __init__(self, goal: tuple[float, float]) -> None:
         self.goal: tuple[float, float] | None = goal
         self.seen: dict[str, int] = {}

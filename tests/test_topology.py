@@ -9,9 +9,17 @@ from click.testing import CliRunner
 from PIL import Image
 
 from cli.main import main
+from thrunmap.geometry import GridSpec
 from thrunmap.sim.generator import office_world
 from thrunmap.sim.raster import reachable_free, world_grid_spec
-from thrunmap.topology.extract import TopologyError, TopoMap, extract_topology, prune, statistics
+from thrunmap.topology.extract import (
+    CriticalLine,
+    TopologyError,
+    TopoMap,
+    extract_topology,
+    prune,
+    statistics,
+)
 
 
 def two_rooms_with_a_door() -> np.ndarray:
@@ -26,9 +34,9 @@ def test_a_corridor_with_one_door_gives_two_regions_and_one_line_at_the_door() -
     topo = extract_topology(two_rooms_with_a_door(), 0.1)
     assert topo.regions == 2 and topo.edges == [(0, 1)]
     (line,) = topo.lines
-    r, c = line["cell"]
+    r, c = line.cell
     assert 12 <= r < 20 and 39 <= c <= 42
-    assert line["width"] == pytest.approx(0.9, abs=0.15)
+    assert line.width == pytest.approx(0.9, abs=0.15)
 
 
 def test_a_ring_corridor_has_exactly_one_cycle() -> None:
@@ -40,7 +48,7 @@ def test_a_ring_corridor_has_exactly_one_cycle() -> None:
     free[50:54, 44:46] = True
     topo = extract_topology(free, 0.1)
     assert topo.cycles == 1
-    assert statistics(topo)["components"] == 1
+    assert statistics(topo).components == 1
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
@@ -53,8 +61,8 @@ def test_regions_partition_free_space_and_lines_touch_both_regions(seed: int) ->
     assert ((topo.labels >= 0) == free).all()
     assert set(np.unique(topo.labels[free])) == set(range(topo.regions))
     for line in topo.lines:
-        a, b = line["regions"]
-        r, c = line["cell"]
+        a, b = line.regions
+        r, c = line.cell
         near = topo.labels[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3]
         assert a in near and b in near, line
     assert topo.cycles >= 0 and topo.components() == 1
@@ -64,11 +72,12 @@ def strip_map(edges: list[tuple[int, int]], n: int) -> TopoMap:
     """A TopoMap with regions as vertical strips and the given edges (for pruning tests)."""
     labels = np.repeat(np.arange(n, dtype=np.int32)[None, :], 4, axis=0).repeat(3, axis=1)
     free = np.ones(labels.shape, bool)
+    spec = GridSpec(1.0, 0.0, 0.0, *labels.shape)
     lines = [
-        {"regions": list(e), "cell": [0, 0], "critical_point": [0, 0], "ends": [], "width": 1}
+        CriticalLine(e, (0, 0), ((0, 0), (0, 0)), (0.0, 0.0), ((0.0, 0.0), (0.0, 0.0)), 1.0)
         for e in edges
     ]
-    return TopoMap(free, 1.0, labels, lines, np.zeros_like(free), [], np.zeros(labels.shape))
+    return TopoMap(free, spec, labels, lines, np.zeros_like(free), [], np.zeros(labels.shape))
 
 
 def test_pruning_folds_a_corridor_chain_and_leaves_branching_nodes() -> None:

@@ -27,30 +27,85 @@ __all__ = [
 
 
 def wrap_angle(a: _A) -> _A:
-    """Wrap an angle or an array of angles (radians) into [-pi, pi)."""
+    """Wrap an angle or an array of angles into [-pi, pi).
+
+    Parameters
+    ----------
+    a : float or ndarray of float64
+        Angle or angles, radians, any shape.
+
+    Returns
+    -------
+    float or ndarray of float64
+        The same angles in [-pi, pi), radians, with the shape of `a`.
+    """
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
-    """Heading (rotation about z) of a unit quaternion, radians."""
+    """Return the heading (rotation about z) of a unit quaternion.
+
+    Parameters
+    ----------
+    qx, qy, qz, qw : float
+        The quaternion's components (x, y, z, w), unit norm.
+
+    Returns
+    -------
+    float
+        The yaw, radians in [-pi, pi].
+    """
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a rotation by ``yaw`` radians about z."""
+    """Return the unit quaternion of a rotation by ``yaw`` about z.
+
+    Parameters
+    ----------
+    yaw : float
+        Rotation about z, radians.
+
+    Returns
+    -------
+    tuple of 4 float
+        The quaternion (x, y, z, w), unit norm.
+    """
     return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
 
 
 @dataclass(frozen=True, slots=True)
 class Pose:
-    """A planar pose: position in metres and heading in radians (frame given by context)."""
+    """A planar pose: position in metres and heading in radians.
+
+    The frame is given by context: the world (``map``) frame for robot poses, a parent pose's
+    frame for relative ones.
+
+    Attributes
+    ----------
+    x, y : float
+        Position, metres.
+    theta : float
+        Heading, radians counter-clockwise from +x.
+    """
 
     x: float
     y: float
     theta: float
 
     def compose(self, other: Pose) -> Pose:
-        """``self ⊕ other``: ``other`` given in this pose's frame, returned in the parent frame."""
+        """Compose two poses: ``self ⊕ other``.
+
+        Parameters
+        ----------
+        other : Pose
+            A pose given in this pose's frame, metres and radians.
+
+        Returns
+        -------
+        Pose
+            ``other`` in this pose's parent frame, heading wrapped into [-pi, pi).
+        """
         c, s = math.cos(self.theta), math.sin(self.theta)
         return Pose(
             self.x + c * other.x - s * other.y,
@@ -59,21 +114,52 @@ class Pose:
         )
 
     def inverse(self) -> Pose:
-        """The pose that undoes this one: ``p.compose(p.inverse())`` is the identity."""
+        """Return the pose that undoes this one.
+
+        ``p.compose(p.inverse())`` is the identity.
+
+        Returns
+        -------
+        Pose
+            The parent frame's origin seen from this pose, metres and radians.
+        """
         c, s = math.cos(self.theta), math.sin(self.theta)
         return Pose(
             -c * self.x - s * self.y, s * self.x - c * self.y, float(wrap_angle(-self.theta))
         )
 
     def relative_to(self, base: Pose) -> Pose:
-        """This pose expressed in ``base``'s frame."""
+        """Express this pose in ``base``'s frame.
+
+        Parameters
+        ----------
+        base : Pose
+            A pose in the same frame as this one, metres and radians.
+
+        Returns
+        -------
+        Pose
+            This pose relative to ``base``: ``base.compose(result) == self``.
+        """
         return base.inverse().compose(self)
 
 
 @dataclass(frozen=True, slots=True)
 class GridSpec:
-    """Geometry of a regular grid: resolution (m/cell), origin of cell (0, 0)'s lower-left
-    corner (metres, world frame) and shape (rows, cols)."""
+    """Geometry of a regular grid in the world frame.
+
+    Cells are indexed (row, col); row 0 is the lowest y, column 0 the lowest x, and cell
+    (r, c) covers ``[x0 + c*res, x0 + (c+1)*res) x [y0 + r*res, y0 + (r+1)*res)``.
+
+    Attributes
+    ----------
+    resolution : float
+        Cell size, metres per cell.
+    origin_x, origin_y : float
+        Lower-left corner of cell (0, 0), metres, world frame.
+    rows, cols : int
+        Shape of the grid.
+    """
 
     resolution: float
     origin_x: float
@@ -83,33 +169,75 @@ class GridSpec:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """Shape (rows, cols) of the grid, as numpy arrays over it have."""
         return (self.rows, self.cols)
 
     @classmethod
     def covering(
         cls, xmin: float, ymin: float, xmax: float, ymax: float, resolution: float
     ) -> GridSpec:
-        """The smallest grid at ``resolution`` covering the box, origin on the box corner."""
+        """Return the smallest grid at ``resolution`` covering a box, origin on its corner.
+
+        Parameters
+        ----------
+        xmin, ymin, xmax, ymax : float
+            The box's lower-left and upper-right corners, metres, world frame.
+        resolution : float
+            Cell size, metres.
+
+        Returns
+        -------
+        GridSpec
+            A grid of at least one row and one column with origin (xmin, ymin).
+        """
         cols = max(1, math.ceil((xmax - xmin) / resolution - 1e-9))
         rows = max(1, math.ceil((ymax - ymin) / resolution - 1e-9))
         return cls(resolution, xmin, ymin, rows, cols)
 
     def xs_of_cols(self, cols: ArrayLike) -> NDArray[np.float64]:
-        """World x (metres) of the centres of columns ``cols`` (any shape of ints)."""
+        """Return the world x of the centres of columns.
+
+        Parameters
+        ----------
+        cols : array_like of int
+            Column indices, any shape; columns off the grid are allowed.
+
+        Returns
+        -------
+        ndarray of float64
+            x of each column's centre, metres, world frame, with the shape of `cols`.
+        """
         return self.origin_x + (np.asarray(cols) + 0.5) * self.resolution
 
     def ys_of_rows(self, rows: ArrayLike) -> NDArray[np.float64]:
-        """World y (metres) of the centres of rows ``rows`` (any shape of ints)."""
+        """Return the world y of the centres of rows.
+
+        Parameters
+        ----------
+        rows : array_like of int
+            Row indices, any shape; rows off the grid are allowed.
+
+        Returns
+        -------
+        ndarray of float64
+            y of each row's centre, metres, world frame, with the shape of `rows`.
+        """
         return self.origin_y + (np.asarray(rows) + 0.5) * self.resolution
 
     def cell_centres(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """World coordinates (x, y) of every cell centre, each an array of shape (rows, cols)."""
+        """Return the world coordinates of every cell centre.
+
+        Returns
+        -------
+        xs, ys : (rows, cols) ndarray of float64
+            x and y of each cell's centre, metres, world frame.
+        """
         return np.meshgrid(
             self.xs_of_cols(np.arange(self.cols)), self.ys_of_rows(np.arange(self.rows))
         )
 
     def points_from_cells(self, cells: ArrayLike) -> NDArray[np.float64]:
-        """World points of cell centres.
+        """Return the world points of cell centres.
 
         Parameters
         ----------
@@ -125,7 +253,7 @@ class GridSpec:
         return np.stack([self.xs_of_cols(rc[:, 1]), self.ys_of_rows(rc[:, 0])], axis=1)
 
     def cells_from_points(self, points: ArrayLike) -> NDArray[np.int64]:
-        """Cells containing world points.
+        """Return the cells containing world points.
 
         Parameters
         ----------
@@ -143,20 +271,54 @@ class GridSpec:
         return np.stack([rows, cols], axis=1).astype(np.int64)
 
     def cell_from_point(self, x: float, y: float) -> tuple[int, int]:
-        """(row, col) of the cell containing the point (may lie outside the grid)."""
+        """Return the cell containing a world point.
+
+        Parameters
+        ----------
+        x, y : float
+            The point, metres, world frame.
+
+        Returns
+        -------
+        row, col : int
+            The cell containing the point; it may lie outside the grid.
+        """
         return (
             math.floor((y - self.origin_y) / self.resolution),
             math.floor((x - self.origin_x) / self.resolution),
         )
 
     def point_from_cell(self, row: int, col: int) -> tuple[float, float]:
-        """World (x, y) of the centre of cell (row, col)."""
+        """Return the world point at the centre of a cell.
+
+        Parameters
+        ----------
+        row, col : int
+            The cell; cells off the grid are allowed.
+
+        Returns
+        -------
+        x, y : float
+            The cell's centre, metres, world frame.
+        """
         return (
             self.origin_x + (col + 0.5) * self.resolution,
             self.origin_y + (row + 0.5) * self.resolution,
         )
 
     def contains(self, row: int, col: int) -> bool:
+        """Tell whether a cell lies on the grid.
+
+        Parameters
+        ----------
+        row, col : int
+            The cell.
+
+        Returns
+        -------
+        bool
+            True when ``0 <= row < rows`` and ``0 <= col < cols``.
+        """
         return 0 <= row < self.rows and 0 <= col < self.cols
 
     def lookup(
@@ -167,8 +329,22 @@ class GridSpec:
         *,
         outside: bool,
     ) -> NDArray[np.bool_]:
-        """The values (rows, cols) of the cells containing world points (x, y), ``outside``
-        for points off the grid."""
+        """Look up the values of the cells containing world points.
+
+        Parameters
+        ----------
+        values : (rows, cols) ndarray of bool
+            One value per cell of this grid.
+        x, y : ndarray of float64
+            The points, metres, world frame; any shape, the same for both.
+        outside : bool
+            The value for points off the grid.
+
+        Returns
+        -------
+        ndarray of bool
+            The value of the cell containing each point, with the shape of `x`.
+        """
         r = np.floor((y - self.origin_y) / self.resolution).astype(np.int64)
         c = np.floor((x - self.origin_x) / self.resolution).astype(np.int64)
         inside = (r >= 0) & (r < self.rows) & (c >= 0) & (c < self.cols)

@@ -1,15 +1,16 @@
 """The exploration and door experiments of docs/exploration.md (``make explore``).
 
-- Exploration ([Thr98] section 2.5, Fig. 12): ``simulate --explore`` in map1, map2, map3 and
+- Exploration ([Thr98] section 2.5, Fig. 12): ``thrunmap explore`` in map1, map2, map3 and
   campus (seed 1): time, distance, coverage of the free C-space over time; map1 also with the
   robot tracking its own pose. In map1, map2 and map3 every value-function update is also
   done with the selective reset alone and from scratch (with and without the bounding box),
   for the planner's cost per update.
 - The door (section 2.4, Fig. 11): runs in the door world with its door open go from the
-  start to a goal just beyond the door, each from the map the one before left (1 pass and 5
-  passes); from those maps (``--init-map``) the robot is sent to the same goal again, once with
-  the door open and then with it closed, with the decay gamma = 1, 0.9999 and 0.999: scans
-  until the door's cells cross P = 0.5, and the route before and after.
+  start to a goal just beyond the door (``thrunmap navigate``), each from the map the one
+  before left (1 pass and 5 passes); from those maps (``--init-map``) the robot is sent to
+  the same goal again, once with the door open and then with it closed, with the decay
+  gamma = 1, 0.9999 and 0.999: scans until the door's cells cross P = 0.5, and the route
+  before and after.
 
 Writes OUT/explore.md and OUT/explore.json; the runs' JSON, logs and pictures (fig12_*.png,
 fig11_door.png) go to OUT/explore_runs.
@@ -40,9 +41,11 @@ def _thrunmap() -> str:
 
 
 def _simulate(name: str, args: list[str], runs: Path) -> dict[str, Any]:
+    """One run: ``args`` start with the command (explore or navigate); its JSON report."""
     out = runs / f"{name}.json"
     if not out.exists():
-        cmd = [_thrunmap(), "simulate", "--json", "--out", str(runs / f"{name}.mcap"), *args]
+        command, *rest = args
+        cmd = [_thrunmap(), command, "--json", "--out", str(runs / f"{name}.mcap"), *rest]
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise SystemExit(f"{' '.join(cmd)} failed:\n{done.stdout}{done.stderr}")
@@ -58,7 +61,7 @@ def _explore_runs(runs: Path, figures: Path) -> list[tuple[str, list[str]]]:
         # campus: at most an hour of simulated time (the paper's robot explored its ring in
         # under 15 minutes), so that the experiment ends in reasonable time.
         limit = "3600" if world == "campus" else "7200"
-        args = ["--world", world, "--explore", "--seed", "1", "--duration", limit]
+        args = ["explore", "--world", world, "--seed", "1", "--duration", limit]
         args += ["--png", str(figures / f"fig12_{world}.png")]
         if world in COMPARE:
             args.append("--compare-planners")
@@ -67,9 +70,9 @@ def _explore_runs(runs: Path, figures: Path) -> list[tuple[str, list[str]]]:
         (
             "explore_map1_estimated",
             [
+                "explore",
                 "--world",
                 "map1",
-                "--explore",
                 "--seed",
                 "1",
                 "--poses",
@@ -124,7 +127,7 @@ def _planner_table(results: dict[str, dict[str, Any]]) -> list[str]:
 def _door_runs(runs: Path) -> tuple[list[tuple[str, list[str]]], dict[str, dict[str, Any]]]:
     """The first runs with the door open (1 and 5 passes, each from the map the pass before
     left), then the runs from their maps with the door open and closed."""
-    base = ["--world", "door", "--seed", "1", "--goal", DOOR_GOAL]
+    base = ["navigate", "--world", "door", "--seed", "1", "--goal", DOOR_GOAL]
     results: dict[str, dict[str, Any]] = {}
     previous: Path | None = None
     for k in range(1, PASSES + 1):
@@ -228,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "Made by `make explore` (tools/explore_experiments.py), seed 1.",
         "",
-        "## Exploration (`thrunmap simulate --explore`)",
+        "## Exploration (`thrunmap explore`)",
         "",
         *_explore_table(explore),
         "",
@@ -239,8 +242,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *_planner_table(explore),
         "",
-        "## The door (`--doors open|closed --goal 3,7.2 --init-map` the map of 1 or 5 passes "
-        "with the door open)",
+        "## The door (`thrunmap navigate --doors open|closed --goal 3,7.2 --init-map` the map "
+        "of 1 or 5 passes with the door open)",
         "",
         *_door_table(doors),
         "",

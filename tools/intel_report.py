@@ -13,8 +13,9 @@ import json
 import sys
 from pathlib import Path
 
-from thrunmap.evaluation.relations import read_relations, relation_errors
-from thrunmap.mapping.trajectory import read_tum
+from thrunmap.evaluation.relations import relation_errors
+from thrunmap.io.relations import read_relations
+from thrunmap.io.tum import read_tum
 from thrunmap.pipeline import CarmenImport, LocalizeJob, import_carmen, localize_log
 
 # Kümmerle et al. (2009), Table 2 ("Intel"), absolute translational error in metres.
@@ -44,7 +45,7 @@ def _seeds(run: Path, source: Path, seeds: list[int], relations: list, offset: f
         )
         import_carmen(source, log, options)
         job = LocalizeJob(sensor="laser", resolution=0.1, force=True, score=False)
-        report = localize_log(log, folder / "localized", job)
+        report = localize_log(log, folder / "localized", job).as_dict()
         loc = relation_errors(
             read_tum(folder / "localized" / "trajectory.tum"), relations, time_offset=offset
         )

@@ -72,10 +72,10 @@ def _one(args: tuple[str, int, str, Path, str]) -> dict[str, Any]:
     tag = "" if variant == "all sources" else "_" + variant.replace(" ", "_")
     loc = localize_log(
         log, runs / f"{name}_loc{tag}", LocalizeJob(sensor=model, force=True, options=options)
-    )
+    ).as_dict()
     true_map = build_grid(
         log, runs / f"{name}_truth", GridOptions(poses="truth", sensor=model, force=True)
-    )
+    ).as_dict()
     return {
         "variant": variant,
         "world": world,

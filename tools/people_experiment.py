@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from thrunmap.io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
-from thrunmap.mapping.occupancy import read_map
+from thrunmap.io.maps import read_map
 from thrunmap.render import atomic_save_image, render_localization
 from thrunmap.sim.raster import distance_field
 from thrunmap.sim.route import plan_tour

@@ -52,7 +52,9 @@ def run(work: Path) -> dict[str, float]:
 
     out: dict[str, float] = {}
     for name, (log, sensor, topo) in RUNS.items():
-        loc = localize_log(SAMPLES / log, work / name, LocalizeJob(sensor=sensor, force=True))
+        loc = localize_log(
+            SAMPLES / log, work / name, LocalizeJob(sensor=sensor, force=True)
+        ).as_dict()
         out[f"{name}.ate_rmse"] = loc["localized"]["ate_rmse"]
         out[f"{name}.final_position"] = loc["localized"]["final_position"]
         out[f"{name}.dr_ate_rmse"] = loc["dead_reckoning"]["ate_rmse"]
@@ -67,15 +69,16 @@ def run(work: Path) -> dict[str, float]:
             prune_graph=True,
             force=True,
         )
-        out[f"{name}.regions"] = stats["unpruned"]["regions"]
-        out[f"{name}.cycles"] = stats["unpruned"]["cycles"]
-        out[f"{name}.pruned_regions"] = stats["pruned"]["regions"]
-        out[f"{name}.pruned_cycles"] = stats["pruned"]["cycles"]
+        assert stats.pruned is not None
+        out[f"{name}.regions"] = stats.unpruned.regions
+        out[f"{name}.cycles"] = stats.unpruned.cycles
+        out[f"{name}.pruned_regions"] = stats.pruned.regions
+        out[f"{name}.pruned_cycles"] = stats.pruned.cycles
         loss = evaluate_loss_files(
             work / f"{name}_topo", work / f"{name}_loss", spacing=LOSS_SPACING, force=True
         )
         for key in ("loss_topological_percent", "loss_triplet_percent", "shortest_path_m"):
-            out[f"{name}.{key}"] = loss[key]
+            out[f"{name}.{key}"] = getattr(loss.report, key)
     return out
 
 

@@ -48,7 +48,7 @@ def _run(args: tuple[Path, str, dict[str, float], Path]) -> tuple[str, dict[str,
     )
     name = "_".join(f"{k}{v:g}" for k, v in gains.items())
     out = folder / f"{log.stem}_{sensor}_{name}"
-    report = localize_log(log, out, job)
+    report = localize_log(log, out, job).as_dict()
     return sensor, gains, float(report["localized"]["ate_rmse"])
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import LogError, ThrunmapError
 from ..geometry import Pose, wrap_angle
 from ..io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
-from ..mapping.trajectory import Trajectory
+from ..trajectory import Trajectory
 
 __all__ = ["LogInfo", "SonarStats", "log_info"]
 
@@ -75,6 +75,17 @@ class LogInfo:
         return self.end - self.start
 
     def as_dict(self) -> dict[str, Any]:
+        """The summary as JSON values (``thrunmap info --json``).
+
+        Returns
+        -------
+        dict
+            Path, size (bytes), topics, start, end and duration (seconds), the metadata
+            record (each value that is JSON text decoded, as the simulator stores structured
+            values; other values as strings), whether a world is attached, scan and invalid
+            range counts, distance driven (metres), dead-reckoning errors and, when computed,
+            the sonar statistics.
+        """
         out = {
             "path": self.path,
             "size_bytes": self.size_bytes,
@@ -82,7 +93,7 @@ class LogInfo:
             "start": self.start,
             "end": self.end,
             "duration": self.duration,
-            "metadata": self.metadata,
+            "metadata": {k: _json_value(v) for k, v in self.metadata.items()},
             "has_world": self.has_world,
             "scans": self.scans,
             "invalid_ranges": self.invalid_ranges,
@@ -97,6 +108,14 @@ class LogInfo:
                 **self.sonar.fractions(),
             }
         return out
+
+
+def _json_value(text: str) -> Any:
+    """``text`` decoded when it is JSON (``'3'``, ``'{"count": 24}'``), else ``text``."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
 
 
 def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool = True) -> LogInfo:

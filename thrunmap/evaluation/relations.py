@@ -3,63 +3,25 @@
 poses between pairs of times, checked by hand against the sensor data, rather than against
 a global ground truth nobody has.
 
-A relations file holds lines ``t1 t2 x y z roll pitch yaw``: the pose of the robot at t2 in
-the frame of the robot at t1. For each relation whose two times both have a pose in the
-trajectory (within ``tolerance`` seconds, after adding ``time_offset`` to the file's times), the
-error is ``delta_ref^-1 (+) delta_est``; its translation norm and rotation angle are
-averaged over the relations (with standard deviations), as the benchmark's tables report.
+A relations file (:mod:`thrunmap.io.relations`) holds lines ``t1 t2 x y z roll pitch yaw``:
+the pose of the robot at t2 in the frame of the robot at t1. For each relation whose two times
+both have a pose in the trajectory (within ``tolerance`` seconds, after adding ``time_offset``
+to the file's times), the error is ``delta_ref^-1 (+) delta_est``; its translation norm and
+rotation angle are averaged over the relations (with standard deviations), as the benchmark's
+tables report.
 """
 
 from __future__ import annotations
 
 import math
 from bisect import bisect_left
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from ..errors import ThrunmapError
-from ..geometry import Pose, wrap_angle
-from ..mapping.trajectory import Trajectory
+from ..geometry import wrap_angle
+from ..io.relations import Relation
+from ..trajectory import Trajectory
 
-__all__ = ["Relation", "read_relations", "relation_errors"]
-
-
-@dataclass(frozen=True)
-class Relation:
-    t1: float
-    t2: float
-    delta: Pose
-
-
-def read_relations(path: Path) -> list[Relation]:
-    """Read a relations file (blank and ``#`` lines skipped); a line that is not 8 finite
-    numbers is an error naming it."""
-    try:
-        text = Path(path).read_text()
-    except FileNotFoundError:
-        raise ThrunmapError(f"Relations file '{path}' does not exist; check the path.") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ThrunmapError(f"Relations file '{path}' cannot be read: {err}.") from err
-    out: list[Relation] = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        fields = line.split()
-        if not fields or fields[0].startswith("#"):
-            continue
-        try:
-            values = [float(v) for v in fields]
-        except ValueError:
-            values = []
-        if len(values) != 8 or not all(math.isfinite(v) for v in values):
-            raise ThrunmapError(
-                f"Relations file '{path}' line {number}: expected 8 numbers "
-                "(t1 t2 x y z roll pitch yaw)."
-            )
-        t1, t2, x, y, _z, _roll, _pitch, yaw = values
-        out.append(Relation(t1, t2, Pose(x, y, yaw)))
-    if not out:
-        raise ThrunmapError(f"Relations file '{path}' holds no relations.")
-    return out
+__all__ = ["relation_errors"]
 
 
 def _nearest(times: tuple[float, ...], t: float, tolerance: float) -> int | None:

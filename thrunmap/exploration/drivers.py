@@ -16,6 +16,11 @@ The robot acts on its belief: the goal is handed to the simulator as a point rel
 robot (the same offset from the true pose as from the estimate). The simulator drives there on
 its own ground-truth planner but refuses a leg whose true path is much longer than the
 straight line (``max_detour``): that goal lies behind something the map has not seen yet.
+
+The drivers know nothing of the world but its extent, their start pose and the records a robot
+would have; their goals are in the robot's own map frame (anchored at the start pose it is
+told). How well they did against the ground truth (coverage of the true free space, the doors,
+the position error) is measured from outside, by :mod:`thrunmap.pipeline.explore`.
 """
 
 from __future__ import annotations
@@ -32,8 +37,9 @@ from scipy import ndimage
 from ..errors import ThrunmapError
 from ..geometry import GridSpec, Pose
 from ..io.logs import OdomRecord, Record, ScanRecord
+from ..io.maps import MapData
 from ..mapping.localization import LocalizeOptions, Tracker
-from ..mapping.occupancy import MapData, OccupancyGrid
+from ..mapping.occupancy import OccupancyGrid
 from ..planning.grid import SweepStats, ValueIteration, descend_path
 from ..sensing.sensor_model import SonarNetwork
 
@@ -51,12 +57,21 @@ PoseSource = Literal["truth", "estimated"]
 
 @dataclass
 class PlannerCost:
-    """Backups and wall-clock seconds of each value-function update, for one way of planning."""
+    """Backups and wall-clock seconds of each value-function update, for one way of planning.
+
+    Attributes
+    ----------
+    backups : list of int
+        Bellman backups of each update.
+    seconds : list of float
+        Wall-clock seconds of each update.
+    """
 
     backups: list[int] = field(default_factory=list)
     seconds: list[float] = field(default_factory=list)
 
     def add(self, sweep: SweepStats, seconds: float) -> None:
+        """Note one update: its sweep's backups and its wall-clock ``seconds``."""
         self.backups.append(sweep.backups)
         self.seconds.append(seconds)
 
@@ -79,10 +94,30 @@ class PlannerCost:
 
 @dataclass
 class ExplorationStats:
-    """What a driver did and what its planning cost: goals chosen, value-function updates and
-    their backups and cells reset, whether it finished (nothing left to explore, or the goal
-    reached), coverage over time (time, explored cells, explored cells of the evaluation mask),
-    and the driver's estimated and true poses per scan."""
+    """What a driver did and what its planning cost, as the robot itself knows it.
+
+    Attributes
+    ----------
+    goals, updates, backups, resets, holds : int
+        Goals chosen, value-function updates, their Bellman backups and cells reset, and the
+        times the robot held still to look.
+    finished : bool
+        Nothing left to explore, or the goal reached (or found unreachable).
+    unreachable : bool
+        Navigating: the map left no way to the goal.
+    coverage : list of (float, int)
+        At each value-function update: the time (seconds) and the explored cells of the
+        robot's map.
+    scans : int
+        Sonar scans integrated.
+    times : list of float
+        Each integrated scan's time, seconds.
+    estimates : list of Pose
+        The pose each scan was integrated at (the true pose when mapping at true poses, else
+        the tracker's estimate), map frame.
+    planner : dict of str to PlannerCost
+        With ``compare_planners``: the cost of every update done four ways.
+    """
 
     goals: int = 0
     updates: int = 0
@@ -91,19 +126,33 @@ class ExplorationStats:
     holds: int = 0
     finished: bool = False
     unreachable: bool = False
-    coverage: list[tuple[float, int, int]] = field(default_factory=list)
+    coverage: list[tuple[float, int]] = field(default_factory=list)
     scans: int = 0
     times: list[float] = field(default_factory=list)
     estimates: list[Pose] = field(default_factory=list)
-    truths: list[Pose] = field(default_factory=list)
     planner: dict[str, PlannerCost] = field(default_factory=dict)
-    watch: dict[str, list[tuple[int, float, float, bool]]] = field(default_factory=dict)
 
 
 def init_log_odds(data: MapData, spec: GridSpec) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """An initial map (``--init-map``) placed on the driver's grid: log-odds and explored
-    mask of ``spec``'s shape. The map must have the same resolution and cells on the same
-    lattice; cells outside it start unexplored."""
+    """An initial map (``--init-map``) placed on the driver's grid.
+
+    The map must have the same resolution and cells on the same lattice; cells outside it
+    start unexplored.
+
+    Parameters
+    ----------
+    data : MapData
+        The map folder's contents, map frame.
+    spec : GridSpec
+        The driver's grid, map frame, metres.
+
+    Returns
+    -------
+    log_odds : (H, W) ndarray of float64
+        Log-odds of occupancy on ``spec``'s cells (0 where the map has none).
+    explored : (H, W) ndarray of bool
+        The cells the map had explored.
+    """
     s = data.spec
     if abs(s.resolution - spec.resolution) > 1e-9:
         raise ThrunmapError(
@@ -135,14 +184,59 @@ class MappingDriver:
     function kept up to date, and the choice of the next goal along its steepest descent.
 
     Subclasses say which cells are the value function's zeros (:meth:`_goals`) and what
-    happens when no goal is left (:meth:`_done`).
+    happens when no goal is left (:meth:`_done`). A driver is a simulator driver (it has the
+    members of :class:`thrunmap.sim.simulator.Driver`) but imports nothing of the simulator.
+
+    Parameters
+    ----------
+    spec : GridSpec
+        The robot's map: cells, origin and resolution, map frame, metres.
+    interpreter : SonarNetwork
+        Turns each sonar scan into a local map.
+    start : Pose
+        The start pose the robot is told, map frame (where its position tracker begins).
+    poses : {"truth", "estimated"}
+        Integrate scans at the true poses, or at the poses its own tracker estimates.
+    gamma : float
+        Decay of the map's log-odds per scan, in (0, 1].
+    occupied : float
+        Probability from which an explored cell counts as occupied (doubtful).
+    k : float
+        Cost of occupancy: a step into cell b costs ``step * (1 + k P(occupied at b))``.
+    lookahead : float
+        Metres along the steepest descent to the next goal.
+    block : float
+        Log-odds from which an explored cell is an obstacle to the planner.
+    doubt : float
+        Extra step cost of a doubtful cell.
+    radius : float
+        Robot radius, metres: obstacles grow by it.
+    init : tuple of ((H, W) ndarray of float64, (H, W) ndarray of bool), optional
+        An initial map's log-odds and explored mask on ``spec`` (:func:`init_log_odds`).
+    compare_planners : bool
+        Also do every value-function update three other ways and time them.
+    snapshot_every : int
+        Keep the value function of every n-th update for the picture.
+    replan_every : int
+        Bring the value function up to date every n scans (0: only when a goal is due).
+
+    Attributes
+    ----------
+    grid : OccupancyGrid
+        The robot's own map.
+    stats : ExplorationStats
+        What it did, as it knows it.
+    snapshots : list of dict
+        ``{"t": seconds, "values": (H, W) float32, "pose": Pose}`` now and then.
+    tracker : Tracker or None
+        Its position tracker, with ``poses="estimated"``.
     """
 
     # A leg is about 2 m: if it takes longer than this, the goal is dropped and a new one chosen.
-    leg_timeout = 15.0
+    leg_timeout: float = 15.0
     # The simulator refuses a leg whose true path is longer than factor * straight + slack
     # (metres): the goal then lies behind something the robot's map has not seen.
-    max_detour = (2.0, 1.0)
+    max_detour: tuple[float, float] | None = (2.0, 1.0)
     # Asked for a goal again at the instant of the last one: that leg was refused.
     refused_at_once = True
 
@@ -162,7 +256,6 @@ class MappingDriver:
         radius: float = 0.25,
         init: tuple[NDArray[np.float64], NDArray[np.bool_]] | None = None,
         compare_planners: bool = False,
-        evaluate: NDArray[np.bool_] | None = None,
         snapshot_every: int = 20,
         replan_every: int = 5,
     ) -> None:
@@ -207,8 +300,6 @@ class MappingDriver:
         self.stats = ExplorationStats()
         self.compare_planners = compare_planners
         self._shadow: ValueIteration | None = None  # selective reset without the box
-        self.evaluate = evaluate
-        self.watch_cells: dict[str, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
         self.snapshot_every = snapshot_every
         self.replan_every = replan_every
         self.snapshots: list[dict[str, Any]] = []
@@ -218,6 +309,15 @@ class MappingDriver:
     # -- mapping -------------------------------------------------------------------------
 
     def observe(self, record: Record) -> None:
+        """Take in one record: odometry and the pose source update the pose, a sonar scan is
+        integrated into the map (and now and then the value function is brought up to date).
+
+        Parameters
+        ----------
+        record : Record
+            A record of the run, in time order; only ``/odom``, the pose source and ``/sonar``
+            are used.
+        """
         if isinstance(record, OdomRecord):
             if record.source == "truth":
                 self.true_pose = record.pose
@@ -241,21 +341,26 @@ class MappingDriver:
             s.scans += 1
             s.times.append(record.t)
             s.estimates.append(pose)
-            s.truths.append(self.true_pose)
             if self.replan_every and s.scans % self.replan_every == 0 and not s.finished:
                 # The value function is kept up to date at regular intervals, interleaved
                 # with the map updates, not only when a goal is due.
                 self._refresh(self.belief(self.true_pose), record.t)
-            if self.watch_cells:
-                p = self.grid.probabilities
-                for name, cells in self.watch_cells.items():
-                    v = p[cells]
-                    entry = (s.scans, float(v.min()), float(v.max()), self._cut(cells))
-                    s.watch.setdefault(name, []).append(entry)
 
-    def _cut(self, cells: tuple[NDArray[np.intp], NDArray[np.intp]]) -> bool:
-        """True when none of ``cells`` is passable for the planner (each is an obstacle or
-        within the robot's radius of one): a door there is closed in the robot's map."""
+    def closed_for_planner(self, cells: tuple[NDArray[np.intp], NDArray[np.intp]]) -> bool:
+        """Whether the robot's map shuts ``cells`` off: none of them is passable for the
+        planner (each is an obstacle or within the robot's radius of one), as a closed door
+        would be.
+
+        Parameters
+        ----------
+        cells : tuple of ((N,) ndarray of intp, (N,) ndarray of intp)
+            Rows and columns of the map's cells, N >= 1.
+
+        Returns
+        -------
+        bool
+            True when every one of ``cells`` is blocked.
+        """
         rows, cols = cells
         m = 0 if self._disc is None else self._disc.shape[0] // 2
         r0, r1 = max(0, int(rows.min()) - m), int(rows.max()) + m + 1
@@ -267,7 +372,19 @@ class MappingDriver:
         return bool(blocked[rows - r0, cols - c0].all())
 
     def belief(self, pose: Pose) -> Pose:
-        """Where the robot thinks it is (the true pose when mapping at true poses)."""
+        """Where the robot thinks it is.
+
+        Parameters
+        ----------
+        pose : Pose
+            The true pose, world frame.
+
+        Returns
+        -------
+        Pose
+            The pose in the robot's map frame: ``pose`` itself when mapping at true poses,
+            else the last scan's estimate moved by the motion since.
+        """
         if self.tracker is None or self.estimate is None or self.true_pose is None:
             return pose
         # The estimate is of the last scan; move it by the true motion since (the robot's
@@ -351,6 +468,8 @@ class MappingDriver:
         mask[r0:r1, c0:c1] |= disc[r0 - r + n : r1 - r + n, c0 - c + n : c1 - c + n]
 
     def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        """The map cell ``(row, col)`` of the point ``(x, y)`` (map frame, metres), clipped to
+        the grid."""
         spec = self.grid.spec
         return (
             min(max(int(np.floor((y - spec.origin_y) / spec.resolution)), 0), spec.rows - 1),
@@ -400,6 +519,24 @@ class MappingDriver:
         return False
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        """The next point to drive to: ``lookahead`` metres along the steepest descent of the
+        value function from the robot's cell.
+
+        Parameters
+        ----------
+        pose : Pose
+            The robot's true pose, world frame (only its offset to the goal is used when the
+            robot tracks itself).
+        t : float
+            Simulated time, seconds.
+
+        Returns
+        -------
+        tuple of (float, float), or None
+            The goal, world frame, metres (the point at the same offset from ``pose`` as
+            the chosen point from the robot's belief); the robot's own position to hold
+            still; None when the run is over.
+        """
         me = self.belief(pose)
         if self._unreached(me, t):
             assert self._last is not None
@@ -454,10 +591,7 @@ class MappingDriver:
         self._update(passable, goals, weight)
         assert self.vi is not None
         s = self.stats
-        free_seen = (
-            int((self.grid.explored & self.evaluate).sum()) if self.evaluate is not None else 0
-        )
-        s.coverage.append((t, int(self.grid.explored.sum()), free_seen))
+        s.coverage.append((t, int(self.grid.explored.sum())))
         if (s.updates - 1) % self.snapshot_every == 0:
             self.snapshots.append({"t": t, "values": self.vi.values.astype(np.float32), "pose": me})
         return passable, weight
@@ -469,7 +603,19 @@ class MappingDriver:
 class ExploreDriver(MappingDriver):
     """Exploration: V = 0 on the unexplored cells of ``area`` (the region to explore; default
     the whole grid) that the robot has not yet had within ``look`` metres of itself; the run
-    ends when none is reachable."""
+    ends when none is reachable.
+
+    Parameters
+    ----------
+    spec, interpreter
+        As :class:`MappingDriver`.
+    look : float
+        Metres: a cell that was this close to the robot and is still unexplored is no goal.
+    area : (H, W) ndarray of bool, optional
+        The cells worth exploring, on ``spec`` (default all).
+    **kwargs
+        The other options of :class:`MappingDriver`.
+    """
 
     def __init__(
         self,
@@ -492,6 +638,7 @@ class ExploreDriver(MappingDriver):
         self._looked = np.zeros(spec.shape, dtype=bool)
 
     def observe(self, record: Record) -> None:
+        """As :meth:`MappingDriver.observe`; a scan also marks the cells within ``look``."""
         if isinstance(record, ScanRecord) and record.kind == "sonar" and self.true_pose is not None:
             self._stamp(self._looked, self._look_disc, self.belief(self.true_pose))
         super().observe(record)
@@ -505,7 +652,23 @@ class GoalDriver(MappingDriver):
     optimistic assumption); the run ends when the robot is within ``tolerance`` of it, or when
     the map leaves no way there. A refused leg makes the robot wait and look (it is in front of
     something its map does not yet show, such as a door that closed) rather than give up the
-    way."""
+    way.
+
+    Parameters
+    ----------
+    spec, interpreter
+        As :class:`MappingDriver`.
+    goal : tuple of (float, float)
+        The goal, the robot's map frame, metres.
+    tolerance : float
+        Metres from the goal (by the robot's belief) at which it counts as reached.
+    hold : float
+        Seconds to hold still and look when a leg over cells the map holds for free is refused.
+    patience : float
+        Seconds of refused legs after which the way is left out.
+    **kwargs
+        The other options of :class:`MappingDriver` (``block`` and ``doubt`` default to 0).
+    """
 
     # Navigating judges an unreached leg by distance alone (within 0.8 m of its point it
     # counts as reached), as the door experiment was measured.
@@ -571,6 +734,7 @@ class GoalDriver(MappingDriver):
         return True
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        """As :meth:`MappingDriver.next_goal`; while holding still, the robot's position."""
         if t < self._hold_until:
             self.stats.holds += 1
             return pose.x, pose.y

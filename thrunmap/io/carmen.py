@@ -44,8 +44,25 @@ class CarmenError(ThrunmapError):
 
 @dataclass(frozen=True)
 class CarmenScan:
-    """One laser scan: ranges (m), their angles, the laser's maximum range, and the robot pose
-    the log gives with it (odometry in raw logs, a corrected pose in corrected ones)."""
+    """One laser scan and the robot pose the log gives with it.
+
+    The pose is odometry in raw logs, a corrected pose in corrected ones.
+
+    Attributes
+    ----------
+    t : float
+        The logger's timestamp, seconds.
+    ranges : (n,) ndarray of float32
+        The readings, metres.
+    angle_min : float
+        Direction of the first beam, radians, robot frame.
+    angle_increment : float
+        Angle from one beam to the next, radians.
+    max_range : float
+        The laser's maximum range, metres; readings there or beyond are no return.
+    pose : Pose
+        The robot pose logged with the scan, the log's frame, metres and radians.
+    """
 
     t: float
     ranges: NDArray[np.float32]
@@ -57,6 +74,20 @@ class CarmenScan:
 
 @dataclass(frozen=True)
 class CarmenOdom:
+    """One odometry message.
+
+    Attributes
+    ----------
+    t : float
+        The logger's timestamp, seconds.
+    pose : Pose
+        The odometry pose, odometry frame, metres and radians.
+    v : float
+        Translational velocity, metres per second.
+    omega : float
+        Rotational velocity, radians per second.
+    """
+
     t: float
     pose: Pose
     v: float
@@ -65,6 +96,23 @@ class CarmenOdom:
 
 @dataclass
 class CarmenLog:
+    """What :func:`read_carmen` took from a log, and what it could not use.
+
+    Attributes
+    ----------
+    scans : list of CarmenScan
+        The laser scans, in time order.
+    odometry : list of CarmenOdom
+        The odometry messages, in time order.
+    malformed : Counter of str
+        Lines of a known kind that did not parse or came out of order, per kind
+        (``"ODOM out of order"`` for the latter).
+    skipped : Counter of str
+        Lines of other kinds, per kind.
+    lines : int
+        Lines read, comments and blank lines included.
+    """
+
     scans: list[CarmenScan] = field(default_factory=list)
     odometry: list[CarmenOdom] = field(default_factory=list)
     malformed: Counter[str] = field(default_factory=Counter)
@@ -73,6 +121,7 @@ class CarmenLog:
 
 
 def _open_text(path: Path) -> list[str]:
+    """Return the lines of a plain or gzipped text file, or raise CarmenError."""
     try:
         if path.suffix == ".gz":
             with gzip.open(path, "rt", encoding="utf-8", errors="replace") as f:
@@ -85,6 +134,7 @@ def _open_text(path: Path) -> list[str]:
 
 
 def _floats(fields: list[str]) -> list[float]:
+    """Parse fields as finite floats (ValueError otherwise)."""
     values = [float(v) for v in fields]
     if not all(math.isfinite(v) for v in values):
         raise ValueError("not finite")
@@ -92,6 +142,7 @@ def _floats(fields: list[str]) -> list[float]:
 
 
 def _flaser(f: list[str], default_max: float) -> CarmenScan:
+    """Parse the fields of an FLASER or RLASER line (ValueError or IndexError if malformed)."""
     n = int(f[1])
     if n <= 0 or len(f) < 2 + n + 9:
         raise ValueError("short")
@@ -103,6 +154,7 @@ def _flaser(f: list[str], default_max: float) -> CarmenScan:
 
 
 def _robotlaser(f: list[str]) -> CarmenScan:
+    """Parse the fields of a ROBOTLASER1 line (ValueError or IndexError if malformed)."""
     start, _fov, res, max_range = _floats(f[2:6])
     n = int(f[8])
     if n <= 0 or res <= 0 or max_range <= 0:
@@ -117,6 +169,7 @@ def _robotlaser(f: list[str]) -> CarmenScan:
 
 
 def _odom(f: list[str]) -> CarmenOdom:
+    """Parse the fields of an ODOM line (ValueError or IndexError if malformed)."""
     if len(f) < 10:
         raise ValueError("short")
     x, y, th, tv, rv = _floats(f[1:6])
@@ -124,9 +177,30 @@ def _odom(f: list[str]) -> CarmenOdom:
 
 
 def read_carmen(path: Path, *, max_range: float = 81.83, rear: bool = False) -> CarmenLog:
-    """Parse a CARMEN log (plain or .gz). FLASER lines carry no maximum range: readings at or
-    beyond ``max_range`` (81.83 m, the SICK code for "no return" in the Radish logs) are no
-    returns. ``rear``: read RLASER lines instead of FLASER ones."""
+    """Parse a CARMEN log (plain or .gz).
+
+    Lines that do not parse are counted in :attr:`CarmenLog.malformed`, never raised.
+
+    Parameters
+    ----------
+    path : Path
+        The log file; ``.gz`` is read through gzip.
+    max_range : float
+        Maximum range of FLASER and RLASER scans, metres: those lines carry none, and
+        readings at or beyond it (81.83 m, the SICK code for "no return" in the Radish logs)
+        are no returns.
+    rear : bool
+        Read RLASER lines instead of FLASER ones.
+
+    Returns
+    -------
+    CarmenLog
+
+    Raises
+    ------
+    CarmenError
+        The log does not exist, cannot be read, is empty, or has no laser lines.
+    """
     path = Path(path)
     log = CarmenLog()
     laser_kind = "RLASER" if rear else "FLASER"

@@ -34,10 +34,12 @@ from rosbags.typesys import Stores, get_typestore
 
 from ..errors import LogError, LogFormatError
 from ..geometry import GridSpec, Pose, quaternion_from_yaw, yaw_from_quaternion
+from ..trajectory import Trajectory
 
 __all__ = [
     "METADATA_NAME",
     "WORLD_ATTACHMENT",
+    "LogData",
     "LogReader",
     "LogWriter",
     "OdomRecord",
@@ -116,6 +118,28 @@ class PeopleRecord:
 
 
 Record = ScanRecord | OdomRecord | PeopleRecord
+
+
+@dataclass(frozen=True)
+class LogData:
+    """What :meth:`LogReader.read` gathers from a log in one pass.
+
+    Parameters
+    ----------
+    scans : tuple of ScanRecord
+        The scans of the kind asked for, in time order (empty when none was asked for or the
+        log holds none).
+    odometry : Trajectory or None
+        Wheel odometry (frame ``odom``, metres and radians, seconds), from nav_msgs/Odometry
+        or the odom -> base_link transform on a TF topic; None when it was not asked for or
+        the log holds no odometry messages.
+    truth : Trajectory or None
+        The simulator's true poses (frame ``map``); None when not asked for or absent.
+    """
+
+    scans: tuple[ScanRecord, ...]
+    odometry: Trajectory | None
+    truth: Trajectory | None
 
 
 def _stamp(t: float) -> tuple[int, int]:
@@ -537,6 +561,53 @@ class LogReader:
                     )
                 last[channel.topic] = rec.t
                 yield rec
+
+    def read(
+        self, scans: ScanKind | None = None, *, odometry: bool = False, truth: bool = False
+    ) -> LogData:
+        """The scans of one kind and the trajectories asked for, in one pass over the file.
+
+        Parameters
+        ----------
+        scans : {"sonar", "laser"} or None
+            Which scans to gather (None: no scans).
+        odometry : bool
+            Gather the odometry trajectory (frame ``odom``).
+        truth : bool
+            Gather the ground-truth trajectory (frame ``map``).
+
+        Returns
+        -------
+        LogData
+            The scans in time order, and each trajectory asked for, or None where the log
+            holds no messages of it. Streams whose topic the log lacks are left out (use
+            :meth:`require` or :meth:`require_odometry` to insist on them).
+
+        Raises
+        ------
+        LogFormatError
+            As :meth:`records` does.
+        """
+        include: tuple[str, ...] = () if scans is None else (scans,)
+        if odometry:
+            include += ("odom",)
+        if truth:
+            include += ("truth",)
+        found: list[ScanRecord] = []
+        series: dict[str, tuple[list[float], list[Pose]]] = {"odom": ([], []), "truth": ([], [])}
+        for rec in self.records(include=include):
+            if isinstance(rec, ScanRecord):
+                found.append(rec)
+            elif isinstance(rec, OdomRecord):
+                times, poses = series[rec.source]
+                times.append(rec.t)
+                poses.append(rec.pose)
+
+        def trajectory(source: str) -> Trajectory | None:
+            times, poses = series[source]
+            return Trajectory.of(times, poses) if times else None
+
+        return LogData(tuple(found), trajectory("odom"), trajectory("truth"))
 
     def require_odometry(self) -> None:
         """Fail unless the odometry topic holds nav_msgs/Odometry or tf2_msgs/TFMessage."""

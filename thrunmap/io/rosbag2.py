@@ -1,5 +1,8 @@
-"""rosbag2 folders: the one MCAP file a folder's metadata.yaml names, or, for sqlite3
-storage, a temporary MCAP copy, so that :class:`thrunmap.logs.LogReader` reads both."""
+"""rosbag2 folders as one MCAP file each, so that one log reader serves them.
+
+The one MCAP file a folder's metadata.yaml names, or, for sqlite3 storage, a temporary MCAP
+copy, so that :class:`thrunmap.io.logs.LogReader` reads both.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +14,25 @@ __all__ = ["bag_file"]
 
 
 def bag_file(folder: Path) -> Path:
-    """The MCAP file of a rosbag2 folder (metadata.yaml plus its storage file)."""
+    """Return the MCAP file of a rosbag2 folder.
+
+    Parameters
+    ----------
+    folder : Path
+        A rosbag2 bag: metadata.yaml plus its storage file.
+
+    Returns
+    -------
+    Path
+        The folder's one MCAP file, or, for sqlite3 storage, a temporary MCAP copy (removed
+        when the program ends).
+
+    Raises
+    ------
+    LogError
+        The folder has no readable metadata.yaml, stores its messages other than in MCAP or
+        sqlite3, is split into several files, or its sqlite3 bag cannot be read.
+    """
     import yaml
 
     meta = folder / "metadata.yaml"
@@ -42,8 +63,7 @@ def bag_file(folder: Path) -> Path:
 
 
 def _mcap_copy(folder: Path) -> Path:
-    """A sqlite3 rosbag2 bag copied, message by message, into an MCAP bag in a temporary
-    folder (removed when the program ends), so that one reader serves both storages."""
+    """Copy a sqlite3 rosbag2 bag, message by message, into a temporary MCAP bag; its file."""
     import atexit
     import shutil
     import tempfile

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import Pose, wrap_angle
+from ..io.logs import ScanRecord
 from ..sensing.sensor_model import Interpreter
 from .occupancy import OccupancyGrid
 from .walls import scan_lines, wall_direction, wall_term
@@ -329,35 +330,55 @@ class Tracker:
 
 
 def localize(
-    scans: Sequence[NDArray[np.float32]],
-    times: Sequence[float],
+    scans: Sequence[ScanRecord],
     odometry: Sequence[Pose] | None,
     *,
     interpreter: Interpreter,
-    angles: NDArray[np.float64],
-    max_range: float,
     grid: OccupancyGrid,
     options: LocalizeOptions,
     start: Pose | None = None,
     dead_reckoning: OccupancyGrid | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> LocalizeResult:
-    """Track the pose through ``scans`` (each with its time and odometry pose) and build
-    ``grid`` on the way.
+    """Track the pose through a log's scans and build ``grid`` on the way ([Thr98] 2.3).
 
-    Poses are in the odometry frame: the first scan is placed at its odometry pose (or at
-    ``start``). Without odometry (None) the prediction is a constant-velocity model, the
-    last estimated motion repeated. ``dead_reckoning``, when given, integrates the same local
-    maps at the raw odometry poses (the map one would have without localization).
+    Parameters
+    ----------
+    scans : sequence of ScanRecord
+        The scans in time order, all of one sensor: the beam angles and maximum range are
+        those of the first.
+    odometry : sequence of Pose or None
+        The odometry pose at each scan's time, frame ``odom`` (metres, radians); None to
+        track without odometry (the prediction is a constant-velocity model, the last
+        estimated motion repeated).
+    interpreter : Interpreter
+        Turns the scans' ranges into local maps.
+    grid : OccupancyGrid
+        The map to build, frame ``odom``; the scans are integrated at the corrected poses.
+    options : LocalizeOptions
+        Gains of J and the search budget.
+    start : Pose, optional
+        Where to place the first scan (default: its odometry pose, or the origin).
+    dead_reckoning : OccupancyGrid, optional
+        When given, integrates the same local maps at the raw odometry poses (the map one
+        would have without localization).
+    progress : callable, optional
+        Called with the number of scans tracked so far.
+
+    Returns
+    -------
+    LocalizeResult
+        The corrected poses at the scans' times (frame ``odom``), and what happened.
     """
     # Strategy: odometry increments between consecutive scans move the last estimate; the
     # search then corrects it against the map built from the scans before; the scan is
     # integrated at the corrected pose. Local maps come from the interpreter in batches.
     t0 = time.perf_counter()
     res = interpreter.grid.resolution
+    first = scans[0]
     tracker = Tracker(
-        angles=angles,
-        max_range=max_range,
+        angles=first.angles,
+        max_range=first.range_max,
         grid=grid,
         options=options,
         local_resolution=res,
@@ -365,11 +386,11 @@ def localize(
     )
     chunk = 32
     for base in range(0, len(scans), chunk):
-        maps = interpreter.local_maps(np.stack(scans[base : base + chunk]))
-        for k, local in enumerate(maps):
-            i = base + k
-            odom = odometry[i] if odometry is not None else None
-            tracker.step(scans[i], local, times[i], odom)
+        block = scans[base : base + chunk]
+        maps = interpreter.local_maps(np.stack([s.ranges for s in block]))
+        for k, (scan, local) in enumerate(zip(block, maps, strict=True)):
+            odom = odometry[base + k] if odometry is not None else None
+            tracker.step(scan.ranges, local, scan.t, odom)
             if dead_reckoning is not None and odom is not None:
                 dead_reckoning.integrate(local, odom, local_resolution=res)
         if progress is not None:

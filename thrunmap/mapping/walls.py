@@ -1,5 +1,6 @@
-"""Wall orientation: straight lines in a scan, the building's wall direction, and the wall term
-of the localization objective ([Thr98] section 2.3).
+"""Wall orientation and the wall term of the localization objective ([Thr98] section 2.3).
+
+Straight lines in a scan, the building's wall direction, and the wall term.
 
 Most indoor walls are parallel or orthogonal. Lines through the end points of five or more
 adjacent readings give wall directions in the robot frame; at the start of mapping their
@@ -24,7 +25,18 @@ _WINDOW = math.radians(15.0)
 
 
 def fold(angle: NDArray[np.float64] | float) -> NDArray[np.float64]:
-    """Angles folded into [-45, 45) degrees (radians): directions modulo 90 degrees."""
+    """Fold angles into [-45, 45) degrees: directions modulo 90 degrees.
+
+    Parameters
+    ----------
+    angle : float or ndarray of float64
+        Angles, radians, any shape.
+
+    Returns
+    -------
+    ndarray of float64
+        The angles modulo pi/2, radians in [-pi/4, pi/4), with the shape of `angle`.
+    """
     return np.asarray((np.asarray(angle) + _QUARTER / 2) % _QUARTER - _QUARTER / 2)
 
 
@@ -37,9 +49,32 @@ def scan_lines(
     max_rms: float = 0.05,
     min_length: float = 0.5,
 ) -> NDArray[np.float64]:
-    """Directions (radians, robot frame, folded modulo 180 degrees into [-90, 90)) of the
-    straight lines through the end points of ``window`` adjacent valid readings, where the
-    points lie within ``max_rms`` metres of their fitted line and span ``min_length``."""
+    """Find the directions of straight lines in a scan ([Thr98] section 2.3).
+
+    A line runs through the end points of ``window`` adjacent valid readings where the points
+    lie within ``max_rms`` metres of their fitted line and span ``min_length``.
+
+    Parameters
+    ----------
+    ranges : (B,) ndarray of float32
+        One scan, metres; NaN for an invalid reading.
+    angles : (B,) ndarray of float64
+        Direction of each beam, radians, robot frame, in scan order.
+    max_range : float
+        The sensor's maximum range, metres; readings there or beyond are no echo.
+    window : int
+        Adjacent readings per line.
+    max_rms : float
+        Largest RMS distance of the end points from their line, metres.
+    min_length : float
+        Shortest span of the end points along their line, metres.
+
+    Returns
+    -------
+    (L,) ndarray of float64
+        Direction of each line found, radians, robot frame, folded modulo 180 degrees into
+        [-90, 90) degrees.
+    """
     r = np.asarray(ranges, dtype=np.float64)
     ok = np.isfinite(r) & (r < max_range - 1e-6)
     if len(r) < window:
@@ -64,10 +99,22 @@ def scan_lines(
 
 
 def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:
-    """The dominant wall direction modulo 90 degrees (radians in [-45, 45) degrees) of lines
-    given in the world frame: the circular mean of four times the angles, then the mean again
-    over the lines within 15 degrees of it (the window of phi), so that stray lines do not
-    tilt it."""
+    """Estimate the dominant wall direction modulo 90 degrees ([Thr98] section 2.3).
+
+    The circular mean of four times the angles, then the mean again over the lines within 15
+    degrees of it (the window of phi), so that stray lines do not tilt it.
+
+    Parameters
+    ----------
+    line_angles_world : (L,) ndarray of float64
+        Line directions, radians, world frame.
+
+    Returns
+    -------
+    float or None
+        theta_wall, radians in [-45, 45) degrees; None when there are no lines or their
+        directions cancel out.
+    """
     a = np.asarray(line_angles_world, dtype=np.float64)
     if len(a) == 0:
         return None
@@ -84,7 +131,28 @@ def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:
 def wall_term(
     theta: float, line_angles: NDArray[np.float64], theta_wall: float
 ) -> tuple[float, float]:
-    """Sum of phi over the lines at heading ``theta`` and its derivative in theta."""
+    """Sum phi over the lines at heading ``theta``, with its derivative in theta.
+
+    The wall term of the localization objective ([Thr98] section 2.3):
+    ``phi(Delta) = (|Delta| - 15 deg)^2`` for ``|Delta| <= 15 deg``, 0 beyond, with
+    ``Delta = theta + psi - theta_wall`` folded into [-45, 45) degrees.
+
+    Parameters
+    ----------
+    theta : float
+        The robot's heading, radians, world frame.
+    line_angles : (L,) ndarray of float64
+        Directions psi of the lines seen, radians, robot frame.
+    theta_wall : float
+        The wall direction, radians, world frame (as :func:`wall_direction` gives it).
+
+    Returns
+    -------
+    value : float
+        Sum of phi over the lines, radians squared.
+    grad : float
+        Its derivative in ``theta``, radians.
+    """
     delta = fold(theta + np.asarray(line_angles) - theta_wall)
     inside = np.abs(delta) <= _WINDOW
     gap = np.abs(delta[inside]) - _WINDOW

@@ -7,10 +7,14 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import ThrunmapError
-from ..mapping.occupancy import MapData, OccupancyGrid, write_map
+from ..io.maps import MapData, write_map
+from ..mapping.occupancy import OccupancyGrid
+
+if TYPE_CHECKING:
+    from ..evaluation.scoring import MapScore
 
 
 @contextmanager
@@ -46,11 +50,27 @@ def write_map_folder(
     grid: OccupancyGrid,
     metadata: dict[str, Any],
     picture: Any,
-    score: dict[str, Any] | None,
+    score: MapScore | None,
     *,
     force: bool,
 ) -> None:
-    """The map folder: map_server files, npz, pictures and the score."""
+    """Write a map folder atomically: map_server files, npz, pictures and the score.
+
+    Parameters
+    ----------
+    out : Path
+        The folder, written through ``out.part``.
+    grid : OccupancyGrid
+        The map.
+    metadata : dict
+        JSON values stored with the map (map.npz, map.yaml).
+    picture : PIL.Image.Image
+        The map picture (map.png).
+    score : MapScore or None
+        Written to map_score.json when given.
+    force : bool
+        Replace ``out`` if it exists.
+    """
     with output_folder(out, force=force) as part:
         write_map_files(part, grid, metadata, picture, score)
 
@@ -60,9 +80,23 @@ def write_map_files(
     grid: OccupancyGrid,
     metadata: dict[str, Any],
     picture: Any,
-    score: dict[str, Any] | None,
+    score: MapScore | None,
 ) -> None:
-    """The files of a map folder into ``folder`` (a temporary one from output_folder)."""
+    """Write the files of a map folder into ``folder`` (a temporary one from output_folder).
+
+    Parameters
+    ----------
+    folder : Path
+        An existing folder.
+    grid : OccupancyGrid
+        The map.
+    metadata : dict
+        JSON values stored with the map.
+    picture : PIL.Image.Image
+        The map picture (map.png).
+    score : MapScore or None
+        Written to map_score.json (``MapScore.as_dict``, sorted keys) when given.
+    """
     import io
 
     from ..render import render_relief
@@ -72,11 +106,26 @@ def write_map_files(
     write_map(folder, grid, metadata, png=buf.getvalue())
     render_relief(grid.probabilities).save(folder / "map_relief.png", format="PNG")
     if score is not None:
-        (folder / "map_score.json").write_text(json.dumps(score, indent=2, sort_keys=True) + "\n")
+        (folder / "map_score.json").write_text(
+            json.dumps(score.as_dict(), indent=2, sort_keys=True) + "\n"
+        )
 
 
 def map_data(grid: OccupancyGrid, metadata: dict[str, Any]) -> MapData:
-    """A grid as the map files hold it (for scoring before it is written)."""
+    """A grid as the map files hold it (for scoring before it is written).
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The map.
+    metadata : dict
+        JSON values stored with the map.
+
+    Returns
+    -------
+    MapData
+        Probabilities and log-odds as float32, as map.npz holds them.
+    """
     import numpy as np
 
     return MapData(

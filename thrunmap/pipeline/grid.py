@@ -6,19 +6,24 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .. import __version__
 from ..errors import ThrunmapError
-from ..geometry import GridSpec, Pose
-from ..io.logs import LogReader, LogWriter, OdomRecord, ScanRecord, TopicNames
-from ..mapping.occupancy import MapData, OccupancyGrid, read_map
-from ..mapping.trajectory import Trajectory, read_tum
+from ..geometry import GridSpec
+from ..io.logs import LogReader, LogWriter, ScanKind, ScanRecord, TopicNames
+from ..io.maps import MapData, read_map
+from ..io.tum import read_tum
+from ..mapping.occupancy import OccupancyGrid
+from ..trajectory import Trajectory
 from ._files import map_data, write_map_folder
 from .sensors import interpreter_for
+
+if TYPE_CHECKING:
+    from ..evaluation.scoring import MapScore
 
 
 @dataclass(frozen=True)
@@ -39,9 +44,70 @@ class GridOptions:
     update_margin: float = 0.15
 
 
+@dataclass(frozen=True)
+class GridResult:
+    """What ``thrunmap build-grid`` made: the summary it prints (``--json``).
+
+    Parameters
+    ----------
+    map : str
+        The map folder written.
+    rows, cols : int
+        The grid's size, cells.
+    resolution : float
+        Cell size, metres.
+    origin : tuple of float
+        (x, y) of the lower-left corner of cell (0, 0), metres, in the frame of the poses.
+    explored_cells : int
+        Cells that any scan said something about.
+    scans : int
+        Scans integrated.
+    scans_without_pose : int
+        Scans left out because no pose covered their time.
+    poses : str
+        Where the scans were placed: "odom", "truth" or the TUM file given.
+    sensor : str
+        The interpretation: "network", "classic" or "laser".
+    gamma : float
+        Decay of old evidence per scan.
+    score : MapScore or None
+        The map against the log's ground truth (None without a world, truth or scoring).
+    """
+
+    map: str
+    rows: int
+    cols: int
+    resolution: float
+    origin: tuple[float, float]
+    explored_cells: int
+    scans: int
+    scans_without_pose: int
+    poses: str
+    sensor: str
+    gamma: float
+    score: MapScore | None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The summary as JSON values (keys as the field names; ``score`` as its own dict)."""
+        return {
+            "map": self.map,
+            "rows": self.rows,
+            "cols": self.cols,
+            "resolution": self.resolution,
+            "origin": list(self.origin),
+            "explored_cells": self.explored_cells,
+            "scans": self.scans,
+            "scans_without_pose": self.scans_without_pose,
+            "poses": self.poses,
+            "sensor": self.sensor,
+            "gamma": self.gamma,
+            "score": None if self.score is None else self.score.as_dict(),
+        }
+
+
 def _scan_poses(
-    log: Path, reader: LogReader, options: GridOptions, kind: str
-) -> tuple[list[ScanRecord], Trajectory, Trajectory | None]:
+    log: Path, reader: LogReader, options: GridOptions, kind: ScanKind
+) -> tuple[tuple[ScanRecord, ...], Trajectory, Trajectory | None]:
     """The scans, the trajectory that places them, and the truth (None without it)."""
     names = reader.topics
     if options.poses == "truth" and not reader.has(names.truth):
@@ -50,29 +116,18 @@ def _scan_poses(
         )
     if options.poses == "odom":
         reader.require_odometry()
-    scans: list[ScanRecord] = []
-    odom_t: list[float] = []
-    truth_t: list[float] = []
-    odom_p: list[Pose] = []
-    truth_p: list[Pose] = []
     # Read only what is needed: the scans, the odometry if it places them, the truth if it
     # places them or the map will be scored.
-    wanted: tuple[str, ...] = (kind,)
-    if options.poses == "odom":
-        wanted += ("odom",)
-    if options.poses == "truth" or options.score:
-        wanted += ("truth",)
-    for rec in reader.records(include=wanted):
-        if isinstance(rec, ScanRecord):
-            scans.append(rec)
-        elif isinstance(rec, OdomRecord):
-            (odom_t if rec.source == "odom" else truth_t).append(rec.t)
-            (odom_p if rec.source == "odom" else truth_p).append(rec.pose)
+    data = reader.read(
+        kind,
+        odometry=options.poses == "odom",
+        truth=options.poses == "truth" or options.score,
+    )
+    scans, truth = data.scans, data.truth
     if not scans:
         raise ThrunmapError(f"Log '{log}' has no {kind} scans to integrate.")
-    truth = Trajectory.of(truth_t, truth_p) if truth_t else None
     if options.poses == "odom":
-        track = Trajectory.of(odom_t, odom_p)
+        track = data.odometry if data.odometry is not None else Trajectory.of([], [])
     elif options.poses == "truth":
         assert truth is not None
         track = truth
@@ -90,6 +145,25 @@ def _scan_poses(
 def grid_spec_for(
     options: GridOptions, xy: NDArray[np.float64], reach: float, init: MapData | None
 ) -> GridSpec:
+    """The grid a map is built on.
+
+    Parameters
+    ----------
+    options : GridOptions
+        ``extent`` (metres) when given, else the poses' box grown by ``reach`` and
+        ``extent_margin``; ``resolution`` (metres).
+    xy : (N, 2) ndarray of float64
+        Positions of the scans, metres, in the frame of the poses.
+    reach : float
+        The sensor's range, metres.
+    init : MapData or None
+        A map to continue: the grid grows it by whole cells so that its cells keep their
+        places.
+
+    Returns
+    -------
+    GridSpec
+    """
     if options.extent is not None:
         x0, y0, x1, y1 = options.extent
     else:
@@ -121,16 +195,37 @@ def build_grid(
     *,
     topics: TopicNames | None = None,
     progress: Callable[[float], None] | None = None,
-) -> dict[str, Any]:
-    """Integrate a log's scans into an occupancy grid and write the map folder ``out``
-    (through ``out.part``; an existing folder is replaced only with ``force``). Scores it
-    against the log's world when the log carries one. Returns the summary."""
+) -> GridResult:
+    """Integrate a log's scans into an occupancy grid and write the map folder.
+
+    The folder is written through ``out.part``; an existing one is replaced only with
+    ``options.force``. The map is scored against the log's world when the log carries one
+    (and its ground truth), and the score written to ``map_score.json``.
+
+    Parameters
+    ----------
+    log : Path
+        The MCAP log (or rosbag2 folder).
+    out : Path
+        The map folder to write.
+    options : GridOptions
+        What to integrate and how.
+    topics : TopicNames, optional
+        Where the streams live in the log (default: thrunmap's names).
+    progress : callable, optional
+        Called with the number of scans integrated so far.
+
+    Returns
+    -------
+    GridResult
+        The summary.
+    """
     from ..render import render_map
 
     if out.exists() and not options.force:
         raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
     reader = LogReader(log, topics or TopicNames())
-    kind = "laser" if options.sensor == "laser" else "sonar"
+    kind: ScanKind = "laser" if options.sensor == "laser" else "sonar"
     topic = reader.topics.laser if kind == "laser" else reader.topics.sonar
     reader.require(topic, "sensor_msgs/msg/LaserScan", option=f"--{kind}-topic", what=kind)
     init = read_map(options.init_map) if options.init_map is not None else None
@@ -183,7 +278,7 @@ def build_grid(
         "anchor": {"t": first_scan.t, "pose": [first_pose.x, first_pose.y, first_pose.theta]},
         "thrunmap": __version__,
     }
-    score = None
+    score: MapScore | None = None
     world_text = reader.world_text() if options.score else None
     if world_text is not None and truth is not None:
         from ..evaluation.scoring import score_map
@@ -195,26 +290,38 @@ def build_grid(
     if options.mcap is not None:
         with LogWriter(options.mcap) as writer:
             writer.occupancy_grid(scans[-1].t, spec, grid.probabilities, grid.explored)
-    return {
-        "map": str(out),
-        "rows": spec.rows,
-        "cols": spec.cols,
-        "resolution": spec.resolution,
-        "origin": [spec.origin_x, spec.origin_y],
-        "explored_cells": int(grid.explored.sum()),
-        **{
-            k: v
-            for k, v in metadata.items()
-            if k in ("scans", "scans_without_pose", "poses", "sensor", "gamma")
-        },
-        "score": score,
-    }
+    return GridResult(
+        map=str(out),
+        rows=spec.rows,
+        cols=spec.cols,
+        resolution=spec.resolution,
+        origin=(spec.origin_x, spec.origin_y),
+        explored_cells=int(grid.explored.sum()),
+        scans=len(usable),
+        scans_without_pose=len(scans) - len(usable),
+        poses=options.poses,
+        sensor=options.sensor,
+        gamma=options.gamma,
+        score=score,
+    )
 
 
-def score_map_files(
-    map_folder: Path, log: Path, *, topics: TopicNames | None = None
-) -> dict[str, Any]:
-    """Score a map folder against a log's world and true poses."""
+def score_map_files(map_folder: Path, log: Path, *, topics: TopicNames | None = None) -> MapScore:
+    """Score a map folder against a log's world and true poses.
+
+    Parameters
+    ----------
+    map_folder : Path
+        A map folder as build-grid or localize writes it.
+    log : Path
+        A simulated log: it carries its world and ground truth.
+    topics : TopicNames, optional
+        Where the streams live in the log.
+
+    Returns
+    -------
+    MapScore
+    """
     from ..evaluation.scoring import score_map
     from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
@@ -223,12 +330,7 @@ def score_map_files(
     world_text = reader.world_text()
     if world_text is None:
         raise ThrunmapError(f"Log '{log}' carries no world; only simulated logs can be scored.")
-    truth_t: list[float] = []
-    truth_p: list[Pose] = []
-    for rec in reader.records(include=("truth",)):
-        if isinstance(rec, OdomRecord):
-            truth_t.append(rec.t)
-            truth_p.append(rec.pose)
-    if not truth_t:
+    truth = reader.read(truth=True).truth
+    if truth is None:
         raise ThrunmapError(f"Log '{log}' has no ground truth ('{reader.topics.truth}').")
-    return score_map(data, world_from_text(world_text), Trajectory.of(truth_t, truth_p))
+    return score_map(data, world_from_text(world_text), truth)

@@ -109,7 +109,8 @@ def import_carmen(src: Path, out: Path, options: CarmenImport) -> dict[str, Any]
         for _, _, message in records:
             writer.write(message)
     if options.tum is not None:
-        from ..mapping.trajectory import Trajectory, write_tum
+        from ..io.tum import write_tum
+        from ..trajectory import Trajectory
 
         write_tum(options.tum, Trajectory.of([s.t for s in log.scans], [s.pose for s in log.scans]))
     seconds = time.perf_counter() - t0

@@ -8,20 +8,25 @@ import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import __version__
 from ..errors import ThrunmapError
+from ..evaluation.trajectory import TrajectoryErrors, trajectory_errors
 from ..geometry import Pose
-from ..io.logs import LogReader, OdomRecord, ScanRecord, TopicNames
+from ..io.logs import LogReader, ScanKind, ScanRecord, TopicNames
+from ..io.tum import write_tum
 from ..mapping.localization import LocalizeOptions, localize
 from ..mapping.occupancy import OccupancyGrid
-from ..mapping.trajectory import Trajectory, trajectory_errors, write_tum
+from ..trajectory import Trajectory
 from ._files import map_data, output_folder, write_map_files
 from .grid import GridOptions, grid_spec_for
 from .sensors import interpreter_for
+
+if TYPE_CHECKING:
+    from ..evaluation.scoring import MapScore
 
 
 @dataclass(frozen=True)
@@ -39,37 +44,129 @@ class LocalizeJob:
     options: LocalizeOptions | None = None  # None: LocalizeOptions.tuned(sensor)
 
 
+@dataclass(frozen=True)
+class LocalizeReport:
+    """What ``thrunmap localize`` found: the report it writes to ``localize.json``.
+
+    Parameters
+    ----------
+    log : str
+        The log read.
+    sensor : str
+        The interpretation: "network", "classic" or "laser".
+    scans : int
+        Scans tracked.
+    scans_without_odometry : int
+        Scans left out because the odometry did not cover their time.
+    odometry : bool
+        Whether odometry predicted the poses.
+    diverged : int
+        Searches that ran away and fell back to the prediction.
+    lines_per_scan : float
+        Mean number of straight lines found per scan (the wall term's input).
+    theta_wall_deg : float or None
+        The building's wall direction, degrees in the odometry frame; None when not found.
+    options : LocalizeOptions
+        The gains and budget used.
+    localized : TrajectoryErrors or None
+        The localized trajectory against the truth (None without truth).
+    dead_reckoning : TrajectoryErrors or None
+        The odometry against the truth (None without truth or odometry).
+    map_score : MapScore or None
+        The localized map against the world (None without world, truth or scoring).
+    dead_reckoning_map_score : MapScore or None
+        The dead-reckoning map against the world.
+    """
+
+    log: str
+    sensor: str
+    scans: int
+    scans_without_odometry: int
+    odometry: bool
+    diverged: int
+    lines_per_scan: float
+    theta_wall_deg: float | None
+    options: LocalizeOptions
+    localized: TrajectoryErrors | None
+    dead_reckoning: TrajectoryErrors | None
+    map_score: MapScore | None
+    dead_reckoning_map_score: MapScore | None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report as JSON values (the field names as keys; nested reports as dicts)."""
+        return {
+            "log": self.log,
+            "sensor": self.sensor,
+            "scans": self.scans,
+            "scans_without_odometry": self.scans_without_odometry,
+            "odometry": self.odometry,
+            "diverged": self.diverged,
+            "lines_per_scan": self.lines_per_scan,
+            "theta_wall_deg": self.theta_wall_deg,
+            "options": asdict(self.options),
+            "localized": None if self.localized is None else self.localized.as_dict(),
+            "dead_reckoning": (
+                None if self.dead_reckoning is None else self.dead_reckoning.as_dict()
+            ),
+            "map_score": None if self.map_score is None else self.map_score.as_dict(),
+            "dead_reckoning_map_score": (
+                None
+                if self.dead_reckoning_map_score is None
+                else self.dead_reckoning_map_score.as_dict()
+            ),
+        }
+
+
+@dataclass(frozen=True)
+class LocalizeRun:
+    """What :func:`localize_log` returns (``thrunmap localize --json``): the report and the
+    timings, which stay out of the output folder (its bytes depend only on the inputs).
+
+    Parameters
+    ----------
+    out : str
+        The folder written.
+    report : LocalizeReport
+        The report written to ``localize.json``.
+    seconds : float
+        Time spent tracking, seconds (wall clock).
+    scans_per_second : float
+        Scans tracked per second.
+    """
+
+    out: str
+    report: LocalizeReport
+    seconds: float
+    scans_per_second: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """``out``, the report's fields, ``seconds`` and ``scans_per_second`` as JSON values."""
+        return {
+            "out": self.out,
+            **self.report.as_dict(),
+            "seconds": self.seconds,
+            "scans_per_second": self.scans_per_second,
+        }
+
+
 def _read(
-    log: Path, reader: LogReader, job: LocalizeJob, kind: str
-) -> tuple[list[ScanRecord], Trajectory | None, Trajectory | None]:
+    log: Path, reader: LogReader, job: LocalizeJob, kind: ScanKind
+) -> tuple[tuple[ScanRecord, ...], Trajectory | None, Trajectory | None]:
     names = reader.topics
     if job.odometry and not reader.has(names.odom):
         raise ThrunmapError(
             f"Log '{log}' has no odometry on '{names.odom}'; name its topic with --odom-topic, "
             "or pass --no-odometry to track by map matching alone."
         )
-    scans: list[ScanRecord] = []
-    series: dict[str, tuple[list[float], list[Pose]]] = {"odom": ([], []), "truth": ([], [])}
-    wanted: tuple[str, ...] = (kind, "truth")
-    if job.odometry:
-        wanted += ("odom",)
-    for rec in reader.records(include=wanted):
-        if isinstance(rec, ScanRecord):
-            scans.append(rec)
-        elif isinstance(rec, OdomRecord):
-            t, p = series[rec.source]
-            t.append(rec.t)
-            p.append(rec.pose)
-    if not scans:
+    data = reader.read(kind, odometry=job.odometry, truth=True)
+    if not data.scans:
         raise ThrunmapError(f"Log '{log}' has no {kind} scans to localize.")
-    odom = Trajectory.of(*series["odom"]) if series["odom"][0] else None
-    if job.odometry and odom is None:
+    if job.odometry and data.odometry is None:
         raise ThrunmapError(
             f"Log '{log}' has an odometry topic '{names.odom}' without messages; pass "
             "--no-odometry to track by map matching alone."
         )
-    truth = Trajectory.of(*series["truth"]) if series["truth"][0] else None
-    return scans, odom, truth
+    return data.scans, data.odometry, data.truth
 
 
 def localize_log(
@@ -79,16 +176,37 @@ def localize_log(
     *,
     topics: TopicNames | None = None,
     progress: Callable[[float], None] | None = None,
-) -> dict[str, Any]:
-    """Localize a log's scans while mapping and write the folder ``out``: trajectory.tum (the
-    corrected poses at scan times), dead_reckoning.tum, the map as build-grid writes it,
-    localize.json (the report) and localize.png (dead-reckoning map beside localized map)."""
+) -> LocalizeRun:
+    """Localize a log's scans while mapping and write the folder ``out``.
+
+    The folder holds trajectory.tum (the corrected poses at scan times, frame ``odom``),
+    dead_reckoning.tum, the map as build-grid writes it, localize.json (the report) and
+    localize.png (dead-reckoning map beside localized map).
+
+    Parameters
+    ----------
+    log : Path
+        The MCAP log (or rosbag2 folder).
+    out : Path
+        The folder to write (through ``out.part``; replaced only with ``job.force``).
+    job : LocalizeJob
+        What to read and how.
+    topics : TopicNames, optional
+        Where the streams live in the log.
+    progress : callable, optional
+        Called with the number of scans tracked so far.
+
+    Returns
+    -------
+    LocalizeRun
+        The report and the timings.
+    """
     from ..render import render_localization, render_map
 
     if out.exists() and not job.force:
         raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
     reader = LogReader(log, topics or TopicNames())
-    kind = "laser" if job.sensor == "laser" else "sonar"
+    kind: ScanKind = "laser" if job.sensor == "laser" else "sonar"
     topic = reader.topics.laser if kind == "laser" else reader.topics.sonar
     reader.require(topic, "sensor_msgs/msg/LaserScan", option=f"--{kind}-topic", what=kind)
     scans, odom, truth = _read(log, reader, job, kind)
@@ -126,15 +244,11 @@ def localize_log(
         if odom is not None
         else None
     )
-    first = usable[0][0]
     options = job.options or LocalizeOptions.tuned("laser" if job.sensor == "laser" else "sonar")
     result = localize(
-        [s.ranges for s, _ in usable],
-        [s.t for s, _ in usable],
+        [s for s, _ in usable],
         odo_poses,
         interpreter=interp,
-        angles=first.angles,
-        max_range=first.range_max,
         grid=grid,
         options=options,
         dead_reckoning=dead,
@@ -142,26 +256,13 @@ def localize_log(
     )
     times, poses = result.times, result.poses
     anchor = {"t": times[0], "pose": [poses[0].x, poses[0].y, poses[0].theta]}
-    report: dict[str, Any] = {
-        "log": str(log),
-        "sensor": job.sensor,
-        "scans": len(usable),
-        "scans_without_odometry": len(scans) - len(usable),
-        "odometry": odom is not None,
-        "diverged": result.diverged,
-        "lines_per_scan": result.lines / len(usable),
-        "theta_wall_deg": None if result.theta_wall is None else math.degrees(result.theta_wall),
-        "options": asdict(options),
-        "localized": None,
-        "dead_reckoning": None,
-        "map_score": None,
-        "dead_reckoning_map_score": None,
-    }
+    localized: TrajectoryErrors | None = None
+    dead_errors: TrajectoryErrors | None = None
     truth_xy = None
     if truth is not None:
-        report["localized"] = trajectory_errors(times, poses, truth)
+        localized = trajectory_errors(times, poses, truth)
         if odo_poses is not None:
-            report["dead_reckoning"] = trajectory_errors(times, odo_poses, truth)
+            dead_errors = trajectory_errors(times, odo_poses, truth)
         first_true = truth.at(times[0], tolerance=0.5)
         if first_true is not None:
             # The true path in the map frame, for the picture.
@@ -180,17 +281,32 @@ def localize_log(
         "anchor": anchor,
         "thrunmap": __version__,
     }
+    map_score: MapScore | None = None
+    dead_score: MapScore | None = None
     world_text = reader.world_text() if job.score else None
     if world_text is not None and truth is not None:
         from ..evaluation.scoring import score_map
         from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
         world = world_from_text(world_text)
-        report["map_score"] = score_map(map_data(grid, metadata), world, truth)
+        map_score = score_map(map_data(grid, metadata), world, truth)
         if dead is not None:
-            report["dead_reckoning_map_score"] = score_map(
-                map_data(dead, {**metadata, "poses": "odom"}), world, truth
-            )
+            dead_score = score_map(map_data(dead, {**metadata, "poses": "odom"}), world, truth)
+    report = LocalizeReport(
+        log=str(log),
+        sensor=job.sensor,
+        scans=len(usable),
+        scans_without_odometry=len(scans) - len(usable),
+        odometry=odom is not None,
+        diverged=result.diverged,
+        lines_per_scan=result.lines / len(usable),
+        theta_wall_deg=None if result.theta_wall is None else math.degrees(result.theta_wall),
+        options=options,
+        localized=localized,
+        dead_reckoning=dead_errors,
+        map_score=map_score,
+        dead_reckoning_map_score=dead_score,
+    )
     est_xy = np.array([[p.x, p.y] for p in poses])
     true_path = [] if truth_xy is None else [(truth_xy, (0, 160, 0))]
     panels = [
@@ -215,16 +331,18 @@ def localize_log(
     figure = render_localization(panels, spec)
     picture = render_map(grid.probabilities, grid.explored, path_xy=est_xy, spec=spec)
     with output_folder(out, force=job.force) as part:
-        write_map_files(part, grid, metadata, picture, report["map_score"])
+        write_map_files(part, grid, metadata, picture, report.map_score)
         write_tum(part / "trajectory.tum", Trajectory.of(times, poses))
         if odo_poses is not None:
             write_tum(part / "dead_reckoning.tum", Trajectory.of(times, odo_poses))
         figure.save(part / "localize.png", format="PNG")
-        (part / "localize.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+        (part / "localize.json").write_text(
+            json.dumps(report.as_dict(), indent=2, sort_keys=True) + "\n"
+        )
     # Timings go to the caller, not into the folder, whose bytes depend only on the inputs.
-    return {
-        "out": str(out),
-        **report,
-        "seconds": result.seconds,
-        "scans_per_second": len(usable) / max(result.seconds, 1e-9),
-    }
+    return LocalizeRun(
+        out=str(out),
+        report=report,
+        seconds=result.seconds,
+        scans_per_second=len(usable) / max(result.seconds, 1e-9),
+    )

@@ -15,7 +15,7 @@ __all__ = ["world_picture"]
 
 
 def world_picture(world: World, *, resolution: float = 0.05, t: float = 0.0) -> WorldPicture:
-    """The world at time ``t`` on a grid of ``resolution`` metres, ready for `render_world`.
+    """Take the world at time ``t`` on a grid of ``resolution`` metres, for `render_world`.
 
     Parameters
     ----------
@@ -29,6 +29,7 @@ def world_picture(world: World, *, resolution: float = 0.05, t: float = 0.0) -> 
     Returns
     -------
     WorldPicture
+        Rasters on the world's grid at ``resolution`` and shapes in metres, world frame.
     """
     spec = world_grid_spec(world, resolution)
     xs, ys = spec.cell_centres()

@@ -1,61 +1,37 @@
-"""The plan stage: one hierarchical query on a topology folder."""
+"""The plan stage: one hierarchical query on a topology folder, and the loss experiment."""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import ThrunmapError
-from ..planning.hierarchy import PlanTables, plan_query
+from ..geometry import GridSpec
+from ..io.topology import read_plan_tables, read_topology
+from ..planning.hierarchy import PlanSummary, plan_query
+from ..planning.loss import LossReport
 
-
-def load_topology(
-    folder: Path, pruned: bool
-) -> tuple[np.ndarray, list[list[int]], float, tuple[float, float], dict[str, Any]]:
-    name = "topology_pruned" if pruned else "topology"
-    meta_path, labels_path = (
-        folder / f"{name}.json",
-        folder / f"regions{'_pruned' if pruned else ''}.npy",
-    )
-    if not meta_path.exists() or not labels_path.exists():
-        hint = " (extract it with --prune)" if pruned else ""
-        raise ThrunmapError(
-            f"'{folder}' has no {meta_path.name} and {labels_path.name}; give a folder written "
-            f"by 'thrunmap extract-topology'{hint}."
-        )
-    try:
-        meta = json.loads(meta_path.read_text())
-        labels = np.load(labels_path)
-        resolution = float(meta["graph"]["resolution"])
-        origin = (float(meta["graph"]["origin"][0]), float(meta["graph"]["origin"][1]))
-        n = len(meta["nodes"])
-        neighbours: list[set[int]] = [set() for _ in range(n)]
-        for link in meta["links"]:
-            a, b = int(link["source"]), int(link["target"])
-            neighbours[a].add(b)
-            neighbours[b].add(a)
-    except (OSError, ValueError, KeyError, TypeError, IndexError) as err:
-        raise ThrunmapError(f"Topology '{folder}' cannot be read ({err}).") from err
-    if labels.ndim != 2 or int(labels.max(initial=-1)) >= n:
-        raise ThrunmapError(
-            f"Topology '{folder}': {labels_path.name} does not match {meta_path.name} "
-            "(regions beyond the graph's nodes); extract the topology again."
-        )
-    return labels.astype(np.int32), [sorted(s) for s in neighbours], resolution, origin, meta
+__all__ = [
+    "LossExperiment",
+    "PlanResult",
+    "evaluate_loss_files",
+    "loss_table",
+    "plan_files",
+]
 
 
 def _cell(
-    name: str, xy: tuple[float, float], labels: np.ndarray, res: float, origin: tuple[float, float]
+    name: str, xy: tuple[float, float], labels: np.ndarray, spec: GridSpec
 ) -> tuple[int, int]:
     """The free cell at a world point, or an error naming the nearest free cell."""
     from scipy import ndimage
 
     rows, cols = labels.shape
-    r = int(np.floor((xy[1] - origin[1]) / res))
-    c = int(np.floor((xy[0] - origin[0]) / res))
+    r, c = spec.cell_from_point(xy[0], xy[1])
     free = labels >= 0
     if 0 <= r < rows and 0 <= c < cols and free[r, c]:
         return r, c
@@ -63,11 +39,56 @@ def _cell(
     rr, cc = min(max(r, 0), rows - 1), min(max(c, 0), cols - 1)
     nr, nc = int(ir[rr, cc]), int(ic[rr, cc])
     where = "outside the map" if not (0 <= r < rows and 0 <= c < cols) else "not in free space"
-    nx, ny = origin[0] + (nc + 0.5) * res, origin[1] + (nr + 0.5) * res
+    nx, ny = spec.point_from_cell(nr, nc)
     raise ThrunmapError(
         f"The {name} point {xy[0]:g},{xy[1]:g} is {where}; the nearest free cell is at "
         f"{nx:.2f},{ny:.2f}."
     )
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """One query planned on a topology folder (``plan``).
+
+    Attributes
+    ----------
+    topology : str
+        The folder.
+    pruned, metric : bool
+        The pruned topology; metric edge costs instead of hop count.
+    looked_up : bool
+        The region plan and triplet legs came from the folder's plan tables.
+    start, goal : list of float
+        The cell centres (x, y) of the start and goal cells, metres, world frame.
+    summary : PlanSummary
+        The region sequence, lengths and loss.
+    hierarchical_path, optimal_path : list of list of float
+        The two paths as cell centres (x, y), metres, world frame.
+    """
+
+    topology: str
+    pruned: bool
+    metric: bool
+    looked_up: bool
+    start: list[float]
+    goal: list[float]
+    summary: PlanSummary
+    hierarchical_path: list[list[float]]
+    optimal_path: list[list[float]]
+
+    def to_json(self) -> dict[str, Any]:
+        """The result as a JSON object (``plan --json``)."""
+        return {
+            "topology": self.topology,
+            "pruned": self.pruned,
+            "metric": self.metric,
+            "looked_up": self.looked_up,
+            "from": self.start,
+            "to": self.goal,
+            **self.summary.to_json(),
+            "hierarchical_path": self.hierarchical_path,
+            "optimal_path": self.optimal_path,
+        }
 
 
 def plan_files(
@@ -78,34 +99,51 @@ def plan_files(
     pruned: bool = False,
     picture: Path | None = None,
     metric: bool = False,
-) -> dict[str, Any]:
-    """Plan between two world points on a topology folder; optionally draw both paths. With
-    ``metric`` the region sequence minimises metric edge costs instead of hops."""
+) -> PlanResult:
+    """Plan between two world points on a topology folder; optionally draw both paths.
+
+    Parameters
+    ----------
+    topology : Path
+        A folder written by extract-topology.
+    start_xy, goal_xy : (float, float)
+        World points (x, y), metres; each must lie in free space.
+    pruned : bool
+        Plan on the pruned topology.
+    picture : Path, optional
+        Draw the regions and both paths into this PNG.
+    metric : bool
+        Choose the region sequence by metric edge costs instead of hops.
+
+    Returns
+    -------
+    PlanResult
+    """
     from ..planning.hierarchy import edge_costs
 
-    labels, neighbours, res, origin, meta = load_topology(topology, pruned)
-    start = _cell("start", start_xy, labels, res, origin)
-    goal = _cell("goal", goal_xy, labels, res, origin)
-    costs = edge_costs(meta) if metric else None
+    topo = read_topology(topology, pruned=pruned)
+    labels, spec = topo.labels, topo.spec
+    start = _cell("start", start_xy, labels, spec)
+    goal = _cell("goal", goal_xy, labels, spec)
+    costs = edge_costs(topo.nodes, topo.links) if metric else None
     # The hop-count plans were tabulated by extract-topology; metric ones are planned here.
-    table_path = topology / ("plans_pruned.npz" if pruned else "plans.npz")
-    tables = PlanTables.load(table_path) if table_path.exists() and not metric else None
-    plan = plan_query(labels, neighbours, start, goal, costs, tables)
+    tables = None if metric else read_plan_tables(topology, pruned=pruned)
+    plan = plan_query(labels, topo.neighbours, start, goal, costs, tables)
 
     def world(cells: list[tuple[int, int]]) -> list[list[float]]:
-        return [[origin[0] + (c + 0.5) * res, origin[1] + (r + 0.5) * res] for r, c in cells]
+        return spec.points_from_cells(np.array(cells, dtype=np.int64).reshape(-1, 2)).tolist()
 
-    result: dict[str, Any] = {
-        "topology": str(topology),
-        "pruned": pruned,
-        "metric": metric,
-        "looked_up": tables is not None,
-        "from": world([start])[0],
-        "to": world([goal])[0],
-        **plan.as_dict(res),
-        "hierarchical_path": world(plan.path),
-        "optimal_path": world(plan.optimal),
-    }
+    result = PlanResult(
+        topology=str(topology),
+        pruned=pruned,
+        metric=metric,
+        looked_up=tables is not None,
+        start=world([start])[0],
+        goal=world([goal])[0],
+        summary=plan.summary(spec.resolution),
+        hierarchical_path=world(plan.path),
+        optimal_path=world(plan.optimal),
+    )
     if picture is not None:
         from ..render import atomic_save_image, render_plan
 
@@ -186,17 +224,66 @@ ROWS = (
 )
 
 
-def loss_table(report: dict[str, Any], paper: str | None, pruned: bool) -> str:
-    """The report as a Markdown table, with the paper's column beside it when asked."""
+def loss_table(report: LossReport, paper: str | None, pruned: bool) -> str:
+    """The report as a Markdown table, with the paper's column beside it when asked.
+
+    Parameters
+    ----------
+    report : LossReport
+    paper : {"map1", "map2", "map3"} or None
+        Put [Thr98]'s column for this map beside ours.
+    pruned : bool
+        Take the paper's pruned column (Table 3) instead of Table 2's.
+
+    Returns
+    -------
+    str
+        Markdown, one row per line of the paper's tables, ending in a newline.
+    """
     head = "| | ours |" + (f" [Thr98] {paper} |" if paper else "")
     lines = [head, "|---|---|" + ("---|" if paper else "")]
     for label, key, fmt in ROWS:
-        row = f"| {label} | {fmt.format(report[key])} |"
+        row = f"| {label} | {fmt.format(getattr(report, key))} |"
         if paper:
             value = PAPER[paper].get(key)
             row += f" {fmt.format(value[1 if pruned else 0])} |" if value else " |"
         lines.append(row)
     return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class LossExperiment:
+    """The loss experiment on one topology folder (``evaluate-loss``).
+
+    Attributes
+    ----------
+    topology : str
+        The folder.
+    pruned, metric : bool
+        The pruned topology; metric edge costs instead of hop count.
+    paper : str or None
+        The map whose [Thr98] column loss.md shows.
+    report : LossReport
+        The figures.
+    """
+
+    topology: str
+    pruned: bool
+    paper: str | None
+    metric: bool
+    report: LossReport
+
+    def to_json(self, *, seconds: bool = True) -> dict[str, Any]:
+        """The experiment as a JSON object: ``loss.json`` without ``seconds`` (timings differ
+        between runs), ``--json`` with."""
+        return {
+            **self.report.to_json(seconds=False),
+            "topology": self.topology,
+            "pruned": self.pruned,
+            "paper": self.paper,
+            "metric": self.metric,
+            **({"seconds": dict(self.report.seconds)} if seconds else {}),
+        }
 
 
 def evaluate_loss_files(
@@ -210,39 +297,67 @@ def evaluate_loss_files(
     force: bool = False,
     jobs: int = 2,
     metric: bool = False,
-) -> dict[str, Any]:
-    """Run the loss experiment on a topology folder and write ``out``: loss.json, loss.csv
-    (the loss by shortest-path length), loss.md (the table) and loss.png (Fig. 18-20)."""
+) -> LossExperiment:
+    """Run the loss experiment on a topology folder and write ``out``.
+
+    Writes loss.json, loss.csv (the loss by shortest-path length), loss.md (the table) and
+    loss.png (Fig. 18-20). The hop-count region plans and triplet plans are read from the
+    folder's plan tables (checked against its regions and graph); metric ones are computed.
+
+    Parameters
+    ----------
+    topology : Path
+        A folder written by extract-topology.
+    out : Path
+        The folder to write (atomically).
+    pruned : bool
+        Evaluate the pruned topology.
+    spacing : float
+        Starts and goals are the free cells of a grid this many cells apart.
+    bin_width : float
+        Width (m) of the shortest-path length bins.
+    paper : {"map1", "map2", "map3"} or None
+        Put [Thr98]'s column beside ours in loss.md.
+    force : bool
+        Replace ``out`` if it exists.
+    jobs : int
+        Processes for the searches.
+    metric : bool
+        Plan region sequences by metric edge costs.
+
+    Returns
+    -------
+    LossExperiment
+    """
+    from ..planning.hierarchy import edge_costs
     from ..planning.loss import evaluate_loss
     from ..render import render_loss_plot
     from ._files import output_folder
 
     if out.exists() and not force:
         raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
-    from ..planning.hierarchy import edge_costs
-
-    labels, neighbours, res, _, meta = load_topology(topology, pruned)
+    topo = read_topology(topology, pruned=pruned)
     report = evaluate_loss(
-        labels,
-        neighbours,
-        res,
+        topo.labels,
+        topo.neighbours,
+        topo.spec.resolution,
         spacing=spacing,
         bin_width=bin_width,
         jobs=jobs,
-        costs=edge_costs(meta) if metric else None,
+        costs=edge_costs(topo.nodes, topo.links) if metric else None,
+        tables=None if metric else read_plan_tables(topology, pruned=pruned),
     )
-    report.update({"topology": str(topology), "pruned": pruned, "paper": paper, "metric": metric})
-    seconds = report.pop("seconds")
+    result = LossExperiment(str(topology), pruned, paper, metric, report)
     csv = ["from_m,to_m,experiments,topological_loss_m,triplet_loss_m"]
     csv += [
-        f"{b['from_m']:g},{b['to_m']:g},{b['experiments']},{b['topological_m']:.6f},"
-        f"{b['triplet_m']:.6f}"
-        for b in report["loss_by_length"]
+        f"{b.from_m:g},{b.to_m:g},{b.experiments},{b.topological_m:.6f},{b.triplet_m:.6f}"
+        for b in report.loss_by_length
     ]
     with output_folder(out, force=force) as part:
-        (part / "loss.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+        (part / "loss.json").write_text(
+            json.dumps(result.to_json(seconds=False), indent=2, sort_keys=True) + "\n"
+        )
         (part / "loss.csv").write_text("\n".join(csv) + "\n")
         (part / "loss.md").write_text(loss_table(report, paper, pruned))
-        render_loss_plot(report["loss_by_length"]).save(part / "loss.png", format="PNG")
-    # Timings go to the caller, not into the folder.
-    return {**report, "seconds": seconds}
+        render_loss_plot(report.loss_by_length).save(part / "loss.png", format="PNG")
+    return result

@@ -1,5 +1,8 @@
-"""The interpreter a log's scans call for: the sonar network, the classic sonar model or the
-laser beam model, checked against the log's sensor layout. Shared by every stage that maps."""
+"""The interpreter a log's scans call for, checked against the log's sensor layout.
+
+The sonar network, the classic sonar model or the laser beam model. Shared by every stage
+that maps.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ __all__ = ["check_sonar_layout", "interpreter_for"]
 def interpreter_for(
     log: Path, first: ScanRecord, *, sensor: str, model: Path | None, resolution: float
 ) -> Interpreter:
-    """The interpreter for a log's scans.
+    """Choose and set up the interpreter for a log's scans.
 
     Parameters
     ----------
@@ -39,9 +42,12 @@ def interpreter_for(
     Returns
     -------
     Interpreter
+        Its local grid at ``resolution``, robot frame.
 
     Raises
     ------
+    ModelError
+        The sonar network file is missing, unreadable, or for another ring size.
     ThrunmapError
         The sonar scans do not come from the ring the network was trained for.
     """
@@ -61,7 +67,16 @@ def interpreter_for(
 
 
 def check_sonar_layout(log: Path, scan: ScanRecord, net: SonarNetwork) -> None:
-    """The scans must come from the ring the network was trained for.
+    """Check that the scans come from the ring the network was trained for.
+
+    Parameters
+    ----------
+    log : Path
+        The log, named in errors.
+    scan : ScanRecord
+        A sonar scan of the log.
+    net : SonarNetwork
+        The network that will interpret the scans.
 
     Raises
     ------

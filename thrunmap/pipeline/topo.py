@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -12,20 +11,58 @@ from numpy.typing import NDArray
 
 from .. import __version__
 from ..errors import ThrunmapError
-from ..mapping.occupancy import OccupancyGrid, read_map, read_map_server
+from ..geometry import GridSpec
+from ..io.maps import read_map, read_map_server
+from ..io.topology import TopologyStatistics, node_link_data, write_topology
+from ..mapping.occupancy import OccupancyGrid
 from ..sim.world import World
-from ..topology.extract import TopologyOptions, extract_topology, prune, statistics, to_node_link
+from ..topology.extract import TopologyOptions, TopoMap, extract_topology, prune, statistics
 from ._files import output_folder, write_map_folder
 
 
 @dataclass(frozen=True)
 class FreeSpace:
-    """A free-space mask (True = free, row 0 at the lowest y) with its grid geometry."""
+    """A free-space mask with its grid geometry.
+
+    Attributes
+    ----------
+    free : (rows, cols) ndarray of bool
+        True = free, row 0 at the lowest y.
+    spec : GridSpec
+        The grid's geometry (metres, world frame), of the mask's shape.
+    source : str
+        The map it was read from.
+    """
 
     free: NDArray[np.bool_]
-    resolution: float
-    origin: tuple[float, float]
+    spec: GridSpec
     source: str
+
+
+@dataclass(frozen=True)
+class TopologyReport:
+    """What extract-topology made: the folder and the statistics of each topology.
+
+    Attributes
+    ----------
+    topology : str
+        The folder written.
+    unpruned : TopologyStatistics
+    pruned : TopologyStatistics or None
+        With ``--prune``.
+    """
+
+    topology: str
+    unpruned: TopologyStatistics
+    pruned: TopologyStatistics | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The report as a JSON object (``extract-topology --json``), statistics serialised
+        as in ``topology.json``."""
+        out: dict[str, Any] = {"topology": self.topology, "unpruned": self.unpruned.to_json()}
+        if self.pruned is not None:
+            out["pruned"] = self.pruned.to_json()
+        return out
 
 
 def load_free_space(
@@ -37,7 +74,23 @@ def load_free_space(
 ) -> FreeSpace:
     """Free space of a map folder (explored cells with P(occupied) below ``threshold``), a
     map_server yaml (its free cells; unknown counts as occupied), or an image (grey value of at
-    least ``free_level`` is free; ``resolution`` m per pixel must be given)."""
+    least ``free_level`` is free; ``resolution`` m per pixel must be given).
+
+    Parameters
+    ----------
+    path : Path
+        A map folder, a map_server yaml, or an image.
+    threshold : float
+        A map folder's explored cells below this P(occupied) are free.
+    resolution : float, optional
+        Metres per pixel of an image (its origin is (0, 0)).
+    free_level : int
+        An image's grey values of at least this are free.
+
+    Returns
+    -------
+    FreeSpace
+    """
     from PIL import Image, UnidentifiedImageError
 
     if not path.exists():
@@ -47,12 +100,10 @@ def load_free_space(
     if path.is_dir():
         data = read_map(path)
         free = data.explored & (data.probabilities < threshold)
-        return FreeSpace(
-            free, data.spec.resolution, (data.spec.origin_x, data.spec.origin_y), str(path)
-        )
+        return FreeSpace(free, data.spec, str(path))
     if path.suffix in (".yaml", ".yml"):
         spec, tri = read_map_server(path)
-        return FreeSpace(tri == 0, spec.resolution, (spec.origin_x, spec.origin_y), str(path))
+        return FreeSpace(tri == 0, spec, str(path))
     if resolution is None:
         raise ThrunmapError(f"Map '{path}' is an image: pass --resolution (metres per pixel).")
     try:
@@ -60,9 +111,8 @@ def load_free_space(
             grey = np.asarray(img.convert("L"))
     except (UnidentifiedImageError, OSError) as err:
         raise ThrunmapError(f"Map '{path}' is not a readable image or map ({err}).") from err
-    return FreeSpace(
-        np.ascontiguousarray(grey[::-1] >= free_level), resolution, (0.0, 0.0), str(path)
-    )
+    free = np.ascontiguousarray(grey[::-1] >= free_level)
+    return FreeSpace(free, GridSpec(resolution, 0.0, 0.0, *free.shape), str(path))
 
 
 def extract_topology_files(
@@ -73,13 +123,36 @@ def extract_topology_files(
     prune_graph: bool,
     force: bool,
     largest_only: bool = True,
-) -> dict[str, Any]:
-    """Extract the topology of ``space`` and write ``out``: topology.json (node-link),
-    regions.npy, topology.png (Fig. 13 a-f), and with ``prune_graph`` the pruned pair too.
-    With ``largest_only`` only the largest connected part of free space is kept (a built map's
-    specks of free space beyond its walls are no places to plan through)."""
+) -> TopologyReport:
+    """Extract the topology of ``space`` and write the topology folder ``out``.
+
+    Writes topology.json (node-link), regions.npy, plans.npz (the plan tables),
+    topology.png (Fig. 13 a-f), and with ``prune_graph`` the pruned ones too
+    (:mod:`thrunmap.io.topology`).
+
+    Parameters
+    ----------
+    space : FreeSpace
+        The free space and its grid.
+    out : Path
+        The folder to write (atomically).
+    options : TopologyOptions
+        The extraction options.
+    prune_graph : bool
+        Also prune ([Thr98] Table 3).
+    force : bool
+        Replace ``out`` if it exists.
+    largest_only : bool
+        Keep only the largest connected part of free space (a built map's specks of free
+        space beyond its walls are no places to plan through).
+
+    Returns
+    -------
+    TopologyReport
+    """
     from scipy import ndimage
 
+    from ..planning.hierarchy import build_tables
     from ..render import render_topology_panels
 
     free = space.free
@@ -88,30 +161,25 @@ def extract_topology_files(
         if n > 1:
             sizes = np.bincount(labels.ravel())[1:]
             free = labels == 1 + int(np.argmax(sizes))
-    topo = extract_topology(free, space.resolution, options=options, origin=space.origin)
+    topo = extract_topology(free, space.spec, options=options)
     pruned = prune(topo) if prune_graph else None
-    extra = {"source": space.source, "options": asdict(options)}
-    result: dict[str, Any] = {"topology": str(out), "unpruned": statistics(topo)}
-    from ..planning.hierarchy import build_tables
+    option_values = asdict(options)
 
-    def tables(t: Any) -> Any:
-        return build_tables(t.labels, [sorted(s) for s in t.neighbours()])
+    def write(folder: Path, t: TopoMap, stats: TopologyStatistics, *, is_pruned: bool) -> None:
+        doc = node_link_data(
+            t.labels, t.spec, t.lines, statistics=stats, source=space.source, options=option_values
+        )
+        tables = build_tables(t.labels, [sorted(s) for s in t.neighbours()])
+        write_topology(folder, doc, t.labels, tables, pruned=is_pruned)
 
+    stats = statistics(topo)
+    pruned_stats = statistics(pruned) if pruned is not None else None
     with output_folder(out, force=force) as part:
-        _write_json(part / "topology.json", to_node_link(topo, extra=extra))
-        np.save(part / "regions.npy", topo.labels)
-        tables(topo).save(part / "plans.npz")
+        write(part, topo, stats, is_pruned=False)
         render_topology_panels(topo, pruned=pruned).save(part / "topology.png", format="PNG")
-        if pruned is not None:
-            _write_json(part / "topology_pruned.json", to_node_link(pruned, extra=extra))
-            np.save(part / "regions_pruned.npy", pruned.labels)
-            tables(pruned).save(part / "plans_pruned.npz")
-            result["pruned"] = statistics(pruned)
-    return result
-
-
-def _write_json(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        if pruned is not None and pruned_stats is not None:
+            write(part, pruned, pruned_stats, is_pruned=True)
+    return TopologyReport(str(out), stats, pruned_stats)
 
 
 def export_ground_truth_map(world: World, out: Path, *, resolution: float, force: bool) -> Path:

@@ -1,5 +1,6 @@
-"""Grid planning: the paper's value iteration and an exact shortest-path engine for the same
-cost model ([Thr98] section 2.5; PAPER_NOTES 2.5 and 3.2).
+"""Grid planning: the paper's value iteration and an exact shortest-path engine.
+
+Both answer for the same cost model ([Thr98] section 2.5; PAPER_NOTES 2.5 and 3.2).
 
 The cost model: 8-connected moves between passable cells, a move from cell a to its
 neighbour b costing ``step * weight[b]`` (step 1 or sqrt 2 cells; ``weight`` 1 on free
@@ -53,7 +54,7 @@ ROW_MAJOR = sorted(MOVES, key=lambda m: (m[0], m[1]))
 
 
 def _shift(a: NDArray[Any], dr: int, dc: int, fill: object) -> NDArray[Any]:
-    """``out[r, c] = a[r + dr, c + dc]`` (``fill`` where that is off the grid)."""
+    """Return ``out[r, c] = a[r + dr, c + dc]``, ``fill`` where that is off the grid."""
     out = np.full_like(a, fill)
     rows, cols = a.shape
     r0, r1 = max(0, -dr), min(rows, rows - dr)
@@ -65,9 +66,9 @@ def _shift(a: NDArray[Any], dr: int, dc: int, fill: object) -> NDArray[Any]:
 def _allowed(
     passable: NDArray[np.bool_], clear: NDArray[np.bool_] | None = None
 ) -> list[NDArray[np.bool_]]:
-    """For each move, where it may start: both ends passable, and for a diagonal the two
-    cells it cuts past free of obstacles (``clear``, default ``passable``: a plan confined to
-    some regions may still cut past a free cell of another)."""
+    """Return, per move, where it may start: both ends passable, diagonals not cutting corners."""
+    # The two cells a diagonal cuts past must be ``clear`` (default ``passable``): a plan
+    # confined to some regions may still cut past a free cell of another.
     side = passable if clear is None else clear
     out = []
     for dr, dc, _ in MOVES:
@@ -79,8 +80,21 @@ def _allowed(
 
 
 def move_graph(passable: NDArray[np.bool_], weight: NDArray[np.floating] | None = None) -> object:
-    """The moves as a sparse matrix (scipy CSR) over row-major cell indices: entry (a, b) is
-    the cost of moving from a to b."""
+    """Build the move graph of the cost model ([Thr98] section 2.5).
+
+    Parameters
+    ----------
+    passable : (H, W) ndarray of bool
+        Cells the robot may occupy.
+    weight : (H, W) ndarray of float or None
+        Cost factor of entering each cell; None: 1 everywhere.
+
+    Returns
+    -------
+    (H*W, H*W) scipy.sparse.csr_matrix of float64
+        The moves over row-major cell indices: entry (a, b) is the cost of moving from a to
+        b, ``step * weight[b]`` with step 1 or sqrt 2 cells.
+    """
     from scipy.sparse import csr_matrix
 
     rows, cols = passable.shape
@@ -99,7 +113,20 @@ def move_graph(passable: NDArray[np.bool_], weight: NDArray[np.floating] | None 
 
 
 def restrict_graph(graph: Any, mask: NDArray[np.bool_]) -> Any:
-    """The moves between cells of ``mask`` only (D G D with D the mask's diagonal)."""
+    """Keep only the moves between cells of ``mask``.
+
+    Parameters
+    ----------
+    graph : (N, N) scipy.sparse matrix
+        A move graph over row-major cell indices, as :func:`move_graph` builds it.
+    mask : (N,) ndarray of bool
+        The cells kept, by row-major index.
+
+    Returns
+    -------
+    (N, N) scipy.sparse.csr_matrix of float64
+        ``D G D`` with D the mask's diagonal.
+    """
     from scipy.sparse import csr_matrix, diags
 
     d = diags(mask.astype(np.float64))
@@ -109,8 +136,27 @@ def restrict_graph(graph: Any, mask: NDArray[np.bool_]) -> Any:
 def descent_pointers(
     values: NDArray[np.float64], passable: NDArray[np.bool_], free: NDArray[np.bool_]
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """For every cell: the cell steepest descent moves to (itself where none descends) and
-    the step length, ties to the smallest row-major index (PAPER_NOTES 3.2)."""
+    """Find, for every cell, the cell steepest descent moves to and the step length.
+
+    The neighbour with the least ``V + step`` among the allowed moves, ties to the smallest
+    row-major index (PAPER_NOTES 3.2); a cell where no move descends points at itself.
+
+    Parameters
+    ----------
+    values : (H, W) ndarray of float64
+        V, cost to the goal (inf where unreachable).
+    passable : (H, W) ndarray of bool
+        Cells the robot may occupy.
+    free : (H, W) ndarray of bool
+        Cells a diagonal move may cut past.
+
+    Returns
+    -------
+    nxt : (H*W,) ndarray of int64
+        Row-major index of the cell each cell moves to (its own index where none descends).
+    step : (H*W,) ndarray of float64
+        Length of that move, cells: 1, sqrt 2, or 0 where none descends.
+    """
     rows, cols = values.shape
     index = np.arange(rows * cols).reshape(rows, cols)
     best = np.full(values.shape, np.inf)
@@ -142,9 +188,25 @@ def shortest_costs(
     goals: NDArray[np.bool_],
     weight: NDArray[np.floating] | None = None,
 ) -> NDArray[np.float64]:
-    """V exactly: the cost of the cheapest path from every cell to the nearest goal (inf where
-    no goal is reachable or the cell is not passable), by Dijkstra from the goals on the
-    reversed move graph (scipy.sparse.csgraph)."""
+    """Compute V exactly, by Dijkstra from the goals on the reversed move graph.
+
+    The exact engine for the cost model of [Thr98] section 2.5 (scipy.sparse.csgraph).
+
+    Parameters
+    ----------
+    passable : (H, W) ndarray of bool
+        Cells the robot may occupy.
+    goals : (H, W) ndarray of bool
+        Goal cells; those not passable are ignored.
+    weight : (H, W) ndarray of float or None
+        Cost factor of entering each cell; None: 1 everywhere.
+
+    Returns
+    -------
+    (H, W) ndarray of float64
+        The cost of the cheapest path from every cell to the nearest goal, in cells times
+        weight; inf where no goal is reachable or the cell is not passable.
+    """
     from scipy.sparse.csgraph import dijkstra
 
     graph = move_graph(passable, weight)
@@ -159,8 +221,17 @@ def shortest_costs(
 
 @dataclass
 class SweepStats:
-    """What a value-iteration run cost: sweeps, cell backups (cells updated, summed over
-    sweeps), cells reset by the selective reset."""
+    """What a value-iteration run cost.
+
+    Attributes
+    ----------
+    sweeps : int
+        Sweeps over the grid (or its bounding box), the selective reset's passes included.
+    backups : int
+        Cell backups: cells updated, summed over sweeps.
+    resets : int
+        Cells set to infinity by the selective reset.
+    """
 
     sweeps: int = 0
     backups: int = 0
@@ -169,8 +240,27 @@ class SweepStats:
 
 @dataclass
 class ValueIteration:
-    """The paper's value iteration over a grid, kept between calls so that a changed map is
-    re-planned by the selective reset and a few sweeps inside a bounding box."""
+    """The paper's value iteration over a grid ([Thr98] section 2.5).
+
+    Kept between calls so that a changed map is re-planned by the selective reset and a few
+    sweeps inside a bounding box.
+
+    Attributes
+    ----------
+    passable : (H, W) ndarray of bool
+        Cells the robot may occupy.
+    goals : (H, W) ndarray of bool
+        Goal cells (V = 0), only passable ones.
+    weight : (H, W) ndarray of float64 or None
+        Cost factor of entering each cell; None: 1 everywhere.
+    bounding_box : bool
+        Sweep only inside the box of the cells that changed in the sweep before.
+    clear : (H, W) ndarray of bool or None
+        Free cells a diagonal may cut past; None: ``passable``.
+    values : (H, W) ndarray of float64
+        V, the cost to the nearest goal in cells times weight (inf where none is reachable
+        yet); 0 on goals and inf elsewhere until :meth:`solve`.
+    """
 
     passable: NDArray[np.bool_]
     goals: NDArray[np.bool_]
@@ -182,12 +272,14 @@ class ValueIteration:
     _w: NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        """Coerce the masks, keep passable goals and start V at 0 on goals, inf elsewhere."""
         self.passable = np.asarray(self.passable, dtype=bool)
         self.goals = np.asarray(self.goals, dtype=bool) & self.passable
         self._prepare()
         self.values = np.where(self.goals, 0.0, np.inf)
 
     def _prepare(self) -> None:
+        """Precompute where each move is allowed and the cells' weights."""
         self._allowed = _allowed(self.passable, self.clear)
         self._w = (
             np.ones(self.passable.shape)
@@ -196,7 +288,7 @@ class ValueIteration:
         )
 
     def _best(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """min over moves of V(neighbour) + cost, inf where no move is allowed."""
+        """Return the min over moves of V(neighbour) + cost, inf where no move is allowed."""
         best = np.full(v.shape, np.inf)
         for (dr, dc, step), ok in zip(MOVES, self._allowed, strict=True):
             cand = _shift(v, dr, dc, np.inf) + step * _shift(self._w, dr, dc, 1.0)
@@ -204,8 +296,21 @@ class ValueIteration:
         return best
 
     def solve(self, *, box: tuple[int, int, int, int] | None = None) -> SweepStats:
-        """Sweep until no value changes (only inside the box of the last sweep's changes, when
-        ``bounding_box``); returns the cost."""
+        """Sweep until no value changes.
+
+        Each sweep after the first covers only the box of the last sweep's changes (grown by
+        one cell) when ``bounding_box``; :attr:`values` is updated in place.
+
+        Parameters
+        ----------
+        box : (r0, r1, c0, c1) tuple of int or None
+            Half-open rows [r0, r1) and columns [c0, c1) of the first sweep; None: the grid.
+
+        Returns
+        -------
+        SweepStats
+            What the sweeps cost.
+        """
         stats = SweepStats()
         rows, cols = self.passable.shape
         r0, r1, c0, c1 = box if box is not None else (0, rows, 0, cols)
@@ -231,7 +336,7 @@ class ValueIteration:
         return stats
 
     def _best_in(self, a0: int, a1: int, b0: int, b1: int) -> NDArray[np.float64]:
-        """_best over the window [a0, a1) x [b0, b1), reading one cell beyond it."""
+        """Return _best over the window [a0, a1) x [b0, b1), reading one cell beyond it."""
         rows, cols = self.passable.shape
         e0, e1, f0, f1 = max(0, a0 - 1), min(rows, a1 + 1), max(0, b0 - 1), min(cols, b1 + 1)
         v = self.values[e0:e1, f0:f1]
@@ -248,8 +353,25 @@ class ValueIteration:
         goals: NDArray[np.bool_] | None = None,
         weight: NDArray[np.float64] | None = None,
     ) -> SweepStats:
-        """Take a changed map (and goals, costs), reset selectively, and re-solve in the box
-        of what changed. Returns the cost of the reset and the sweeps together."""
+        """Take a changed map, reset selectively, and re-solve in the box of what changed.
+
+        The selective reset of [Thr98] section 2.5: values lower than any neighbour can
+        support are set to infinity, repeatedly, before the sweeps resume.
+
+        Parameters
+        ----------
+        passable : (H, W) ndarray of bool
+            The new passable cells.
+        goals : (H, W) ndarray of bool or None
+            The new goal cells; None keeps the goals (those still passable).
+        weight : (H, W) ndarray of float64 or None
+            The new cost factors; None keeps them.
+
+        Returns
+        -------
+        SweepStats
+            The cost of the reset and the sweeps together.
+        """
         passable = np.asarray(passable, dtype=bool)
         goals = self.goals if goals is None else np.asarray(goals, dtype=bool) & passable
         changed = (passable != self.passable) | (goals != self.goals)
@@ -304,9 +426,29 @@ def descend_path(
     *,
     limit: int | None = None,
 ) -> list[tuple[int, int]]:
-    """Steepest descent in V from ``start``: each step takes the allowed move with the least
-    V(neighbour) + cost (ties to the first in MOVES), until a cell with V = 0; [] when V is
-    infinite at the start. Stops after ``limit`` steps (default: the number of cells)."""
+    """Follow steepest descent in V from ``start``.
+
+    Each step takes the allowed move with the least V(neighbour) + cost (ties to the first in
+    MOVES), until a cell with V = 0 or one where no move descends.
+
+    Parameters
+    ----------
+    values : (H, W) ndarray of float64
+        V, cost to the goal (inf where unreachable).
+    passable : (H, W) ndarray of bool
+        Cells the robot may occupy.
+    start : (row, col) tuple of int
+        The first cell.
+    weight : (H, W) ndarray of float64 or None
+        Cost factor of entering each cell; None: 1 everywhere.
+    limit : int or None
+        Most steps; None: the number of cells.
+
+    Returns
+    -------
+    list of (row, col) tuple of int
+        The cells from ``start`` on; [] when V is infinite at the start.
+    """
     if not np.isfinite(values[start]):
         return []
     allowed = _allowed(np.asarray(passable, dtype=bool))

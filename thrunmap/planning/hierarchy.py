@@ -12,7 +12,8 @@ region id (plans) and the smallest row-major cell index (moves), as PAPER_NOTES 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from itertools import pairwise
 from typing import Any
 
@@ -20,13 +21,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
+from ..io.topology import LinkRecord, NodeRecord, PlanTables
 from .grid import MOVES, ValueIteration, shortest_costs
 
 __all__ = [
     "HierarchicalPlan",
     "PlanError",
-    "PlanTables",
+    "PlanSummary",
     "build_tables",
+    "check_tables",
     "edge_costs",
     "hop_plan",
     "metric_plan",
@@ -45,24 +48,68 @@ class PlanError(ThrunmapError):
     """A query that cannot be planned (bad point, unreachable goal)."""
 
 
-@dataclass
+@dataclass(frozen=True)
+class PlanSummary:
+    """The lengths of one hierarchical plan against the grid-optimal path.
+
+    Attributes
+    ----------
+    regions : list of int
+        The region sequence.
+    hierarchical_length, optimal_length : float
+        Path lengths, metres.
+    loss : float
+        ``hierarchical_length - optimal_length``, metres.
+    loss_percent : float
+        The loss in percent of the optimal length (0 for a zero-length path).
+    hierarchical_cells, optimal_cells : int
+        Moves along each path.
+    """
+
+    regions: list[int]
+    hierarchical_length: float
+    optimal_length: float
+    loss: float
+    loss_percent: float
+    hierarchical_cells: int
+    optimal_cells: int
+
+    def to_json(self) -> dict[str, Any]:
+        """The fields as a JSON object (``plan --json``)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
 class HierarchicalPlan:
+    """One query's plan.
+
+    Attributes
+    ----------
+    regions : list of int
+        The region sequence T_1 .. T_n.
+    path : list of (int, int)
+        The driven path, cells (row, col), start to goal.
+    optimal : list of (int, int)
+        The grid-optimal path, cells (row, col).
+    """
+
     regions: list[int]
     path: list[tuple[int, int]]
     optimal: list[tuple[int, int]]
 
-    def as_dict(self, resolution: float) -> dict[str, Any]:
+    def summary(self, resolution: float) -> PlanSummary:
+        """Lengths and loss at ``resolution`` metres per cell."""
         hier = path_length(self.path) * resolution
         best = path_length(self.optimal) * resolution
-        return {
-            "regions": self.regions,
-            "hierarchical_length": hier,
-            "optimal_length": best,
-            "loss": hier - best,
-            "loss_percent": 100.0 * (hier - best) / best if best > 0 else 0.0,
-            "hierarchical_cells": len(self.path) - 1,
-            "optimal_cells": len(self.optimal) - 1,
-        }
+        return PlanSummary(
+            regions=self.regions,
+            hierarchical_length=hier,
+            optimal_length=best,
+            loss=hier - best,
+            loss_percent=100.0 * (hier - best) / best if best > 0 else 0.0,
+            hierarchical_cells=len(self.path) - 1,
+            optimal_cells=len(self.optimal) - 1,
+        )
 
 
 def path_length(path: list[tuple[int, int]]) -> float:
@@ -148,13 +195,28 @@ def metric_plan(
     return path
 
 
-def edge_costs(meta: dict[str, Any]) -> dict[tuple[int, int], float]:
-    """Metric edge costs of a topology (node-link JSON): from one region's centroid to the
-    critical point of the line between them and on to the other's centroid (m), the
-    cheapest line where there are several."""
-    centroid = {int(n["id"]): n["centroid"] for n in meta["nodes"]}
+def edge_costs(
+    nodes: Sequence[NodeRecord], links: Sequence[LinkRecord]
+) -> dict[tuple[int, int], float]:
+    """Metric edge costs of a topology.
+
+    Parameters
+    ----------
+    nodes : sequence of NodeRecord
+        The regions, with their centroids (m).
+    links : sequence of LinkRecord
+        The critical lines, with their critical points (m).
+
+    Returns
+    -------
+    dict of (int, int) to float
+        For both directions of every edge: from one region's centroid to the critical point
+        of the line between them and on to the other's centroid (m), the cheapest line where
+        there are several.
+    """
+    centroid = {int(n["id"]): n["centroid"] for n in nodes}
     out: dict[tuple[int, int], float] = {}
-    for link in meta["links"]:
+    for link in links:
         a, b = int(link["source"]), int(link["target"])
         px, py = link["critical_point"]
         cost = math.dist(centroid[a], (px, py)) + math.dist((px, py), centroid[b])
@@ -285,63 +347,26 @@ def plan_query(
     return HierarchicalPlan(regions, path, optimal)
 
 
-@dataclass
-class PlanTables:
-    """Every region plan and every triplet plan of a topology, pre-computed so that a query
-    is a table look-up ([Thr98] section 3.2): ``plans[(a, b)]`` the region sequence, and for
-    each triple of those plans the cell steepest descent moves to from every cell of its
-    first region (row-major indices)."""
-
-    plans: dict[tuple[int, int], list[int]]
-    moves: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.int64]]]
-
-    def save(self, path: Any) -> None:
-        pairs = sorted(self.plans)
-        flat = [r for p in pairs for r in self.plans[p]]
-        offsets = np.cumsum([0] + [len(self.plans[p]) for p in pairs])
-        triples = sorted(self.moves)
-        cells = [self.moves[t][0] for t in triples]
-        nexts = [self.moves[t][1] for t in triples]
-        cell_offsets = np.cumsum([0] + [len(c) for c in cells])
-        np.savez_compressed(
-            path,
-            format=np.array("thrunmap-plans/1"),
-            pairs=np.array(pairs, dtype=np.int32).reshape(-1, 2),
-            plan_regions=np.array(flat, dtype=np.int32),
-            plan_offsets=offsets.astype(np.int64),
-            triples=np.array(triples, dtype=np.int32).reshape(-1, 3),
-            cells=np.concatenate(cells).astype(np.int64) if cells else np.zeros(0, np.int64),
-            next=np.concatenate(nexts).astype(np.int64) if nexts else np.zeros(0, np.int64),
-            cell_offsets=cell_offsets.astype(np.int64),
-        )
-
-    @classmethod
-    def load(cls, path: Any) -> PlanTables:
-        with np.load(path) as z:
-            if str(z["format"]) != "thrunmap-plans/1":
-                raise PlanError(f"'{path}' is not a thrunmap plan table (thrunmap-plans/1)")
-            po, pr = z["plan_offsets"], z["plan_regions"]
-            plans = {
-                (int(a), int(b)): pr[po[i] : po[i + 1]].tolist()
-                for i, (a, b) in enumerate(z["pairs"])
-            }
-            co, cells, nxt = z["cell_offsets"], z["cells"], z["next"]
-            moves = {
-                (int(t[0]), int(t[1]), int(t[2])): (
-                    cells[co[i] : co[i + 1]],
-                    nxt[co[i] : co[i + 1]],
-                )
-                for i, t in enumerate(z["triples"])
-            }
-        return cls(plans, moves)
-
-
 def build_tables(
     labels: NDArray[np.int32],
     neighbours: list[list[int]],
     costs: dict[tuple[int, int], float] | None = None,
 ) -> PlanTables:
-    """All region plans (hop count, or metric with ``costs``) and their triplet plans."""
+    """All region plans and their triplet plans, for look-ups ([Thr98] section 3.2).
+
+    Parameters
+    ----------
+    labels : (rows, cols) ndarray of int32
+        Region id per cell, -1 outside free space.
+    neighbours : list of list of int
+        The adjacent regions of every region, sorted.
+    costs : dict of (int, int) to float, optional
+        Metric edge costs (:func:`edge_costs`); hop count without.
+
+    Returns
+    -------
+    PlanTables
+    """
     from .grid import move_graph
 
     plans = region_plans(neighbours, costs)
@@ -354,6 +379,46 @@ def build_tables(
         cells = np.flatnonzero(flat == triple[0])
         moves[triple] = (cells, pointer[cells])
     return PlanTables(plans, moves)
+
+
+def check_tables(
+    tables: PlanTables,
+    labels: NDArray[np.int32],
+    neighbours: list[list[int]],
+    costs: dict[tuple[int, int], float] | None = None,
+) -> None:
+    """Check that stored plan tables belong to a topology: the same region plans, a triplet
+    plan for each triple they use, over the cells of its first region.
+
+    Parameters
+    ----------
+    tables : PlanTables
+        As read from a topology folder.
+    labels : (rows, cols) ndarray of int32
+        The topology's regions, -1 outside free space.
+    neighbours : list of list of int
+        The adjacent regions of every region, sorted.
+    costs : dict of (int, int) to float, optional
+        The metric edge costs the tables were made with; hop count without.
+
+    Raises
+    ------
+    PlanError
+        The tables do not match; the message says to extract the topology again.
+    """
+    plans = region_plans(neighbours, costs)
+    flat = labels.ravel()
+    ok = tables.plans == plans and set(tables.moves) == plan_triples(plans)
+    if ok:
+        for (first, _, _), (cells, nxt) in tables.moves.items():
+            if len(nxt) != len(cells) or not np.array_equal(cells, np.flatnonzero(flat == first)):
+                ok = False
+                break
+    if not ok:
+        raise PlanError(
+            "the plan tables do not match the topology's regions and graph; "
+            "extract the topology again"
+        )
 
 
 def region_plans(

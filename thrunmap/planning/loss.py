@@ -20,16 +20,91 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .grid import move_graph
-from .hierarchy import plan_triples, region_plans, triplet_pointers
+from ..io.topology import PlanTables
+from .grid import SQRT2, move_graph
+from .hierarchy import check_tables, plan_triples, region_plans, triplet_pointers
 
-__all__ = ["LossResult", "evaluate_loss", "sample_cells"]
+__all__ = ["LossBin", "LossReport", "LossResult", "evaluate_loss", "sample_cells"]
+
+
+@dataclass(frozen=True)
+class LossBin:
+    """The mean losses of the pairs whose shortest path is in [from_m, to_m) metres.
+
+    Attributes
+    ----------
+    from_m, to_m : float
+        The bin's bounds, metres of shortest path.
+    experiments : int
+        Pairs in the bin.
+    topological_m, triplet_m : float
+        Mean topological and triplet loss, metres.
+    """
+
+    from_m: float
+    to_m: float
+    experiments: int
+    topological_m: float
+    triplet_m: float
+
+
+@dataclass(frozen=True)
+class LossReport:
+    """Every row of [Thr98] Tables 2 and 3 for one topology (lengths in metres unless named
+    in cells; percentages as mean ratios to the shortest path, ``_of_means`` as ratios of the
+    means), the loss by shortest-path length (Fig. 18-20) and the seconds each stage took.
+
+    ``pairs`` (with ``detail``): (start, goal, shortest, plan-constrained, driven) per pair,
+    cells as row-major indices and lengths in cells; never serialised.
+    """
+
+    grid_cells: int
+    resolution: float
+    spacing: float
+    samples: int
+    regions: int
+    triplets: int
+    experiments: int
+    not_reached: int
+    shortest_path_m: float
+    shortest_path_cells: float
+    topological_path_regions: float
+    path_with_topological_map_m: float
+    plan_constrained_path_m: float
+    loss_topological_percent: float
+    loss_triplet_percent: float
+    loss_total_percent: float
+    loss_topological_percent_of_means: float
+    loss_triplet_percent_of_means: float
+    loss_free_fraction: float
+    max_loss_m: float
+    complexity_grid: float
+    complexity_topological: float
+    complexity_factor: float
+    loss_by_length: list[LossBin]
+    seconds: dict[str, float]
+    pairs: list[tuple[int, int, float, float, float]] | None = field(default=None, repr=False)
+
+    def to_json(self, *, seconds: bool = True) -> dict[str, Any]:
+        """The report as a JSON object (``loss.json`` without ``seconds``, ``--json`` with).
+
+        Parameters
+        ----------
+        seconds : bool
+            Include the stage timings (they differ between runs).
+        """
+        skip = {"pairs"} if seconds else {"pairs", "seconds"}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
+        out["loss_by_length"] = [asdict(b) for b in self.loss_by_length]
+        if seconds:
+            out["seconds"] = dict(self.seconds)
+        return out
 
 
 def sample_cells(free: NDArray[np.bool_], spacing: float) -> NDArray[np.int64]:
@@ -107,8 +182,39 @@ def evaluate_loss(
     reference: bool = False,
     jobs: int = 1,
     costs: dict[tuple[int, int], float] | None = None,
-) -> dict[str, Any]:
-    """Every row of Tables 2 and 3 for the pairs of a ``spacing``-cell grid of free cells."""
+    tables: PlanTables | None = None,
+) -> LossReport:
+    """Every row of Tables 2 and 3 for the pairs of a ``spacing``-cell grid of free cells.
+
+    Parameters
+    ----------
+    labels : (rows, cols) ndarray of int32
+        Region id per cell, -1 outside free space.
+    neighbours : list of list of int
+        The adjacent regions of every region, sorted.
+    resolution : float
+        Metres per cell.
+    spacing : float
+        Starts and goals are the free cells of a grid this many cells apart.
+    bin_width : float
+        Width (m) of the shortest-path length bins.
+    detail : bool
+        Keep every pair's lengths in ``LossReport.pairs``.
+    reference : bool
+        Plan-constrained lengths by the layered-graph Dijkstra (slow; for tests).
+    jobs : int
+        Processes for the per-region searches.
+    costs : dict of (int, int) to float, optional
+        Metric edge costs for the region plans; hop count without.
+    tables : PlanTables, optional
+        The topology's stored plan tables (made with the same ``costs``): the region plans
+        and triplet plans are taken from them instead of computed; checked against the
+        topology first.
+
+    Returns
+    -------
+    LossReport
+    """
     from scipy.sparse.csgraph import dijkstra
 
     free = labels >= 0
@@ -125,11 +231,18 @@ def evaluate_loss(
     # 2. Plans between regions, and the triplet tables.
     t0 = time.perf_counter()
 
-    plans = region_plans(neighbours, costs)
+    if tables is not None:
+        check_tables(tables, labels, neighbours, costs)
+        plans = tables.plans
+    else:
+        plans = region_plans(neighbours, costs)
     triples = plan_triples(plans)
     entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
     for triple in sorted(triples):
-        nxt, step = triplet_pointers(graph, labels, free, triple)
+        if tables is not None:
+            nxt, step = _pointers_from_table(tables.moves[triple], len(flat_labels), labels.shape)
+        else:
+            nxt, step = triplet_pointers(graph, labels, free, triple)
         entry[triple] = _legs(nxt, step, flat_labels == triple[0])
     res.seconds["triplet tables"] = time.perf_counter() - t0
 
@@ -188,10 +301,33 @@ def evaluate_loss(
     cons = sum(p.seconds["constrained search"] for p in parts) / busy * wall
     res.seconds.update({"grid search": grid, "constrained search": cons})
     res.seconds["pairs"] = wall - grid - cons
-    report = _report(res, free, resolution, n_regions, len(triples), samples, spacing, bin_width)
-    if detail:
-        report["pairs"] = res.pairs
-    return report
+    return _report(
+        res,
+        free,
+        resolution,
+        n_regions,
+        len(triples),
+        samples,
+        spacing,
+        bin_width,
+        res.pairs if detail else None,
+    )
+
+
+def _pointers_from_table(
+    moves: tuple[NDArray[np.int64], NDArray[np.int64]], size: int, shape: tuple[int, int]
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """A stored triplet plan as :func:`triplet_pointers` gives it, over the cells of its
+    first region (the only ones the legs read): next cell and step length (1, sqrt 2, or 0
+    where the cell points at itself)."""
+    cells, nxt_cells = moves
+    cols = shape[1]
+    nxt = np.arange(size, dtype=np.int64)
+    nxt[cells] = nxt_cells
+    diagonal = (nxt_cells // cols != cells // cols) & (nxt_cells % cols != cells % cols)
+    step = np.zeros(size)
+    step[cells] = np.where(nxt_cells == cells, 0.0, np.where(diagonal, SQRT2, 1.0))
+    return nxt, step
 
 
 @dataclass
@@ -480,7 +616,9 @@ def _report(
     samples: NDArray[np.int64],
     spacing: float,
     bin_width: float,
-) -> dict[str, Any]:
+    pairs: list[tuple[int, int, float, float, float]] | None,
+) -> LossReport:
+    """The sums of ``res`` as the report's means and ratios."""
     n = max(res.experiments, 1)
     mean_d = res.sum_shortest / n
     mean_c = res.sum_constrained / n
@@ -488,39 +626,40 @@ def _report(
     plan_regions = res.sum_plan_regions / n
     grid_complexity = int(free.sum()) * mean_d
     topo_complexity = regions * plan_regions
-    return {
-        "grid_cells": int(free.sum()),
-        "resolution": resolution,
-        "spacing": spacing,
-        "samples": len(samples),
-        "regions": regions,
-        "triplets": triplets,
-        "experiments": res.experiments,
-        "not_reached": res.not_reached,
-        "shortest_path_m": mean_d * resolution,
-        "shortest_path_cells": mean_d,
-        "topological_path_regions": plan_regions,
-        "path_with_topological_map_m": mean_h * resolution,
-        "plan_constrained_path_m": mean_c * resolution,
-        "loss_topological_percent": 100.0 * res.sum_ratio_topo / n,
-        "loss_triplet_percent": 100.0 * res.sum_ratio_triplet / n,
-        "loss_total_percent": 100.0 * (res.sum_ratio_topo + res.sum_ratio_triplet) / n,
-        "loss_topological_percent_of_means": 100.0 * (mean_c - mean_d) / mean_d if mean_d else 0.0,
-        "loss_triplet_percent_of_means": 100.0 * (mean_h - mean_c) / mean_d if mean_d else 0.0,
-        "loss_free_fraction": res.loss_free / n,
-        "max_loss_m": res.max_loss * resolution,
-        "complexity_grid": grid_complexity,
-        "complexity_topological": topo_complexity,
-        "complexity_factor": grid_complexity / topo_complexity if topo_complexity else math.inf,
-        "loss_by_length": [
-            {
-                "from_m": k * bin_width,
-                "to_m": (k + 1) * bin_width,
-                "experiments": int(v[0]),
-                "topological_m": v[2] / v[0] * resolution,
-                "triplet_m": v[3] / v[0] * resolution,
-            }
+    return LossReport(
+        grid_cells=int(free.sum()),
+        resolution=resolution,
+        spacing=spacing,
+        samples=len(samples),
+        regions=regions,
+        triplets=triplets,
+        experiments=res.experiments,
+        not_reached=res.not_reached,
+        shortest_path_m=mean_d * resolution,
+        shortest_path_cells=mean_d,
+        topological_path_regions=plan_regions,
+        path_with_topological_map_m=mean_h * resolution,
+        plan_constrained_path_m=mean_c * resolution,
+        loss_topological_percent=100.0 * res.sum_ratio_topo / n,
+        loss_triplet_percent=100.0 * res.sum_ratio_triplet / n,
+        loss_total_percent=100.0 * (res.sum_ratio_topo + res.sum_ratio_triplet) / n,
+        loss_topological_percent_of_means=100.0 * (mean_c - mean_d) / mean_d if mean_d else 0.0,
+        loss_triplet_percent_of_means=100.0 * (mean_h - mean_c) / mean_d if mean_d else 0.0,
+        loss_free_fraction=res.loss_free / n,
+        max_loss_m=res.max_loss * resolution,
+        complexity_grid=grid_complexity,
+        complexity_topological=topo_complexity,
+        complexity_factor=grid_complexity / topo_complexity if topo_complexity else math.inf,
+        loss_by_length=[
+            LossBin(
+                from_m=k * bin_width,
+                to_m=(k + 1) * bin_width,
+                experiments=int(v[0]),
+                topological_m=v[2] / v[0] * resolution,
+                triplet_m=v[3] / v[0] * resolution,
+            )
             for k, v in sorted(res.bins.items())
         ],
-        "seconds": res.seconds,
-    }
+        seconds=res.seconds,
+        pairs=pairs,
+    )

@@ -15,13 +15,22 @@ __all__ = ["atomic_save_image"]
 
 
 def atomic_save_image(image: Image.Image, path: Path) -> None:
-    """Save a PIL image through a temporary name, so a failure leaves no partial file."""
+    """Save a PIL image as PNG through a temporary name, so a failure leaves no partial file.
+
+    Parameters
+    ----------
+    image : PIL.Image.Image
+        The picture.
+    path : Path
+        The PNG file; written as ``<name>.part`` first, then renamed.
+    """
     tmp = path.with_name(path.name + ".part")
     image.save(tmp, format="PNG", optimize=False)
     os.replace(tmp, path)
 
 
 def _scale_for(spec: GridSpec, target: int = 1200) -> int:
+    """Return pixels per cell (1 to 8) so that the larger side is about ``target`` pixels."""
     return max(1, min(8, target // max(spec.rows, spec.cols)))
 
 
@@ -31,7 +40,7 @@ def _grey(p: NDArray[np.float32]) -> NDArray[np.uint8]:
 
 
 def _region_colours(n: int) -> NDArray[np.uint8]:
-    """n distinct, deterministic pastel colours."""
+    """Return ``n`` distinct, deterministic pastel colours, (n, 3) uint8 RGB."""
     golden = 0.618033988749895
     hues = (np.arange(n) * golden) % 1.0
     import colorsys

@@ -24,10 +24,35 @@ def render_exploration(
     est_xy: NDArray[np.float64] | None = None,
     scale: int | None = None,
 ) -> Image.Image:
-    """[Thr98] Fig. 12: (a) the exploration values V at one moment of the run (white where V
-    is 0, unexplored; darker with larger V; dark red where V is infinite: impassable or cut
-    off), the robot there as a dot; (b) the path travelled (green true, blue estimated) over
-    the final map."""
+    """Draw the exploration picture, [Thr98] Fig. 12.
+
+    (a) the exploration values V at one moment of the run (white where V is 0, unexplored;
+    darker with larger V; dark red where V is infinite: impassable or cut off), the robot
+    there as a dot; (b) the path travelled (green true, blue estimated) over the final map.
+
+    Parameters
+    ----------
+    snapshot : dict or None
+        The moment of panel (a): ``values`` ((H, W) array of float, V), ``pose``
+        (Pose, world frame) and ``t`` (seconds); None: panel (b) alone.
+    probabilities : (H, W) ndarray of float
+        The final map, P(occupied) per cell, row 0 the lowest y.
+    explored : (H, W) ndarray of bool
+        Cells that have been observed.
+    spec : GridSpec
+        The grid of the map and of V.
+    true_xy : (N, 2) ndarray of float64
+        The true path, metres, world frame.
+    est_xy : (M, 2) ndarray of float64 or None
+        The estimated path, metres, world frame.
+    scale : int or None
+        Pixels per cell; None: about 800 pixels on the larger side (1 to 4).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, the panels in a row under their titles.
+    """
     panels: list[tuple[str, Image.Image]] = []
     rows, cols = spec.shape
     k = scale or max(1, min(4, 800 // max(rows, cols)))

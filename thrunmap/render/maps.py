@@ -1,5 +1,7 @@
-"""Occupancy maps: grey levels, the relief ([Thr98] Fig. 4), localization beside dead
-reckoning (Fig. 5)."""
+"""Occupancy maps as pictures: grey levels, the relief, localization beside dead reckoning.
+
+The relief follows [Thr98] Fig. 4, localization beside dead reckoning Fig. 5.
+"""
 
 from __future__ import annotations
 
@@ -25,8 +27,29 @@ def render_map(
     spec: GridSpec | None = None,
     scale: int | None = None,
 ) -> Image.Image:
-    """An occupancy grid for people: grey levels by P(occupied) (white free, black occupied),
-    unexplored cells pale blue; optionally a path (map frame) in orange."""
+    """Draw an occupancy grid for people.
+
+    Grey levels by P(occupied) (white free, black occupied), unexplored cells pale blue;
+    optionally a path in orange.
+
+    Parameters
+    ----------
+    probabilities : (H, W) ndarray of float
+        P(occupied) per cell, row 0 the lowest y.
+    explored : (H, W) ndarray of bool
+        Cells that have been observed.
+    path_xy : (N, 2) ndarray of float64 or None
+        A path, metres, map frame; drawn only with `spec`.
+    spec : GridSpec or None
+        The grid of `probabilities`, to place the path.
+    scale : int or None
+        Pixels per cell; None: about 1200 pixels on the larger side (1 to 6).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, north up.
+    """
     g = _grey(np.asarray(probabilities, dtype=np.float32))
     rgb = np.stack([g, g, g], axis=-1)
     rgb[~explored[::-1]] = (215, 228, 240)
@@ -43,8 +66,22 @@ def render_map(
 
 
 def render_relief(probabilities: NDArray[np.floating], *, scale: int | None = None) -> Image.Image:
-    """The map as a shaded surface whose height is P(occupied), lit from the north-west, in
-    the spirit of [Thr98] Fig. 4: walls stand up as ridges, free space is the floor."""
+    """Draw the map as a shaded surface whose height is P(occupied), lit from the north-west.
+
+    In the spirit of [Thr98] Fig. 4: walls stand up as ridges, free space is the floor.
+
+    Parameters
+    ----------
+    probabilities : (H, W) ndarray of float
+        P(occupied) per cell, row 0 the lowest y.
+    scale : int or None
+        Pixels per cell (bilinear); None: about 1200 pixels on the larger side (1 to 6).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, north up.
+    """
     p = np.asarray(probabilities, dtype=np.float64)
     height = p * 4.0  # exaggeration, in cells
     dy, dx = np.gradient(height)
@@ -74,8 +111,28 @@ def render_localization(
     margin: float = 1.0,
     scale: int | None = None,
 ) -> Image.Image:
-    """[Thr98] Fig. 5: maps side by side, each (title, probabilities, explored, paths) with its
-    paths (map-frame x, y and a colour) drawn over it, cropped to what was explored."""
+    """Draw maps side by side with paths over them, as [Thr98] Fig. 5.
+
+    Every panel is cropped to what any of them explored, plus `margin`.
+
+    Parameters
+    ----------
+    panels : sequence of (str, (H, W) ndarray, (H, W) ndarray of bool, paths)
+        Per panel: its title, P(occupied) per cell, the explored cells, and its paths as a
+        sequence of ((N, 2) ndarray of float64, (r, g, b) tuple of int): map-frame x, y in
+        metres and a colour.
+    spec : GridSpec
+        The grid all panels share.
+    margin : float
+        Kept around the explored cells, metres.
+    scale : int or None
+        Pixels per cell; None: about 800 pixels on the larger side (1 to 4).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, the panels in a row under their titles.
+    """
     seen = np.zeros(spec.shape, dtype=bool)
     for _, _, explored, _ in panels:
         seen |= explored

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
+from ..planning.loss import LossBin
 from .common import _region_colours
 
 __all__ = ["render_loss_plot", "render_plan"]
@@ -22,7 +22,22 @@ def render_plan(
     scale: int | None = None,
 ) -> Image.Image:
     """A plan on its map: regions in pale colours, the hierarchical path in red, the
-    grid-optimal path in blue, start (green) and goal (black) marked."""
+    grid-optimal path in blue, start (green) and goal (black) marked.
+
+    Parameters
+    ----------
+    labels : (rows, cols) ndarray of int32
+        Region id per cell, -1 outside free space.
+    hierarchical, optimal : sequence of (int, int)
+        The two paths, cells (row, col).
+    scale : int, optional
+        Pixels per cell (default: fit about 900 pixels).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, cropped to the free space and a margin of 5 cells, north up.
+    """
     rr, cc = np.nonzero(labels >= 0)
     if len(rr):
         # Crop to the free space and a margin of 5 cells.
@@ -55,20 +70,30 @@ def render_plan(
     return img
 
 
-def render_loss_plot(
-    bins: Sequence[dict[str, Any]], *, size: tuple[int, int] = (640, 360)
-) -> Image.Image:
+def render_loss_plot(bins: Sequence[LossBin], *, size: tuple[int, int] = (640, 360)) -> Image.Image:
     """[Thr98] Fig. 18-20: the mean loss (m) against the shortest path's length (m), its
-    topological part (red), its triplet part (blue) and their sum (black)."""
+    topological part (red), its triplet part (blue) and their sum (black).
+
+    Parameters
+    ----------
+    bins : sequence of LossBin
+        The loss by shortest-path length.
+    size : (int, int)
+        Width and height, pixels.
+
+    Returns
+    -------
+    PIL.Image.Image
+    """
     w, h = size
     left, right, top, bottom = 56, 16, 16, 40
     img = Image.new("RGB", size, "white")
     draw = ImageDraw.Draw(img)
-    xs = [(b["from_m"] + b["to_m"]) / 2 for b in bins if b["experiments"]]
+    xs = [(b.from_m + b.to_m) / 2 for b in bins if b.experiments]
     series = {
-        (200, 30, 30): [b["topological_m"] for b in bins if b["experiments"]],
-        (30, 90, 220): [b["triplet_m"] for b in bins if b["experiments"]],
-        (0, 0, 0): [b["topological_m"] + b["triplet_m"] for b in bins if b["experiments"]],
+        (200, 30, 30): [b.topological_m for b in bins if b.experiments],
+        (30, 90, 220): [b.triplet_m for b in bins if b.experiments],
+        (0, 0, 0): [b.topological_m + b.triplet_m for b in bins if b.experiments],
     }
     x_max = max(xs, default=1.0) * 1.05 or 1.0
     y_max = max((max(v, default=0.0) for v in series.values()), default=0.0) * 1.1 or 1.0

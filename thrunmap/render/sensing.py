@@ -21,9 +21,34 @@ def render_scan_panel(
     truth: NDArray[np.bool_] | None = None,
     scale: int = 4,
 ) -> Image.Image:
-    """One scan seen from above in the robot frame (ahead is right): the true obstacles in the
-    window (light grey, when known), each reading as a ray to its range with a dot at the echo,
-    readings with no echo dashed, the robot at the centre."""
+    """Draw one scan seen from above in the robot frame (ahead is right).
+
+    The true obstacles in the window (light grey, when known), each reading as a ray to its
+    range with a dot at the echo, readings with no echo as thin pale rays, the robot at the
+    centre. Part of the picture of [Thr98] Fig. 3.
+
+    Parameters
+    ----------
+    ranges : (B,) ndarray of float32
+        One scan, metres; NaN readings are left out.
+    angles : (B,) ndarray of float64
+        Direction of each beam, radians, robot frame.
+    max_range : float
+        The sensor's maximum range, metres; readings there or beyond are no echo.
+    size : int
+        Cells a side of the window, the robot at its centre.
+    resolution : float
+        Cell size, metres.
+    truth : (size, size) ndarray of bool or None
+        True obstacles in the window, robot frame, row 0 the lowest y.
+    scale : int
+        Pixels per cell.
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, ``size * scale`` pixels a side.
+    """
     base: NDArray[np.uint8] = np.full((size, size, 3), 255, dtype=np.uint8)
     if truth is not None:
         base[truth[::-1]] = (185, 185, 185)
@@ -51,8 +76,22 @@ def render_scan_panel(
 def render_interpretation_sheet(
     columns: list[list[tuple[str, Image.Image | NDArray[np.float32]]]], *, scale: int = 4
 ) -> Image.Image:
-    """Panels in columns (one column per scan), each panel a picture or a local map of
-    P(occupied) (drawn grey: white free, black occupied, 0.5 mid-grey), titled."""
+    """Lay out titled panels in columns, one column per scan ([Thr98] Fig. 3).
+
+    Parameters
+    ----------
+    columns : list of list of (str, PIL.Image.Image or (H, W) ndarray of float32)
+        Per column, the panels top to bottom with their titles: a picture, or a local map of
+        P(occupied), row 0 the lowest y (drawn grey: white free, black occupied, 0.5
+        mid-grey).
+    scale : int
+        Pixels per cell of the local maps.
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, white background.
+    """
     pictures: list[list[tuple[str, Image.Image]]] = []
     for column in columns:
         col = []

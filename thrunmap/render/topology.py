@@ -3,22 +3,37 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
+from ..topology.extract import TopoMap
 from .common import _region_colours
 
 __all__ = ["render_topology_panels"]
 
 
 def render_topology_panels(
-    topo: Any, *, pruned: Any = None, scale: int | None = None
+    topo: TopoMap, *, pruned: TopoMap | None = None, scale: int | None = None
 ) -> Image.Image:
-    """[Thr98] Fig. 13 a-f from a topology: the map, the Voronoi diagram, the critical points,
-    the critical lines, the regions and the graph; with ``pruned``, Fig. 14 e-f beside them."""
+    """[Thr98] Fig. 13 a-f from a topology.
+
+    Parameters
+    ----------
+    topo : TopoMap
+        The topology: the map, the Voronoi diagram, the critical points, the critical lines,
+        the regions and the graph are drawn from it.
+    pruned : TopoMap, optional
+        Its pruned regions and graph (Fig. 14 e-f) go beside them.
+    scale : int, optional
+        Pixels per cell (default: fit about 700 pixels).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, the panels in rows of two (four with ``pruned``), north up.
+    """
     free = topo.free
     rows, cols = free.shape
     k = scale or max(1, min(4, 700 // max(rows, cols)))
@@ -41,33 +56,30 @@ def render_topology_panels(
         x, y = px(cell)
         d.ellipse([x - rr, y - rr, x + rr, y + rr], fill=(220, 20, 20))
 
-    def lines_on(img: Image.Image, t: Any) -> Image.Image:
+    def lines_on(img: Image.Image, t: TopoMap) -> Image.Image:
         draw = ImageDraw.Draw(img)
         for line in t.lines:
-            (r, c) = line["cell"]
-            for end in line["ends"]:
-                er = (end[1] - t.origin[1]) / t.resolution - 0.5
-                ec = (end[0] - t.origin[0]) / t.resolution - 0.5
+            for end in line.end_cells:
                 draw.line(
-                    [px((r, c)), px((round(er), round(ec)))],
+                    [px(line.cell), px(end)],
                     fill=(220, 20, 20),
                     width=max(1, k // 2),
                 )
         return img
 
-    def regions_img(t: Any) -> Image.Image:
+    def regions_img(t: TopoMap) -> Image.Image:
         colours = _region_colours(max(t.regions, 1))
         rgb = base.copy()
         rgb[t.labels >= 0] = colours[t.labels[t.labels >= 0]]
         return lines_on(up(rgb), t)
 
-    def graph_img(t: Any) -> Image.Image:
+    def graph_img(t: TopoMap) -> Image.Image:
         img = up(np.where(free[..., None], np.uint8(235), np.uint8(80)).repeat(3, axis=-1))
         draw = ImageDraw.Draw(img)
         cells = _region_anchor_cells(t)
         for line in t.lines:
-            a, b = line["regions"]
-            mid = px(tuple(line["cell"]))
+            a, b = line.regions
+            mid = px(line.cell)
             draw.line([px(cells[a]), mid, px(cells[b])], fill=(30, 30, 30), width=max(1, k // 2))
         for i, cell in enumerate(cells):
             x, y = px(cell)
@@ -101,7 +113,7 @@ def render_topology_panels(
     return sheet
 
 
-def _region_anchor_cells(topo: Any) -> list[tuple[int, int]]:
+def _region_anchor_cells(topo: TopoMap) -> list[tuple[int, int]]:
     """A representative cell per region: the region's cell nearest to its centroid."""
     from scipy import ndimage
 

@@ -50,8 +50,21 @@ class WorldPicture:
 
 
 def render_world(picture: WorldPicture) -> Image.Image:
-    """The world: obstacles black, C-space margin grey, free white, slip patches tinted, open
-    doors green, closed doors red, people's routes blue, the start pose orange."""
+    """Draw the world.
+
+    Obstacles black, C-space margin grey, free white, slip patches tinted, open doors green,
+    closed doors red, people's routes blue, the start pose orange.
+
+    Parameters
+    ----------
+    picture : WorldPicture
+        What to draw.
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, north up, a whole number of pixels per cell of ``picture.spec``.
+    """
     spec = picture.spec
     resolution = spec.resolution
     obst = picture.obstacles
@@ -95,8 +108,30 @@ def render_run(
     scan_points: NDArray[np.float64] | None = None,
     resolution: float = 0.05,
 ) -> Image.Image:
-    """A run over its world: echo end points seen from the true poses (blue dots), the true
-    path (green) and dead reckoning anchored at the start (red)."""
+    """Draw a run over its world.
+
+    Echo end points seen from the true poses (blue dots), the true path (green) and dead
+    reckoning anchored at the start (red).
+
+    Parameters
+    ----------
+    world : WorldPicture or None
+        The world under the run; None: a white background covering the paths with a 2 m
+        margin.
+    truth_xy : (N, 2) ndarray of float64 or None
+        The true path, metres, world frame.
+    odom_xy : (M, 2) ndarray of float64 or None
+        Dead reckoning anchored at the start, metres, world frame.
+    scan_points : (K, 2) ndarray of float64 or None
+        Echo end points seen from the true poses, metres, world frame.
+    resolution : float
+        Metres per pixel when there is no world (the world's grid otherwise).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, north up.
+    """
     paths = [p for p in (truth_xy, odom_xy) if p is not None and len(p)]
     if world is not None:
         img = render_world(world)

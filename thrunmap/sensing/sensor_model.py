@@ -50,12 +50,29 @@ class ModelError(ThrunmapError):
 
 @dataclass(frozen=True)
 class LocalGrid:
-    """A square robot-centred grid in the robot frame (x ahead, y left), ``size`` cells a side
-    at ``resolution`` m, the robot at the centre of the middle cell, covering ``max_range``.
+    """A square robot-centred grid in the robot frame (x ahead, y left).
 
-    ``in_range`` marks the cells whose centre lies within ``max_range`` of the robot; ``x``,
-    ``y``, ``distance`` and ``bearing`` (radians in [0, 2 pi)) are those cells' centres,
-    flattened in row-major order of ``in_range``.
+    ``size`` cells a side at ``resolution`` m, the robot at the centre of the middle cell,
+    covering ``max_range``. ``in_range`` marks the cells whose centre lies within ``max_range``
+    of the robot; ``x``, ``y``, ``distance`` and ``bearing`` are those cells' centres, flattened
+    in row-major order of ``in_range``.
+
+    Attributes
+    ----------
+    resolution : float
+        Cell size, metres.
+    max_range : float
+        Radius covered, metres.
+    size : int
+        Cells a side, ``2 * ceil(max_range / resolution) + 1`` (set from the two above).
+    in_range : (size, size) ndarray of bool
+        Cells whose centre lies within ``max_range``; rows are y, columns x, robot frame.
+    x, y : (C,) ndarray of float64
+        Centres of the C in-range cells, metres, robot frame.
+    distance : (C,) ndarray of float64
+        Distance of each in-range cell's centre from the robot, metres.
+    bearing : (C,) ndarray of float64
+        Direction of each in-range cell's centre from the heading, radians in [0, 2 pi).
     """
 
     resolution: float
@@ -68,6 +85,7 @@ class LocalGrid:
     bearing: NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        """Lay out the cells and the centres of those within ``max_range``."""
         half = math.ceil(self.max_range / self.resolution)
         size = 2 * half + 1
         offsets = (np.arange(size) - half) * self.resolution
@@ -83,24 +101,59 @@ class LocalGrid:
 
     @property
     def half(self) -> int:
+        """Cells from the middle cell to an edge, ``size // 2``."""
         return self.size // 2
 
     def unflatten(self, values: NDArray[np.float32]) -> NDArray[np.float32]:
-        """(B, C) in-range values to (B, size, size) grids, 0.5 outside the range."""
+        """Spread values over the in-range cells into full local grids.
+
+        Parameters
+        ----------
+        values : (B, C) ndarray of float32
+            One value per in-range cell (the order of :attr:`x`), per scan.
+
+        Returns
+        -------
+        (B, size, size) ndarray of float32
+            The local grids, robot frame (rows y, columns x), 0.5 outside the range.
+        """
         out = np.full((values.shape[0], self.size, self.size), 0.5, dtype=np.float32)
         out[:, self.in_range] = values
         return out
 
 
 class Interpreter(Protocol):
-    """Turns scans (B, beams) of ranges into local grids (B, size, size) of P(occupied)."""
+    """Turns scans of ranges into robot-centred local grids of P(occupied).
+
+    The interface of every sensor interpretation ([Thr98] section 2.1).
+
+    Attributes
+    ----------
+    grid : LocalGrid
+        The local grid the interpretations are given on.
+    """
 
     grid: LocalGrid
 
-    def local_maps(self, ranges: NDArray[np.float32]) -> NDArray[np.float32]: ...
+    def local_maps(self, ranges: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Interpret scans as local grids of P(occupied).
+
+        Parameters
+        ----------
+        ranges : (B, beams) ndarray of float32
+            B scans, metres; NaN for an invalid reading.
+
+        Returns
+        -------
+        (B, size, size) ndarray of float32
+            P(occupied) in configuration space on :attr:`grid`, robot frame, 0.5 where the
+            scan says nothing.
+        """
+        ...
 
 
 def _check_ranges(ranges: NDArray[Any], beams: int, what: str) -> NDArray[np.float32]:
+    """Return scans as (B, beams) float32, raising ModelError on another beam count."""
     r = np.asarray(ranges, dtype=np.float32)
     if r.ndim == 1:
         r = r[None, :]
@@ -117,16 +170,33 @@ def sonar_features(
     count: int,
     max_range: float,
 ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
-    """The network's raw inputs for cells and scans ([Thr98] section 2.1).
+    """Compute the network's raw inputs for cells and scans ([Thr98] section 2.1).
 
-    For a cell at ``bearing`` (radians from the heading, in [0, 2 pi)) and ``distance`` (m),
-    the four sensors nearest in direction are ``j-1 .. j+2`` with ``j`` the sensor just before
-    the cell's bearing. Inputs: the angle from sensor ``j`` as a fraction of the spacing (the
-    angle relative to the first of the four, less one spacing), the distance over
-    ``max_range``, and the four readings over ``max_range``.
+    For a cell at ``bearing`` and ``distance``, the four sensors nearest in direction are
+    ``j-1 .. j+2`` with ``j`` the sensor just before the cell's bearing. Inputs: the angle from
+    sensor ``j`` as a fraction of the spacing (the angle relative to the first of the four,
+    less one spacing), the distance over ``max_range``, and the four readings over
+    ``max_range``.
 
-    bearing, distance : (C,); ranges : (B, count) metres.
-    Returns (B, C, 6) float32 inputs and (C,) ``j`` per cell.
+    Parameters
+    ----------
+    bearing : (C,) ndarray of float64
+        Direction of each cell from the heading, radians in [0, 2 pi), robot frame.
+    distance : (C,) ndarray of float64
+        Distance of each cell from the robot, metres.
+    ranges : (B, count) ndarray of float32
+        B sonar scans, metres, sensor k pointing at ``k * 2 pi / count``.
+    count : int
+        Sensors in the ring.
+    max_range : float
+        The sonar's maximum range, metres.
+
+    Returns
+    -------
+    x : (B, C, 6) ndarray of float32
+        The inputs per scan and cell.
+    j : (C,) ndarray of int64
+        The sensor just before each cell's bearing.
     """
     spacing = 2 * math.pi / count
     pos = bearing / spacing
@@ -145,10 +215,28 @@ def sonar_features(
 class SonarNetwork:
     """The learned interpretation: an MLP from the six inputs to P(occupied).
 
-    ``weights`` and ``biases`` per layer (ReLU between layers, a sigmoid at the end);
-    ``mean`` and ``std`` normalise the inputs; ``metadata`` records the sonar layout
-    (``count``, ``max_range``), the C-space radius, the training worlds and seeds, and the
-    validation scores.
+    The network of [Thr98] section 2.1: ReLU between layers, a sigmoid at the end, inputs as
+    :func:`sonar_features` makes them.
+
+    Attributes
+    ----------
+    weights : list of (out, in) ndarray of float32
+        Each layer's weights; the first takes 6 inputs, the last gives 1 output.
+    biases : list of (out,) ndarray of float32
+        Each layer's biases.
+    mean, std : (6,) ndarray of float32
+        Normalisation of the inputs: ``(x - mean) / std``.
+    metadata : dict
+        The sonar layout (``count``, ``max_range``), the C-space radius, the training worlds
+        and seeds, and the validation scores.
+    resolution : float
+        Cell size of the local grid, metres.
+    grid : LocalGrid
+        The local grid, set from ``resolution`` and ``max_range``.
+    count : int
+        Sonars in the ring, from ``metadata``.
+    max_range : float
+        The sonar's maximum range, metres, from ``metadata``.
     """
 
     weights: list[NDArray[np.float32]]
@@ -160,12 +248,24 @@ class SonarNetwork:
     grid: LocalGrid = field(init=False)
 
     def __post_init__(self) -> None:
+        """Read the sonar layout from ``metadata`` and lay out the local grid."""
         self.count = int(self.metadata["count"])
         self.max_range = float(self.metadata["max_range"])
         self.with_resolution(self.resolution)
 
     def with_resolution(self, resolution: float) -> SonarNetwork:
-        """Set the local grid's resolution (m); precomputes each cell's share of layer one."""
+        """Set the local grid's resolution and precompute each cell's share of layer one.
+
+        Parameters
+        ----------
+        resolution : float
+            Cell size of the local grid, metres.
+
+        Returns
+        -------
+        SonarNetwork
+            This network, changed in place.
+        """
         # Strategy: layer one is affine in the inputs, and two of them (the cell's angle and
         # distance) are fixed per cell, so their share is precomputed per cell; the readings'
         # share depends only on the sensor group j, so it is computed once per group and scan.
@@ -183,7 +283,18 @@ class SonarNetwork:
         return self
 
     def predict(self, x: NDArray[np.float32]) -> NDArray[np.float32]:
-        """P(occupied) for raw inputs (..., 6) (as :func:`sonar_features` makes them)."""
+        """Return P(occupied) for raw inputs.
+
+        Parameters
+        ----------
+        x : (..., 6) ndarray of float32
+            Inputs as :func:`sonar_features` makes them.
+
+        Returns
+        -------
+        (...) ndarray of float32
+            P(occupied) per input, in configuration space.
+        """
         h = (x - self.mean) / self.std
         for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
             h = np.maximum(h @ w.T + b, 0.0)
@@ -191,8 +302,26 @@ class SonarNetwork:
         return (1.0 / (1.0 + np.exp(-z[..., 0]))).astype(np.float32)
 
     def local_maps(self, ranges: NDArray[np.float32], *, chunk: int = 8) -> NDArray[np.float32]:
-        """Local grids (B, size, size) for scans (B, count); cells that depend on an invalid
-        (NaN) reading, and cells out of range, are 0.5."""
+        """Interpret scans as local grids of P(occupied).
+
+        Parameters
+        ----------
+        ranges : (B, count) or (count,) ndarray of float32
+            Sonar scans, metres; NaN for an invalid reading.
+        chunk : int
+            Scans evaluated together (bounds the memory used).
+
+        Returns
+        -------
+        (B, size, size) ndarray of float32
+            P(occupied) on :attr:`grid`, robot frame; cells that depend on an invalid reading,
+            and cells out of range, are 0.5.
+
+        Raises
+        ------
+        ModelError
+            The scans do not have ``count`` beams.
+        """
         r = _check_ranges(ranges, self.count, f"The {self.count}-sonar network")
         out = np.empty((r.shape[0], len(self._group)), dtype=np.float32)
         w1 = self.weights[0][:, 2:]
@@ -216,7 +345,13 @@ class SonarNetwork:
     # -- files ---------------------------------------------------------------------------
 
     def save(self, path: Path) -> None:
-        """Write the model to ``path`` (``.npz``) through a temporary name."""
+        """Write the model to a file through a temporary name.
+
+        Parameters
+        ----------
+        path : Path
+            The ``.npz`` file; written as ``<name>.part`` first, then renamed.
+        """
         arrays: dict[str, NDArray[Any]] = {"mean": self.mean, "std": self.std}
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             arrays[f"w{i}"] = w
@@ -234,9 +369,27 @@ class SonarNetwork:
     def load(
         cls, path: Path | str | None = None, *, resolution: float = 0.15, count: int | None = None
     ) -> SonarNetwork:
-        """Read a model file (the shipped default for ``count`` sonars when ``path`` is None).
+        """Read a model file.
 
-        ``count``, when given, must match the file's sonar layout.
+        Parameters
+        ----------
+        path : Path or str or None
+            A file written by :meth:`save`; None for the shipped default for ``count`` sonars
+            (24 when ``count`` is None too).
+        resolution : float
+            Cell size of the local grid, metres.
+        count : int or None
+            Sonars in the scans' ring; when given, must match the file's sonar layout.
+
+        Returns
+        -------
+        SonarNetwork
+
+        Raises
+        ------
+        ModelError
+            The file does not exist, cannot be read, has another format or input count,
+            has layers that do not fit together, or is for another ring than ``count``.
         """
         path = default_model_path(count or 24) if path is None else Path(path)
         try:
@@ -288,7 +441,18 @@ class SonarNetwork:
 
 
 def default_model_path(count: int) -> Path:
-    """The model shipped inside the package for a ``count``-sonar ring."""
+    """Return the model file shipped inside the package for a ``count``-sonar ring.
+
+    Parameters
+    ----------
+    count : int
+        Sonars in the ring.
+
+    Returns
+    -------
+    Path
+        ``thrunmap/models/sonar<count>.npz``; it may not exist for an unusual ring.
+    """
     return Path(str(resources.files("thrunmap") / "models" / f"sonar{count}.npz"))
 
 
@@ -301,7 +465,27 @@ class ClassicSonarModel:
     the reading are occupied (``p_occ``, the echoing surface grown to configuration space),
     cells beyond are unknown (0.5). A reading at ``max_range`` (no echo) says nothing
     (``no_echo_free`` metres of free space in front of it instead, if positive). Where cones
-    overlap, the readings' log-odds add.
+    overlap, the readings' log-odds add. The baseline the network of [Thr98] section 2.1 is
+    compared with.
+
+    Attributes
+    ----------
+    count : int
+        Sonars in the ring, sensor k pointing at ``k * 2 pi / count``.
+    max_range : float
+        The sonar's maximum range, metres; a reading there is no echo.
+    resolution : float
+        Cell size of the local grid, metres.
+    cone_deg : float
+        Full opening angle of a reading's cone, degrees.
+    radius : float
+        The robot's radius, metres.
+    p_free, p_occ : float
+        P(occupied) of a free and of an occupied cell in one reading's cone.
+    no_echo_free : float
+        Free space in front of a reading with no echo, metres (0: none).
+    grid : LocalGrid
+        The local grid, set from ``resolution`` and ``max_range``.
     """
 
     count: int = 24
@@ -315,6 +499,7 @@ class ClassicSonarModel:
     grid: LocalGrid = field(init=False)
 
     def __post_init__(self) -> None:
+        """Lay out the local grid and the (sensor, cell) pairs inside each cone."""
         self.grid = LocalGrid(self.resolution, self.max_range)
         axes = np.arange(self.count) * (2 * math.pi / self.count)
         off = np.angle(np.exp(1j * (self.grid.bearing[None, :] - axes[:, None])))
@@ -323,6 +508,23 @@ class ClassicSonarModel:
         self._sensor, self._cell = np.nonzero(inside)
 
     def local_maps(self, ranges: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Interpret scans reading by reading as local grids of P(occupied).
+
+        Parameters
+        ----------
+        ranges : (B, count) or (count,) ndarray of float32
+            Sonar scans, metres; NaN for an invalid reading (it says nothing).
+
+        Returns
+        -------
+        (B, size, size) ndarray of float32
+            P(occupied) on :attr:`grid`, robot frame, 0.5 where no reading says anything.
+
+        Raises
+        ------
+        ModelError
+            The scans do not have ``count`` beams.
+        """
         r = _check_ranges(ranges, self.count, "The classic sonar model")
         d = self.grid.distance[self._cell]
         reading = r[:, self._sensor].astype(np.float64)  # (B, pairs)
@@ -341,13 +543,38 @@ class ClassicSonarModel:
 
 @dataclass
 class LaserBeamModel:
-    """An analytic inverse beam model for laser scans, in configuration space: a cell is
-    occupied (``p_occ``) when one of the scan's hit points lies within the robot ``radius`` of
-    it (the obstacle grown to C-space), free (``p_free``) when the robot's disc around it lies
-    in the scan's free space (every beam through the disc reaches beyond it), and unknown
-    (0.5) otherwise. A beam with no return is free up to ``no_return_free`` metres (default
-    0: it says nothing, since a dropout looks the same). Beams are indexed in the direction
-    of ``angle_increment`` and wrap around for a full-circle scanner."""
+    """An analytic inverse beam model for laser scans, in configuration space.
+
+    A cell is occupied (``p_occ``) when one of the scan's hit points lies within the robot
+    ``radius`` of it (the obstacle grown to C-space), free (``p_free``) when the robot's disc
+    around it lies in the scan's free space (every beam through the disc reaches beyond it),
+    and unknown (0.5) otherwise. A beam with no return is free up to ``no_return_free`` metres
+    (default 0: it says nothing, since a dropout looks the same). Beams are indexed in the
+    direction of ``angle_increment`` and wrap around for a full-circle scanner.
+
+    Attributes
+    ----------
+    angle_min : float
+        Direction of beam 0, radians, robot frame.
+    angle_increment : float
+        Angle from one beam to the next, radians (negative: clockwise).
+    beams : int
+        Beams per scan.
+    max_range : float
+        The scanner's maximum range, metres; a reading there or beyond is no return.
+    resolution : float
+        Cell size of the local grid, metres.
+    local_range : float
+        Radius of the local grid, metres (at most ``max_range``).
+    radius : float
+        The robot's radius, metres.
+    p_free, p_occ : float
+        P(occupied) of a free and of an occupied cell.
+    no_return_free : float
+        Free space along a beam with no return, metres (0: none).
+    grid : LocalGrid
+        The local grid, set from ``resolution``, ``local_range`` and ``max_range``.
+    """
 
     angle_min: float
     angle_increment: float
@@ -362,6 +589,7 @@ class LaserBeamModel:
     grid: LocalGrid = field(init=False)
 
     def __post_init__(self) -> None:
+        """Lay out the local grid and, per cell, the beams that decide it."""
         self.grid = LocalGrid(self.resolution, min(self.local_range, self.max_range))
         inc = abs(self.angle_increment)
         own, self._full_circle = self._own_beam(self.grid.bearing)
@@ -376,16 +604,14 @@ class LaserBeamModel:
         self._pairs = self._disc_beams(inc)
 
     def _rel(self, bearing: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Angles from the first beam in the direction the beams advance, in
-        [-inc / 2, 2 pi - inc / 2)."""
+        """Angles from the first beam, the way the beams advance, in [-inc/2, 2 pi - inc/2)."""
         inc = abs(self.angle_increment)
         sign = 1.0 if self.angle_increment >= 0 else -1.0
         turned = np.mod(sign * (bearing - self.angle_min) + inc / 2, 2 * math.pi)
         return np.asarray(turned - inc / 2)
 
     def _own_beam(self, bearing: NDArray[np.float64]) -> tuple[NDArray[np.int64], bool]:
-        """The index of the beam nearest in direction (modulo the beam count for a full
-        circle), and whether the beams cover the full circle."""
+        """Return each bearing's nearest beam (modulo beams on a full circle), and if it is one."""
         inc = abs(self.angle_increment)
         full = abs(self.beams * inc - 2 * math.pi) < 1e-6
         k = np.rint(self._rel(bearing) / inc).astype(np.int64)
@@ -394,10 +620,10 @@ class LaserBeamModel:
     def _disc_beams(
         self, inc: float
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
-        """For every cell, the beams that pass through the robot's disc around it and how far
-        each must reach for the disc to be free (the far end of its chord through the disc),
-        as flat arrays (cell index, beam index, range needed), sorted by cell. Beams the
-        scanner does not have (outside its field of view) need an infinite range."""
+        """Return flat (cell, beam, range needed) for the beams through each cell's disc."""
+        # A beam must reach the far end of its chord through the robot's disc for the disc to
+        # be free; the arrays are sorted by cell. Beams the scanner does not have (outside its
+        # field of view) need an infinite range.
         d, bearing = self.grid.distance, self.grid.bearing
         half = np.arcsin(np.minimum(1.0, self.radius / np.maximum(d, 1e-9)))
         width = np.ceil(half / inc).astype(np.int64) + 1
@@ -428,6 +654,23 @@ class LaserBeamModel:
         return c[order], b[order], n[order]
 
     def local_maps(self, ranges: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Interpret laser scans as local grids of P(occupied) in configuration space.
+
+        Parameters
+        ----------
+        ranges : (B, beams) or (beams,) ndarray of float32
+            Laser scans, metres; NaN for an invalid reading (it says nothing).
+
+        Returns
+        -------
+        (B, size, size) ndarray of float32
+            P(occupied) on :attr:`grid`, robot frame, 0.5 where the scan says nothing.
+
+        Raises
+        ------
+        ModelError
+            The scans do not have ``beams`` beams.
+        """
         # Strategy: the C-space growth needs each cell's distance to the nearest hit point;
         # a k-d tree of the scan's hit points answers that for all cells at once. A cell is
         # free when the robot's disc around it lies in the scan's free space: every beam
@@ -464,4 +707,5 @@ class LaserBeamModel:
 
 
 def _logit(p: float) -> float:
+    """Return the log-odds of probability ``p``."""
     return math.log(p / (1.0 - p))

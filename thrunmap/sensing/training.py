@@ -51,9 +51,19 @@ _VISIBILITY_RAYS = 720
 class ScanSet:
     """Simulated scans with the ground truth of their local grids.
 
-    ranges (S, count) float32; over the grid's in-range cells, occupied (S, C) the ground-truth
-    C-space occupancy and seen (S, C) whether the scan could know it (the cell lies at most a
-    robot radius behind the first surface in its direction); poses (S, 3) x, y, theta.
+    Attributes
+    ----------
+    ranges : (S, count) ndarray of float32
+        The S simulated sonar scans, metres.
+    occupied : (S, C) ndarray of bool
+        Ground-truth C-space occupancy of the grid's C in-range cells, per scan.
+    seen : (S, C) ndarray of bool
+        Whether the scan could know it: the cell lies at most a robot radius behind the first
+        surface in its direction.
+    poses : (S, 3) ndarray of float64
+        The robot pose of each scan, x and y in metres and theta in radians, world frame.
+    grid : LocalGrid
+        The local grid the cells belong to.
     """
 
     ranges: NDArray[np.float32]
@@ -63,8 +73,18 @@ class ScanSet:
     grid: LocalGrid
 
     def targets(self, hidden: float | None) -> NDArray[np.float32]:
-        """Training targets: the occupancy where seen, ``hidden`` elsewhere (None: the
-        occupancy everywhere)."""
+        """Return the training targets: the occupancy where seen, ``hidden`` elsewhere.
+
+        Parameters
+        ----------
+        hidden : float or None
+            The target of cells the scan could not know; None: their occupancy too.
+
+        Returns
+        -------
+        (S, C) ndarray of float32
+            Targets in [0, 1] per scan and in-range cell.
+        """
         occ = self.occupied.astype(np.float32)
         return occ if hidden is None else np.where(self.seen, occ, np.float32(hidden))
 
@@ -78,7 +98,35 @@ def sample_scans(
     *,
     truth_resolution: float = 0.05,
 ) -> ScanSet:
-    """``count`` scans from poses drawn uniformly in the reachable free C-space of ``world``."""
+    """Simulate scans from poses drawn uniformly in the reachable free C-space of a world.
+
+    The training and test examples of [Thr98] section 2.1.
+
+    Parameters
+    ----------
+    world : World
+        The simulated world.
+    sonar : SonarModel
+        The sonar ring simulated.
+    count : int
+        Scans to simulate.
+    grid : LocalGrid
+        The local grid whose in-range cells get ground truth.
+    rng : numpy.random.Generator
+        The source of the poses and the sonar noise (advanced).
+    truth_resolution : float
+        Cell size of the ground-truth raster, metres.
+
+    Returns
+    -------
+    ScanSet
+        ``count`` scans with their ground truth and poses (world frame).
+
+    Raises
+    ------
+    ThrunmapError
+        The world has no free space around its start.
+    """
     spec = world_grid_spec(world, truth_resolution)
     free = reachable_free(world, spec)
     cells = np.flatnonzero(free)
@@ -88,8 +136,8 @@ def sample_scans(
     pick = rng.choice(cells, size=count)
     rows, cols = np.divmod(pick, spec.cols)
     jitter = rng.uniform(-0.5, 0.5, size=(count, 2)) * truth_resolution
-    xs = spec.origin_x + (cols + 0.5) * truth_resolution + jitter[:, 0]
-    ys = spec.origin_y + (rows + 0.5) * truth_resolution + jitter[:, 1]
+    xs = spec.xs_of_cols(cols) + jitter[:, 0]
+    ys = spec.ys_of_rows(rows) + jitter[:, 1]
     thetas = rng.uniform(-math.pi, math.pi, size=count)
     ray_step = 2 * math.pi / _VISIBILITY_RAYS
     ray_angles = np.arange(_VISIBILITY_RAYS, dtype=np.float64) * ray_step
@@ -125,6 +173,7 @@ def _examples(
     rng: np.random.Generator,
     hidden: float | None,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """Return inputs (N, 6) and targets (N,) for up to ``per_scan`` random cells per scan."""
     xs, ys = [], []
     for scan_set in sets:
         g = scan_set.grid
@@ -145,7 +194,46 @@ def _examples(
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """What ``thrunmap train-net`` trains on and how."""
+    """What ``thrunmap train-net`` trains on and how.
+
+    Attributes
+    ----------
+    sonars : int
+        Sonars in the simulated ring.
+    train_seeds, validation_seeds : tuple of int
+        Seeds of the procedural office worlds trained on and validated on.
+    scans_per_world : int
+        Training scans per world.
+    cells_per_scan : int
+        Cells drawn per scan as examples (training and validation).
+    validation_scans_per_world : int
+        Validation scans per world.
+    hidden : tuple of int
+        Widths of the hidden layers.
+    epochs : int
+        Most epochs to train.
+    batch_size : int
+        Examples per gradient step.
+    learning_rate : float
+        Adam's learning rate.
+    patience : int
+        Epochs without a better validation loss before training stops.
+    resolution : float
+        Cell size of the local grid, metres.
+    seed : int
+        The one source of randomness (data, shuffling, initial weights).
+    test_worlds : tuple of str
+        Named worlds the result is scored on; each one of :data:`EVALUATION_WORLDS`.
+    test_scans_per_world : int
+        Test scans per world.
+    hidden_target : float or None
+        Target of cells the scan could not know; None: their occupancy.
+
+    Raises
+    ------
+    ThrunmapError
+        A test world is not one of :data:`EVALUATION_WORLDS`.
+    """
 
     sonars: int = 24
     train_seeds: tuple[int, ...] = tuple(range(32))
@@ -165,6 +253,7 @@ class TrainConfig:
     hidden_target: float | None = 0.5
 
     def __post_init__(self) -> None:
+        """Reject test worlds that are not evaluation worlds."""
         bad = sorted(set(self.test_worlds) - set(EVALUATION_WORLDS))
         if bad:
             raise ThrunmapError(
@@ -175,7 +264,26 @@ class TrainConfig:
 
 @dataclass
 class TrainReport:
-    """What training did and how well the result interprets held-out scans."""
+    """What training did and how well the result interprets held-out scans.
+
+    Attributes
+    ----------
+    config : dict
+        The :class:`TrainConfig` as a dictionary.
+    examples, validation_examples : int
+        Training and validation examples (cells).
+    epochs_run : int
+        Epochs trained before stopping.
+    best_epoch : int
+        The epoch whose weights were kept (lowest validation loss).
+    history : list of dict
+        Per epoch: ``epoch``, ``train_loss`` and ``validation_loss`` (cross-entropy, nats).
+    seconds : float
+        Wall-clock time of the whole run, seconds.
+    scores : dict
+        Per evaluation set, per interpreter (``network``, ``classic``), the scores of
+        :func:`evaluate_interpreters`.
+    """
 
     config: dict[str, Any]
     examples: int = 0
@@ -187,9 +295,23 @@ class TrainReport:
     scores: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
+        """Return the report as plain, JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``dataclasses.asdict`` of the report.
+        """
         return asdict(self)
 
     def summary(self) -> str:
+        """Summarise the report for people.
+
+        Returns
+        -------
+        str
+            One line on the training, then one line of scores per evaluation set.
+        """
         lines = [
             f"trained on {self.examples:,} cells from {len(self.config['train_seeds'])} "
             f"office worlds in {self.seconds:.0f} s; best epoch {self.best_epoch} of "
@@ -207,8 +329,24 @@ class TrainReport:
 def evaluate_interpreters(
     interpreters: dict[str, Interpreter], sets: Sequence[ScanSet]
 ) -> dict[str, dict[str, float]]:
-    """Cross-entropy, AUC and accuracy of each interpreter's local maps on the cells of
-    ``sets`` that have a definite target (the same cells for every interpreter)."""
+    """Score interpreters' local maps on simulated scans.
+
+    Cross-entropy, AUC and accuracy on the cells of ``sets`` that have a definite target (the
+    same cells for every interpreter).
+
+    Parameters
+    ----------
+    interpreters : dict of str to Interpreter
+        The interpreters by name.
+    sets : sequence of ScanSet
+        The scans and their ground truth, on each interpreter's local grid.
+
+    Returns
+    -------
+    dict of str to dict of str to float
+        Per interpreter: ``cross_entropy`` (nats), ``auc``, ``accuracy`` and ``cells`` (the
+        number of cells scored).
+    """
     out: dict[str, dict[str, float]] = {}
     for name, model in interpreters.items():
         ps, ys = [], []
@@ -235,8 +373,28 @@ def train_network(
 ) -> tuple[SonarNetwork, TrainReport]:
     """Generate data, train the MLP with early stopping, score it against the classic model.
 
-    ``progress(stage, done, total)`` is called as work advances; ``worlds`` maps a seed to a
-    training world (the procedural office by default).
+    The learned sonar interpretation of [Thr98] section 2.1, trained on simulated scans.
+
+    Parameters
+    ----------
+    config : TrainConfig
+        What to train on and how.
+    progress : callable or None
+        ``progress(stage, done, total)``, called as work advances.
+    worlds : callable or None
+        Maps a seed to a training world (the procedural office by default).
+
+    Returns
+    -------
+    model : SonarNetwork
+        The network with the best validation loss, its scores in ``metadata``.
+    report : TrainReport
+        What training did and the scores of the network and the classic model.
+
+    Raises
+    ------
+    ThrunmapError
+        A world to sample has no free space around its start.
     """
     # Strategy: all randomness from config.seed (numpy for data and shuffling, torch for the
     # initial weights); full-batch validation after every epoch, keeping the best weights.
@@ -254,6 +412,7 @@ def train_network(
     def scan_sets(
         seeds: Sequence[Any], per_world: int, stage: str, loader: Callable[[Any], World]
     ) -> list[ScanSet]:
+        """Sample ``per_world`` scans in each world ``loader`` makes of a seed."""
         out = []
         for i, s in enumerate(seeds):
             out.append(sample_scans(loader(s), sonar, per_world, grid, rng))

@@ -51,8 +51,8 @@ def distance_field(
     # Strategy: closed-form point-to-box and point-to-circle distances, each evaluated only on
     # the window of cells that can lie within max_distance of that primitive.
     out = np.full(spec.shape, max_distance, dtype=np.float64)
-    xs = spec.origin_x + (np.arange(spec.cols) + 0.5) * spec.resolution
-    ys = spec.origin_y + (np.arange(spec.rows) + 0.5) * spec.resolution
+    xs = spec.xs_of_cols(np.arange(spec.cols))
+    ys = spec.ys_of_rows(np.arange(spec.rows))
     boxes = obstacles.boxes
     reach = np.hypot(boxes.half[:, 0], boxes.half[:, 1]) + max_distance
     items = [(boxes.centre[i], reach[i], ("box", i)) for i in range(len(boxes))] + [

@@ -114,13 +114,7 @@ class PlanningGrid:
         """(K, 2) world coordinates of node centres."""
         flat = self.cells[nodes]
         rows, cols = np.divmod(flat, self.spec.cols)
-        return np.stack(
-            [
-                self.spec.origin_x + (cols + 0.5) * self.spec.resolution,
-                self.spec.origin_y + (rows + 0.5) * self.spec.resolution,
-            ],
-            axis=1,
-        )
+        return self.spec.points_from_cells(np.stack([rows, cols], axis=1))
 
     def path(self, start: int, goal: int) -> NDArray[np.float64] | None:
         """Cheapest path between two nodes as (K, 2) points, or None if unreachable."""

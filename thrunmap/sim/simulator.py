@@ -84,19 +84,68 @@ class SimSummary:
 class Driver(Protocol):
     """Chooses where the robot goes next; exploration plugs in here.
 
-    ``observe`` receives every record the run produces (scans, odometry, truth), so a driver
-    can map as it goes; ``next_goal`` returns the next point to drive to (world frame), or
-    None when the run is over.
+    This is everything the simulation loop asks of a driver.
+
+    Attributes
+    ----------
+    max_detour : tuple of (float, float), or None
+        ``(factor, slack)``: the loop refuses a leg whose true path (planned on the ground
+        truth) is longer than ``factor * straight + slack`` metres, ``straight`` being the
+        straight-line distance from the robot to the goal; :meth:`next_goal` is then asked
+        again at the same instant. None: every leg with a path is driven (a driver that plans
+        on the ground truth itself, like :class:`TourDriver`).
+    leg_timeout : float
+        Seconds a leg may take; after that the goal counts as skipped and :meth:`next_goal`
+        is asked for another.
     """
 
-    def observe(self, record: Record) -> None: ...
+    max_detour: tuple[float, float] | None
+    leg_timeout: float
 
-    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None: ...
+    def observe(self, record: Record) -> None:
+        """Receive one record of the run, in time order, right after the log's sink.
+
+        Parameters
+        ----------
+        record : Record
+            Every record the run produces: scans, odometry (``odom`` and ``truth``), people.
+        """
+        ...
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        """The next point to drive to.
+
+        Parameters
+        ----------
+        pose : Pose
+            The robot's true pose, world frame (metres, radians). A driver that acts on its
+            own belief hands back a point at the offset it means from where it thinks it is.
+        t : float
+            Simulated time, seconds.
+
+        Returns
+        -------
+        tuple of (float, float), or None
+            ``(x, y)`` in the world frame, metres; None when the run is over.
+        """
+        ...
 
 
 class TourDriver:
     """Visits ``points`` in order (the first is where the robot starts); with ``repeat`` it
-    goes back and forth along them forever: 1, 2, .., n-1, n-2, .., 0, 1, .."""
+    goes back and forth along them forever: 1, 2, .., n-1, n-2, .., 0, 1, ..
+
+    Parameters
+    ----------
+    points : (N, 2) ndarray of float64
+        Tour points, world frame, metres (planned on the ground truth, so no detour check).
+    repeat : bool
+        Go back and forth for ever instead of stopping at the last point.
+    """
+
+    # The tour is planned on the ground truth: every leg has a true path, however long.
+    max_detour: tuple[float, float] | None = None
+    leg_timeout: float = 240.0
 
     def __init__(self, points: NDArray[np.float64], *, repeat: bool) -> None:
         self.points = [(float(x), float(y)) for x, y in points]
@@ -108,6 +157,7 @@ class TourDriver:
         """The tour is fixed in advance: records change nothing."""
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        """The next tour point (world frame, metres), or None at the end of a single tour."""
         n = len(self.points)
         nxt = self.i + self.step
         if not 0 <= nxt < n:
@@ -242,7 +292,26 @@ def run_simulation(
 
     The default driver tours the world (planned on ground truth); with ``config.duration`` set
     the tour repeats until that many seconds have passed. Every record also goes to the
-    driver's ``observe``.
+    driver's ``observe``, right after ``sink``.
+
+    Parameters
+    ----------
+    world : World
+        The world, its frame the world frame (metres).
+    config : SimConfig
+        Seed, duration, sensors, odometry and rates.
+    sink : callable taking a Record
+        Receives every record (a log writer's ``write``, or a list's ``append``).
+    driver : Driver, optional
+        Chooses the goals; default a :class:`TourDriver` over the planned tour.
+    progress : callable taking a float, optional
+        Called with the simulated time (seconds) at every scan.
+
+    Returns
+    -------
+    SimSummary
+        What happened: duration (s), distance (m), scans, legs, clearances (m), final
+        dead-reckoning error (m, radians).
     """
     return _Run(world, config, sink, driver, progress).run()
 
@@ -361,7 +430,7 @@ class _Run:
         if path is None:
             return None
         pts = np.vstack([[self.pose.x, self.pose.y], path])
-        detour = getattr(self.driver, "max_detour", None)
+        detour = self.driver.max_detour
         if detour is not None:
             # A driver that plans on its own map asks for nearby points; a true path much
             # longer than the straight line means the way it saw is blocked: refuse the leg.
@@ -405,7 +474,7 @@ class _Run:
         )
         assert self.follower is not None
         cmd_v, cmd_w, arrived = self.follower.command(self.pose, limits)
-        if arrived or self.leg_time > getattr(self.driver, "leg_timeout", 240.0):
+        if arrived or self.leg_time > self.driver.leg_timeout:
             if arrived:
                 summary.waypoints_reached += 1
             else:

@@ -8,7 +8,7 @@ a probabilistic map, or reading a map_server map or an image, happens before.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -16,8 +16,11 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from ..errors import ThrunmapError
+from ..geometry import GridSpec
+from ..io.topology import TopologyStatistics
 
 __all__ = [
+    "CriticalLine",
     "TopoMap",
     "TopologyError",
     "TopologyOptions",
@@ -25,7 +28,6 @@ __all__ = [
     "hop_plans",
     "prune",
     "statistics",
-    "to_node_link",
     "triplets",
     "voronoi",
 ]
@@ -67,34 +69,77 @@ class TopologyOptions:
     max_width: float = 3.0
 
 
+@dataclass(frozen=True)
+class CriticalLine:
+    """A critical line ([Thr98] section 3.1, step 3): from a critical point to its two basis
+    points.
+
+    Attributes
+    ----------
+    regions : (int, int)
+        The two regions it separates, smaller id first.
+    cell : (int, int)
+        The critical point's cell (row, col).
+    end_cells : ((int, int), (int, int))
+        The two basis points' cells (row, col).
+    critical_point : (float, float)
+        The critical point's cell centre (x, y), metres, world frame.
+    ends : ((float, float), (float, float))
+        The basis points' cell centres (x, y), metres, world frame.
+    width : float
+        Distance between the two basis points, metres.
+    """
+
+    regions: tuple[int, int]
+    cell: tuple[int, int]
+    end_cells: tuple[tuple[int, int], tuple[int, int]]
+    critical_point: tuple[float, float]
+    ends: tuple[tuple[float, float], tuple[float, float]]
+    width: float
+
+
 @dataclass
 class TopoMap:
     """Regions and critical lines of a free-space mask.
 
-    ``labels`` (rows, cols) int32: region id per free cell, -1 elsewhere. ``lines``: one dict
-    per critical line with its critical point, its two end points (cells, row-major), its width
-    in metres and the two regions it separates. ``voronoi`` and ``critical`` are the masks of
-    the diagram and of the critical points, for pictures.
+    Attributes
+    ----------
+    free : (rows, cols) ndarray of bool
+        The free-space mask it was extracted from (True = free).
+    spec : GridSpec
+        The grid's geometry (metres, world frame); ``spec.shape == free.shape``.
+    labels : (rows, cols) ndarray of int32
+        Region id per free cell, -1 elsewhere; ids dense from 0.
+    lines : list of CriticalLine
+        The critical lines, one graph edge each.
+    voronoi : (rows, cols) ndarray of bool
+        The Voronoi diagram, for pictures.
+    critical : list of (int, int)
+        The critical points' cells (row, col), for pictures.
+    clearance : (rows, cols) ndarray of float64
+        Distance to the nearest occupied cell, metres.
     """
 
     free: NDArray[np.bool_]
-    resolution: float
+    spec: GridSpec
     labels: NDArray[np.int32]
-    lines: list[dict[str, Any]]
+    lines: list[CriticalLine]
     voronoi: NDArray[np.bool_]
     critical: list[tuple[int, int]]
     clearance: NDArray[np.float64] = field(repr=False)
-    origin: tuple[float, float] = (0.0, 0.0)
 
     @property
     def regions(self) -> int:
+        """Number of regions."""
         return int(self.labels.max()) + 1 if self.labels.size and self.labels.max() >= 0 else 0
 
     @property
     def edges(self) -> list[tuple[int, int]]:
-        return [(int(line["regions"][0]), int(line["regions"][1])) for line in self.lines]
+        """(a, b) with a < b per critical line, in line order (a multigraph's edges)."""
+        return [(int(line.regions[0]), int(line.regions[1])) for line in self.lines]
 
     def neighbours(self) -> list[set[int]]:
+        """The adjacent regions of every region."""
         out: list[set[int]] = [set() for _ in range(self.regions)]
         for a, b in self.edges:
             out[a].add(b)
@@ -102,6 +147,7 @@ class TopoMap:
         return out
 
     def components(self) -> int:
+        """Connected components of the region graph."""
         parent = list(range(self.regions))
 
         def find(i: int) -> int:
@@ -118,13 +164,6 @@ class TopoMap:
     def cycles(self) -> int:
         """Independent cycles of the multigraph: edges - nodes + components."""
         return len(self.edges) - self.regions + self.components()
-
-    def point(self, cell: tuple[int, int]) -> tuple[float, float]:
-        r, c = cell
-        return (
-            self.origin[0] + (c + 0.5) * self.resolution,
-            self.origin[1] + (r + 0.5) * self.resolution,
-        )
 
 
 def voronoi(
@@ -219,17 +258,40 @@ def _line_cells(
 
 def extract_topology(
     free: NDArray[np.bool_],
-    resolution: float,
+    spec: GridSpec | float,
     *,
     options: TopologyOptions | None = None,
-    origin: tuple[float, float] = (0.0, 0.0),
 ) -> TopoMap:
-    """Regions and critical lines of the free space ``free`` (True = free), cells of
-    ``resolution`` metres ([Thr98] section 3.1, steps 2 to 5)."""
+    """Regions and critical lines of free space ([Thr98] section 3.1, steps 2 to 5).
+
+    Parameters
+    ----------
+    free : (rows, cols) array_like of bool
+        True = free; row 0 at the lowest y.
+    spec : GridSpec or float
+        The grid's geometry (metres, world frame), of shape (rows, cols); a float is the
+        resolution (m/cell) of a grid with its origin at (0, 0).
+    options : TopologyOptions, optional
+        The choices the paper leaves open (defaults: docs/topology.md).
+
+    Returns
+    -------
+    TopoMap
+
+    Raises
+    ------
+    TopologyError
+        The map is empty, has no free space, or does not fit ``spec``.
+    """
     opt = options or TopologyOptions()
     free = np.asarray(free, dtype=bool)
     if free.ndim != 2 or free.size == 0:
         raise TopologyError("The map is empty.")
+    if not isinstance(spec, GridSpec):
+        spec = GridSpec(float(spec), 0.0, 0.0, free.shape[0], free.shape[1])
+    if spec.shape != free.shape:
+        raise TopologyError(f"The map is {free.shape} cells but its grid is {spec.shape}.")
+    resolution = spec.resolution
     if not free.any():
         raise TopologyError(
             "The map has no free space (after thresholding); check --threshold "
@@ -334,8 +396,8 @@ def extract_topology(
         a, b = sorted((sides[0][0], sides[1][0]))
         lines.append({**line, "regions": (a, b)})
     labels = _fill_lines(labels, free)
-    topo = TopoMap(free, resolution, labels, [], diagram, chosen, dist * resolution, origin)
-    topo.lines = [_public_line(line, topo) for line in lines]
+    topo = TopoMap(free, spec, labels, [], diagram, chosen, dist * resolution)
+    topo.lines = [_public_line(line, spec) for line in lines]
     _merge_small(topo, opt.min_region_area / resolution**2)
     return topo
 
@@ -351,15 +413,17 @@ def _fill_lines(labels: NDArray[np.int32], free: NDArray[np.bool_]) -> NDArray[n
     return out
 
 
-def _public_line(line: dict[str, Any], topo: TopoMap) -> dict[str, Any]:
+def _public_line(line: dict[str, Any], spec: GridSpec) -> CriticalLine:
+    """A raw line (cells) as a CriticalLine, its points at cell centres in metres."""
     (r, c), (b1, b2) = line["point"], line["ends"]
-    return {
-        "regions": list(line["regions"]),
-        "critical_point": list(topo.point((r, c))),
-        "ends": [list(topo.point(b1)), list(topo.point(b2))],
-        "width": line["width"],
-        "cell": [r, c],
-    }
+    return CriticalLine(
+        regions=(line["regions"][0], line["regions"][1]),
+        cell=(r, c),
+        end_cells=(b1, b2),
+        critical_point=spec.point_from_cell(r, c),
+        ends=(spec.point_from_cell(*b1), spec.point_from_cell(*b2)),
+        width=line["width"],
+    )
 
 
 def _relabel(topo: TopoMap, old: int, new: int) -> None:
@@ -375,10 +439,9 @@ def _relabel(topo: TopoMap, old: int, new: int) -> None:
 
     kept = []
     for line in topo.lines:
-        a, b = (renum(x) for x in line["regions"])
+        a, b = (renum(x) for x in line.regions)
         if a != b:
-            line["regions"] = sorted((a, b))
-            kept.append(line)
+            kept.append(replace(line, regions=(min(a, b), max(a, b))))
     topo.lines = kept
 
 
@@ -441,26 +504,28 @@ def _merge_small(topo: TopoMap, min_cells: float) -> None:
     topo.labels = np.where(lab >= 0, lut[np.maximum(lab, 0)], -1).astype(np.int32)
     kept = []
     for line in topo.lines:
-        ra, rb = (int(lut[x]) for x in line["regions"])
+        ra, rb = (int(lut[x]) for x in line.regions)
         if ra != rb:
-            line["regions"] = sorted((ra, rb))
-            kept.append(line)
+            kept.append(replace(line, regions=(min(ra, rb), max(ra, rb))))
     topo.lines = kept
 
 
 def prune(topo: TopoMap) -> TopoMap:
     """[Thr98] Table 3: merge adjacent regions while neither has more than two neighbours.
-    Pairs joined by two or more lines are not merged (that would erase a cycle)."""
-    out = TopoMap(
-        topo.free,
-        topo.resolution,
-        topo.labels.copy(),
-        [dict(x) for x in topo.lines],
-        topo.voronoi,
-        topo.critical,
-        topo.clearance,
-        topo.origin,
-    )
+
+    Pairs joined by two or more lines are not merged (that would erase a cycle).
+
+    Parameters
+    ----------
+    topo : TopoMap
+        Left unchanged.
+
+    Returns
+    -------
+    TopoMap
+        The pruned copy: labels renumbered densely, lines that became internal dropped.
+    """
+    out = replace(topo, labels=topo.labels.copy(), lines=list(topo.lines))
     while True:
         nbrs = out.neighbours()
         multiplicity: dict[tuple[int, int], int] = {}
@@ -495,64 +560,26 @@ def triplets(topo: TopoMap, plans: dict[tuple[int, int], list[int]] | None = Non
     return len(plan_triples(plans or hop_plans(topo)))
 
 
-def statistics(topo: TopoMap) -> dict[str, Any]:
-    """Regions, edges, independent cycles, triplets, and the mean plan length in regions."""
+def statistics(topo: TopoMap) -> TopologyStatistics:
+    """Regions, edges, independent cycles, triplets, and the mean plan length in regions.
+
+    Parameters
+    ----------
+    topo : TopoMap
+
+    Returns
+    -------
+    TopologyStatistics
+        What ``topology.json`` stores as ``graph.statistics``.
+    """
     plans = hop_plans(topo)
     lengths = [len(p) for (s, g), p in plans.items() if s != g]
-    return {
-        "regions": topo.regions,
-        "edges": len(topo.edges),
-        "cycles": topo.cycles,
-        "components": topo.components(),
-        "triplets": triplets(topo, plans),
-        "critical_lines": len(topo.lines),
-        "mean_plan_regions": float(np.mean(lengths)) if lengths else 1.0,
-    }
-
-
-def to_node_link(topo: TopoMap, *, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The topology as networkx node-link data (an undirected multigraph): nodes with area
-    (m^2) and centroid (m), links with the critical point, line ends and width (m)."""
-    n = topo.regions
-    cells = np.bincount(topo.labels[topo.labels >= 0], minlength=n)
-    inside = topo.labels >= 0
-    rows, cols = np.nonzero(inside)
-    sum_r = np.bincount(topo.labels[inside], weights=rows, minlength=n)
-    sum_c = np.bincount(topo.labels[inside], weights=cols, minlength=n)
-    nodes = []
-    for i in range(n):
-        cr, cc = sum_r[i] / max(cells[i], 1), sum_c[i] / max(cells[i], 1)
-        nodes.append(
-            {
-                "id": i,
-                "cells": int(cells[i]),
-                "area": float(cells[i] * topo.resolution**2),
-                "centroid": [
-                    topo.origin[0] + (cc + 0.5) * topo.resolution,
-                    topo.origin[1] + (cr + 0.5) * topo.resolution,
-                ],
-            }
-        )
-    keys: dict[tuple[int, int], int] = {}
-    links = []
-    for line in topo.lines:
-        a, b = line["regions"]
-        k = keys.get((a, b), 0)
-        keys[(a, b)] = k + 1
-        links.append(
-            {
-                "source": a,
-                "target": b,
-                "key": k,
-                "critical_point": line["critical_point"],
-                "ends": line["ends"],
-                "width": line["width"],
-            }
-        )
-    graph = {
-        "resolution": topo.resolution,
-        "origin": list(topo.origin),
-        "statistics": statistics(topo),
-        **(extra or {}),
-    }
-    return {"directed": False, "multigraph": True, "graph": graph, "nodes": nodes, "links": links}
+    return TopologyStatistics(
+        regions=topo.regions,
+        edges=len(topo.edges),
+        cycles=topo.cycles,
+        components=topo.components(),
+        triplets=triplets(topo, plans),
+        critical_lines=len(topo.lines),
+        mean_plan_regions=float(np.mean(lengths)) if lengths else 1.0,
+    )

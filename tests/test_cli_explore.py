@@ -1,0 +1,125 @@
+"""``thrunmap explore`` and ``thrunmap navigate``: the same bytes as the deprecated
+``simulate --explore`` / ``--goal``, a deprecation note on the old form, usage errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from cli.main import main
+
+ROOMS = """format: thrunmap-world/1
+name: rooms
+robot: {start: {x: 1.5, y: 1.5, heading_deg: 0}}
+walls:
+  - {points: [[0, 0], [10, 0], [10, 6], [0, 6]], closed: true, thickness: 0.15}
+  - {points: [[5, 0], [5, 2]], thickness: 0.1}
+  - {points: [[5, 4], [5, 6]], thickness: 0.1}
+"""
+
+# Two rooms joined by a door near the start and by a far opening at the top.
+DOOR = """format: thrunmap-world/1
+name: tworooms
+robot: {start: {x: 2.0, y: 1.5, heading_deg: 0}}
+walls:
+  - {points: [[0, 0], [10, 0], [10, 8], [0, 8]], closed: true, thickness: 0.15}
+  - {points: [[5, 0], [5, 1.0]], thickness: 0.1}
+  - {points: [[5, 2.2], [5, 6.5]], thickness: 0.1}
+doors:
+  - {from: [5, 1.0], to: [5, 2.2], thickness: 0.05, open: true}
+"""
+
+
+def _invoke(args: list[str]):
+    return CliRunner().invoke(main, args)
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+def _same_run(tmp_path: Path, world_text: str, new: list[str], old: list[str]) -> None:
+    """Run ``new`` and ``old`` (deprecated) with the same options; compare every output."""
+    world = tmp_path / "world.yaml"
+    world.write_text(world_text)
+    common = ["--world", str(world), "--seed", "3", "--duration", "4", "--json"]
+    outputs = {}
+    for name, args in (("new", new), ("old", old)):
+        d = tmp_path / name
+        d.mkdir()
+        files = [
+            "--out",
+            str(d / "run.mcap"),
+            "--map-out",
+            str(d / "map"),
+            "--png",
+            str(d / "f.png"),
+        ]
+        result = _invoke([*args, *common, *files])
+        assert result.exit_code == 0, result.output
+        report = json.loads(result.stdout)
+        assert report.pop("log") == str(d / "run.mcap")
+        outputs[name] = (result, report, d)
+    (new_result, new_report, a), (old_result, old_report, b) = outputs["new"], outputs["old"]
+    assert (a / "run.mcap").read_bytes() == (b / "run.mcap").read_bytes()
+    assert (a / "f.png").read_bytes() == (b / "f.png").read_bytes()
+    assert _files(a / "map") == _files(b / "map")
+    assert new_report == old_report
+    # The old form says it is deprecated and names the new command; the new one says nothing.
+    notes = [line for line in old_result.stderr.splitlines() if "deprecated" in line]
+    assert len(notes) == 1 and f"thrunmap {new[0]}" in notes[0], old_result.stderr
+    assert "deprecated" not in new_result.stderr
+
+
+def test_explore_writes_the_bytes_of_simulate_explore(tmp_path: Path) -> None:
+    _same_run(tmp_path, ROOMS, ["explore"], ["simulate", "--explore"])
+
+
+def test_navigate_writes_the_bytes_of_simulate_goal(tmp_path: Path) -> None:
+    args = ["--goal", "8,1.5", "--doors", "closed"]
+    _same_run(tmp_path, DOOR, ["navigate", *args], ["simulate", *args])
+
+
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["explore", "--goal", "8,4"], "No such option"),
+        (["explore", "--no-sonar", "--laser", "180"], "No such option"),
+        (["explore", "--explore"], "No such option"),
+        (["navigate"], "Missing option '--goal'"),
+        (["navigate", "--goal", "nowhere"], "X,Y"),
+        (["explore", "--png", "x.jpg"], "must end in .png"),
+        (["navigate", "--goal", "8,4", "--png", "x.jpg"], "must end in .png"),
+        (["explore", "--map-out", "{tmp}"], "pass --force"),
+        (["explore", "--gamma", "0"], "--gamma"),
+    ],
+)
+def test_explore_and_navigate_usage_errors(tmp_path: Path, args: list[str], text: str) -> None:
+    world = tmp_path / "rooms.yaml"
+    world.write_text(ROOMS)
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    result = _invoke([*args, "--world", str(world), "--out", str(tmp_path / "x.mcap")])
+    assert result.exit_code == 2, result.output
+    assert text in result.output
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def test_explore_out_must_be_mcap(tmp_path: Path) -> None:
+    world = tmp_path / "rooms.yaml"
+    world.write_text(ROOMS)
+    result = _invoke(["explore", "--world", str(world), "--out", str(tmp_path / "x.txt")])
+    assert result.exit_code == 2, result.output
+    assert "must end in .mcap" in result.output
+
+
+def test_navigate_to_a_bad_goal_is_a_one_line_error(tmp_path: Path) -> None:
+    world = tmp_path / "rooms.yaml"
+    world.write_text(ROOMS)
+    result = _invoke(
+        ["navigate", "--world", str(world), "--goal", "5,1", "--out", str(tmp_path / "x.mcap")]
+    )
+    assert result.exit_code == 1, result.output
+    assert "in an obstacle" in result.output and "Traceback" not in result.output

@@ -1,0 +1,88 @@
+"""TUM trajectory files (``t x y z qx qy qz qw`` per line, as evo reads them): the reader and
+the writer side by side."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from ..geometry import Pose, quaternion_from_yaw, yaw_from_quaternion
+from ..trajectory import Trajectory, TrajectoryError
+
+__all__ = ["read_tum", "write_tum"]
+
+
+def write_tum(path: Path, trajectory: Trajectory) -> None:
+    """Write a TUM trajectory through a temporary name (``path.part``, then renamed).
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    trajectory : Trajectory
+        Times (seconds) and planar poses (metres, radians); written with z = 0 and the
+        heading as a rotation about z.
+    """
+    lines = []
+    for t, p in zip(trajectory.times, trajectory.poses, strict=True):
+        qx, qy, qz, qw = quaternion_from_yaw(p.theta)
+        lines.append(f"{t:.9f} {p.x:.6f} {p.y:.6f} 0.000000 {qx:.9f} {qy:.9f} {qz:.9f} {qw:.9f}")
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+
+
+def read_tum(path: Path) -> Trajectory:
+    """Read a TUM trajectory; comment lines (``#``) and blank lines are skipped.
+
+    Parameters
+    ----------
+    path : Path
+        The file to read.
+
+    Returns
+    -------
+    Trajectory
+        Times (seconds) and poses (x, y in metres, the yaw of the quaternion in radians; z
+        and the other rotations are dropped), in the file's frame.
+
+    Raises
+    ------
+    TrajectoryError
+        When the file is missing or unreadable, a line is not 8 finite numbers, times do not
+        increase, or it holds no poses.
+    """
+    try:
+        text = Path(path).read_text()
+    except FileNotFoundError:
+        raise TrajectoryError(f"Trajectory file '{path}' does not exist.") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise TrajectoryError(f"Trajectory file '{path}' cannot be read: {err}.") from err
+    times: list[float] = []
+    poses: list[Pose] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        fields = line.split()
+        try:
+            values = [float(v) for v in fields]
+        except ValueError:
+            values = []
+        if len(values) != 8 or not all(math.isfinite(v) for v in values):
+            raise TrajectoryError(
+                f"Trajectory file '{path}' line {number}: expected 8 numbers "
+                "'t x y z qx qy qz qw' (TUM format)."
+            )
+        t, x, y, _, qx, qy, qz, qw = values
+        if times and t <= times[-1]:
+            raise TrajectoryError(
+                f"Trajectory file '{path}' line {number}: time {t} does not "
+                f"increase (previous {times[-1]})."
+            )
+        times.append(t)
+        poses.append(Pose(x, y, yaw_from_quaternion(qx, qy, qz, qw)))
+    if not times:
+        raise TrajectoryError(f"Trajectory file '{path}' holds no poses.")
+    return Trajectory.of(times, poses)

@@ -1,0 +1,403 @@
+"""The mapping robot's stages (``thrunmap explore`` and ``thrunmap navigate``): a driver that maps
+as it goes, its evaluation against the world's ground truth, its report and its files.
+
+The drivers (:mod:`thrunmap.exploration.drivers`) see only what a robot would; everything that
+needs the truth (the free C-space it should cover, the doors, its true poses) is here, in
+:class:`TruthWatch`, which sits between the simulator and the driver and reads the driver's map
+and poses after every record.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ThrunmapError
+from ..exploration.drivers import ExploreDriver, GoalDriver, MappingDriver, init_log_odds
+from ..geometry import Pose
+from ..io.logs import OdomRecord, Record
+from ..sensing.sensor_model import SonarNetwork
+from ..sim.raster import cspace_grid, reachable_free, world_grid_spec
+from ..sim.simulator import SimConfig
+from ..sim.world import World
+
+__all__ = ["DriveOptions", "TruthWatch", "driver_report", "make_driver", "write_driver_outputs"]
+
+Cells = tuple[NDArray[np.intp], NDArray[np.intp]]
+
+
+@dataclass(frozen=True)
+class DriveOptions:
+    """How a mapping robot drives itself (``thrunmap explore`` or ``thrunmap navigate``).
+
+    Attributes
+    ----------
+    mode : {"explore", "goal"}
+        Explore until nothing is left, or navigate to ``goal``.
+    goal : tuple of (float, float), or None
+        The goal of ``mode="goal"``, the robot's map frame, metres. The map frame is the
+        world frame: the robot is told its start pose in the world.
+    poses : {"truth", "estimated"}
+        Map at the true poses, or at the poses the robot tracks itself.
+    gamma : float
+        Decay of the robot's map per scan, in (0, 1].
+    resolution : float
+        Cell size of the robot's map, metres.
+    init_map : Path, optional
+        A map folder to start from instead of an empty map.
+    compare_planners : bool
+        Also time the other ways of re-planning beside the one the robot uses.
+    """
+
+    mode: Literal["explore", "goal"] = "explore"
+    goal: tuple[float, float] | None = None
+    poses: Literal["truth", "estimated"] = "truth"
+    gamma: float = 0.9999
+    resolution: float = 0.15
+    init_map: Path | None = None
+    compare_planners: bool = False
+
+
+def make_driver(world: World, config: SimConfig, options: DriveOptions) -> MappingDriver:
+    """A mapping driver for ``world``.
+
+    Its map covers the world's extent (the only thing it is told of the world besides its start
+    pose) and it interprets the ring the config simulates. The start and the goal are checked
+    against the world's ground truth, with one-line errors; the driver itself never sees it.
+
+    Parameters
+    ----------
+    world : World
+        The world the run is simulated in.
+    config : SimConfig
+        The run's settings; ``config.sonar`` must be set (the robot maps with the sonar).
+    options : DriveOptions
+        Exploring or navigating, and how.
+
+    Returns
+    -------
+    MappingDriver
+        An :class:`ExploreDriver` or a :class:`GoalDriver`; wrap it in :class:`TruthWatch` to
+        evaluate the run.
+
+    Raises
+    ------
+    ThrunmapError
+        No sonar; no free space at the start; a goal missing, outside the world, in an
+        obstacle or unreachable; an initial map that does not fit the robot's grid.
+    """
+    from ..io.maps import read_map
+
+    if config.sonar is None:
+        raise ThrunmapError("A mapping robot maps with the sonar; leave out --no-sonar.")
+    spec = world_grid_spec(world, options.resolution)
+    # Input checks only: the driver itself never sees this mask's source.
+    free = reachable_free(world, spec)
+    start = world.start
+    if free.sum() < 10:
+        raise ThrunmapError(
+            f"World '{world.name}': the robot (radius {world.robot_radius:g} m) has no free "
+            f"space around its start ({start.x:g}, {start.y:g}); move robot.start into the open."
+        )
+    init = None
+    if options.init_map is not None:
+        init = init_log_odds(read_map(options.init_map), spec)
+    net = SonarNetwork.load(count=config.sonar.count, resolution=options.resolution)
+    common: dict[str, Any] = {
+        "start": start,
+        "poses": options.poses,
+        "gamma": options.gamma,
+        "init": init,
+        "compare_planners": options.compare_planners,
+        "radius": world.robot_radius,
+    }
+    if options.mode == "goal":
+        if options.goal is None:
+            raise ThrunmapError("Point-to-point navigation needs a goal (--goal X,Y).")
+        gx, gy = options.goal
+        r, c = spec.cell_from_point(gx, gy)
+        if not spec.contains(r, c):
+            x0, y0, x1, y1 = world.bounds()
+            raise ThrunmapError(
+                f"Goal ({gx:g}, {gy:g}) is outside world '{world.name}' "
+                f"(x {x0:g}..{x1:g}, y {y0:g}..{y1:g})."
+            )
+        if not free[r, c]:
+            blocked = cspace_grid(world, spec)[r, c]
+            rr, cc = np.nonzero(free)
+            k = int(np.argmin((rr - r) ** 2 + (cc - c) ** 2))
+            nx, ny = spec.point_from_cell(int(rr[k]), int(cc[k]))
+            why = (
+                "is in an obstacle (or closer to one than the robot's radius)"
+                if blocked
+                else "cannot be reached from the start"
+            )
+            raise ThrunmapError(
+                f"Goal ({gx:g}, {gy:g}) {why}; the nearest reachable point is ({nx:.2f}, {ny:.2f})."
+            )
+        return GoalDriver(spec, net, (gx, gy), **common)
+    # The robot is told the extent of the region to explore (its map's extent less the
+    # margin): the cells beyond the outer wall are not worth a trip.
+    x0, y0, x1, y1 = world.bounds()
+    cx, cy = spec.cell_centres()
+    area = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1)
+    return ExploreDriver(spec, net, area=area, **common)
+
+
+class TruthWatch:
+    """A mapping driver as the simulator drives it, watched against the world's ground truth.
+
+    It is the simulator's driver (it forwards every call to ``driver``) and after each one reads
+    what the driver exposes, its map and its poses: the free C-space its map has explored at
+    every value-function update, its true pose at every scan it integrated, and each door's
+    cells in its map at every scan.
+
+    Parameters
+    ----------
+    world : World
+        The world the run is simulated in (its ground truth).
+    driver : MappingDriver
+        The driver to watch, from :func:`make_driver`.
+
+    Attributes
+    ----------
+    free : (H, W) ndarray of bool
+        The free C-space reachable from the start, on the driver's grid.
+    door_cells : dict of str to tuple of ((N,) ndarray of intp, (N,) ndarray of intp)
+        ``door0``, ``door1``, ...: the driver's cells each door's line crosses.
+    free_seen : list of int
+        At each of the driver's value-function updates (``driver.stats.coverage``), the cells
+        of ``free`` its map had explored.
+    truths : list of Pose
+        The true pose (world frame) at each scan the driver integrated.
+    doors : dict of str to list of (int, float, float, bool)
+        Per door, at each integrated scan: the scan's number (from 1), the smallest and
+        largest probability of occupancy of its cells in the robot's map, and whether the map
+        shuts them off for the planner.
+    max_detour, leg_timeout
+        The driver's (the members of :class:`thrunmap.sim.simulator.Driver`).
+    """
+
+    def __init__(self, world: World, driver: MappingDriver) -> None:
+        self.world, self.driver = world, driver
+        self.max_detour: tuple[float, float] | None = driver.max_detour
+        self.leg_timeout: float = driver.leg_timeout
+        spec = driver.grid.spec
+        self.free = reachable_free(world, spec)
+        self.door_cells: dict[str, Cells] = {}
+        for i, door in enumerate(world.doors):
+            n = max(2, math.ceil(math.dist(door.a, door.b) / (spec.resolution / 4)))
+            xs = np.linspace(door.a[0], door.b[0], n)
+            ys = np.linspace(door.a[1], door.b[1], n)
+            cells = sorted(
+                {driver.cell_of(float(x), float(y)) for x, y in zip(xs, ys, strict=True)}
+            )
+            rows = np.array([rc[0] for rc in cells], dtype=np.intp)
+            cols = np.array([rc[1] for rc in cells], dtype=np.intp)
+            self.door_cells[f"door{i}"] = (rows, cols)
+        self.free_seen: list[int] = []
+        self.truths: list[Pose] = []
+        self.doors: dict[str, list[tuple[int, float, float, bool]]] = {}
+        self._truth: Pose | None = None
+
+    def observe(self, record: Record) -> None:
+        """Pass ``record`` to the driver, then note what changed in its map.
+
+        Parameters
+        ----------
+        record : Record
+            A record of the run, in time order.
+        """
+        if isinstance(record, OdomRecord) and record.source == "truth":
+            self._truth = record.pose
+        d = self.driver
+        before = d.stats.scans
+        d.observe(record)
+        if d.stats.scans > before:
+            assert self._truth is not None  # the driver integrates a scan only after a pose
+            self.truths.append(self._truth)
+            p = d.grid.probabilities
+            for name, cells in self.door_cells.items():
+                v = p[cells]
+                entry = (d.stats.scans, float(v.min()), float(v.max()), d.closed_for_planner(cells))
+                self.doors.setdefault(name, []).append(entry)
+        self._note_coverage()
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        """The driver's next goal (see :meth:`MappingDriver.next_goal`).
+
+        Parameters
+        ----------
+        pose : Pose
+            The robot's true pose, world frame.
+        t : float
+            Simulated time, seconds.
+
+        Returns
+        -------
+        tuple of (float, float), or None
+            The goal, world frame, metres; None when the run is over.
+        """
+        goal = self.driver.next_goal(pose, t)
+        self._note_coverage()
+        return goal
+
+    def _note_coverage(self) -> None:
+        """The free cells explored, once for each value-function update the last call made."""
+        # The map changes only when a scan is integrated, and an update follows the scan in
+        # the same call: the map now is the map of every update that call made.
+        updates = len(self.driver.stats.coverage)
+        if updates > len(self.free_seen):
+            seen = int((self.driver.grid.explored & self.free).sum())
+            self.free_seen.extend([seen] * (updates - len(self.free_seen)))
+
+
+def driver_report(watch: TruthWatch, threshold: float = 0.5) -> dict[str, Any]:
+    """What a mapping run did, against the ground truth.
+
+    Parameters
+    ----------
+    watch : TruthWatch
+        The watched driver, after the run.
+    threshold : float
+        Probability of occupancy at which a door's cell counts as occupied.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``mode``, ``poses``, ``gamma``; ``coverage`` (share of the free C-space
+        the robot's map explored), ``coverage_reached_at`` (seconds to 50/90/99 %, or None),
+        ``coverage_series`` ([seconds, share] per value-function update); ``finished``,
+        ``goals``, ``holds``, ``value_updates``, ``backups``, ``cells_reset``, ``scans``;
+        navigating, ``goal`` (metres), ``reached``, ``unreachable``; with estimated poses,
+        ``position_error`` (metres: ``rmse``, ``max``, ``final``; ``diverged``); with
+        compared planners, ``planner``; with doors, ``doors`` (per door the scans at which it
+        came within 3 m, its cells crossed ``threshold``, the map shut it off).
+    """
+    driver = watch.driver
+    free = watch.free
+    total = max(int(free.sum()), 1)
+    covered = int((driver.grid.explored & free).sum())
+    s = driver.stats
+    series = [(t, n / total) for (t, _), n in zip(s.coverage, watch.free_seen, strict=True)]
+    reached = {}
+    for share in (0.5, 0.9, 0.99):
+        first = next((t for t, f in series if f >= share), None)
+        reached[f"{round(share * 100)}%"] = first
+    out: dict[str, Any] = {
+        "mode": "goal" if isinstance(driver, GoalDriver) else "explore",
+        "poses": driver.poses,
+        "gamma": driver.grid.gamma,
+        "coverage": covered / total,
+        "coverage_reached_at": reached,
+        "coverage_series": [[round(t, 2), round(f, 5)] for t, f in series],
+        "finished": s.finished,
+        "goals": s.goals,
+        "holds": s.holds,
+        "value_updates": s.updates,
+        "backups": s.backups,
+        "cells_reset": s.resets,
+        "scans": s.scans,
+    }
+    if isinstance(driver, GoalDriver):
+        out["goal"] = list(driver.goal)
+        out["reached"] = driver.reached
+        out["unreachable"] = s.unreachable
+    truths = watch.truths
+    if driver.tracker is not None and truths:
+        err = np.array(
+            [math.hypot(e.x - t.x, e.y - t.y) for e, t in zip(s.estimates, truths, strict=True)]
+        )
+        out["position_error"] = {
+            "rmse": float(np.sqrt(np.mean(err**2))),
+            "max": float(err.max()),
+            "final": float(err[-1]),
+            "diverged": driver.tracker.result.diverged,
+        }
+    if s.planner:
+        out["planner"] = {name: cost.summary() for name, cost in s.planner.items()}
+    doors = {}
+    for i, door in enumerate(watch.world.doors):
+        history = watch.doors.get(f"door{i}", [])
+        centre = ((door.a[0] + door.b[0]) / 2, (door.a[1] + door.b[1]) / 2)
+        seen = next(
+            (n + 1 for n, p in enumerate(truths) if math.dist((p.x, p.y), centre) < 3.0), None
+        )
+        doors[f"door{i}"] = {
+            "open_at_start": door.is_open(0.0),
+            "first_within_3m_scan": seen,
+            "first_cell_occupied_scan": next(
+                (n for n, _, hi, _ in history if hi >= threshold), None
+            ),
+            "closed_in_map_scan": next((n for n, _, _, cut in history if cut), None),
+            "all_cells_occupied_scan": next(
+                (n for n, lo, _, _ in history if lo >= threshold), None
+            ),
+            "final_min_p": history[-1][1] if history else None,
+            "final_max_p": history[-1][2] if history else None,
+        }
+    if doors:
+        out["doors"] = doors
+    return out
+
+
+def write_driver_outputs(
+    watch: TruthWatch,
+    *,
+    map_out: Path | None,
+    png: Path | None,
+    force: bool,
+) -> None:
+    """The robot's own map as a map folder and the picture of [Thr98] Fig. 12.
+
+    Parameters
+    ----------
+    watch : TruthWatch
+        The watched driver, after the run.
+    map_out : Path, optional
+        A map folder to write (build-grid's files; ``--init-map`` reads it), with the path at
+        the robot's own poses drawn on its picture.
+    png : Path, optional
+        The value function mid-run and the true (and, tracking itself, the estimated) path
+        over the final map.
+    force : bool
+        Replace an existing ``map_out`` folder.
+    """
+    from ..render import atomic_save_image, render_exploration, render_map
+    from ._files import write_map_folder
+
+    driver = watch.driver
+    s = driver.stats
+    true_xy = np.array([[p.x, p.y] for p in watch.truths]).reshape(-1, 2)
+    est_xy = np.array([[p.x, p.y] for p in s.estimates]).reshape(-1, 2)
+    if map_out is not None:
+        metadata = {
+            # The same bytes whichever command ran the robot (simulate --explore did).
+            "source": "thrunmap simulate",
+            "world": watch.world.name,
+            "poses": driver.poses,
+            "gamma": driver.grid.gamma,
+            "scans": s.scans,
+        }
+        picture = render_map(
+            driver.grid.probabilities, driver.grid.explored, path_xy=est_xy, spec=driver.grid.spec
+        )
+        write_map_folder(map_out, driver.grid, metadata, picture, None, force=force)
+    if png is not None:
+        snap = driver.snapshots[len(driver.snapshots) // 3] if driver.snapshots else None
+        atomic_save_image(
+            render_exploration(
+                snap,
+                driver.grid.probabilities,
+                driver.grid.explored,
+                driver.grid.spec,
+                true_xy=true_xy,
+                est_xy=est_xy if driver.tracker is not None else None,
+            ),
+            png,
+        )

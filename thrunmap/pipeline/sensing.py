@@ -1,0 +1,206 @@
+"""The sensing stages: train-net (simulated scans -> sensor model) and interpret (a log's scans
+and their local maps, [Thr98] Fig. 3)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ThrunmapError
+from ..io.logs import LogReader, OdomRecord, ScanRecord, TopicNames
+from ..sensing.sensor_model import (
+    ClassicSonarModel,
+    Interpreter,
+    LaserBeamModel,
+    LocalGrid,
+    SonarNetwork,
+)
+from .sensors import check_sonar_layout
+
+if TYPE_CHECKING:
+    from ..sensing.training import TrainConfig, TrainReport
+
+__all__ = ["interpret_log", "train_model"]
+
+
+def train_model(
+    config: TrainConfig,
+    out: Path,
+    *,
+    progress: Callable[[str, float, float], None] | None = None,
+) -> tuple[TrainReport, Path, Path]:
+    """Train the sonar network, write the model to ``out`` and its report beside it
+    (``OUT.report.json`` and ``OUT.report.txt``).
+
+    Parameters
+    ----------
+    config : TrainConfig
+        Worlds, scans, ring size, epochs and seed of the training.
+    out : Path
+        The model file to write (``.npz``).
+    progress : callable taking (str, float, float), optional
+        Called with the phase, the amount done and the total.
+
+    Returns
+    -------
+    report : TrainReport
+        The scores of the network and the classic model on held-out scans.
+    json_path, text_path : Path
+        The two report files written.
+    """
+    from ..sensing.training import train_network
+
+    model, report = train_network(config, progress=progress)
+    model.save(out)
+    base = out.with_suffix("")
+    json_path = base.with_name(base.name + ".report.json")
+    text_path = base.with_name(base.name + ".report.txt")
+    _write_text(json_path, json.dumps(report.as_dict(), indent=2, sort_keys=True) + "\n")
+    _write_text(text_path, report.summary() + "\n")
+    return report, json_path, text_path
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def interpret_log(
+    log: Path,
+    scans: Sequence[int],
+    out: Path,
+    *,
+    model: Path | None = None,
+    resolution: float = 0.15,
+    sensor: str = "sonar",
+    topics: TopicNames | None = None,
+) -> dict[str, Any]:
+    """Render chosen scans of a log and their interpretations side by side, like [Thr98]
+    Fig. 3: the scan from above, then the local occupancy maps (network and classic for sonar,
+    the beam model for laser).
+
+    Parameters
+    ----------
+    log : Path
+        The MCAP log.
+    scans : sequence of int
+        Indices of the scans to draw (0-based, counted on the sensor's topic).
+    out : Path
+        The PNG to write.
+    model : Path, optional
+        A sonar network model file (default: the one shipped for the ring size).
+    resolution : float
+        Cell size of the local maps, metres.
+    sensor : {"sonar", "laser"}
+        Which scans to draw.
+    topics : TopicNames, optional
+        Topic names, for logs from other tools.
+
+    Returns
+    -------
+    dict
+        What was drawn: ``log``, ``scans``, ``png``, ``sensor``, ``interpreters`` (names) and
+        ``resolution`` (metres), JSON-ready.
+    """
+    from ..render import atomic_save_image, render_interpretation_sheet, render_scan_panel
+
+    reader = LogReader(log, topics or TopicNames())
+    topic = reader.topics.sonar if sensor == "sonar" else reader.topics.laser
+    reader.require(topic, "sensor_msgs/msg/LaserScan", option=f"--{sensor}-topic", what=sensor)
+    wanted = set(scans)
+    found: dict[int, ScanRecord] = {}
+    truth: list[OdomRecord] = []
+    n = 0
+    for rec in reader.records(include=(sensor, "truth")):
+        if isinstance(rec, ScanRecord):
+            if n in wanted:
+                found[n] = rec
+            n += 1
+        elif isinstance(rec, OdomRecord):
+            truth.append(rec)
+    missing = sorted(wanted - set(found))
+    if missing:
+        raise ThrunmapError(
+            f"Log '{log}' has {n} {sensor} scans (0..{n - 1}); scan {missing[0]} is out of range."
+        )
+    first = found[scans[0]]
+    interpreters: dict[str, Interpreter]
+    if sensor == "sonar":
+        count = len(first.ranges)
+        net = SonarNetwork.load(model, resolution=resolution, count=count)
+        check_sonar_layout(log, first, net)
+        interpreters = {
+            "network": net,
+            "classic": ClassicSonarModel(
+                count=count, max_range=net.max_range, resolution=resolution
+            ),
+        }
+        max_range = net.max_range
+    else:
+        interpreters = {
+            "beam model": LaserBeamModel(
+                first.angle_min,
+                first.angle_increment,
+                len(first.ranges),
+                max_range=first.range_max,
+                resolution=resolution,
+            )
+        }
+        max_range = min(first.range_max, 8.0)
+    grid = next(iter(interpreters.values())).grid
+    world_text = reader.world_text()
+    columns = []
+    for index in scans:
+        scan = found[index]
+        window = _true_window(world_text, truth, scan.t, grid) if world_text else None
+        column: list[tuple[str, Any]] = [
+            (
+                f"scan {index} (t = {scan.t:.1f} s)",
+                render_scan_panel(
+                    scan.ranges,
+                    scan.angles,
+                    max_range=max_range,
+                    size=grid.size,
+                    resolution=resolution,
+                    truth=window,
+                ),
+            )
+        ]
+        for name, interp in interpreters.items():
+            column.append((name, interp.local_maps(scan.ranges[None, :])[0]))
+        columns.append(column)
+    atomic_save_image(render_interpretation_sheet(columns), out)
+    return {
+        "log": str(log),
+        "scans": list(scans),
+        "png": str(out),
+        "sensor": sensor,
+        "interpreters": list(interpreters),
+        "resolution": resolution,
+    }
+
+
+def _true_window(world_text: str, truth: list[OdomRecord], t: float, grid: LocalGrid) -> Any:
+    """Ground-truth obstacle cells of a robot-centred window at time ``t`` (None without truth)."""
+    if not truth:
+        return None
+    from ..sim.raster import obstacle_grid, world_grid_spec  # evaluation reads ground truth as data
+    from ..sim.world import world_from_text
+
+    pose = min(truth, key=lambda r: abs(r.t - t)).pose
+    world = world_from_text(world_text)
+    spec = world_grid_spec(world, 0.05)
+    occ = obstacle_grid(world, spec, t=t)
+    half = grid.half
+    offsets = (np.arange(grid.size) - half) * grid.resolution
+    lx, ly = np.meshgrid(offsets, offsets)
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    wx, wy = pose.x + c * lx - s * ly, pose.y + s * lx + c * ly
+    return spec.lookup(occ, wx, wy, outside=False)
