@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
+.PHONY: install test test-fast lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
 
 install: $(STAMP)
 
@@ -18,8 +18,13 @@ $(STAMP): pyproject.toml constraints.txt
 test: install
 	$(BIN)/python -m pytest -q
 
+# The suite without the tests marked slow (the sample-log regression, network training).
+test-fast: install
+	$(BIN)/python -m pytest -q -m "not slow"
+
 lint: install
 	$(BIN)/ruff check cli thrunmap tests bench tools
+	$(BIN)/ruff format --check cli thrunmap tests bench tools
 	$(BIN)/mypy
 
 # The main job on the bundled default world: a 5-minute mapping run in map1, its summary, a

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from thrunmap.geometry import GridSpec
-from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.io.logs import LogReader
+from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.pipeline import GridOptions, build_grid, simulate_to_log
 from thrunmap.sensing.sensor_model import SonarNetwork

@@ -20,7 +20,13 @@ import time
 from pathlib import Path
 
 from thrunmap.exploration.drivers import MappingDriver
-from thrunmap.pipeline.explore import DriveOptions, TruthWatch, make_driver, write_driver_outputs
+from thrunmap.pipeline.explore import (
+    DriveOptions,
+    PlannerSummary,
+    TruthWatch,
+    make_driver,
+    write_driver_outputs,
+)
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.world import world_variant
 from thrunmap.sim.worlds import load_world
@@ -38,14 +44,16 @@ def _run(
 
 
 def _report(title: str, driver: MappingDriver, seconds: float) -> None:
-    costs = {name: c.summary() for name, c in driver.stats.planner.items()}
-    base = costs["reset+box"]["seconds_mean"]
-    print(f"{title}: {costs['reset+box']['updates']} updates, run {seconds:.1f} s")
+    costs = {name: PlannerSummary.of(c) for name, c in driver.stats.planner.items()}
+    base = costs["reset+box"].seconds_mean
+    assert base is not None
+    print(f"{title}: {costs['reset+box'].updates} updates, run {seconds:.1f} s")
     for name, c in costs.items():
+        assert c.seconds_mean is not None and c.seconds_max is not None
         print(
-            f"  {name:12s} {c['seconds_mean'] * 1e3:7.2f} ms/update (max "
-            f"{c['seconds_max'] * 1e3:6.1f})  {c['backups_mean']:10,.0f} backups/update  "
-            f"ratio {c['seconds_mean'] / base:5.2f}"
+            f"  {name:12s} {c.seconds_mean * 1e3:7.2f} ms/update (max "
+            f"{c.seconds_max * 1e3:6.1f})  {c.backups_mean:10,.0f} backups/update  "
+            f"ratio {c.seconds_mean / base:5.2f}"
         )
 
 

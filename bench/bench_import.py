@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from thrunmap.pipeline import CarmenImport, import_carmen
+from thrunmap.pipeline.importers import CarmenSummary
 
 LOG = (
     Path(__file__).resolve().parents[1]
@@ -27,7 +28,7 @@ def main() -> int:
         return 0
     out = Path(tempfile.mkdtemp()) / "intel.mcap"
     best = float("inf")
-    summary: dict[str, object] = {}
+    summary: CarmenSummary | None = None
     for _ in range(3):
         t0 = time.perf_counter()
         summary = import_carmen(
@@ -38,7 +39,8 @@ def main() -> int:
     with gzip.open(LOG, "rt") as f:
         n = sum(1 for line in f if line.split())
     t_split = time.perf_counter() - t0
-    print(f"Intel lab CARMEN log: {n:,} lines, {summary['scans']} scans")
+    assert summary is not None
+    print(f"Intel lab CARMEN log: {n:,} lines, {summary.scans} scans")
     print(f"import carmen end to end   {n / best:10,.0f} lines/s  ({best:.2f} s)")
     print(f"gunzip and split alone     {n / t_split:10,.0f} lines/s  (baseline)")
     print(f"import / baseline time: {best / t_split:.1f}")

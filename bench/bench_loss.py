@@ -21,7 +21,7 @@ from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, l
 from thrunmap.planning.grid import move_graph
 from thrunmap.planning.loss import evaluate_loss
 from thrunmap.sim.worlds import load_world
-from thrunmap.topology.extract import TopologyOptions
+from thrunmap.topology import TopologyOptions
 
 TARGET = 20.0
 

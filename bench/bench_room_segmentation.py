@@ -21,7 +21,7 @@ import numpy as np
 from PIL import Image
 from scipy import ndimage
 
-from thrunmap.topology.extract import extract_topology
+from thrunmap.topology import extract_topology
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "room_segmentation"
 RESOLUTION = 0.05

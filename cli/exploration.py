@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import click
 
@@ -25,7 +25,7 @@ from .options import (
 )
 
 if TYPE_CHECKING:
-    from thrunmap.pipeline.explore import DriveOptions
+    from thrunmap.pipeline.explore import DriveOptions, DriverReport
     from thrunmap.sim.simulator import SimConfig
     from thrunmap.sim.world import World
 
@@ -70,12 +70,11 @@ def explore(
       thrunmap explore --world map1 --poses estimated --png fig12.png --out e.mcap
       thrunmap explore --world door --doors open --map-out maps/door --out d1.mcap
     """
-    from thrunmap.pipeline.explore import DriveOptions
-
     w, config = sim_setup(world, seed=seed, duration=duration, **robot)
-    drive = DriveOptions(
-        mode="explore",
-        poses="estimated" if poses == "estimated" else "truth",
+    drive = drive_options(
+        "explore",
+        None,
+        poses=poses,
         gamma=gamma,
         resolution=resolution,
         init_map=init_map,
@@ -140,14 +139,12 @@ def navigate(
       thrunmap navigate --world door --goal 3,7.2 --out d.mcap
       thrunmap navigate --world door --doors closed --goal 3,7.2 --init-map maps/door --out d2.mcap
     """
-    from thrunmap.pipeline.explore import DriveOptions
-
     point = parse_point(goal, "--goal")
     w, config = sim_setup(world, seed=seed, duration=duration, **robot)
-    drive = DriveOptions(
-        mode="goal",
-        goal=point,
-        poses="estimated" if poses == "estimated" else "truth",
+    drive = drive_options(
+        "goal",
+        point,
+        poses=poses,
         gamma=gamma,
         resolution=resolution,
         init_map=init_map,
@@ -163,6 +160,30 @@ def navigate(
         force=force,
         quiet=quiet,
         as_json=as_json,
+    )
+
+
+def drive_options(
+    mode: Literal["explore", "goal"],
+    goal: tuple[float, float] | None,
+    *,
+    poses: str,
+    gamma: float,
+    resolution: float,
+    init_map: Path | None,
+    compare_planners: bool,
+) -> DriveOptions:
+    """The mapping robot's options from the command line's (explore, navigate, simulate)."""
+    from thrunmap.pipeline.explore import DriveOptions
+
+    return DriveOptions(
+        mode=mode,
+        goal=goal,
+        poses="estimated" if poses == "estimated" else "truth",
+        gamma=gamma,
+        resolution=resolution,
+        init_map=init_map,
+        compare_planners=compare_planners,
     )
 
 
@@ -208,9 +229,11 @@ def run_robot(
         **summary.as_dict(),
     }
     key = "exploration" if drive is not None and drive.mode == "explore" else "navigation"
+    report = None
     if watch is not None:
         write_driver_outputs(watch, map_out=map_out, png=png, force=force)
-        result[key] = driver_report(watch)
+        report = driver_report(watch)
+        result[key] = report.as_dict()
     if as_json:
         emit_json(result)
         return
@@ -224,50 +247,47 @@ def run_robot(
         f"{summary.min_clearance:.2f} m (radius {w.robot_radius} m); "
         f"waypoints {summary.waypoints_reached} reached, {summary.waypoints_skipped} skipped"
     )
-    if watch is not None:
-        print_driver_report(console, result[key])
+    if report is not None:
+        print_driver_report(console, report)
 
 
-def print_driver_report(console: Any, e: dict[str, Any]) -> None:
+def print_driver_report(console: Any, e: DriverReport) -> None:
     """The exploration or navigation part of a run's summary."""
-    if e["mode"] == "goal":
-        if e["reached"]:
+    if e.mode == "goal":
+        if e.reached:
             state = "reached the goal"
-        elif e["unreachable"]:
+        elif e.unreachable:
             state = "found no way to the goal in its map"
         else:
             state = "stopped by --duration"
-        console.print(f"navigation {state}; {e['goals']} legs, {e['holds']} waits")
+        console.print(f"navigation {state}; {e.goals} legs, {e.holds} waits")
     else:
-        state = "finished" if e["finished"] else "stopped by --duration"
+        state = "finished" if e.finished else "stopped by --duration"
         console.print(
-            f"exploration {state}: {e['coverage']:.1%} of the free C-space explored; "
-            f"{e['goals']} goals"
+            f"exploration {state}: {e.coverage:.1%} of the free C-space explored; {e.goals} goals"
         )
-    at = ", ".join(f"{k} at {v:.0f} s" for k, v in e["coverage_reached_at"].items() if v)
+    at = ", ".join(f"{k} at {v:.0f} s" for k, v in e.coverage_reached_at.items() if v)
     console.print(
-        f"value function: {e['value_updates']} updates, {e['backups']:,} backups, "
-        f"{e['cells_reset']:,} cells reset; coverage {e['coverage']:.1%}"
-        + (f" ({at})" if at else "")
+        f"value function: {e.value_updates} updates, {e.backups:,} backups, "
+        f"{e.cells_reset:,} cells reset; coverage {e.coverage:.1%}" + (f" ({at})" if at else "")
     )
-    if "position_error" in e:
-        p = e["position_error"]
+    if e.position_error is not None:
+        p = e.position_error
         console.print(
-            f"own position estimate: RMSE {p['rmse']:.2f} m, max {p['max']:.2f} m, "
-            f"final {p['final']:.2f} m"
+            f"own position estimate: RMSE {p.rmse:.2f} m, max {p.max:.2f} m, final {p.final:.2f} m"
         )
-    for name, cost in e.get("planner", {}).items():
-        if cost.get("updates"):
+    for name, cost in e.planner.items():
+        if cost.updates and cost.seconds_mean is not None and cost.seconds_max is not None:
             console.print(
-                f"re-planning, {name}: {cost['backups_mean']:,.0f} backups and "
-                f"{cost['seconds_mean'] * 1000:.1f} ms per update on average "
-                f"(max {cost['seconds_max'] * 1000:.1f} ms)"
+                f"re-planning, {name}: {cost.backups_mean:,.0f} backups and "
+                f"{cost.seconds_mean * 1000:.1f} ms per update on average "
+                f"(max {cost.seconds_max * 1000:.1f} ms)"
             )
-    for name, d in e.get("doors", {}).items():
-        if not d["open_at_start"]:
+    for name, d in e.doors.items():
+        if not d.open_at_start:
             console.print(
                 f"{name} (closed): first cell occupied in the map at scan "
-                f"{d['first_cell_occupied_scan']}, closed for the planner at scan "
-                f"{d['closed_in_map_scan']}, every cell occupied at scan "
-                f"{d['all_cells_occupied_scan']}"
+                f"{d.first_cell_occupied_scan}, closed for the planner at scan "
+                f"{d.closed_in_map_scan}, every cell occupied at scan "
+                f"{d.all_cells_occupied_scan}"
             )

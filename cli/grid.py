@@ -153,7 +153,7 @@ def build_grid(
       thrunmap build-grid loop.mcap --sensor laser --resolution 0.1 --out maps/loop
       thrunmap build-grid door2.mcap --init-map maps/door1 --out maps/door2 --mcap map.mcap
     """
-    from thrunmap.io.logs import TopicNames
+    from thrunmap.io.records import TopicNames
     from thrunmap.pipeline import GridOptions
     from thrunmap.pipeline import build_grid as run_build
 
@@ -213,7 +213,7 @@ def score_map(
       thrunmap score-map maps/map1 sample_logs/map1_sonar.mcap
       thrunmap score-map maps/localized run.mcap --json
     """
-    from thrunmap.io.logs import TopicNames
+    from thrunmap.io.records import TopicNames
     from thrunmap.pipeline import score_map_files
 
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)

@@ -103,14 +103,14 @@ def carmen(
     )
     result = import_carmen(log, out, options)
     if as_json:
-        emit_json(result)
+        emit_json(result.as_dict())
         return
     console = err_console(quiet)
     console.print(
-        f"[bold]{out}[/]: {result['scans']} scans and {result['odometry']} odometry messages "
-        f"(from {result['odometry_from']}) over {result['duration']:.0f} s, "
-        f"{result['lines']:,} lines at {result['lines_per_second']:,.0f} lines/s"
+        f"[bold]{out}[/]: {result.scans} scans and {result.odometry} odometry messages "
+        f"(from {result.odometry_from}) over {result.duration:.0f} s, "
+        f"{result.lines:,} lines at {result.lines_per_second:,.0f} lines/s"
     )
-    if result["malformed"]:
-        bad = ", ".join(f"{k} {v}" for k, v in result["malformed"].items())
+    if result.malformed:
+        bad = ", ".join(f"{k} {v}" for k, v in result.malformed.items())
         console.print(f"skipped as malformed or out of order: {bad}")

@@ -20,10 +20,14 @@ from .options import (
 )
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from click.decorators import FC
+
     from thrunmap.evaluation.trajectory import TrajectoryErrors
 
 
-def _gain(name: str, text: str) -> Any:
+def _gain(name: str, text: str) -> Callable[[FC], FC]:
     from thrunmap.mapping.localization import TUNED
 
     sonar, laser = TUNED["sonar"][name], TUNED["laser"][name]
@@ -144,7 +148,7 @@ def localize(
     """
     from dataclasses import replace
 
-    from thrunmap.io.logs import TopicNames
+    from thrunmap.io.records import TopicNames
     from thrunmap.mapping.localization import LocalizeOptions
     from thrunmap.pipeline import LocalizeJob, localize_log
 
@@ -236,17 +240,17 @@ def score_relations(
         tolerance=tolerance,
     )
     if as_json:
-        emit_json(result)
+        emit_json(result.as_dict())
         return
     console = out_console()
-    if not result["scored"]:
+    if not result.scored:
         console.print(
-            f"none of the {result['relations']} relations has both times in the trajectory "
+            f"none of the {result.relations} relations has both times in the trajectory "
             f"(within {tolerance:g} s); check --time-offset"
         )
         return
     console.print(
-        f"{result['scored']} of {result['relations']} relations scored: translation "
-        f"{result['translation_mean']:.3f} +/- {result['translation_std']:.3f} m, rotation "
-        f"{result['rotation_mean_deg']:.2f} +/- {result['rotation_std_deg']:.2f} deg"
+        f"{result.scored} of {result.relations} relations scored: translation "
+        f"{result.translation_mean:.3f} +/- {result.translation_std:.3f} m, rotation "
+        f"{result.rotation_mean_deg:.2f} +/- {result.rotation_std_deg:.2f} deg"
     )

@@ -60,7 +60,7 @@ def plan(
         metric=metric,
     )
     if as_json:
-        emit_json(result.to_json())
+        emit_json(result.as_dict())
         return
     console = err_console(quiet)
     s = result.summary
@@ -161,7 +161,7 @@ def evaluate_loss(
         metric=metric,
     )
     if as_json:
-        emit_json(result.to_json())
+        emit_json(result.as_dict())
         return
     console = err_console(quiet)
     report = result.report

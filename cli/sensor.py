@@ -257,7 +257,7 @@ def interpret(
       thrunmap interpret run.mcap --scan 10 --model my_model.npz --out scan10.png
       thrunmap interpret loop.mcap --sensor laser --scan 5 --out laser5.png
     """
-    from thrunmap.io.logs import TopicNames
+    from thrunmap.io.records import TopicNames
     from thrunmap.pipeline import interpret_log
 
     if out.suffix != ".png":
@@ -267,9 +267,8 @@ def interpret(
         log, list(scans), out, model=model, resolution=resolution, sensor=sensor, topics=topics
     )
     if as_json:
-        emit_json(result)
+        emit_json(result.as_dict())
         return
     err_console(False).print(
-        f"wrote {out}: scans {', '.join(map(str, scans))}, "
-        f"{' beside '.join(result['interpreters'])}"
+        f"wrote {out}: scans {', '.join(map(str, scans))}, {' beside '.join(result.interpreters)}"
     )

@@ -8,7 +8,7 @@ from typing import Any
 import click
 from rich.table import Table
 
-from .exploration import run_robot
+from .exploration import drive_options, run_robot
 from .options import (
     duration_option,
     emit_json,
@@ -83,7 +83,6 @@ def simulate(
       thrunmap simulate --world loop --laser 360 --laser-fov 360 --no-sonar --out ring.mcap
       thrunmap simulate --world office:7 --sonars 16 --out office7.mcap
     """
-    from thrunmap.pipeline.explore import DriveOptions
 
     if no_sonar and robot["laser"] == "none":
         raise click.UsageError("--no-sonar needs --laser 180 or --laser 360: a log needs a sensor.")
@@ -120,10 +119,10 @@ def simulate(
             f"the next release; use '{new}' (same options).",
             err=True,
         )
-        drive = DriveOptions(
-            mode="goal" if point is not None else "explore",
-            goal=point,
-            poses="estimated" if poses == "estimated" else "truth",
+        drive = drive_options(
+            "goal" if point is not None else "explore",
+            point,
+            poses=poses,
             gamma=gamma,
             resolution=resolution,
             init_map=init_map,
@@ -181,7 +180,7 @@ def info(
       thrunmap info other.mcap --odom-topic /wheel_odom --sonar-topic /sonar_ring
     """
     from thrunmap.evaluation.info import log_info
-    from thrunmap.io.logs import TopicNames
+    from thrunmap.io.records import TopicNames
 
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     result = log_info(log, topics=topics, sonar_stats=not no_sonar_stats)

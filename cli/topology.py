@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from thrunmap.topology.extract import TopologyOptions
+from thrunmap.topology import TopologyOptions
 
 from .options import emit_json, err_console, json_option, quiet_option
 
@@ -159,7 +159,7 @@ def extract_topology(
         space, out, options, prune_graph=prune_graph, force=force, largest_only=not all_components
     )
     if as_json:
-        emit_json(result.to_json())
+        emit_json(result.as_dict())
         return
     console = err_console(quiet)
     for name, s in (("unpruned", result.unpruned), ("pruned", result.pruned)):

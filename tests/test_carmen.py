@@ -7,19 +7,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 
 from cli.main import main
 from thrunmap.evaluation.relations import relation_errors
 from thrunmap.geometry import Pose, wrap_angle
 from thrunmap.io.carmen import CarmenError, read_carmen
-from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.io.logs import LogReader
+from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.io.relations import Relation, read_relations
 from thrunmap.io.tum import read_tum, write_tum
 from thrunmap.trajectory import Trajectory
 
 
-def run(*args: object) -> object:
+def run(*args: object) -> Result:
     return CliRunner().invoke(main, [str(a) for a in args])
 
 
@@ -164,16 +165,16 @@ def test_relation_metric_is_zero_for_the_reference_and_measures_an_error(
     path.write_text("\n".join(lines) + "\n")
     relations = read_relations(path)
     exact = relation_errors(track, relations, time_offset=-1000.0)
-    assert exact["scored"] == len(pairs) and exact["relations"] == len(pairs) + 1
-    assert exact["translation_mean"] == pytest.approx(0.0, abs=1e-9)
-    assert exact["rotation_mean_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert exact.scored == len(pairs) and exact.relations == len(pairs) + 1
+    assert exact.translation_mean == pytest.approx(0.0, abs=1e-9)
+    assert exact.rotation_mean_deg == pytest.approx(0.0, abs=1e-9)
     # Every pose turned by 1 degree more than the last: each relation over 7 steps is off.
     bent = Trajectory.of(
         times, [Pose(p.x, p.y, p.theta + math.radians(k)) for k, p in enumerate(poses)]
     )
     off = relation_errors(bent, relations, time_offset=-1000.0)
-    assert off["rotation_mean_deg"] == pytest.approx(7.0, abs=1e-6)
-    assert relation_errors(track, relations, time_offset=0.0)["scored"] == 0
+    assert off.rotation_mean_deg == pytest.approx(7.0, abs=1e-6)
+    assert relation_errors(track, relations, time_offset=0.0).scored == 0
     # The command line gives the same figures.
     tum = tmp_path / "t.tum"
     write_tum(tum, bent)

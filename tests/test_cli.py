@@ -1,13 +1,18 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pytest
 from click.testing import CliRunner
 
 from cli.main import main
 from tests.conftest import DATA
+
+if TYPE_CHECKING:
+    from thrunmap.io.records import Record
 
 
 @pytest.fixture()
@@ -86,7 +91,12 @@ def test_same_seed_same_bytes(runner: CliRunner, tmp_path: Path) -> None:
     ],
 )
 def test_errors_are_one_line_with_exit_codes(
-    runner: CliRunner, tmp_path: Path, monkeypatch, args: list[str], code: int, message: str
+    runner: CliRunner,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    args: list[str],
+    code: int,
+    message: str,
 ) -> None:
     monkeypatch.chdir(tmp_path)
     result = runner.invoke(main, args)
@@ -127,7 +137,7 @@ def test_worlds_list_stats_and_render(runner: CliRunner, tmp_path: Path) -> None
     assert (tmp_path / "w.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def _write(path: Path, records: list, **kwargs) -> Path:
+def _write(path: Path, records: Sequence[Record], **kwargs: Any) -> Path:
     from thrunmap.io.logs import LogWriter
 
     with LogWriter(path, **kwargs) as w:
@@ -142,7 +152,7 @@ def test_info_on_logs_without_the_needed_topics_or_with_wrong_types(
     import numpy as np
 
     from thrunmap.geometry import Pose
-    from thrunmap.io.logs import OdomRecord, PeopleRecord, ScanRecord, TopicNames
+    from thrunmap.io.records import OdomRecord, PeopleRecord, ScanRecord, TopicNames
 
     people = _write(tmp_path / "people.mcap", [PeopleRecord(0.0, np.zeros((1, 2)))])
     result = runner.invoke(main, ["info", str(people)])
@@ -165,7 +175,7 @@ def test_info_on_logs_without_the_needed_topics_or_with_wrong_types(
 def test_info_reports_skipped_ranges(runner: CliRunner, tmp_path: Path) -> None:
     import numpy as np
 
-    from thrunmap.io.logs import ScanRecord
+    from thrunmap.io.records import ScanRecord
 
     ranges = np.ones(24, np.float32)
     ranges[:3] = [np.nan, -2.0, np.inf]

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 
 from cli.main import main
 
@@ -33,7 +33,7 @@ doors:
 """
 
 
-def _invoke(args: list[str]):
+def _invoke(args: list[str]) -> Result:
     return CliRunner().invoke(main, args)
 
 

@@ -4,16 +4,17 @@ import json
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 
 from cli.main import main
-from thrunmap.io.logs import LogReader, LogWriter, OdomRecord
+from thrunmap.io.logs import LogReader, LogWriter
 from thrunmap.io.maps import read_map, read_map_server, trinary
+from thrunmap.io.records import OdomRecord
 from thrunmap.io.tum import write_tum
 from thrunmap.trajectory import Trajectory
 
 
-def run(*args: str) -> object:
+def run(*args: object) -> Result:
     return CliRunner().invoke(main, [str(a) for a in args])
 
 

@@ -4,15 +4,16 @@ import json
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 
 from cli.main import main
-from thrunmap.io.logs import LogReader, LogWriter, OdomRecord, ScanRecord
+from thrunmap.io.logs import LogReader, LogWriter
 from thrunmap.io.maps import read_map
+from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.io.tum import read_tum
 
 
-def run(*args: object) -> object:
+def run(*args: object) -> Result:
     return CliRunner().invoke(main, [str(a) for a in args])
 
 

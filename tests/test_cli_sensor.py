@@ -27,6 +27,7 @@ TINY = [
 ]
 
 
+@pytest.mark.slow
 def test_train_net_writes_model_and_report(tmp_path: Path) -> None:
     out = tmp_path / "m.npz"
     result = CliRunner().invoke(main, ["train-net", *TINY, "--out", str(out), "--json"])
@@ -124,7 +125,8 @@ def test_interpret_rejects_another_sonar_layout(
 
     import numpy as np
 
-    from thrunmap.io.logs import LogWriter, ScanRecord
+    from thrunmap.io.logs import LogWriter
+    from thrunmap.io.records import ScanRecord
 
     log = tmp_path / "other.mcap"
     with LogWriter(log) as w:

@@ -12,11 +12,17 @@ from scipy import ndimage
 
 from cli.main import main
 from thrunmap.errors import ThrunmapError
-from thrunmap.exploration.drivers import ExploreDriver, GoalDriver
-from thrunmap.pipeline.explore import DriveOptions, TruthWatch, driver_report, make_driver
+from thrunmap.exploration.drivers import ExploreDriver, GoalDriver, MappingDriver
+from thrunmap.pipeline.explore import (
+    DriveOptions,
+    DriverReport,
+    TruthWatch,
+    driver_report,
+    make_driver,
+)
 from thrunmap.planning.grid import ValueIteration, descend_path
-from thrunmap.sim.simulator import SimConfig, run_simulation
-from thrunmap.sim.world import world_from_text, world_variant
+from thrunmap.sim.simulator import SimConfig, SimSummary, run_simulation
+from thrunmap.sim.world import World, world_from_text, world_variant
 
 ROOMS = """format: thrunmap-world/1
 name: rooms
@@ -40,12 +46,16 @@ doors:
 """
 
 
-def _run(world_text: str, options: DriveOptions, *, seed: int = 2, duration: float = 600.0):
+def _run(
+    world_text: str, options: DriveOptions, *, seed: int = 2, duration: float = 600.0
+) -> tuple[TruthWatch, MappingDriver, SimSummary, DriverReport]:
     world = world_from_text(world_text, origin="test.yaml")
     return _run_world(world, options, seed=seed, duration=duration)
 
 
-def _run_world(world, options: DriveOptions, *, seed: int = 2, duration: float = 600.0):
+def _run_world(
+    world: World, options: DriveOptions, *, seed: int = 2, duration: float = 600.0
+) -> tuple[TruthWatch, MappingDriver, SimSummary, DriverReport]:
     """The run's truth watch, its driver, the simulator's summary and the report."""
     config = SimConfig(seed=seed, duration=duration)
     driver = make_driver(world, config, options)
@@ -57,17 +67,17 @@ def _run_world(world, options: DriveOptions, *, seed: int = 2, duration: float =
 def test_exploration_covers_a_small_world_and_stops_by_itself() -> None:
     _, driver, summary, report = _run(ROOMS, DriveOptions(compare_planners=True))
     assert isinstance(driver, ExploreDriver)
-    assert report["finished"] is True
+    assert report.finished is True
     assert summary.duration < 600.0  # it ended because nothing was left, not by the limit
-    assert report["coverage"] > 0.97
-    assert report["value_updates"] >= report["goals"] > 3
+    assert report.coverage > 0.97
+    assert report.value_updates >= report.goals > 3
     # Coverage over time never falls and ends where the final figure is.
-    shares = [f for _, f in report["coverage_series"]]
-    assert shares == sorted(shares) and shares[-1] == pytest.approx(report["coverage"], abs=0.02)
+    shares = [f for _, f in report.coverage_series]
+    assert shares == sorted(shares) and shares[-1] == pytest.approx(report.coverage, abs=0.02)
     # Every update was also done three other ways, and the selective reset agreed with value
     # iteration from scratch each time (the driver raises otherwise).
-    assert set(report["planner"]) == {"reset+box", "reset", "scratch+box", "scratch"}
-    assert report["planner"]["reset+box"]["updates"] == report["value_updates"] - 1
+    assert set(report.planner) == {"reset+box", "reset", "scratch+box", "scratch"}
+    assert report.planner["reset+box"].updates == report.value_updates - 1
 
 
 def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
@@ -87,8 +97,8 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     plain_watch = TruthWatch(plain_world, plain)
     plain_summary = run_simulation(plain_world, config, lambda rec: None, driver=plain_watch)
     plain_report = driver_report(plain_watch)
-    assert report["finished"] and plain_report["finished"]
-    assert report["coverage"] > 0.97 and plain_report["coverage"] > 0.97
+    assert report.finished and plain_report.finished
+    assert report.coverage > 0.97 and plain_report.coverage > 0.97
     assert summary.duration < 0.5 * plain_summary.duration
     # The cells it gave up on are none of them free space the robot could stand in.
     dropped = ~driver.grid.explored & (driver._looked | ~driver.area)
@@ -130,21 +140,22 @@ def test_exploration_value_function_has_no_local_minima() -> None:
 def test_exploration_with_estimated_poses_tracks_itself() -> None:
     _, driver, _, report = _run(ROOMS, DriveOptions(poses="estimated"))
     assert driver.tracker is not None
-    assert report["finished"] and report["coverage"] > 0.95
-    assert report["position_error"]["rmse"] < 0.3
-    assert report["position_error"]["max"] < 0.6
+    assert report.finished and report.coverage > 0.95
+    assert report.position_error is not None
+    assert report.position_error.rmse < 0.3
+    assert report.position_error.max < 0.6
 
 
 def test_goal_navigation_reaches_the_goal_through_unknown_space() -> None:
     watch, driver, summary, report = _run(DOOR, DriveOptions(mode="goal", goal=(8.0, 1.5)))
-    assert isinstance(driver, GoalDriver) and report["reached"]
+    assert isinstance(driver, GoalDriver) and report.reached
     truth = watch.truths[-1]
     assert math.hypot(truth.x - 8.0, truth.y - 1.5) < 0.5
     # The way through the open door: about 6 m, far shorter than round by the top.
     assert summary.distance < 9.0
 
 
-def _true_map(world, folder: Path, strength: float = 50.0) -> None:
+def _true_map(world: World, folder: Path, strength: float = 50.0) -> None:
     """A map folder holding the world as a long run would leave it: +strength log-odds on
     obstacles, -strength on free cells."""
     from thrunmap.mapping.occupancy import OccupancyGrid
@@ -164,31 +175,32 @@ def test_closed_door_is_learnt_and_the_robot_goes_round(tmp_path: Path) -> None:
     open_world = world_variant(world_from_text(DOOR, origin="d.yaml"), doors="open")
     closed = world_variant(open_world, doors="closed")
 
-    def closed_run(strength: float, gamma: float = 1.0) -> tuple[float, dict]:
+    def closed_run(strength: float, gamma: float = 1.0) -> tuple[float, DriverReport]:
         folder = tmp_path / f"map{strength}"
         if not folder.exists():
             _true_map(open_world, folder, strength)
         options = DriveOptions(mode="goal", goal=(8.0, 1.5), init_map=folder, gamma=gamma)
         _, _, summary, report = _run_world(closed, options)
-        assert report["reached"] and report["doors"]["door0"]["open_at_start"] is False
+        assert report.reached and report.doors["door0"].open_at_start is False
         return summary.distance, report
 
     # With the door open, the map's way is the true one: straight through the door.
     _true_map(open_world, tmp_path / "map300", 300.0)
     goal = DriveOptions(mode="goal", goal=(8.0, 1.5), init_map=tmp_path / "map300")
     _, _, before, report = _run_world(open_world, goal)
-    assert report["reached"] and report["holds"] == 0 and before.distance < 8.0
+    assert report.reached and report.holds == 0 and before.distance < 8.0
     # Closed: the robot comes to the door, waits while its map learns the door is shut (the
     # door's cells cross P = 0.5), then goes round by the top. The more evidence the map
     # had for the open door, the more scans that takes; the decay shortens it.
     distance, strong = closed_run(300.0)
     _, weak = closed_run(30.0)
     _, decayed = closed_run(300.0, gamma=0.98)
-    scans = {
-        name: r["doors"]["door0"]["closed_in_map_scan"]
-        for name, r in (("strong", strong), ("weak", weak), ("decayed", decayed))
-    }
-    assert strong["holds"] > 0
+    scans: dict[str, int] = {}
+    for name, r in (("strong", strong), ("weak", weak), ("decayed", decayed)):
+        closed_at = r.doors["door0"].closed_in_map_scan
+        assert closed_at is not None, name
+        scans[name] = closed_at
+    assert strong.holds > 0
     assert distance > before.distance + 6.0
     assert scans["weak"] < scans["strong"] and scans["decayed"] < scans["strong"], scans
 

@@ -8,7 +8,8 @@ import pytest
 
 from thrunmap.evaluation.trajectory import trajectory_errors
 from thrunmap.geometry import GridSpec, Pose
-from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord
+from thrunmap.io.logs import LogReader
+from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.mapping.localization import LocalizeOptions, MatchField, Objective, descend, localize
 from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.mapping.walls import fold, scan_lines, wall_direction, wall_term

@@ -9,7 +9,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from thrunmap.errors import LogError
-from thrunmap.io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord
+from thrunmap.io.logs import LogReader
+from thrunmap.io.records import OdomRecord, PeopleRecord, ScanRecord
 
 
 def _read_all(path: Path) -> None:

@@ -1,7 +1,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pytest
@@ -11,13 +13,17 @@ from rosbags.typesys import Stores, get_typestore
 
 from thrunmap.errors import LogError, LogFormatError
 from thrunmap.geometry import Pose
-from thrunmap.io.logs import LogReader, LogWriter, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+from thrunmap.io.logs import LogReader, LogWriter
+from thrunmap.io.records import OdomRecord, PeopleRecord, Record, ScanRecord, TopicNames
+
+if TYPE_CHECKING:
+    from rosbags.typesys.store import MsgType
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types
 
 
-def _header(sec: int) -> object:
+def _header(sec: int) -> MsgType:
     return T["std_msgs/msg/Header"](
         stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=0), frame_id="base_link"
     )
@@ -36,7 +42,7 @@ def laser_scan_cdr(sec: int, ranges: np.ndarray) -> bytes:
         ranges=np.asarray(ranges, np.float32),
         intensities=np.zeros(0, np.float32),
     )
-    return STORE.serialize_cdr(msg, "sensor_msgs/msg/LaserScan")
+    return bytes(STORE.serialize_cdr(msg, "sensor_msgs/msg/LaserScan"))
 
 
 def odometry_cdr(sec: int) -> bytes:
@@ -58,10 +64,12 @@ def odometry_cdr(sec: int) -> bytes:
             covariance=np.zeros(36),
         ),
     )
-    return STORE.serialize_cdr(msg, "nav_msgs/msg/Odometry")
+    return bytes(STORE.serialize_cdr(msg, "nav_msgs/msg/Odometry"))
 
 
-def raw_mcap(path: Path, messages: list[tuple[str, str, int, bytes]], **writer_options) -> Path:
+def raw_mcap(
+    path: Path, messages: list[tuple[str, str, int, bytes]], **writer_options: Any
+) -> Path:
     """Write (topic, type, log time ns, CDR) messages with the bare mcap writer, in this order."""
     with open(path, "wb") as f:
         w = Writer(f, **writer_options)
@@ -79,9 +87,9 @@ def raw_mcap(path: Path, messages: list[tuple[str, str, int, bytes]], **writer_o
     return path
 
 
-def _records() -> list:
+def _records() -> list[Record]:
     rng = np.random.default_rng(0)
-    out: list = []
+    out: list[Record] = []
     for i in range(20):
         t = i * 0.1
         out.append(OdomRecord(t, "truth", Pose(i * 0.1, -i * 0.05, 0.1 * i - 1.0), 0.5, 0.1))
@@ -113,7 +121,7 @@ def _records() -> list:
     return out
 
 
-def write(path: Path, records: list, **kwargs) -> Path:
+def write(path: Path, records: Sequence[Record], **kwargs: Any) -> Path:
     with LogWriter(path, **kwargs) as w:
         for r in records:
             w.write(r)
@@ -138,16 +146,19 @@ def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
     ):
         assert type(a) is type(b) and a.t == pytest.approx(b.t, abs=1e-9)
         if isinstance(a, ScanRecord):
+            assert isinstance(b, ScanRecord)
             np.testing.assert_array_equal(a.ranges, b.ranges)
-            assert (a.kind, a.range_max) == (b.kind, pytest.approx(b.range_max))
+            assert a.kind == b.kind and a.range_max == pytest.approx(b.range_max)
             assert a.angle_increment == pytest.approx(b.angle_increment, rel=1e-6)
         elif isinstance(a, OdomRecord):
+            assert isinstance(b, OdomRecord)
             assert a.source == b.source
             assert (a.pose.x, a.pose.y, a.pose.theta) == pytest.approx(
                 (b.pose.x, b.pose.y, b.pose.theta)
             )
             assert (a.v, a.omega) == pytest.approx((b.v, b.omega))
         else:
+            assert isinstance(b, PeopleRecord)
             np.testing.assert_allclose(a.xy, b.xy)
     assert reader.metadata() == {"world": "x"}
     assert reader.world_text() == "format: x\n"
@@ -212,18 +223,18 @@ def test_logs_decode_with_rosbags_and_mcap_ros2(small_log: Path) -> None:
     seen: dict[str, int] = {}
     with Reader(small_log) as reader:
         for conn, _, raw in reader.messages():
-            msg = store.deserialize_cdr(raw, conn.msgtype)
+            msg: Any = store.deserialize_cdr(raw, conn.msgtype)
             seen[conn.topic] = seen.get(conn.topic, 0) + 1
             if conn.topic == "/sonar":
                 assert len(msg.ranges) == 24
     assert set(seen) == {"/sonar", "/scan", "/odom", "/tf", "/ground_truth", "/people"}
     with open(small_log, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        mcap_reader = make_reader(f, decoder_factories=[DecoderFactory()])
         n = 0
-        for schema, channel, _, decoded in reader.iter_decoded_messages():
+        for schema, channel, _, decoded in mcap_reader.iter_decoded_messages():
             n += 1
             if channel.topic == "/odom":
-                assert schema.name == "nav_msgs/msg/Odometry"
+                assert schema is not None and schema.name == "nav_msgs/msg/Odometry"
                 assert decoded.header.frame_id == "odom" and decoded.child_frame_id == "base_link"
             if channel.topic == "/tf":
                 assert decoded.transforms[0].child_frame_id == "base_link"
@@ -276,6 +287,7 @@ def test_invalid_ranges_are_skipped_and_counted(tmp_path: Path) -> None:
     path = write(tmp_path / "nan.mcap", [ScanRecord(0.0, "sonar", r, 0.0, 0.26, 0.3, 6.5)])
     reader = LogReader(path)
     (scan,) = list(reader.records())
+    assert isinstance(scan, ScanRecord)
     assert np.isnan(scan.ranges[[1, 5, 7, 9]]).all()
     assert np.isfinite(np.delete(scan.ranges, [1, 5, 7, 9])).all()
     assert reader.invalid_ranges == {"/sonar": 4}
@@ -321,7 +333,7 @@ def test_reads_a_bag_written_by_rosbags_under_other_topic_names(tmp_path: Path) 
             writer.write(conn, (100 + i) * 10**9, laser_scan_cdr(100 + i, np.full(24, 1.5 + i)))
     (mcap_file,) = bag.glob("*.mcap")
     reader = LogReader(mcap_file, TopicNames(sonar="/robot/sonar"))
-    scans = list(reader.records())
+    scans = cast(list[ScanRecord], list(reader.records()))
     assert [s.t for s in scans] == [100.0, 101.0, 102.0, 103.0, 104.0]
     assert scans[2].ranges[0] == pytest.approx(3.5) and scans[0].kind == "sonar"
 

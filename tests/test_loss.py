@@ -12,7 +12,7 @@ from thrunmap.planning.grid import shortest_costs
 from thrunmap.planning.hierarchy import path_length, plan_query
 from thrunmap.planning.loss import evaluate_loss
 from thrunmap.sim.worlds import load_world
-from thrunmap.topology.extract import TopologyOptions
+from thrunmap.topology import TopologyOptions
 
 
 @pytest.fixture(scope="module", params=["map2", "map3"])
@@ -35,6 +35,7 @@ def test_fast_evaluation_matches_a_simple_one_pair_by_pair(
     labels, nbrs, res, _ = topo
     report = evaluate_loss(labels, nbrs, res, spacing=12, detail=True)
     pairs = report.pairs
+    assert pairs is not None
     assert report.experiments == len(pairs) > 100 and report.not_reached == 0
     free = labels >= 0
     cols = labels.shape[1]
@@ -56,6 +57,7 @@ def test_invariants_and_no_topological_loss_without_cycles(
 ) -> None:
     labels, nbrs, res, cycles = topo
     report = evaluate_loss(labels, nbrs, res, spacing=8, detail=True)
+    assert report.pairs is not None
     d, c, h = (np.array([p[i] for p in report.pairs]) for i in (2, 3, 4))
     assert (c >= d - 1e-9).all() and (h >= c - 1e-9).all()
     assert report.loss_total_percent == pytest.approx(
@@ -75,6 +77,7 @@ def test_boundary_chains_equal_the_layered_dijkstra(
     labels, nbrs, res, _ = topo
     fast = evaluate_loss(labels, nbrs, res, spacing=10, detail=True)
     slow = evaluate_loss(labels, nbrs, res, spacing=10, detail=True, reference=True)
+    assert fast.pairs is not None and slow.pairs is not None
     assert len(fast.pairs) == len(slow.pairs) > 100
     a = np.array([p[3] for p in fast.pairs])
     b = np.array([p[3] for p in slow.pairs])
@@ -139,6 +142,7 @@ def test_invariants_on_procedural_offices(tmp_path: Path, seed: int) -> None:
     labels, nbrs, res = t.labels, t.neighbours, t.spec.resolution
     report = evaluate_loss(labels, nbrs, res, spacing=9, detail=True)
     assert report.experiments > 1000 and report.not_reached == 0
+    assert report.pairs is not None
     d, c, h = (np.array([p[i] for p in report.pairs]) for i in (2, 3, 4))
     assert (c >= d - 1e-9).all()
     assert (h >= c - 1e-9).all()
@@ -150,6 +154,6 @@ def test_results_do_not_depend_on_the_number_of_processes(
     labels, nbrs, res, _ = topo
     one = evaluate_loss(labels, nbrs, res, spacing=11, jobs=1)
     two = evaluate_loss(labels, nbrs, res, spacing=11, jobs=2)
-    assert json.dumps(one.to_json(seconds=False), sort_keys=True) == json.dumps(
-        two.to_json(seconds=False), sort_keys=True
+    assert json.dumps(one.as_dict(seconds=False), sort_keys=True) == json.dumps(
+        two.as_dict(seconds=False), sort_keys=True
     )

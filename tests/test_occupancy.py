@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -38,7 +39,10 @@ def test_scan_lands_at_its_pose() -> None:
 def test_integration_is_order_independent_without_decay() -> None:
     rng = np.random.default_rng(0)
     maps = [rng.uniform(0.05, 0.95, (LOCAL.size, LOCAL.size)).astype(np.float32) for _ in range(6)]
-    poses = [Pose(*rng.uniform(-1, 1, 2), rng.uniform(-3, 3)) for _ in range(6)]
+    poses = [
+        Pose(*cast("tuple[float, float]", rng.uniform(-1, 1, 2)), rng.uniform(-3, 3))
+        for _ in range(6)
+    ]
     a, b = OccupancyGrid(SPEC, gamma=1.0), OccupancyGrid(SPEC, gamma=1.0)
     for m, p in zip(maps, poses, strict=True):
         a.integrate(m, p, local_resolution=0.1)

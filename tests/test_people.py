@@ -11,8 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from thrunmap.evaluation.scoring import MapScore, score_map
-from thrunmap.io.logs import OdomRecord, PeopleRecord, ScanRecord
 from thrunmap.io.maps import MapData
+from thrunmap.io.records import OdomRecord, PeopleRecord, ScanRecord
 from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.sensing.sensor_model import SonarNetwork
 from thrunmap.sim.raster import distance_field, world_grid_spec

@@ -4,10 +4,11 @@ import json
 import math
 from itertools import pairwise
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 
 from cli.main import main
 from thrunmap.geometry import GridSpec
@@ -16,10 +17,10 @@ from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, l
 from thrunmap.planning.grid import shortest_costs
 from thrunmap.planning.hierarchy import hop_plan, path_length, plan_query
 from thrunmap.sim.worlds import load_world
-from thrunmap.topology.extract import TopologyOptions
+from thrunmap.topology import TopologyOptions
 
 
-def run(*args: object) -> object:
+def run(*args: object) -> Result:
     return CliRunner().invoke(main, [str(a) for a in args])
 
 
@@ -43,7 +44,10 @@ def _pairs(labels: np.ndarray, n: int, seed: int) -> list[tuple[tuple[int, int],
     rng = np.random.default_rng(seed)
     cells = np.argwhere(labels >= 0)
     picks = rng.choice(len(cells), size=(n, 2), replace=False)
-    return [(tuple(map(int, cells[a])), tuple(map(int, cells[b]))) for a, b in picks]
+    return [
+        ((int(cells[a, 0]), int(cells[a, 1])), (int(cells[b, 0]), int(cells[b, 1])))
+        for a, b in picks
+    ]
 
 
 def test_hierarchical_paths_are_valid_and_never_shorter_than_optimal(topo: Path) -> None:
@@ -77,7 +81,7 @@ def test_hop_plan_takes_fewest_regions_with_smallest_ids_on_ties() -> None:
     assert hop_plan(nbrs, 4, 0) == [4, 3, 1, 0]  # the reverse of 0 -> 4
     for a in range(5):
         for b in range(5):
-            assert hop_plan(nbrs, a, b) == hop_plan(nbrs, b, a)[::-1]
+            assert hop_plan(nbrs, a, b) == cast(list[int], hop_plan(nbrs, b, a))[::-1]
     assert hop_plan(nbrs, 2, 2) == [2]
     assert hop_plan([[1], [0], []], 0, 2) is None
 

@@ -40,7 +40,10 @@ def test_no_corner_cutting_and_step_costs() -> None:
     free = np.ones((3, 3), dtype=bool)
     free[0, 1] = False  # blocks the diagonal (1,0) -> (0,... ) past it
     graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
-    idx = lambda r, c: r * 3 + c  # noqa: E731
+
+    def idx(r: int, c: int) -> int:
+        return r * 3 + c
+
     assert graph[idx(1, 1), idx(1, 2)] == 1.0
     assert graph[idx(1, 1), idx(2, 2)] == pytest.approx(math.sqrt(2))
     assert graph[idx(1, 0), idx(0, 1)] == 0  # into an obstacle

@@ -9,20 +9,21 @@ from typing import Any
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from cli.main import main
 from thrunmap.errors import LogError
 from thrunmap.geometry import Pose, quaternion_from_yaw
-from thrunmap.io.logs import LogReader, OdomRecord, ScanRecord, TopicNames
+from thrunmap.io.logs import LogReader
+from thrunmap.io.records import OdomRecord, ScanRecord, TopicNames
 
 LASER = "sensor_msgs/msg/LaserScan"
 TF = "tf2_msgs/msg/TFMessage"
 
 
-def run(*args: object) -> object:
+def run(*args: object) -> Result:
     return CliRunner().invoke(main, [str(a) for a in args])
 
 

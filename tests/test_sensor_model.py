@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -105,7 +106,7 @@ def test_bad_model_files(tmp_path: Path) -> None:
     with pytest.raises(ModelError, match="is for a 16-sonar ring but the scans have 24 beams"):
         SonarNetwork.load(default_model_path(16), count=24)
     net = SonarNetwork.load(count=24)
-    arrays = {"metadata": np.frombuffer(b'{"format": "other/9"}', dtype=np.uint8)}
+    arrays: dict[str, Any] = {"metadata": np.frombuffer(b'{"format": "other/9"}', dtype=np.uint8)}
     np.savez(tmp_path / "other.npz", **arrays)
     with pytest.raises(ModelError, match="format 'other/9'"):
         SonarNetwork.load(tmp_path / "other.npz")
@@ -173,6 +174,7 @@ def test_network_learns_a_room_with_walls_at_known_distances() -> None:
     assert report.best_epoch >= 1 and len(report.history) == report.epochs_run
 
 
+@pytest.mark.slow
 def test_training_is_deterministic_from_its_seed() -> None:
     world = world_from_text(WALL_WORLD, origin="room.yaml")
     a, _ = train_network(tiny_config(3), worlds=lambda seed: world)

@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from thrunmap.geometry import Pose
-from thrunmap.io.logs import OdomRecord, PeopleRecord, ScanRecord
+from thrunmap.io.records import OdomRecord, PeopleRecord, Record, ScanRecord
 from thrunmap.sim.generator import office_world
 from thrunmap.sim.robot import OdometryModel
-from thrunmap.sim.simulator import SimConfig, TourDriver, run_simulation
+from thrunmap.sim.simulator import SimConfig, SimSummary, TourDriver, run_simulation
 from thrunmap.sim.world import World
 
 
-def run(world: World, config: SimConfig) -> tuple[list, object]:
-    records: list = []
+def run(world: World, config: SimConfig) -> tuple[list[Record], SimSummary]:
+    records: list[Record] = []
     summary = run_simulation(world, config, records.append)
     return records, summary
 
@@ -96,7 +96,7 @@ class _OneGoal:
         self.goal: tuple[float, float] | None = goal
         self.seen: dict[str, int] = {}
 
-    def observe(self, record) -> None:
+    def observe(self, record: Record) -> None:
         name = type(record).__name__
         self.seen[name] = self.seen.get(name, 0) + 1
 
@@ -107,7 +107,7 @@ class _OneGoal:
 
 def test_a_custom_driver_plugs_into_the_loop(two_rooms: World) -> None:
     driver = _OneGoal((3.5, 6.0))
-    records: list = []
+    records: list[Record] = []
     summary = run_simulation(
         two_rooms, SimConfig(seed=0, max_duration=120.0), records.append, driver=driver
     )

@@ -12,7 +12,7 @@ from cli.main import main
 from thrunmap.geometry import GridSpec
 from thrunmap.sim.generator import office_world
 from thrunmap.sim.raster import reachable_free, world_grid_spec
-from thrunmap.topology.extract import (
+from thrunmap.topology import (
     CriticalLine,
     TopologyError,
     TopoMap,

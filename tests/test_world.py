@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,13 +9,13 @@ import pytest
 from thrunmap.errors import WorldError
 from thrunmap.geometry import GridSpec
 from thrunmap.sim.raster import cspace_grid, grid_stats, independent_cycles, obstacle_grid
-from thrunmap.sim.world import world_from_text
+from thrunmap.sim.world import World, world_from_text
 from thrunmap.sim.worlds import load_world
 
 HEADER = "format: thrunmap-world/1\nrobot: {start: {x: 0.5, y: 0.5}, radius: 0.25}\n"
 
 
-def world(body: str, header: str = HEADER):
+def world(body: str, header: str = HEADER) -> World:
     return world_from_text(header + body, origin="test.yaml")
 
 
@@ -66,7 +67,7 @@ def test_cycles_count_the_obstacle_islands() -> None:
     assert independent_cycles(free) == 1
 
 
-def test_door_schedule_changes_the_cspace(two_rooms) -> None:
+def test_door_schedule_changes_the_cspace(two_rooms: World) -> None:
     spec = GridSpec(0.1, 0.0, 0.0, 80, 100)
     r, c = spec.cell_from_point(5.0, 4.0)
     assert not cspace_grid(two_rooms, spec, t=0.0)[r, c]
@@ -99,7 +100,7 @@ def test_bad_world_files_name_the_problem(body: str, match: str) -> None:
         world(body)
 
 
-def test_bad_world_specs(tmp_path) -> None:
+def test_bad_world_specs(tmp_path: Path) -> None:
     with pytest.raises(WorldError, match="format"):
         world_from_text("name: x\n", origin="x.yaml")
     with pytest.raises(WorldError, match="not valid YAML"):

@@ -28,7 +28,7 @@ class TrajectoryError(ThrunmapError):
 class Trajectory:
     """Poses at increasing times.
 
-    Parameters
+    Attributes
     ----------
     times : tuple of float
         Increasing times, seconds (the log's clock).
@@ -42,22 +42,24 @@ class Trajectory:
 
     @classmethod
     def of(cls, times: Sequence[float], poses: Sequence[Pose]) -> Trajectory:
-        """A trajectory from parallel sequences.
+        """Build a trajectory from parallel sequences.
 
         Parameters
         ----------
         times : sequence of float
             Increasing times, seconds.
         poses : sequence of Pose
-            One pose per time.
+            One pose per time, metres and radians.
 
         Returns
         -------
         Trajectory
+            The poses at those times, as tuples.
         """
         return cls(tuple(times), tuple(poses))
 
     def __len__(self) -> int:
+        """Return the number of poses."""
         return len(self.times)
 
     @property
@@ -71,7 +73,7 @@ class Trajectory:
         return self.times[-1]
 
     def array(self) -> NDArray[np.float64]:
-        """The poses as an array.
+        """Return the poses as an array.
 
         Returns
         -------
@@ -81,7 +83,7 @@ class Trajectory:
         return np.array([[p.x, p.y, p.theta] for p in self.poses], dtype=np.float64).reshape(-1, 3)
 
     def at(self, t: float, *, tolerance: float = 1e-6) -> Pose | None:
-        """The pose at a time, by linear interpolation (heading along the short arc).
+        """Return the pose at a time, by linear interpolation (heading along the short arc).
 
         Parameters
         ----------

@@ -174,7 +174,8 @@ def _door_picture(runs: Path, figures: Path) -> None:
     """Fig. 11: the route with the door open and with it closed, over the world."""
     import numpy as np
 
-    from thrunmap.io.logs import LogReader, OdomRecord, TopicNames
+    from thrunmap.io.logs import LogReader
+    from thrunmap.io.records import OdomRecord, TopicNames
     from thrunmap.pipeline.pictures import world_picture
     from thrunmap.render import atomic_save_image, render_run
     from thrunmap.sim.world import world_from_text

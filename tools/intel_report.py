@@ -13,8 +13,8 @@ import json
 import sys
 from pathlib import Path
 
-from thrunmap.evaluation.relations import relation_errors
-from thrunmap.io.relations import read_relations
+from thrunmap.evaluation.relations import RelationScore, relation_errors
+from thrunmap.io.relations import Relation, read_relations
 from thrunmap.io.tum import read_tum
 from thrunmap.pipeline import CarmenImport, LocalizeJob, import_carmen, localize_log
 
@@ -26,7 +26,9 @@ PUBLISHED = [
 ]
 
 
-def _seeds(run: Path, source: Path, seeds: list[int], relations: list, offset: float) -> list[str]:
+def _seeds(
+    run: Path, source: Path, seeds: list[int], relations: list[Relation], offset: float
+) -> list[str]:
     """Import with drift from each seed, localize, and tabulate the relation errors."""
     out = [
         "",
@@ -53,9 +55,9 @@ def _seeds(run: Path, source: Path, seeds: list[int], relations: list, offset: f
             read_tum(folder / "localized" / "dead_reckoning.tum"), relations, time_offset=offset
         )
         out.append(
-            f"| {seed} | {dr['translation_mean']:.3f} +/- {dr['translation_std']:.3f} | "
-            f"{loc['translation_mean']:.3f} +/- {loc['translation_std']:.3f} | "
-            f"{loc['rotation_mean_deg']:.2f} +/- {loc['rotation_std_deg']:.2f} | "
+            f"| {seed} | {dr.translation_mean:.3f} +/- {dr.translation_std:.3f} | "
+            f"{loc.translation_mean:.3f} +/- {loc.translation_std:.3f} | "
+            f"{loc.rotation_mean_deg:.2f} +/- {loc.rotation_std_deg:.2f} | "
             f"{report['localized']['ate_rmse']:.2f} |"
         )
     return out
@@ -64,14 +66,14 @@ def _seeds(run: Path, source: Path, seeds: list[int], relations: list, offset: f
 def main() -> int:
     run, relations_path, offset = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3])
     relations = read_relations(relations_path)
-    rows = {}
+    rows: dict[str, RelationScore] = {}
     for name, path in (
         ("thrunmap localize (laser, drifted odometry)", run / "localized" / "trajectory.tum"),
         ("drifted odometry (its input)", run / "localized" / "dead_reckoning.tum"),
         ("the log's corrected poses (GMapping)", run / "reference.tum"),
     ):
         rows[name] = relation_errors(read_tum(path), relations, time_offset=offset)
-    scored = next(iter(rows.values()))["scored"]
+    scored = next(iter(rows.values())).scored
     lines = [
         "# Intel Research Lab: relation metric",
         "",
@@ -83,8 +85,8 @@ def main() -> int:
     ]
     for name, r in rows.items():
         lines.append(
-            f"| {name} | {r['translation_mean']:.3f} +/- {r['translation_std']:.3f} | "
-            f"{r['rotation_mean_deg']:.2f} +/- {r['rotation_std_deg']:.2f} |"
+            f"| {name} | {r.translation_mean:.3f} +/- {r.translation_std:.3f} | "
+            f"{r.rotation_mean_deg:.2f} +/- {r.rotation_std_deg:.2f} |"
         )
     for name, value in PUBLISHED:
         lines.append(f"| {name} | {value} | |")
@@ -92,7 +94,8 @@ def main() -> int:
         lines += _seeds(run, Path(sys.argv[4]), [int(s) for s in sys.argv[5:]], relations, offset)
     text = "\n".join(lines) + "\n"
     (run / "relations.md").write_text(text)
-    (run / "relations.json").write_text(json.dumps(rows, indent=2, sort_keys=True) + "\n")
+    table = {name: r.as_dict() for name, r in rows.items()}
+    (run / "relations.json").write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
     print(text)
     return 0
 

@@ -42,8 +42,9 @@ import yaml
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from thrunmap.io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+from thrunmap.io.logs import LogReader
 from thrunmap.io.maps import read_map
+from thrunmap.io.records import OdomRecord, PeopleRecord, ScanRecord, TopicNames
 from thrunmap.render import atomic_save_image, render_localization
 from thrunmap.sim.raster import distance_field
 from thrunmap.sim.route import plan_tour

@@ -48,7 +48,7 @@ def run(work: Path) -> dict[str, float]:
     """Every guarded figure, as a flat name -> value mapping."""
     from thrunmap.pipeline import LocalizeJob, extract_topology_files, load_free_space, localize_log
     from thrunmap.pipeline.plan import evaluate_loss_files
-    from thrunmap.topology.extract import TopologyOptions
+    from thrunmap.topology import TopologyOptions
 
     out: dict[str, float] = {}
     for name, (log, sensor, topo) in RUNS.items():

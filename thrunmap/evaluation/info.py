@@ -18,7 +18,8 @@ import numpy as np
 
 from ..errors import LogError, ThrunmapError
 from ..geometry import Pose, wrap_angle
-from ..io.logs import LogReader, OdomRecord, PeopleRecord, ScanRecord, TopicNames
+from ..io.logs import LogReader
+from ..io.records import OdomRecord, PeopleRecord, ScanRecord, TopicNames
 from ..trajectory import Trajectory
 
 __all__ = ["LogInfo", "SonarStats", "log_info"]
@@ -26,8 +27,26 @@ __all__ = ["LogInfo", "SonarStats", "log_info"]
 
 @dataclass
 class SonarStats:
-    """Sonar readings against the noise-free range, for readings whose true range is within
-    the sensor's reach; ``out_of_range`` counts those with nothing to see."""
+    """Sonar readings against the noise-free range.
+
+    For readings whose true range is within
+    the sensor's reach; ``out_of_range`` counts those with nothing to see.
+
+    Attributes
+    ----------
+    readings : int
+        Valid readings whose true range is within reach.
+    correct : int
+        Of those, readings within ``tolerance`` of the true range.
+    short, long : int
+        Readings shorter or longer than the true range by more than ``tolerance``.
+    no_echo : int
+        Readings at the maximum range (no echo).
+    out_of_range : int
+        Valid readings with nothing within reach to see.
+    tolerance : float
+        Largest error of a correct reading, metres.
+    """
 
     readings: int = 0
     correct: int = 0
@@ -38,6 +57,14 @@ class SonarStats:
     tolerance: float = 0.10
 
     def fractions(self) -> dict[str, float]:
+        """Return the outcomes as fractions of ``readings``.
+
+        Returns
+        -------
+        dict of str to float
+            ``correct``, ``short``, ``long`` and ``no_echo``, each in [0, 1] (0 with no
+            readings).
+        """
         n = max(self.readings, 1)
         return {
             "correct": self.correct / n,
@@ -49,7 +76,41 @@ class SonarStats:
 
 @dataclass
 class LogInfo:
-    """The summary ``thrunmap info`` prints."""
+    """The summary ``thrunmap info`` prints.
+
+    Attributes
+    ----------
+    path : str
+        The log's path.
+    size_bytes : int
+        The file's size, bytes.
+    topics : dict of str to dict
+        Topic -> ``{"type": message type, "count": messages}``.
+    start, end : float
+        Times of the first and last message, seconds.
+    metadata : dict of str to str
+        The ``thrunmap`` metadata record ({} for logs from other tools).
+    has_world : bool
+        Whether a valid world is attached.
+    scans : dict of str to int
+        Scan kind -> number of scans.
+    invalid_ranges : dict of str to int
+        Topic -> NaN, infinite or negative ranges met.
+    distance : float or None
+        Distance driven (by the truth, else by odometry), metres; None with under 2 poses.
+    dead_reckoning : dict of str to float or None
+        ``final_position``, ``max_position`` (metres), ``final_heading_deg``,
+        ``max_heading_deg`` (degrees) of odometry anchored at the first true pose; None
+        without truth and odometry.
+    sonar : SonarStats or None
+        Sonar readings against noise-free ranges; None without a world, truth or sonar.
+    world : World or None
+        The attached world, when valid.
+    truth_xy, odom_xy : (N, 2) ndarray of float64 or None
+        True and anchored odometry positions, map frame, metres (for pictures).
+    sonar_points : (K, 2) ndarray of float64 or None
+        End points of the echoes of every tenth sonar scan, map frame, metres.
+    """
 
     path: str
     size_bytes: int
@@ -72,10 +133,11 @@ class LogInfo:
 
     @property
     def duration(self) -> float:
+        """Time from the first to the last message, seconds."""
         return self.end - self.start
 
     def as_dict(self) -> dict[str, Any]:
-        """The summary as JSON values (``thrunmap info --json``).
+        """Return the summary as JSON values (``thrunmap info --json``).
 
         Returns
         -------
@@ -119,7 +181,30 @@ def _json_value(text: str) -> Any:
 
 
 def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool = True) -> LogInfo:
-    """Read the whole log and summarise it (see module docstring)."""
+    """Read the whole log and summarise it (see module docstring).
+
+    Parameters
+    ----------
+    path : Path
+        The log (``.mcap`` or a rosbag2 folder).
+    topics : TopicNames, optional
+        Topic names to read (default :class:`TopicNames`).
+    sonar_stats : bool
+        Compare the sonar readings with noise-free ranges cast in the attached world at the
+        true poses (when the log has both).
+
+    Returns
+    -------
+    LogInfo
+        The summary.
+
+    Raises
+    ------
+    LogError
+        When the log cannot be read or holds none of the sonar, laser and odometry topics.
+    LogFormatError
+        When the log is damaged.
+    """
     reader = LogReader(path, topics or TopicNames())
     names = reader.topics
     if not any(reader.has(t) for t in (names.sonar, names.laser, names.odom)):
@@ -205,8 +290,7 @@ def _scan_points(scans: list[ScanRecord], truth: Trajectory) -> np.ndarray:
 def _drift(
     odom_t: list[float], odom_p: list[Pose], truth: Trajectory
 ) -> tuple[dict[str, float], list[Pose]]:
-    """Dead-reckoning error: odometry anchored at the first true pose, against the truth.
-    Returns the figures and the anchored odometry poses."""
+    """Return dead-reckoning errors (odometry anchored at the truth) and the anchored poses."""
     # Anchor at the first odometry message the truth covers (in imported logs the odometry
     # may start before the reference trajectory does).
     first = next((k for k, t in enumerate(odom_t) if truth.at(t) is not None), None)

@@ -28,7 +28,7 @@ __all__ = ["MapScore", "score_map"]
 class MapScore:
     """A map against the ground truth, as ``map_score.json`` and ``score-map --json`` hold it.
 
-    Parameters
+    Attributes
     ----------
     explored_cells : int
         Explored cells of the map, all of them scored.
@@ -56,7 +56,13 @@ class MapScore:
     map_to_world: tuple[float, float, float]
 
     def as_dict(self) -> dict[str, Any]:
-        """The score as JSON values (the field names as keys; ``map_to_world`` a list)."""
+        """Return the score as JSON values (the field names as keys; ``map_to_world`` a list).
+
+        Returns
+        -------
+        dict of str to Any
+            One entry per field.
+        """
         return {
             "explored_cells": self.explored_cells,
             "cross_entropy": self.cross_entropy,
@@ -69,6 +75,7 @@ class MapScore:
 
 
 def _map_to_world(data: MapData, truth: Trajectory) -> Pose:
+    """Return the map frame in the world frame, from the map's anchor and the true poses."""
     anchor = data.metadata.get("anchor")
     if data.metadata.get("poses") == "truth" or not anchor:
         return Pose(0.0, 0.0, 0.0)

@@ -16,7 +16,7 @@ __all__ = ["TrajectoryErrors", "trajectory_errors"]
 class TrajectoryErrors:
     """Position and heading errors of a trajectory against the truth.
 
-    Parameters
+    Attributes
     ----------
     ate_rmse : float
         Absolute trajectory error: the root mean square position error, metres.
@@ -37,14 +37,22 @@ class TrajectoryErrors:
     max_heading_deg: float
 
     def as_dict(self) -> dict[str, float]:
-        """The errors as JSON values (the field names as keys)."""
+        """Return the errors as JSON values (the field names as keys).
+
+        Returns
+        -------
+        dict of str to float
+            One entry per field.
+        """
         return asdict(self)
 
 
 def trajectory_errors(
     times: Sequence[float], poses: Sequence[Pose], truth: Trajectory
 ) -> TrajectoryErrors | None:
-    """Errors of a trajectory against the truth, after anchoring its first pose on the true one
+    """Compute a trajectory's errors against the truth, its first pose anchored on the true one.
+
+    Errors of a trajectory against the truth, after anchoring its first pose on the true one
     (a rigid transform, as dead reckoning from a known start).
 
     Parameters

@@ -1,4 +1,8 @@
-"""Mapping drivers: a robot that maps as it goes and moves by its own value function."""
+"""Mapping drivers: a robot that maps as it goes and moves by its own value function
+([Thr98] section 2.5), exploring the unexplored or navigating to a goal. The simulator drives
+them through its ``Driver`` protocol; they use only the mapping side (occupancy grids,
+position tracking, grid planning) and never import the simulator.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""Autonomous exploration and point-to-point navigation ([Thr98] section 2.5): simulator
+"""Autonomous exploration and point-to-point navigation ([Thr98] section 2.5).
+
+Simulator
 drivers that map as they go and move by steepest descent in a value function over their map.
 
 A driver integrates every sonar scan into its own occupancy grid (the shipped network and
@@ -36,8 +38,8 @@ from scipy import ndimage
 
 from ..errors import ThrunmapError
 from ..geometry import GridSpec, Pose
-from ..io.logs import OdomRecord, Record, ScanRecord
 from ..io.maps import MapData
+from ..io.records import OdomRecord, Record, ScanRecord
 from ..mapping.localization import LocalizeOptions, Tracker
 from ..mapping.occupancy import OccupancyGrid
 from ..planning.grid import SweepStats, ValueIteration, descend_path
@@ -71,13 +73,31 @@ class PlannerCost:
     seconds: list[float] = field(default_factory=list)
 
     def add(self, sweep: SweepStats, seconds: float) -> None:
-        """Note one update: its sweep's backups and its wall-clock ``seconds``."""
+        """Note one update: its sweep's backups and its wall-clock ``seconds``.
+
+        Parameters
+        ----------
+        sweep : SweepStats
+            The update's sweep statistics (its ``backups`` are kept).
+        seconds : float
+            The update's wall-clock time, seconds.
+        """
         self.backups.append(sweep.backups)
         self.seconds.append(seconds)
 
     def summary(self) -> dict[str, float]:
-        """Mean, median and largest figures per update (the first update, from scratch for
-        every method, is left out, so the figures say what a re-plan costs)."""
+        """Summarise the updates: mean, median and largest figures per update.
+
+        The first update, from scratch for
+        every method, is left out, so the figures say what a re-plan costs.
+
+        Returns
+        -------
+        dict of str to float
+            ``updates`` (count), ``backups_mean``, ``backups_median``, ``backups_max``,
+            ``seconds_mean``, ``seconds_median``, ``seconds_max``; only ``updates`` (0)
+            when there was no update after the first.
+        """
         b, s = np.array(self.backups[1:], dtype=float), np.array(self.seconds[1:])
         if len(b) == 0:
             return {"updates": 0}
@@ -134,7 +154,7 @@ class ExplorationStats:
 
 
 def init_log_odds(data: MapData, spec: GridSpec) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """An initial map (``--init-map``) placed on the driver's grid.
+    """Place an initial map (``--init-map``) on the driver's grid.
 
     The map must have the same resolution and cells on the same lattice; cells outside it
     start unexplored.
@@ -152,6 +172,12 @@ def init_log_odds(data: MapData, spec: GridSpec) -> tuple[NDArray[np.float64], N
         Log-odds of occupancy on ``spec``'s cells (0 where the map has none).
     explored : (H, W) ndarray of bool
         The cells the map had explored.
+
+    Raises
+    ------
+    ThrunmapError
+        When the resolutions differ, the cells do not line up, or the map does not overlap
+        ``spec``.
     """
     s = data.spec
     if abs(s.resolution - spec.resolution) > 1e-9:
@@ -180,7 +206,9 @@ def init_log_odds(data: MapData, spec: GridSpec) -> tuple[NDArray[np.float64], N
 
 
 class MappingDriver:
-    """The part shared by exploring and navigating: the robot's own map, its pose, the value
+    """The part shared by exploring and navigating ([Thr98] section 2.5).
+
+    The robot's own map, its pose, the value
     function kept up to date, and the choice of the next goal along its steepest descent.
 
     Subclasses say which cells are the value function's zeros (:meth:`_goals`) and what
@@ -309,7 +337,9 @@ class MappingDriver:
     # -- mapping -------------------------------------------------------------------------
 
     def observe(self, record: Record) -> None:
-        """Take in one record: odometry and the pose source update the pose, a sonar scan is
+        """Take in one record: odometry updates the pose, a sonar scan goes into the map.
+
+        Odometry and the pose source update the pose, a sonar scan is
         integrated into the map (and now and then the value function is brought up to date).
 
         Parameters
@@ -347,7 +377,9 @@ class MappingDriver:
                 self._refresh(self.belief(self.true_pose), record.t)
 
     def closed_for_planner(self, cells: tuple[NDArray[np.intp], NDArray[np.intp]]) -> bool:
-        """Whether the robot's map shuts ``cells`` off: none of them is passable for the
+        """Tell whether the robot's map shuts ``cells`` off, as a closed door would.
+
+        None of them is passable for the
         planner (each is an obstacle or within the robot's radius of one), as a closed door
         would be.
 
@@ -372,7 +404,7 @@ class MappingDriver:
         return bool(blocked[rows - r0, cols - c0].all())
 
     def belief(self, pose: Pose) -> Pose:
-        """Where the robot thinks it is.
+        """Return where the robot thinks it is.
 
         Parameters
         ----------
@@ -392,7 +424,7 @@ class MappingDriver:
         return self.estimate.compose(pose.relative_to(self.true_pose))
 
     def _to_world(self, pose: Pose, target: tuple[float, float]) -> tuple[float, float]:
-        """A goal in the map frame, as the point at the same offset from the true pose."""
+        """Return a map-frame goal as the point at the same offset from the true pose."""
         if self.tracker is None:
             return target
         rel = Pose(target[0], target[1], 0.0).relative_to(self.belief(pose))
@@ -459,8 +491,7 @@ class MappingDriver:
             raise AssertionError("selective reset disagrees with value iteration from scratch")
 
     def _stamp(self, mask: NDArray[np.bool_], disc: NDArray[np.bool_], pose: Pose) -> None:
-        """Set ``mask`` on ``disc`` (odd-sized, centred) around the cell of ``pose``, clipped
-        at the grid's edges."""
+        """Set ``mask`` on ``disc`` (odd-sized, centred) around ``pose``'s cell, clipped."""
         r, c = self.cell_of(pose.x, pose.y)
         n = disc.shape[0] // 2
         rows, cols = self.grid.spec.shape
@@ -468,8 +499,18 @@ class MappingDriver:
         mask[r0:r1, c0:c1] |= disc[r0 - r + n : r1 - r + n, c0 - c + n : c1 - c + n]
 
     def cell_of(self, x: float, y: float) -> tuple[int, int]:
-        """The map cell ``(row, col)`` of the point ``(x, y)`` (map frame, metres), clipped to
-        the grid."""
+        """Return the map cell ``(row, col)`` of the point ``(x, y)``, clipped to the grid.
+
+        Parameters
+        ----------
+        x, y : float
+            The point, map frame, metres.
+
+        Returns
+        -------
+        tuple of (int, int)
+            The cell's row and column, within the grid.
+        """
         spec = self.grid.spec
         return (
             min(max(int(np.floor((y - spec.origin_y) / spec.resolution)), 0), spec.rows - 1),
@@ -477,7 +518,7 @@ class MappingDriver:
         )
 
     def _unreached(self, pose: Pose, t: float) -> bool:
-        """True when the last goal was not reached (refused or timed out)."""
+        """Tell whether the last goal was not reached (refused or timed out)."""
         if self._last is None:
             return False
         if self.refused_at_once and t == self._last[0]:
@@ -489,8 +530,7 @@ class MappingDriver:
         return math.hypot(pose.x - gx, pose.y - gy) > 0.8
 
     def _leave_out(self, path: list[tuple[int, int]], suspect: NDArray[np.bool_]) -> bool:
-        """Leave out the ``suspect`` cells ``path`` crossed and the suspect cells within two
-        cells of them; True when the path crossed any."""
+        """Leave out suspect cells ``path`` crossed and those within 2 cells; True if any."""
         crossed = [(r, c) for r, c in path if suspect[r, c]]
         for r, c in crossed:
             window = (slice(max(0, r - 2), r + 3), slice(max(0, c - 2), c + 3))
@@ -498,7 +538,9 @@ class MappingDriver:
         return bool(crossed)
 
     def _on_unreached(self, cell: tuple[int, int], t: float, path: list[tuple[int, int]]) -> bool:
-        """What to do about an unreached goal (its way there was ``path``); True: hold still
+        """Decide what to do about an unreached goal (its way there was ``path``).
+
+        True: hold still
         for a moment.
 
         The way crossed cells the map holds for occupied on weak evidence: they are, after
@@ -519,7 +561,9 @@ class MappingDriver:
         return False
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
-        """The next point to drive to: ``lookahead`` metres along the steepest descent of the
+        """Return the next point to drive to.
+
+        ``lookahead`` metres along the steepest descent of the
         value function from the robot's cell.
 
         Parameters
@@ -577,8 +621,7 @@ class MappingDriver:
         return self._to_world(pose, self.grid.spec.point_from_cell(*target))
 
     def _refresh(self, me: Pose, t: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """Bring the value function up to date with the map (the robot's cell counts as
-        passable); note coverage and, now and then, a snapshot for the picture."""
+        """Bring the value function up to date; note coverage and now and then a snapshot."""
         cell = self.cell_of(me.x, me.y)
         passable, goals, weight = self._maps()
         # Where the robot stands is free whatever the map's margins say: around it only the
@@ -601,13 +644,17 @@ class MappingDriver:
 
 
 class ExploreDriver(MappingDriver):
-    """Exploration: V = 0 on the unexplored cells of ``area`` (the region to explore; default
+    """Exploration ([Thr98] section 2.5): head for what the map has not seen yet.
+
+    V = 0 on the unexplored cells of ``area`` (the region to explore; default
     the whole grid) that the robot has not yet had within ``look`` metres of itself; the run
     ends when none is reachable.
 
     Parameters
     ----------
-    spec, interpreter
+    spec : GridSpec
+        The robot's map, map frame, metres; as :class:`MappingDriver`.
+    interpreter : SonarNetwork
         As :class:`MappingDriver`.
     look : float
         Metres: a cell that was this close to the robot and is still unexplored is no goal.
@@ -648,15 +695,19 @@ class ExploreDriver(MappingDriver):
 
 
 class GoalDriver(MappingDriver):
-    """Point-to-point navigation: V = 0 at the goal (unexplored cells count as free, the
-    optimistic assumption); the run ends when the robot is within ``tolerance`` of it, or when
+    """Point-to-point navigation: V = 0 at the goal.
+
+    Unexplored cells count as free, the
+    optimistic assumption; the run ends when the robot is within ``tolerance`` of it, or when
     the map leaves no way there. A refused leg makes the robot wait and look (it is in front of
     something its map does not yet show, such as a door that closed) rather than give up the
     way.
 
     Parameters
     ----------
-    spec, interpreter
+    spec : GridSpec
+        The robot's map, map frame, metres; as :class:`MappingDriver`.
+    interpreter : SonarNetwork
         As :class:`MappingDriver`.
     goal : tuple of (float, float)
         The goal, the robot's map frame, metres.

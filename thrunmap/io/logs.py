@@ -35,18 +35,21 @@ from rosbags.typesys import Stores, get_typestore
 from ..errors import LogError, LogFormatError
 from ..geometry import GridSpec, Pose, quaternion_from_yaw, yaw_from_quaternion
 from ..trajectory import Trajectory
+from .records import (
+    LogData,
+    OdomRecord,
+    PeopleRecord,
+    Record,
+    ScanKind,
+    ScanRecord,
+    TopicNames,
+)
 
 __all__ = [
     "METADATA_NAME",
     "WORLD_ATTACHMENT",
-    "LogData",
     "LogReader",
     "LogWriter",
-    "OdomRecord",
-    "PeopleRecord",
-    "Record",
-    "ScanRecord",
-    "TopicNames",
 ]
 
 METADATA_NAME = "thrunmap"
@@ -58,88 +61,10 @@ TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 POSE_ARRAY = "geometry_msgs/msg/PoseArray"
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
 
-ScanKind = Literal["sonar", "laser"]
-
 
 @lru_cache(maxsize=1)
 def _typestore() -> Any:
     return get_typestore(Stores.ROS2_JAZZY)
-
-
-@dataclass(frozen=True)
-class TopicNames:
-    """Where each stream lives in a log."""
-
-    sonar: str = "/sonar"
-    laser: str = "/scan"
-    odom: str = "/odom"
-    truth: str = "/ground_truth"
-    tf: str = "/tf"
-    people: str = "/people"
-
-
-@dataclass(frozen=True)
-class ScanRecord:
-    """One range scan. ``ranges`` (N,) float32 metres from the sensor centre, NaN where the
-    log held an invalid value; ``range_max`` means no echo. Beam i points at
-    ``angle_min + i * angle_increment`` radians from the robot heading."""
-
-    t: float
-    kind: ScanKind
-    ranges: NDArray[np.float32]
-    angle_min: float
-    angle_increment: float
-    range_min: float
-    range_max: float
-
-    @property
-    def angles(self) -> NDArray[np.float64]:
-        return self.angle_min + np.arange(len(self.ranges), dtype=np.float64) * self.angle_increment
-
-
-@dataclass(frozen=True)
-class OdomRecord:
-    """A pose with velocities: wheel odometry (``source='odom'``, frame odom) or simulator
-    truth (``source='truth'``, frame map). ``v`` m/s forward, ``omega`` rad/s."""
-
-    t: float
-    source: Literal["odom", "truth"]
-    pose: Pose
-    v: float = 0.0
-    omega: float = 0.0
-
-
-@dataclass(frozen=True)
-class PeopleRecord:
-    """Positions (P, 2) metres, map frame, of the simulated people at time ``t``."""
-
-    t: float
-    xy: NDArray[np.float64]
-
-
-Record = ScanRecord | OdomRecord | PeopleRecord
-
-
-@dataclass(frozen=True)
-class LogData:
-    """What :meth:`LogReader.read` gathers from a log in one pass.
-
-    Parameters
-    ----------
-    scans : tuple of ScanRecord
-        The scans of the kind asked for, in time order (empty when none was asked for or the
-        log holds none).
-    odometry : Trajectory or None
-        Wheel odometry (frame ``odom``, metres and radians, seconds), from nav_msgs/Odometry
-        or the odom -> base_link transform on a TF topic; None when it was not asked for or
-        the log holds no odometry messages.
-    truth : Trajectory or None
-        The simulator's true poses (frame ``map``); None when not asked for or absent.
-    """
-
-    scans: tuple[ScanRecord, ...]
-    odometry: Trajectory | None
-    truth: Trajectory | None
 
 
 def _stamp(t: float) -> tuple[int, int]:
@@ -155,6 +80,19 @@ class LogWriter:
     """Writes records to ``path`` through ``path.part``; the file appears only on success.
 
     Use as a context manager; an exception inside the block removes the partial file.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.mcap`` file to write.
+    metadata : mapping of str to str, optional
+        Written as the ``thrunmap`` metadata record (none when empty).
+    world_text : str, optional
+        The world definition (YAML), attached as ``world.yaml``.
+    topics : TopicNames, optional
+        Topic names to write to (default :class:`TopicNames`).
+    scan_frames : mapping of str to str, optional
+        Unused at present (no scan frame is written from it).
     """
 
     def __init__(
@@ -184,6 +122,7 @@ class LogWriter:
         self._no_intensities = np.zeros(0, dtype=np.float32)
 
     def __enter__(self) -> LogWriter:
+        """Open ``path.part`` and start the MCAP file."""
         try:
             self._file = open(self.part, "wb")
         except OSError as err:
@@ -198,6 +137,7 @@ class LogWriter:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
+        """Finish the file and move it to ``path``; on an exception remove the partial file."""
         assert self._writer is not None and self._file is not None
         try:
             if exc_type is None:
@@ -249,7 +189,17 @@ class LogWriter:
         )
 
     def scan(self, rec: ScanRecord, *, frame: str = "base_link", scan_time: float = 0.0) -> None:
-        """Write a sonar or laser scan as sensor_msgs/msg/LaserScan."""
+        """Write a sonar or laser scan as sensor_msgs/msg/LaserScan.
+
+        Parameters
+        ----------
+        rec : ScanRecord
+            The scan; sonar goes to ``topics.sonar``, laser to ``topics.laser``.
+        frame : str
+            The header's frame id.
+        scan_time : float
+            Time between scans, seconds, as the message's ``scan_time``.
+        """
         n = len(rec.ranges)
         msg = self._T[LASER_SCAN](
             header=self._header(rec.t, frame),
@@ -274,7 +224,13 @@ class LogWriter:
         )
 
     def odometry(self, rec: OdomRecord) -> None:
-        """Write odometry (frame odom, plus its /tf) or truth (frame map) as nav_msgs/Odometry."""
+        """Write odometry (frame odom, plus its /tf) or truth (frame map) as nav_msgs/Odometry.
+
+        Parameters
+        ----------
+        rec : OdomRecord
+            The pose and velocities, frame ``odom`` or ``map`` by ``rec.source``.
+        """
         T = self._T
         frame = "odom" if rec.source == "odom" else "map"
         vec = T["geometry_msgs/msg/Vector3"]
@@ -311,7 +267,13 @@ class LogWriter:
             )
 
     def people(self, rec: PeopleRecord) -> None:
-        """Write people's positions as geometry_msgs/msg/PoseArray (frame map)."""
+        """Write people's positions as geometry_msgs/msg/PoseArray (frame map).
+
+        Parameters
+        ----------
+        rec : PeopleRecord
+            The positions, map frame, metres.
+        """
         poses = [self._pose_msg(Pose(float(x), float(y), 0.0)) for x, y in rec.xy]
         msg = self._T[POSE_ARRAY](header=self._header(rec.t, "map"), poses=poses)
         self._write(self.topics.people, POSE_ARRAY, rec.t, self._ser(msg, POSE_ARRAY))
@@ -325,8 +287,24 @@ class LogWriter:
         *,
         topic: str = "/map",
     ) -> None:
-        """Write a map as nav_msgs/msg/OccupancyGrid (frame map): 0..100 percent occupied,
-        -1 where unexplored; row 0 of the data is the lowest y, as in ROS."""
+        """Write a map as nav_msgs/msg/OccupancyGrid (frame map).
+
+        0..100 percent occupied,
+        -1 where unexplored; row 0 of the data is the lowest y, as in ROS.
+
+        Parameters
+        ----------
+        t : float
+            Time of the message, seconds.
+        spec : GridSpec
+            The grid's layout, map frame, metres.
+        probabilities : (H, W) ndarray of float
+            P(occupied) per cell, in [0, 1].
+        explored : (H, W) ndarray of bool
+            Cells that were updated at least once.
+        topic : str
+            The topic to write to.
+        """
         T = self._T
         data = np.where(explored, np.rint(np.asarray(probabilities) * 100.0), -1).astype(np.int8)
         sec, nsec = _stamp(t)
@@ -341,6 +319,13 @@ class LogWriter:
         self._write(topic, OCCUPANCY_GRID, t, self._ser(msg, OCCUPANCY_GRID))
 
     def write(self, rec: Record) -> None:
+        """Write any record with :meth:`scan`, :meth:`odometry` or :meth:`people`.
+
+        Parameters
+        ----------
+        rec : ScanRecord, OdomRecord or PeopleRecord
+            The record to write.
+        """
         if isinstance(rec, ScanRecord):
             self.scan(rec)
         elif isinstance(rec, OdomRecord):
@@ -351,6 +336,8 @@ class LogWriter:
 
 @dataclass(frozen=True)
 class TopicInfo:
+    """A topic's message type and message count, from a log's summary."""
+
     topic: str
     msgtype: str
     count: int
@@ -358,11 +345,22 @@ class TopicInfo:
 
 @dataclass
 class LogReader:
-    """Reads a log written by :class:`LogWriter` or by any tool that records the same standard
+    """Reads a log written by :class:`LogWriter` or by any tool.
+
+    Any tool that records the same standard
     message types (topic names from ``topics``).
 
     Opening checks that the file exists and is an MCAP with a readable summary; iteration checks
     every message. Every failure is a :class:`LogError` naming the file.
+
+    Attributes
+    ----------
+    path : Path
+        The ``.mcap`` file (a rosbag2 directory is replaced by its ``.mcap`` file).
+    topics : TopicNames
+        Topic names to read from.
+    invalid_ranges : dict of str to int
+        Topic -> number of NaN, infinite or negative ranges met by the last :meth:`records`.
     """
 
     path: Path
@@ -370,6 +368,7 @@ class LogReader:
     invalid_ranges: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        """Check the file and read its summary (topics, types, counts, time span)."""
         self.path = Path(self.path)
         if not self.path.exists():
             raise LogError(f"Log '{self.path}' does not exist; check the path.")
@@ -455,17 +454,48 @@ class LogReader:
 
     @property
     def start_time(self) -> float:
+        """Time of the first message, seconds (the log's clock)."""
         return self._start / 1e9
 
     @property
     def end_time(self) -> float:
+        """Time of the last message, seconds (the log's clock)."""
         return self._end / 1e9
 
     def has(self, topic: str) -> bool:
+        """Return whether ``topic`` exists and holds messages.
+
+        Parameters
+        ----------
+        topic : str
+            The topic's name.
+
+        Returns
+        -------
+        bool
+            True when the log's summary counts at least one message on ``topic``.
+        """
         return topic in self._info and self._info[topic].count > 0
 
     def require(self, topic: str, msgtype: str, *, option: str, what: str) -> None:
-        """Fail unless ``topic`` exists with messages of ``msgtype``."""
+        """Fail unless ``topic`` exists with messages of ``msgtype``.
+
+        Parameters
+        ----------
+        topic : str
+            The topic's name.
+        msgtype : str
+            The message type expected, e.g. ``"sensor_msgs/msg/LaserScan"``.
+        option : str
+            The command-line option that names the topic, for the message.
+        what : str
+            What the topic holds, for the message.
+
+        Raises
+        ------
+        LogError
+            When the topic is missing or has another type.
+        """
         if topic not in self._info:
             found = ", ".join(sorted(self._info)) or "none"
             raise LogError(
@@ -480,7 +510,13 @@ class LogReader:
             )
 
     def metadata(self) -> dict[str, str]:
-        """The ``thrunmap`` metadata record, or {} for logs from other tools."""
+        """Return the ``thrunmap`` metadata record, or {} for logs from other tools.
+
+        Returns
+        -------
+        dict of str to str
+            The record's keys and values.
+        """
         with self._open() as reader:
             for record in self._guard(lambda: list(reader.iter_metadata())):
                 if record.name == METADATA_NAME:
@@ -488,7 +524,13 @@ class LogReader:
         return {}
 
     def world_text(self) -> str | None:
-        """The world definition attached by the simulator, or None."""
+        """Return the world definition attached by the simulator, or None.
+
+        Returns
+        -------
+        str or None
+            The ``world.yaml`` attachment's text; None when the log has none.
+        """
         with self._open() as reader:
             for att in self._guard(lambda: list(reader.iter_attachments())):
                 if att.name == WORLD_ATTACHMENT:
@@ -501,10 +543,28 @@ class LogReader:
     def records(
         self, *, include: tuple[str, ...] = ("sonar", "laser", "odom", "truth", "people")
     ) -> Iterator[Record]:
-        """Time-ordered records of the selected streams present in the log.
+        """Yield time-ordered records of the selected streams present in the log.
 
         Raises :class:`LogFormatError` for damaged bytes, wrong message types, non-finite poses,
         or time going backwards within a topic.
+
+        Parameters
+        ----------
+        include : tuple of str
+            Streams to read, of ``"sonar"``, ``"laser"``, ``"odom"``, ``"truth"``,
+            ``"people"``; those whose topic the log lacks are left out.
+
+        Yields
+        ------
+        ScanRecord, OdomRecord or PeopleRecord
+            The records in time order (times in seconds, poses in their topic's frame).
+
+        Raises
+        ------
+        LogError
+            When a selected topic has the wrong message type.
+        LogFormatError
+            For damaged bytes, non-finite values, or time going backwards within a topic.
         """
         wanted: dict[str, tuple[str, str]] = {}
         names = {
@@ -565,7 +625,7 @@ class LogReader:
     def read(
         self, scans: ScanKind | None = None, *, odometry: bool = False, truth: bool = False
     ) -> LogData:
-        """The scans of one kind and the trajectories asked for, in one pass over the file.
+        """Read the scans of one kind and the trajectories asked for, in one pass over the file.
 
         Parameters
         ----------
@@ -610,15 +670,20 @@ class LogReader:
         return LogData(tuple(found), trajectory("odom"), trajectory("truth"))
 
     def require_odometry(self) -> None:
-        """Fail unless the odometry topic holds nav_msgs/Odometry or tf2_msgs/TFMessage."""
+        """Fail unless the odometry topic holds nav_msgs/Odometry or tf2_msgs/TFMessage.
+
+        Raises
+        ------
+        LogError
+            When the topic is missing or has another type.
+        """
         topic = self.topics.odom
         if topic in self._info and self._info[topic].msgtype == TF_MESSAGE:
             return
         self.require(topic, ODOMETRY, option="--odom-topic", what="odometry")
 
     def _from_tf(self, msg: Any, topic: str) -> OdomRecord | None:
-        """The odom -> base_link (or base_footprint) transform of a TF message as odometry;
-        None when the message carries other transforms only."""
+        """Return the odom -> base_link (or base_footprint) transform as odometry, or None."""
         for tf in msg.transforms:
             parent = tf.header.frame_id.lstrip("/")
             child = tf.child_frame_id.lstrip("/")

@@ -1,4 +1,6 @@
-"""The map folder format: ``map.yaml`` + ``map.pgm`` (ROS map_server, trinary), ``map.npz``
+"""The map folder format: ``map.yaml``, ``map.pgm``, ``map.npz`` and ``map.png``.
+
+``map.yaml`` + ``map.pgm`` (ROS map_server, trinary), ``map.npz``
 (full-precision probabilities, log-odds, explored mask, resolution, origin, provenance) and
 ``map.png`` for people; reader and writer side by side (docs/occupancy.md).
 """
@@ -55,20 +57,28 @@ class GridLike(Protocol):
     """
 
     @property
-    def spec(self) -> GridSpec: ...
+    def spec(self) -> GridSpec:
+        """The grid's geometry, metres, world frame."""
+        ...
 
     @property
-    def probabilities(self) -> NDArray[np.float64]: ...
+    def probabilities(self) -> NDArray[np.float64]:
+        """(rows, cols) P(occupied) per cell."""
+        ...
 
     @property
-    def log_odds(self) -> NDArray[np.float64]: ...
+    def log_odds(self) -> NDArray[np.float64]:
+        """(rows, cols) log-odds of occupancy per cell."""
+        ...
 
     @property
-    def explored(self) -> NDArray[np.bool_]: ...
+    def explored(self) -> NDArray[np.bool_]:
+        """(rows, cols) bool, cells some scan said something about."""
+        ...
 
 
 def trinary(probabilities: NDArray[np.floating], explored: NDArray[np.bool_]) -> NDArray[np.int8]:
-    """The map_server reading of a map.
+    """Return the map_server reading of a map.
 
     Parameters
     ----------
@@ -89,7 +99,7 @@ def trinary(probabilities: NDArray[np.floating], explored: NDArray[np.bool_]) ->
 
 
 def _pgm_from_trinary(t: NDArray[np.int8]) -> NDArray[np.uint8]:
-    """map_server pixels of a trinary grid, image rows from the top."""
+    """Return map_server pixels of a trinary grid, image rows from the top."""
     pix = np.full(t.shape, _PGM_UNKNOWN, dtype=np.uint8)
     pix[t == 100] = _PGM_OCCUPIED
     pix[t == 0] = _PGM_FREE
@@ -177,6 +187,8 @@ def read_map(folder: Path) -> MapData:
     Returns
     -------
     MapData
+        The map's spec, arrays (float32 probabilities and log-odds, bool explored mask)
+        and provenance.
 
     Raises
     ------
@@ -251,7 +263,7 @@ def read_map_server(yaml_path: Path) -> tuple[GridSpec, NDArray[np.int8]]:
 
 
 def _read_pgm(raw: bytes, path: Path) -> NDArray[np.uint8]:
-    """A binary (P5) 8-bit PGM; comments allowed in the header."""
+    """Decode a binary (P5) 8-bit PGM; comments allowed in the header."""
     tokens: list[bytes] = []
     i = 0
     while len(tokens) < 4 and i < len(raw):

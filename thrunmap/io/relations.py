@@ -1,6 +1,9 @@
-"""The relations file format of Kümmerle et al. (2009): lines ``t1 t2 x y z roll pitch yaw``,
+"""The relations file format of Kümmerle et al. (2009).
+
+Lines ``t1 t2 x y z roll pitch yaw``,
 the pose of the robot at t2 in the frame of the robot at t1 (the metric itself is
-:mod:`thrunmap.evaluation.relations`)."""
+:mod:`thrunmap.evaluation.relations`).
+"""
 
 from __future__ import annotations
 

@@ -17,7 +17,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Protocol, TypedDict
+from typing import Protocol, TypedDict, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -130,9 +130,9 @@ class TopologyStatistics:
     critical_lines: int
     mean_plan_regions: float
 
-    def to_json(self) -> StatisticsRecord:
+    def as_dict(self) -> StatisticsRecord:
         """The record as written in ``graph.statistics`` and printed by ``--json``."""
-        return StatisticsRecord(**asdict(self))  # type: ignore[typeddict-item]
+        return cast(StatisticsRecord, asdict(self))
 
 
 class LineLike(Protocol):
@@ -220,7 +220,7 @@ def node_link_data(
     graph = GraphRecord(
         resolution=spec.resolution,
         origin=[spec.origin_x, spec.origin_y],
-        statistics=statistics.to_json(),
+        statistics=statistics.as_dict(),
         source=source,
         options=options,
     )

@@ -1,5 +1,7 @@
-"""TUM trajectory files (``t x y z qx qy qz qw`` per line, as evo reads them): the reader and
-the writer side by side."""
+"""TUM trajectory files: the reader and the writer side by side.
+
+One pose per line, ``t x y z qx qy qz qw``, as evo reads them.
+"""
 
 from __future__ import annotations
 

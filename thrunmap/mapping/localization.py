@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import Pose, wrap_angle
-from ..io.logs import ScanRecord
+from ..io.records import ScanRecord
 from ..sensing.sensor_model import Interpreter
 from .occupancy import OccupancyGrid
 from .walls import scan_lines, wall_direction, wall_term
@@ -41,7 +41,9 @@ __all__ = [
 
 @dataclass(frozen=True)
 class LocalizeOptions:
-    """Gains of J and the search budget; :meth:`tuned` gives the defaults per sensor, chosen
+    """Gains of J ([Thr98] equation (4)) and the search budget.
+
+    :meth:`tuned` gives the defaults per sensor, chosen
     on training worlds (``make tune-localize``; docs/localization.md has the table).
 
     a1 per square metre and a2 per square radian weigh the odometry prediction; a3 the map
@@ -54,6 +56,37 @@ class LocalizeOptions:
     ``smoothing``: the Gaussian (cells) over the map that widens the basin of attraction;
     the map is re-read every ``field_every`` scans. ``wall_init_scans``: the scans whose lines
     give the building's wall direction.
+
+    Attributes
+    ----------
+    a1 : float
+        Gain of the squared position offset from the odometry prediction, per m^2.
+    a2 : float
+        Gain of the squared heading offset from the prediction, per rad^2.
+    a3 : float
+        Gain of the map correlation.
+    a4 : float
+        Gain of the wall-orientation reward, per rad^2 and line.
+    iterations : int
+        Evaluations of J per scan (the anytime budget).
+    map_matching : bool
+        Use the correlation term.
+    walls : bool
+        Use the wall-orientation term.
+    wall_init_scans : int
+        Number of first scans whose lines give the wall direction theta_wall.
+    informative : float
+        Local cells with P - 0.5 above this take part in the correlation.
+    max_correction : tuple of (float, float)
+        Largest accepted correction from the prediction, (metres, radians).
+    step : tuple of (float, float)
+        Initial descent steps, (metres for x and y, radians for theta).
+    smoothing : float
+        Standard deviation of the Gaussian over the match field, cells.
+    field_every : int
+        Scans between re-reads of the map into the match field.
+    match_margin : float
+        Local cells this close to the local map's edge are left out, metres.
     """
 
     a1: float = 200.0
@@ -73,7 +106,18 @@ class LocalizeOptions:
 
     @classmethod
     def tuned(cls, sensor: str) -> LocalizeOptions:
-        """The default gains for "sonar" (the network or the classic model) or "laser"."""
+        """Return the default gains for "sonar" (the network or the classic model) or "laser".
+
+        Parameters
+        ----------
+        sensor : str
+            ``"laser"`` for the laser's gains; anything else gives the sonar's.
+
+        Returns
+        -------
+        LocalizeOptions
+            The tuned a1..a4, every other option at its default.
+        """
         gains = TUNED["laser" if sensor == "laser" else "sonar"]
         return cls(a1=gains["a1"], a2=gains["a2"], a3=gains["a3"], a4=gains["a4"])
 
@@ -88,7 +132,23 @@ TUNED: dict[str, dict[str, float]] = {
 
 @dataclass
 class LocalizeResult:
-    """The corrected trajectory (scan times and poses), the map, and what happened."""
+    """The corrected trajectory (scan times and poses), the map, and what happened.
+
+    Attributes
+    ----------
+    times : list of float
+        Scan times, seconds.
+    poses : list of Pose
+        The corrected pose at each scan, in the tracker's frame, metres and radians.
+    theta_wall : float or None
+        The building's wall direction, radians; None when it was not (yet) estimated.
+    diverged : int
+        Scans whose search diverged (the prediction was used instead).
+    lines : int
+        Wall lines found in the scans, in all.
+    seconds : float
+        Wall-clock time of :func:`localize`, seconds.
+    """
 
     times: list[float] = field(default_factory=list)
     poses: list[Pose] = field(default_factory=list)
@@ -99,9 +159,26 @@ class LocalizeResult:
 
 
 class MatchField:
-    """The global map as scans are matched against it: max(P - 0.5, 0) on explored cells (0 on
+    """The global map as scans are matched against it.
+
+    max(P - 0.5, 0) on explored cells (0 on
     free and unexplored ones), smoothed by a Gaussian of ``sigma`` cells for a wider basin of
-    attraction."""
+    attraction.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The global map built so far.
+    sigma : float
+        Standard deviation of the Gaussian, cells (0: no smoothing).
+
+    Attributes
+    ----------
+    spec : GridSpec
+        The map's layout, its frame, metres.
+    values : (rows, cols) ndarray of float64
+        The smoothed field.
+    """
 
     def __init__(self, grid: OccupancyGrid, sigma: float) -> None:
         from scipy import ndimage
@@ -115,9 +192,25 @@ class MatchField:
     def sample(
         self, wx: NDArray[np.float64], wy: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """The field at world points by bilinear interpolation, and its x and y derivatives;
+        """Sample the field at world points by bilinear interpolation, with its derivatives.
+
+        The field and its x and y derivatives;
         0 outside the grid. (Written out rather than scipy's map_coordinates because the
-        descent needs the derivatives of the same interpolant.)"""
+        descent needs the derivatives of the same interpolant.) This is the interpolation of
+        [Thr98] equation (3).
+
+        Parameters
+        ----------
+        wx, wy : ndarray of float64
+            Points in the map's frame, metres, any one shape.
+
+        Returns
+        -------
+        value : ndarray of float64
+            The field at the points, shape of ``wx``.
+        dx, dy : ndarray of float64
+            Its derivatives along x and y, per metre, shape of ``wx``.
+        """
         spec = self.spec
         fx = (wx - spec.origin_x) / spec.resolution - 0.5
         fy = (wy - spec.origin_y) / spec.resolution - 0.5
@@ -137,8 +230,7 @@ class MatchField:
 
 @lru_cache(maxsize=8)
 def _reach(size: int, resolution: float, margin: float) -> NDArray[np.bool_]:
-    """The local cells at least ``margin`` metres inside the local map's range (made once per
-    grid, not per scan)."""
+    """Mark local cells at least ``margin`` m inside the local map's range (cached per grid)."""
     half = size // 2
     ring = np.hypot(*np.mgrid[-half : size - half, -half : size - half]) * resolution
     return np.asarray(ring <= half * resolution - margin)
@@ -152,6 +244,23 @@ class Objective:
     product of (P_local - 0.5)(P_global - 0.5) over all cells, free cells pulled scans towards
     wherever the map was already free (most cells are free) and biased each match by a cell
     or more; so did normalising the field by the explored area.
+
+    Parameters
+    ----------
+    match : MatchField or None
+        The global map to correlate with; None leaves the correlation out.
+    local : (size, size) ndarray of float32
+        The scan's local map, P(occupied), robot frame, robot at the middle cell.
+    local_resolution : float
+        Cell size of the local map, metres.
+    prediction : Pose
+        The odometry prediction, map frame, metres and radians.
+    lines : (L,) ndarray of float64
+        Directions of the scan's wall lines relative to the robot, radians.
+    theta_wall : float or None
+        The building's wall direction, radians; None leaves the wall term out.
+    options : LocalizeOptions
+        Gains and switches.
     """
 
     def __init__(
@@ -175,7 +284,20 @@ class Objective:
         self.theta_wall = theta_wall
 
     def correlation(self, pose: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-        """corr at ``pose`` (x, y, theta) and its gradient."""
+        """Compute corr at ``pose`` (x, y, theta) and its gradient.
+
+        Parameters
+        ----------
+        pose : (3,) ndarray of float64
+            x, y (metres) and theta (radians), map frame.
+
+        Returns
+        -------
+        corr : float
+            The weighted mean of the match field under the scan's occupied cells.
+        grad : (3,) ndarray of float64
+            Its derivatives by x, y (per metre) and theta (per radian).
+        """
         if self.match is None or len(self.w) == 0:
             return 0.0, np.zeros(3)
         x, y, th = (float(v) for v in pose)
@@ -190,6 +312,20 @@ class Objective:
         return float(g @ w), grad
 
     def __call__(self, pose: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """Evaluate J at ``pose`` and its gradient ([Thr98] equation (4)).
+
+        Parameters
+        ----------
+        pose : (3,) ndarray of float64
+            x, y (metres) and theta (radians), map frame.
+
+        Returns
+        -------
+        j : float
+            The value of J.
+        grad : (3,) ndarray of float64
+            Its derivatives by x, y (per metre) and theta (per radian).
+        """
         x, y, th = (float(v) for v in pose)
         o = self.options
         p = self.prediction
@@ -215,6 +351,21 @@ def descend(objective: Objective, start: Pose, options: LocalizeOptions) -> Pose
     theta in radians, so the gradient's mixed units never have to be balanced). Every iterate
     is at least as good as the last, so the search can stop at any time: an anytime
     algorithm as [Thr98] asks. None when J or its gradient is not finite.
+
+    Parameters
+    ----------
+    objective : Objective
+        J for one scan.
+    start : Pose
+        Where the search starts (the prediction), map frame, metres and radians.
+    options : LocalizeOptions
+        The budget (``iterations``) and initial steps (``step``).
+
+    Returns
+    -------
+    Pose or None
+        The best pose found, heading wrapped into [-pi, pi); None when J or its gradient is
+        not finite.
     """
     p = np.array([start.x, start.y, start.theta])
     j, g = objective(p)
@@ -237,12 +388,36 @@ def descend(objective: Objective, start: Pose, options: LocalizeOptions) -> Pose
 
 
 class Tracker:
-    """Position tracking one scan at a time: :meth:`step` predicts the pose of the next scan,
+    """Position tracking one scan at a time ([Thr98] section 2.3).
+
+    :meth:`step` predicts the pose of the next scan,
     corrects it against the map built so far and integrates the scan there. :func:`localize`
     runs it over a log; the exploring robot runs it live.
 
     Poses are in the frame of ``start`` (the first scan is placed at its odometry pose, or at
     ``start`` when given). Without odometry the prediction is a constant-velocity model.
+
+    Parameters
+    ----------
+    angles : (B,) ndarray of float64
+        Beam directions relative to the heading, radians.
+    max_range : float
+        The sensor's maximum range, metres.
+    grid : OccupancyGrid
+        The map to build; scans are integrated at the corrected poses.
+    options : LocalizeOptions
+        Gains of J and the search budget.
+    local_resolution : float
+        Cell size of the local maps, metres.
+    start : Pose, optional
+        Where to place the first scan (default: its odometry pose, or the origin).
+
+    Attributes
+    ----------
+    result : LocalizeResult
+        The poses so far and what happened.
+    est : Pose or None
+        The last corrected pose; None before the first scan.
     """
 
     def __init__(
@@ -275,8 +450,24 @@ class Tracker:
     def step(
         self, ranges: NDArray[np.float32], local: NDArray[np.float32], t: float, odom: Pose | None
     ) -> Pose:
-        """Track one scan (its ranges, its local map, time and odometry pose or None);
-        integrate it into the grid at the corrected pose and return that pose."""
+        """Track one scan, integrate it into the grid at the corrected pose, return that pose.
+
+        Parameters
+        ----------
+        ranges : (B,) ndarray of float32
+            The scan's ranges, metres (for the wall lines).
+        local : (size, size) ndarray of float32
+            The scan's local map, P(occupied), robot frame.
+        t : float
+            The scan's time, seconds.
+        odom : Pose or None
+            The odometry pose at ``t``, frame ``odom``; None without odometry.
+
+        Returns
+        -------
+        Pose
+            The corrected pose, in the tracker's frame, metres and radians.
+        """
         options, result = self.options, self.result
         i = len(result.poses)
         if i == 0:

@@ -30,6 +30,30 @@ class OccupancyGrid:
     scan said something about (its local probability differed from 0.5 by more than
     ``update_margin``). Local probabilities are clipped to [p_clip, 1 - p_clip] before the
     logit so that no single scan is certain.
+
+    Attributes
+    ----------
+    spec : GridSpec
+        The grid's layout, world (``map``) frame, metres.
+    gamma : float
+        Decay per integrated scan, in (0, 1] ([Thr98] section 2.4; 0.9999 in the paper).
+    p_clip : float
+        Local probabilities are clipped to [p_clip, 1 - p_clip].
+    update_margin : float
+        Least distance of a local probability from 0.5 that counts as evidence.
+    values : (rows, cols) ndarray of float64
+        Log-odds divided by ``scale``.
+    explored : (rows, cols) ndarray of bool
+        Cells some scan said something about.
+    scale : float
+        Global factor of the decay; log-odds = ``values * scale``.
+    scans : int
+        Scans integrated so far.
+
+    Raises
+    ------
+    MapError
+        When ``gamma`` is not in (0, 1].
     """
 
     spec: GridSpec
@@ -42,6 +66,7 @@ class OccupancyGrid:
     scans: int = field(init=False, default=0)
 
     def __post_init__(self) -> None:
+        """Check ``gamma`` and start from an empty map (log-odds 0, nothing explored)."""
         if not 0.0 < self.gamma <= 1.0:
             raise MapError(f"gamma must be in (0, 1], got {self.gamma}.")
         self.values = np.zeros(self.spec.shape, dtype=np.float64)
@@ -65,7 +90,20 @@ class OccupancyGrid:
         return np.clip(p, 1e-6, 1.0 - 1e-6)
 
     def set_log_odds(self, log_odds: NDArray[np.floating], explored: NDArray[np.bool_]) -> None:
-        """Start from given log-odds and explored mask (``--init-map``)."""
+        """Start from given log-odds and explored mask (``--init-map``).
+
+        Parameters
+        ----------
+        log_odds : (rows, cols) ndarray of float
+            Log-odds of occupancy per cell (prior 0.5), copied.
+        explored : (rows, cols) ndarray of bool
+            Cells some scan said something about, copied.
+
+        Raises
+        ------
+        MapError
+            When either array's shape is not the grid's.
+        """
         if log_odds.shape != self.spec.shape or explored.shape != self.spec.shape:
             raise MapError("initial map has the wrong shape.")
         self.values = np.asarray(log_odds, dtype=np.float64).copy()
@@ -73,11 +111,24 @@ class OccupancyGrid:
         self.scale = 1.0
 
     def integrate(self, local: NDArray[np.float32], pose: Pose, *, local_resolution: float) -> None:
-        """Fold one scan's local map (size x size, robot frame, robot at the middle cell) in at
-        ``pose`` (the grid's frame): decay everything by gamma, add the scan's evidence.
+        """Fold one scan's local map in at ``pose``: decay by gamma, add the scan's evidence.
+
+        The local map is size x size, robot frame, robot at the middle cell; ``pose`` is in
+        the grid's frame. This is [Thr98] equation (1) in log-odds with the decay of
+        section 2.4.
 
         Each global cell in reach takes the local map's value at its position in the robot
         frame by bilinear interpolation (the projection of [Thr98] equation (3)).
+
+        Parameters
+        ----------
+        local : (size, size) ndarray of float32
+            P(occupied) per local cell, robot frame (x ahead, y left), robot at the middle
+            cell.
+        pose : Pose
+            The robot's pose in the grid's frame, metres and radians.
+        local_resolution : float
+            Cell size of the local map, metres.
         """
         self.scale *= self.gamma
         self.scans += 1

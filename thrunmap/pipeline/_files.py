@@ -19,8 +19,28 @@ if TYPE_CHECKING:
 
 @contextmanager
 def output_folder(out: Path, *, force: bool) -> Iterator[Path]:
-    """Yield a temporary folder ``out.part`` to fill; on success it replaces ``out`` (which
-    may exist only with ``force``), on failure it is removed and ``out`` is left as it was."""
+    """Yield a temporary folder ``out.part`` to fill, moved to ``out`` on success.
+
+    On success it replaces ``out`` (which
+    may exist only with ``force``), on failure it is removed and ``out`` is left as it was.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    force : bool
+        Replace ``out`` if it exists.
+
+    Yields
+    ------
+    Path
+        The temporary folder ``out.part``, empty.
+
+    Raises
+    ------
+    ThrunmapError
+        When ``out`` exists and ``force`` is not given.
+    """
     import shutil
 
     if out.exists() and not force:
@@ -112,7 +132,7 @@ def write_map_files(
 
 
 def map_data(grid: OccupancyGrid, metadata: dict[str, Any]) -> MapData:
-    """A grid as the map files hold it (for scoring before it is written).
+    """Return a grid as the map files hold it (for scoring before it is written).
 
     Parameters
     ----------

@@ -10,7 +10,7 @@ and poses after every record.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -18,15 +18,31 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
-from ..exploration.drivers import ExploreDriver, GoalDriver, MappingDriver, init_log_odds
+from ..exploration.drivers import (
+    ExploreDriver,
+    GoalDriver,
+    MappingDriver,
+    PlannerCost,
+    init_log_odds,
+)
 from ..geometry import Pose
-from ..io.logs import OdomRecord, Record
+from ..io.records import OdomRecord, Record
 from ..sensing.sensor_model import SonarNetwork
 from ..sim.raster import cspace_grid, reachable_free, world_grid_spec
 from ..sim.simulator import SimConfig
 from ..sim.world import World
 
-__all__ = ["DriveOptions", "TruthWatch", "driver_report", "make_driver", "write_driver_outputs"]
+__all__ = [
+    "DoorWatch",
+    "DriveOptions",
+    "DriverReport",
+    "PlannerSummary",
+    "PositionError",
+    "TruthWatch",
+    "driver_report",
+    "make_driver",
+    "write_driver_outputs",
+]
 
 Cells = tuple[NDArray[np.intp], NDArray[np.intp]]
 
@@ -257,7 +273,226 @@ class TruthWatch:
             self.free_seen.extend([seen] * (updates - len(self.free_seen)))
 
 
-def driver_report(watch: TruthWatch, threshold: float = 0.5) -> dict[str, Any]:
+@dataclass(frozen=True)
+class PositionError:
+    """How far the robot's own pose estimate was from the truth, over the scans it integrated.
+
+    Attributes
+    ----------
+    rmse : float
+        Root mean square of the position error, metres.
+    max : float
+        The largest position error, metres.
+    final : float
+        The position error at the last scan, metres.
+    diverged : int
+        Scans whose tracking search diverged (the prediction was used instead).
+    """
+
+    rmse: float
+    max: float
+    final: float
+    diverged: int
+
+    def as_dict(self) -> dict[str, Any]:
+        """The errors as JSON values (keys as the field names)."""
+        return {"rmse": self.rmse, "max": self.max, "final": self.final, "diverged": self.diverged}
+
+
+@dataclass(frozen=True)
+class PlannerSummary:
+    """The cost of one way of re-planning, per value-function update (the first update, from
+    scratch for every method, left out).
+
+    The figures are None when there was no update to summarise.
+
+    Attributes
+    ----------
+    updates : int
+        Updates summarised.
+    backups_mean, backups_median, backups_max : float or None
+        Bellman backups per update: mean, median, largest.
+    seconds_mean, seconds_median, seconds_max : float or None
+        Wall-clock seconds per update: mean, median, largest.
+    """
+
+    updates: int
+    backups_mean: float | None = None
+    backups_median: float | None = None
+    backups_max: float | None = None
+    seconds_mean: float | None = None
+    seconds_median: float | None = None
+    seconds_max: float | None = None
+
+    @classmethod
+    def of(cls, cost: PlannerCost) -> PlannerSummary:
+        """The summary of ``cost`` (see :meth:`PlannerCost.summary`)."""
+        figures = cost.summary()
+        if not figures["updates"]:
+            return cls(updates=0)
+        return cls(
+            updates=int(figures["updates"]),
+            backups_mean=figures["backups_mean"],
+            backups_median=figures["backups_median"],
+            backups_max=figures["backups_max"],
+            seconds_mean=figures["seconds_mean"],
+            seconds_median=figures["seconds_median"],
+            seconds_max=figures["seconds_max"],
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        """The figures as JSON values: ``updates`` only when there were none."""
+        if not self.updates:
+            return {"updates": 0}
+        return {
+            "updates": self.updates,
+            "backups_mean": self.backups_mean,
+            "backups_median": self.backups_median,
+            "backups_max": self.backups_max,
+            "seconds_mean": self.seconds_mean,
+            "seconds_median": self.seconds_median,
+            "seconds_max": self.seconds_max,
+        }
+
+
+@dataclass(frozen=True)
+class DoorWatch:
+    """One door of the world as the robot's map saw it. Scans are numbered from 1, counted
+    among those the driver integrated; None where it never happened.
+
+    Attributes
+    ----------
+    open_at_start : bool
+        Whether the door was open at time 0.
+    first_within_3m_scan : int or None
+        The first scan at which the robot was within 3 m of the door's centre.
+    first_cell_occupied_scan : int or None
+        The first scan at which one of the door's cells in the map reached the threshold
+        probability of occupancy.
+    closed_in_map_scan : int or None
+        The first scan at which the map shut the door off for the planner.
+    all_cells_occupied_scan : int or None
+        The first scan at which every one of the door's cells reached the threshold.
+    final_min_p, final_max_p : float or None
+        The smallest and largest probability of occupancy of the door's cells at the last scan.
+    """
+
+    open_at_start: bool
+    first_within_3m_scan: int | None
+    first_cell_occupied_scan: int | None
+    closed_in_map_scan: int | None
+    all_cells_occupied_scan: int | None
+    final_min_p: float | None
+    final_max_p: float | None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The door's figures as JSON values (keys as the field names)."""
+        return {
+            "open_at_start": self.open_at_start,
+            "first_within_3m_scan": self.first_within_3m_scan,
+            "first_cell_occupied_scan": self.first_cell_occupied_scan,
+            "closed_in_map_scan": self.closed_in_map_scan,
+            "all_cells_occupied_scan": self.all_cells_occupied_scan,
+            "final_min_p": self.final_min_p,
+            "final_max_p": self.final_max_p,
+        }
+
+
+@dataclass(frozen=True)
+class DriverReport:
+    """What a mapping run did, against the ground truth (the "exploration" or "navigation" part
+    of ``thrunmap explore`` and ``thrunmap navigate``).
+
+    Attributes
+    ----------
+    mode : str
+        "explore" or "goal".
+    poses : str
+        Where the robot mapped: "truth" or "estimated".
+    gamma : float
+        Decay of the robot's map per scan.
+    coverage : float
+        Share of the free C-space (reachable from the start) the robot's map explored, 0..1.
+    coverage_reached_at : dict of str to float or None
+        ``"50%"``, ``"90%"``, ``"99%"``: simulated seconds at which the coverage first reached
+        that share (None if it never did).
+    coverage_series : tuple of (float, float)
+        Per value-function update: simulated seconds (rounded to 0.01) and the coverage
+        (rounded to 1e-5).
+    finished : bool
+        Nothing left to explore, or the goal reached (or found unreachable).
+    goals, holds : int
+        Goals chosen (navigating: legs), and times the robot held still to look.
+    value_updates, backups, cells_reset : int
+        Value-function updates, their Bellman backups and the cells reset.
+    scans : int
+        Scans the robot integrated.
+    goal : tuple of (float, float), or None
+        Navigating, the goal, map frame, metres; None exploring.
+    reached, unreachable : bool or None
+        Navigating, whether the robot got there and whether its map showed no way there;
+        None exploring.
+    position_error : PositionError or None
+        With estimated poses, the error of the robot's own pose estimate.
+    planner : dict of str to PlannerSummary
+        With compared planners, the cost of each way of re-planning; empty otherwise.
+    doors : dict of str to DoorWatch
+        ``door0``, ``door1``, ...: each door of the world; empty without doors.
+    """
+
+    mode: str
+    poses: str
+    gamma: float
+    coverage: float
+    coverage_reached_at: dict[str, float | None]
+    coverage_series: tuple[tuple[float, float], ...]
+    finished: bool
+    goals: int
+    holds: int
+    value_updates: int
+    backups: int
+    cells_reset: int
+    scans: int
+    goal: tuple[float, float] | None = None
+    reached: bool | None = None
+    unreachable: bool | None = None
+    position_error: PositionError | None = None
+    planner: dict[str, PlannerSummary] = field(default_factory=dict)
+    doors: dict[str, DoorWatch] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report as JSON values: keys as the field names, ``goal``, ``reached`` and
+        ``unreachable`` only navigating, ``position_error``, ``planner`` and ``doors`` only
+        when there is one (nested dataclasses as their own dicts, tuples as lists)."""
+        out: dict[str, Any] = {
+            "mode": self.mode,
+            "poses": self.poses,
+            "gamma": self.gamma,
+            "coverage": self.coverage,
+            "coverage_reached_at": dict(self.coverage_reached_at),
+            "coverage_series": [[t, f] for t, f in self.coverage_series],
+            "finished": self.finished,
+            "goals": self.goals,
+            "holds": self.holds,
+            "value_updates": self.value_updates,
+            "backups": self.backups,
+            "cells_reset": self.cells_reset,
+            "scans": self.scans,
+        }
+        if self.goal is not None:
+            out["goal"] = list(self.goal)
+            out["reached"] = self.reached
+            out["unreachable"] = self.unreachable
+        if self.position_error is not None:
+            out["position_error"] = self.position_error.as_dict()
+        if self.planner:
+            out["planner"] = {name: cost.as_dict() for name, cost in self.planner.items()}
+        if self.doors:
+            out["doors"] = {name: door.as_dict() for name, door in self.doors.items()}
+        return out
+
+
+def driver_report(watch: TruthWatch, threshold: float = 0.5) -> DriverReport:
     """What a mapping run did, against the ground truth.
 
     Parameters
@@ -269,15 +504,10 @@ def driver_report(watch: TruthWatch, threshold: float = 0.5) -> dict[str, Any]:
 
     Returns
     -------
-    dict
-        JSON-ready: ``mode``, ``poses``, ``gamma``; ``coverage`` (share of the free C-space
-        the robot's map explored), ``coverage_reached_at`` (seconds to 50/90/99 %, or None),
-        ``coverage_series`` ([seconds, share] per value-function update); ``finished``,
-        ``goals``, ``holds``, ``value_updates``, ``backups``, ``cells_reset``, ``scans``;
-        navigating, ``goal`` (metres), ``reached``, ``unreachable``; with estimated poses,
-        ``position_error`` (metres: ``rmse``, ``max``, ``final``; ``diverged``); with
-        compared planners, ``planner``; with doors, ``doors`` (per door the scans at which it
-        came within 3 m, its cells crossed ``threshold``, the map shut it off).
+    DriverReport
+        The coverage of the free C-space over time, the planning counts; navigating, the goal
+        and whether it was reached; with estimated poses, the position error; with compared
+        planners, their costs; with doors, when the map learnt each.
     """
     driver = watch.driver
     free = watch.free
@@ -285,42 +515,23 @@ def driver_report(watch: TruthWatch, threshold: float = 0.5) -> dict[str, Any]:
     covered = int((driver.grid.explored & free).sum())
     s = driver.stats
     series = [(t, n / total) for (t, _), n in zip(s.coverage, watch.free_seen, strict=True)]
-    reached = {}
+    reached: dict[str, float | None] = {}
     for share in (0.5, 0.9, 0.99):
         first = next((t for t, f in series if f >= share), None)
         reached[f"{round(share * 100)}%"] = first
-    out: dict[str, Any] = {
-        "mode": "goal" if isinstance(driver, GoalDriver) else "explore",
-        "poses": driver.poses,
-        "gamma": driver.grid.gamma,
-        "coverage": covered / total,
-        "coverage_reached_at": reached,
-        "coverage_series": [[round(t, 2), round(f, 5)] for t, f in series],
-        "finished": s.finished,
-        "goals": s.goals,
-        "holds": s.holds,
-        "value_updates": s.updates,
-        "backups": s.backups,
-        "cells_reset": s.resets,
-        "scans": s.scans,
-    }
-    if isinstance(driver, GoalDriver):
-        out["goal"] = list(driver.goal)
-        out["reached"] = driver.reached
-        out["unreachable"] = s.unreachable
+    navigating = isinstance(driver, GoalDriver)
     truths = watch.truths
+    position_error = None
     if driver.tracker is not None and truths:
         err = np.array(
             [math.hypot(e.x - t.x, e.y - t.y) for e, t in zip(s.estimates, truths, strict=True)]
         )
-        out["position_error"] = {
-            "rmse": float(np.sqrt(np.mean(err**2))),
-            "max": float(err.max()),
-            "final": float(err[-1]),
-            "diverged": driver.tracker.result.diverged,
-        }
-    if s.planner:
-        out["planner"] = {name: cost.summary() for name, cost in s.planner.items()}
+        position_error = PositionError(
+            rmse=float(np.sqrt(np.mean(err**2))),
+            max=float(err.max()),
+            final=float(err[-1]),
+            diverged=driver.tracker.result.diverged,
+        )
     doors = {}
     for i, door in enumerate(watch.world.doors):
         history = watch.doors.get(f"door{i}", [])
@@ -328,22 +539,36 @@ def driver_report(watch: TruthWatch, threshold: float = 0.5) -> dict[str, Any]:
         seen = next(
             (n + 1 for n, p in enumerate(truths) if math.dist((p.x, p.y), centre) < 3.0), None
         )
-        doors[f"door{i}"] = {
-            "open_at_start": door.is_open(0.0),
-            "first_within_3m_scan": seen,
-            "first_cell_occupied_scan": next(
-                (n for n, _, hi, _ in history if hi >= threshold), None
-            ),
-            "closed_in_map_scan": next((n for n, _, _, cut in history if cut), None),
-            "all_cells_occupied_scan": next(
-                (n for n, lo, _, _ in history if lo >= threshold), None
-            ),
-            "final_min_p": history[-1][1] if history else None,
-            "final_max_p": history[-1][2] if history else None,
-        }
-    if doors:
-        out["doors"] = doors
-    return out
+        doors[f"door{i}"] = DoorWatch(
+            open_at_start=door.is_open(0.0),
+            first_within_3m_scan=seen,
+            first_cell_occupied_scan=next((n for n, _, hi, _ in history if hi >= threshold), None),
+            closed_in_map_scan=next((n for n, _, _, cut in history if cut), None),
+            all_cells_occupied_scan=next((n for n, lo, _, _ in history if lo >= threshold), None),
+            final_min_p=history[-1][1] if history else None,
+            final_max_p=history[-1][2] if history else None,
+        )
+    return DriverReport(
+        mode="goal" if navigating else "explore",
+        poses=driver.poses,
+        gamma=driver.grid.gamma,
+        coverage=covered / total,
+        coverage_reached_at=reached,
+        coverage_series=tuple((round(t, 2), round(f, 5)) for t, f in series),
+        finished=s.finished,
+        goals=s.goals,
+        holds=s.holds,
+        value_updates=s.updates,
+        backups=s.backups,
+        cells_reset=s.resets,
+        scans=s.scans,
+        goal=driver.goal if isinstance(driver, GoalDriver) else None,
+        reached=driver.reached if isinstance(driver, GoalDriver) else None,
+        unreachable=s.unreachable if navigating else None,
+        position_error=position_error,
+        planner={name: PlannerSummary.of(cost) for name, cost in s.planner.items()},
+        doors=doors,
+    )
 
 
 def write_driver_outputs(

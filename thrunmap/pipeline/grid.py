@@ -14,8 +14,9 @@ from numpy.typing import NDArray
 from .. import __version__
 from ..errors import ThrunmapError
 from ..geometry import GridSpec
-from ..io.logs import LogReader, LogWriter, ScanKind, ScanRecord, TopicNames
+from ..io.logs import LogReader, LogWriter
 from ..io.maps import MapData, read_map
+from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import read_tum
 from ..mapping.occupancy import OccupancyGrid
 from ..trajectory import Trajectory
@@ -28,7 +29,36 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class GridOptions:
-    """What ``thrunmap build-grid`` integrates and how (see its --help)."""
+    """What ``thrunmap build-grid`` integrates and how (see its --help).
+
+    Attributes
+    ----------
+    poses : str
+        Where to place the scans: "odom", "truth", or a TUM file path.
+    sensor : str
+        The interpretation: "network", "classic" or "laser".
+    model : Path or None
+        A sensor model file (None: the shipped one).
+    resolution : float
+        Cell size, metres.
+    extent : tuple of 4 float or None
+        (xmin, ymin, xmax, ymax) of the grid, metres, frame of the poses; None: from the
+        poses.
+    gamma : float
+        Decay of old evidence per scan, in (0, 1] ([Thr98] section 2.4).
+    init_map : Path or None
+        A map folder to continue.
+    mcap : Path or None
+        Also write the map as nav_msgs/msg/OccupancyGrid to this MCAP file.
+    force : bool
+        Replace an existing output folder.
+    score : bool
+        Score the map against the log's world when it carries one.
+    extent_margin : float
+        Margin beyond the poses' box and the sensor's reach, metres.
+    update_margin : float
+        Least distance of a local probability from 0.5 that counts as evidence.
+    """
 
     poses: str = "odom"  # "odom", "truth", or a TUM file path
     sensor: str = "network"  # "network", "classic" or "laser"
@@ -48,7 +78,7 @@ class GridOptions:
 class GridResult:
     """What ``thrunmap build-grid`` made: the summary it prints (``--json``).
 
-    Parameters
+    Attributes
     ----------
     map : str
         The map folder written.
@@ -88,7 +118,13 @@ class GridResult:
     score: MapScore | None
 
     def as_dict(self) -> dict[str, Any]:
-        """The summary as JSON values (keys as the field names; ``score`` as its own dict)."""
+        """Return the summary as JSON values (keys as the field names; ``score`` as its own dict).
+
+        Returns
+        -------
+        dict of str to Any
+            One entry per field; ``origin`` a list.
+        """
         return {
             "map": self.map,
             "rows": self.rows,
@@ -108,7 +144,7 @@ class GridResult:
 def _scan_poses(
     log: Path, reader: LogReader, options: GridOptions, kind: ScanKind
 ) -> tuple[tuple[ScanRecord, ...], Trajectory, Trajectory | None]:
-    """The scans, the trajectory that places them, and the truth (None without it)."""
+    """Return the scans, the trajectory that places them, and the truth (None without it)."""
     names = reader.topics
     if options.poses == "truth" and not reader.has(names.truth):
         raise ThrunmapError(
@@ -145,7 +181,7 @@ def _scan_poses(
 def grid_spec_for(
     options: GridOptions, xy: NDArray[np.float64], reach: float, init: MapData | None
 ) -> GridSpec:
-    """The grid a map is built on.
+    """Return the grid a map is built on.
 
     Parameters
     ----------
@@ -163,6 +199,7 @@ def grid_spec_for(
     Returns
     -------
     GridSpec
+        The grid's layout, in the frame of the poses, metres.
     """
     if options.extent is not None:
         x0, y0, x1, y1 = options.extent
@@ -219,6 +256,12 @@ def build_grid(
     -------
     GridResult
         The summary.
+
+    Raises
+    ------
+    ThrunmapError
+        When ``out`` exists without ``options.force``, the log lacks the scans or the poses
+        asked for, the initial map's resolution differs, or no scan has a pose.
     """
     from ..render import render_map
 
@@ -321,6 +364,12 @@ def score_map_files(map_folder: Path, log: Path, *, topics: TopicNames | None = 
     Returns
     -------
     MapScore
+        The map against the log's ground-truth C-space.
+
+    Raises
+    ------
+    ThrunmapError
+        When the log carries no world or no ground truth.
     """
     from ..evaluation.scoring import score_map
     from ..sim.world import world_from_text  # evaluation reads ground truth as data

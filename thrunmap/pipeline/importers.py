@@ -16,9 +16,10 @@ from .. import __version__
 from ..errors import ThrunmapError
 from ..geometry import Pose, wrap_angle
 from ..io.carmen import read_carmen
-from ..io.logs import LogWriter, OdomRecord, Record, ScanRecord
+from ..io.logs import LogWriter
+from ..io.records import OdomRecord, Record, ScanRecord
 
-__all__ = ["CarmenImport", "drifted", "import_carmen"]
+__all__ = ["CarmenImport", "CarmenSummary", "drifted", "import_carmen"]
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,65 @@ class CarmenImport:
     rear: bool = False
     force: bool = False
     tum: Path | None = None  # also write the laser lines' poses as a TUM trajectory
+
+
+@dataclass(frozen=True)
+class CarmenSummary:
+    """What ``thrunmap import carmen`` converted.
+
+    Attributes
+    ----------
+    out : str
+        The MCAP log written.
+    lines : int
+        Lines read from the CARMEN log.
+    scans : int
+        Laser scans written (on /scan).
+    odometry : int
+        Odometry messages written (on /odom).
+    odometry_from : str
+        Where /odom came from: "ODOM lines" or "laser lines".
+    malformed : dict of str to int
+        Lines skipped, per kind (sorted by kind), as malformed or out of order.
+    skipped : dict of str to int
+        Lines of kinds the importer does not read, per kind (sorted by kind).
+    messages : int
+        Messages written to the log.
+    duration : float
+        Seconds from the first scan to the last.
+    seconds : float
+        Wall-clock seconds the import took.
+    lines_per_second : float
+        Lines read per wall-clock second.
+    """
+
+    out: str
+    lines: int
+    scans: int
+    odometry: int
+    odometry_from: str
+    malformed: dict[str, int]
+    skipped: dict[str, int]
+    messages: int
+    duration: float
+    seconds: float
+    lines_per_second: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """The summary as JSON values (keys as the field names)."""
+        return {
+            "out": self.out,
+            "lines": self.lines,
+            "scans": self.scans,
+            "odometry": self.odometry,
+            "odometry_from": self.odometry_from,
+            "malformed": dict(self.malformed),
+            "skipped": dict(self.skipped),
+            "messages": self.messages,
+            "duration": self.duration,
+            "seconds": self.seconds,
+            "lines_per_second": self.lines_per_second,
+        }
 
 
 def drifted(poses: list[Pose], factor: float, seed: int) -> list[Pose]:
@@ -62,11 +122,31 @@ def drifted(poses: list[Pose], factor: float, seed: int) -> list[Pose]:
     return out
 
 
-def import_carmen(src: Path, out: Path, options: CarmenImport) -> dict[str, Any]:
+def import_carmen(src: Path, out: Path, options: CarmenImport) -> CarmenSummary:
     """Convert a CARMEN log into an MCAP log: /scan (sensor_msgs/LaserScan), /odom and /tf
     (from ODOM lines, or from the laser lines' poses when there are none), and with
     ``truth_from_scans`` the laser lines' poses on /ground_truth (for corrected logs, whose
-    laser poses are a reference trajectory). Returns the summary."""
+    laser poses are a reference trajectory).
+
+    Parameters
+    ----------
+    src : Path
+        The CARMEN log (plain or ``.gz``).
+    out : Path
+        The MCAP log to write.
+    options : CarmenImport
+        Where the odometry comes from, its drift, the truth, the laser's range.
+
+    Returns
+    -------
+    CarmenSummary
+        What was read and written.
+
+    Raises
+    ------
+    ThrunmapError
+        ``out`` exists without ``force``; ODOM lines asked for and none usable.
+    """
     if out.exists() and not options.force:
         raise ThrunmapError(f"Output log '{out}' exists; pass --force to replace it.")
     t0 = time.perf_counter()
@@ -114,16 +194,16 @@ def import_carmen(src: Path, out: Path, options: CarmenImport) -> dict[str, Any]
 
         write_tum(options.tum, Trajectory.of([s.t for s in log.scans], [s.pose for s in log.scans]))
     seconds = time.perf_counter() - t0
-    return {
-        "out": str(out),
-        "lines": log.lines,
-        "scans": len(log.scans),
-        "odometry": len(odom_t),
-        "odometry_from": odom_source,
-        "malformed": dict(sorted(log.malformed.items())),
-        "skipped": dict(sorted(log.skipped.items())),
-        "messages": writer.count,
-        "duration": log.scans[-1].t - log.scans[0].t,
-        "seconds": seconds,
-        "lines_per_second": log.lines / max(seconds, 1e-9),
-    }
+    return CarmenSummary(
+        out=str(out),
+        lines=log.lines,
+        scans=len(log.scans),
+        odometry=len(odom_t),
+        odometry_from=odom_source,
+        malformed=dict(sorted(log.malformed.items())),
+        skipped=dict(sorted(log.skipped.items())),
+        messages=writer.count,
+        duration=log.scans[-1].t - log.scans[0].t,
+        seconds=seconds,
+        lines_per_second=log.lines / max(seconds, 1e-9),
+    )

@@ -1,5 +1,8 @@
-"""The localize stage: track the pose while mapping, write the trajectory, the map, the report
-and the Fig. 5 picture."""
+"""The localize stage: track the pose while mapping ([Thr98] section 2.3).
+
+Track the pose while mapping, write the trajectory, the map, the report
+and the Fig. 5 picture.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +19,8 @@ from .. import __version__
 from ..errors import ThrunmapError
 from ..evaluation.trajectory import TrajectoryErrors, trajectory_errors
 from ..geometry import Pose
-from ..io.logs import LogReader, ScanKind, ScanRecord, TopicNames
+from ..io.logs import LogReader
+from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import write_tum
 from ..mapping.localization import LocalizeOptions, localize
 from ..mapping.occupancy import OccupancyGrid
@@ -31,7 +35,29 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class LocalizeJob:
-    """What ``thrunmap localize`` reads and how (see its --help)."""
+    """What ``thrunmap localize`` reads and how (see its --help).
+
+    Attributes
+    ----------
+    sensor : str
+        The interpretation: "network", "classic" or "laser".
+    model : Path or None
+        A sensor model file (None: the default for ``sensor``).
+    resolution : float
+        Cell size of the map, metres.
+    gamma : float
+        Decay of old evidence per scan, in (0, 1] ([Thr98] section 2.4).
+    update_margin : float
+        Least distance of a local probability from 0.5 that counts as evidence.
+    odometry : bool
+        Predict the poses from odometry (False: by map matching alone).
+    force : bool
+        Replace an existing output folder.
+    score : bool
+        Score the maps against the log's world when it carries one.
+    options : LocalizeOptions or None
+        Gains of J and the search budget; None: ``LocalizeOptions.tuned(sensor)``.
+    """
 
     sensor: str = "network"  # "network", "classic" or "laser"
     model: Path | None = None
@@ -48,7 +74,7 @@ class LocalizeJob:
 class LocalizeReport:
     """What ``thrunmap localize`` found: the report it writes to ``localize.json``.
 
-    Parameters
+    Attributes
     ----------
     log : str
         The log read.
@@ -93,7 +119,13 @@ class LocalizeReport:
     dead_reckoning_map_score: MapScore | None
 
     def as_dict(self) -> dict[str, Any]:
-        """The report as JSON values (the field names as keys; nested reports as dicts)."""
+        """Return the report as JSON values (the field names as keys; nested reports as dicts).
+
+        Returns
+        -------
+        dict of str to Any
+            One entry per field.
+        """
         return {
             "log": self.log,
             "sensor": self.sensor,
@@ -119,10 +151,12 @@ class LocalizeReport:
 
 @dataclass(frozen=True)
 class LocalizeRun:
-    """What :func:`localize_log` returns (``thrunmap localize --json``): the report and the
+    """What :func:`localize_log` returns (``thrunmap localize --json``).
+
+    The report and the
     timings, which stay out of the output folder (its bytes depend only on the inputs).
 
-    Parameters
+    Attributes
     ----------
     out : str
         The folder written.
@@ -140,7 +174,13 @@ class LocalizeRun:
     scans_per_second: float
 
     def as_dict(self) -> dict[str, Any]:
-        """``out``, the report's fields, ``seconds`` and ``scans_per_second`` as JSON values."""
+        """Return the run as JSON values.
+
+        Returns
+        -------
+        dict of str to Any
+            ``out``, the report's fields, ``seconds`` and ``scans_per_second`` as JSON values.
+        """
         return {
             "out": self.out,
             **self.report.as_dict(),
@@ -152,6 +192,7 @@ class LocalizeRun:
 def _read(
     log: Path, reader: LogReader, job: LocalizeJob, kind: ScanKind
 ) -> tuple[tuple[ScanRecord, ...], Trajectory | None, Trajectory | None]:
+    """Return the scans, the odometry (None without it) and the truth (None without it)."""
     names = reader.topics
     if job.odometry and not reader.has(names.odom):
         raise ThrunmapError(
@@ -200,6 +241,12 @@ def localize_log(
     -------
     LocalizeRun
         The report and the timings.
+
+    Raises
+    ------
+    ThrunmapError
+        When ``out`` exists without ``job.force``, the log lacks the scans or the odometry
+        asked for, or no scan falls within the odometry's time span.
     """
     from ..render import render_localization, render_map
 

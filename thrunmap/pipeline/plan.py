@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -76,7 +76,7 @@ class PlanResult:
     hierarchical_path: list[list[float]]
     optimal_path: list[list[float]]
 
-    def to_json(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, Any]:
         """The result as a JSON object (``plan --json``)."""
         return {
             "topology": self.topology,
@@ -85,7 +85,7 @@ class PlanResult:
             "looked_up": self.looked_up,
             "from": self.start,
             "to": self.goal,
-            **self.summary.to_json(),
+            **self.summary.as_dict(),
             "hierarchical_path": self.hierarchical_path,
             "optimal_path": self.optimal_path,
         }
@@ -131,7 +131,8 @@ def plan_files(
     plan = plan_query(labels, topo.neighbours, start, goal, costs, tables)
 
     def world(cells: list[tuple[int, int]]) -> list[list[float]]:
-        return spec.points_from_cells(np.array(cells, dtype=np.int64).reshape(-1, 2)).tolist()
+        xy = spec.points_from_cells(np.array(cells, dtype=np.int64).reshape(-1, 2))
+        return cast(list[list[float]], xy.tolist())
 
     result = PlanResult(
         topology=str(topology),
@@ -273,11 +274,11 @@ class LossExperiment:
     metric: bool
     report: LossReport
 
-    def to_json(self, *, seconds: bool = True) -> dict[str, Any]:
+    def as_dict(self, *, seconds: bool = True) -> dict[str, Any]:
         """The experiment as a JSON object: ``loss.json`` without ``seconds`` (timings differ
         between runs), ``--json`` with."""
         return {
-            **self.report.to_json(seconds=False),
+            **self.report.as_dict(seconds=False),
             "topology": self.topology,
             "pruned": self.pruned,
             "paper": self.paper,
@@ -355,7 +356,7 @@ def evaluate_loss_files(
     ]
     with output_folder(out, force=force) as part:
         (part / "loss.json").write_text(
-            json.dumps(result.to_json(seconds=False), indent=2, sort_keys=True) + "\n"
+            json.dumps(result.as_dict(seconds=False), indent=2, sort_keys=True) + "\n"
         )
         (part / "loss.csv").write_text("\n".join(csv) + "\n")
         (part / "loss.md").write_text(loss_table(report, paper, pruned))

@@ -7,13 +7,15 @@ import json
 import math
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import ThrunmapError
-from ..io.logs import LogReader, OdomRecord, ScanRecord, TopicNames
+from ..io.logs import LogReader
+from ..io.records import OdomRecord, ScanRecord, TopicNames
 from ..sensing.sensor_model import (
     ClassicSonarModel,
     Interpreter,
@@ -26,7 +28,47 @@ from .sensors import check_sonar_layout
 if TYPE_CHECKING:
     from ..sensing.training import TrainConfig, TrainReport
 
-__all__ = ["interpret_log", "train_model"]
+__all__ = ["InterpretResult", "interpret_log", "train_model"]
+
+
+@dataclass(frozen=True)
+class InterpretResult:
+    """What ``thrunmap interpret`` drew.
+
+    Attributes
+    ----------
+    log : str
+        The MCAP log read.
+    scans : tuple of int
+        Indices of the scans drawn (0-based, counted on the sensor's topic), in the order given.
+    png : str
+        The picture written.
+    sensor : str
+        Which scans: "sonar" or "laser".
+    interpreters : tuple of str
+        The interpretations beside each scan, left to right ("network", "classic" or
+        "beam model").
+    resolution : float
+        Cell size of the local maps, metres.
+    """
+
+    log: str
+    scans: tuple[int, ...]
+    png: str
+    sensor: str
+    interpreters: tuple[str, ...]
+    resolution: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """The result as JSON values (keys as the field names, tuples as lists)."""
+        return {
+            "log": self.log,
+            "scans": list(self.scans),
+            "png": self.png,
+            "sensor": self.sensor,
+            "interpreters": list(self.interpreters),
+            "resolution": self.resolution,
+        }
 
 
 def train_model(
@@ -81,7 +123,7 @@ def interpret_log(
     resolution: float = 0.15,
     sensor: str = "sonar",
     topics: TopicNames | None = None,
-) -> dict[str, Any]:
+) -> InterpretResult:
     """Render chosen scans of a log and their interpretations side by side, like [Thr98]
     Fig. 3: the scan from above, then the local occupancy maps (network and classic for sonar,
     the beam model for laser).
@@ -105,9 +147,9 @@ def interpret_log(
 
     Returns
     -------
-    dict
-        What was drawn: ``log``, ``scans``, ``png``, ``sensor``, ``interpreters`` (names) and
-        ``resolution`` (metres), JSON-ready.
+    InterpretResult
+        What was drawn: the log, the scans, the picture, the sensor, the interpreters' names
+        and the resolution (metres).
     """
     from ..render import atomic_save_image, render_interpretation_sheet, render_scan_panel
 
@@ -177,14 +219,14 @@ def interpret_log(
             column.append((name, interp.local_maps(scan.ranges[None, :])[0]))
         columns.append(column)
     atomic_save_image(render_interpretation_sheet(columns), out)
-    return {
-        "log": str(log),
-        "scans": list(scans),
-        "png": str(out),
-        "sensor": sensor,
-        "interpreters": list(interpreters),
-        "resolution": resolution,
-    }
+    return InterpretResult(
+        log=str(log),
+        scans=tuple(scans),
+        png=str(out),
+        sensor=sensor,
+        interpreters=tuple(interpreters),
+        resolution=resolution,
+    )
 
 
 def _true_window(world_text: str, truth: list[OdomRecord], t: float, grid: LocalGrid) -> Any:

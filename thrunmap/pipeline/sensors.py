@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 
 from ..errors import ThrunmapError
-from ..io.logs import ScanRecord
+from ..io.records import ScanRecord
 from ..sensing.sensor_model import (
     ClassicSonarModel,
     Interpreter,

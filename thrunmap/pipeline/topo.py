@@ -16,7 +16,7 @@ from ..io.maps import read_map, read_map_server
 from ..io.topology import TopologyStatistics, node_link_data, write_topology
 from ..mapping.occupancy import OccupancyGrid
 from ..sim.world import World
-from ..topology.extract import TopologyOptions, TopoMap, extract_topology, prune, statistics
+from ..topology import TopologyOptions, TopoMap, extract_topology, prune, statistics
 from ._files import output_folder, write_map_folder
 
 
@@ -56,12 +56,12 @@ class TopologyReport:
     unpruned: TopologyStatistics
     pruned: TopologyStatistics | None = None
 
-    def to_json(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, Any]:
         """The report as a JSON object (``extract-topology --json``), statistics serialised
         as in ``topology.json``."""
-        out: dict[str, Any] = {"topology": self.topology, "unpruned": self.unpruned.to_json()}
+        out: dict[str, Any] = {"topology": self.topology, "unpruned": self.unpruned.as_dict()}
         if self.pruned is not None:
-            out["pruned"] = self.pruned.to_json()
+            out["pruned"] = self.pruned.as_dict()
         return out
 
 

@@ -1,0 +1,65 @@
+"""Planning ([Thr98] sections 2.5, 3.2 and 4): grid planning by value iteration with the
+selective reset and bounding box, the exact shortest-path engine and steepest descent
+(``grid``); the hierarchical planner over the region graph, its hop-count and triplet plans
+(``hierarchy``); and the loss and efficiency experiment of Tables 2 and 3 (``loss``).
+"""
+
+from __future__ import annotations
+
+from .grid import (
+    MOVES,
+    ROW_MAJOR,
+    SweepStats,
+    ValueIteration,
+    descend_path,
+    descent_pointers,
+    move_graph,
+    restrict_graph,
+    shortest_costs,
+)
+from .hierarchy import (
+    HierarchicalPlan,
+    PlanError,
+    PlanSummary,
+    build_tables,
+    check_tables,
+    edge_costs,
+    hop_plan,
+    metric_plan,
+    path_length,
+    plan_query,
+    plan_triples,
+    region_plans,
+    triplet_pointers,
+)
+from .loss import LossBin, LossReport, LossResult, evaluate_loss, sample_cells
+
+__all__ = [
+    "MOVES",
+    "ROW_MAJOR",
+    "HierarchicalPlan",
+    "LossBin",
+    "LossReport",
+    "LossResult",
+    "PlanError",
+    "PlanSummary",
+    "SweepStats",
+    "ValueIteration",
+    "build_tables",
+    "check_tables",
+    "descend_path",
+    "descent_pointers",
+    "edge_costs",
+    "evaluate_loss",
+    "hop_plan",
+    "metric_plan",
+    "move_graph",
+    "path_length",
+    "plan_query",
+    "plan_triples",
+    "region_plans",
+    "restrict_graph",
+    "sample_cells",
+    "shortest_costs",
+    "triplet_pointers",
+]

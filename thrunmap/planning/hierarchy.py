@@ -74,7 +74,7 @@ class PlanSummary:
     hierarchical_cells: int
     optimal_cells: int
 
-    def to_json(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, Any]:
         """The fields as a JSON object (``plan --json``)."""
         return asdict(self)
 

@@ -91,7 +91,7 @@ class LossReport:
     seconds: dict[str, float]
     pairs: list[tuple[int, int, float, float, float]] | None = field(default=None, repr=False)
 
-    def to_json(self, *, seconds: bool = True) -> dict[str, Any]:
+    def as_dict(self, *, seconds: bool = True) -> dict[str, Any]:
         """The report as a JSON object (``loss.json`` without ``seconds``, ``--json`` with).
 
         Parameters

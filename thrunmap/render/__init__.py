@@ -9,9 +9,10 @@ from .maps import render_localization, render_map, render_relief
 from .planning import render_loss_plot, render_plan
 from .sensing import render_interpretation_sheet, render_scan_panel
 from .topology import render_topology_panels
-from .world import render_run, render_world
+from .world import WorldPicture, render_run, render_world
 
 __all__ = [
+    "WorldPicture",
     "atomic_save_image",
     "render_exploration",
     "render_interpretation_sheet",

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
-from ..topology.extract import TopoMap
+from ..topology import TopoMap
 from .common import _region_colours
 
 __all__ = ["render_topology_panels"]

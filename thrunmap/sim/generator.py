@@ -79,7 +79,7 @@ class _Floor:
     def run(
         self, horizontal: bool, at: float, a: float, b: float, gaps: list[tuple[float, float]]
     ) -> None:
-        """A partition from ``a`` to ``b`` at ``at``, with clear openings ``gaps``."""
+        """Add a partition from ``a`` to ``b`` at ``at``, with clear openings ``gaps``."""
         cur = a
         for g0, g1 in sorted(gaps):
             end = g0 - T_IN / 2
@@ -111,9 +111,7 @@ def _overlaps(a: Rect, b: Rect, pad: float = 0.0) -> bool:
 
 
 def _furnish(rng: np.random.Generator, room: _Room, back: str) -> list[Rect]:
-    """Furniture flush against the walls of ``room``: a desk on the back wall, maybe a cabinet
-    in a back corner and a shelf on a side wall; pieces near a door or another piece are
-    dropped."""
+    """Place a desk, maybe a cabinet and a shelf flush against walls, away from doors."""
     w, d = room.x1 - room.x0, room.y1 - room.y0
     sign = 1.0 if back == "south" else -1.0
     wall_y = room.y0 if back == "south" else room.y1
@@ -150,8 +148,7 @@ def _furnish(rng: np.random.Generator, room: _Room, back: str) -> list[Rect]:
 
 
 def _door_gap(rng: np.random.Generator, a: float, b: float, where: str) -> tuple[float, float]:
-    """A clear opening 0.9-1.2 m wide on the room span ``a``..``b`` (inner faces):
-    anywhere, near the left end or near the right end."""
+    """Draw a 0.9-1.2 m door gap on the span ``a``..``b``: anywhere, near the left or right."""
     dw = float(rng.uniform(0.9, 1.2))
     if where == "left":
         g0 = a + float(rng.uniform(0.3, 0.5))
@@ -163,13 +160,13 @@ def _door_gap(rng: np.random.Generator, a: float, b: float, where: str) -> tuple
 
 
 def office_world(seed: int, *, cycles: bool | None = None) -> World:
-    """A procedural office floor drawn from ``seed``.
+    """Draw a procedural office floor from ``seed``.
 
     Parameters
     ----------
-    seed
+    seed : int
         Seed of ``numpy.random.default_rng``; the same seed always gives the same world.
-    cycles
+    cycles : bool or None
         True for a floor whose free space has at least one cycle, False for none, None to
         let the seed decide (a fair coin).
 
@@ -301,7 +298,7 @@ def _document(
     n_corridors: int,
     with_cycles: bool,
 ) -> dict[str, Any]:
-    """The world document, x and y swapped when ``transpose``."""
+    """Build the world document, x and y swapped when ``transpose``."""
 
     def pt(x: float, y: float) -> list[float]:
         return [_r(y), _r(x)] if transpose else [_r(x), _r(y)]

@@ -36,7 +36,22 @@ _EPS = 1e-9
 
 
 def world_grid_spec(world: World, resolution: float, *, margin: float = 0.5) -> GridSpec:
-    """A grid at ``resolution`` m covering the world's bounds plus ``margin`` metres."""
+    """Return a grid at ``resolution`` m covering the world's bounds plus ``margin`` metres.
+
+    Parameters
+    ----------
+    world : World
+        The world whose :meth:`World.bounds` the grid covers.
+    resolution : float
+        Cell size, metres.
+    margin : float
+        Extra border on every side, metres.
+
+    Returns
+    -------
+    GridSpec
+        The grid's layout, world frame.
+    """
     xmin, ymin, xmax, ymax = world.bounds()
     return GridSpec.covering(xmin - margin, ymin - margin, xmax + margin, ymax + margin, resolution)
 
@@ -44,9 +59,24 @@ def world_grid_spec(world: World, resolution: float, *, margin: float = 0.5) -> 
 def distance_field(
     spec: GridSpec, obstacles: Obstacles, *, max_distance: float
 ) -> NDArray[np.float64]:
-    """Exact distance (m) from each cell centre to the nearest obstacle, capped at ``max_distance``.
+    """Compute the exact distance (m) from each cell centre to the nearest obstacle.
 
+    Capped at ``max_distance``.
     Returns (rows, cols) float64; 0 inside obstacles.
+
+    Parameters
+    ----------
+    spec : GridSpec
+        The grid, world frame, metres.
+    obstacles : Obstacles
+        Boxes and circles, world frame.
+    max_distance : float
+        Cap on the distance, metres; cells farther from every obstacle get this value.
+
+    Returns
+    -------
+    (rows, cols) ndarray of float64
+        Distance in metres from each cell centre to the nearest obstacle; 0 inside obstacles.
     """
     # Strategy: closed-form point-to-box and point-to-circle distances, each evaluated only on
     # the window of cells that can lie within max_distance of that primitive.
@@ -81,8 +111,25 @@ def distance_field(
 
 
 def obstacle_grid(world: World, spec: GridSpec, *, t: float = 0.0) -> NDArray[np.bool_]:
-    """True where an obstacle (walls, furniture, closed doors at time ``t``) comes within half a
-    cell of the cell's centre."""
+    """Mark the cells that an obstacle comes within half a cell of.
+
+    True where an obstacle (walls, furniture, closed doors at time ``t``) comes within half a
+    cell of the cell's centre.
+
+    Parameters
+    ----------
+    world : World
+        The world.
+    spec : GridSpec
+        The grid, world frame, metres.
+    t : float
+        Time, seconds, for the doors' schedules.
+
+    Returns
+    -------
+    (rows, cols) ndarray of bool
+        True at obstacle cells.
+    """
     # Strictly closer than half a cell (less a rounding tolerance), so that a wall face lying
     # exactly between two cell centres marks neither of them; any wall of positive thickness
     # still marks an unbroken line of cells.
@@ -94,14 +141,46 @@ def obstacle_grid(world: World, spec: GridSpec, *, t: float = 0.0) -> NDArray[np
 def cspace_grid(
     world: World, spec: GridSpec, *, radius: float | None = None, t: float = 0.0
 ) -> NDArray[np.bool_]:
-    """True where the robot (``radius`` m, default the world's) cannot stand: C-space occupied."""
+    """Mark where the robot (``radius`` m, default the world's) cannot stand: C-space occupied.
+
+    This is the ground truth the sensor interpretation is trained on ([Thr98] section 2.1).
+
+    Parameters
+    ----------
+    world : World
+        The world.
+    spec : GridSpec
+        The grid, world frame, metres.
+    radius : float, optional
+        The robot's radius, metres (None: ``world.robot_radius``).
+    t : float
+        Time, seconds, for the doors' schedules.
+
+    Returns
+    -------
+    (rows, cols) ndarray of bool
+        True where an obstacle lies closer than ``radius`` to the cell's centre.
+    """
     r = world.robot_radius if radius is None else radius
     return distance_field(spec, world.obstacles(t), max_distance=r + spec.resolution) < r - _EPS
 
 
 def independent_cycles(free: NDArray[np.bool_]) -> int:
-    """Independent cycles (first Betti number) of a free-space mask: the number of obstacle
-    islands it encloses, counting 4-connected free space against 8-connected obstacles."""
+    """Count the independent cycles (first Betti number) of a free-space mask.
+
+    The number of obstacle
+    islands it encloses, counting 4-connected free space against 8-connected obstacles.
+
+    Parameters
+    ----------
+    free : (rows, cols) ndarray of bool
+        True at free cells.
+
+    Returns
+    -------
+    int
+        The number of independent cycles; 0 when there is no free cell.
+    """
     blocked = np.pad(~free, 1, constant_values=True)
     _, n = ndimage.label(blocked, structure=_EIGHT)
     _, n_free = ndimage.label(free, structure=_FOUR)
@@ -112,7 +191,23 @@ def independent_cycles(free: NDArray[np.bool_]) -> int:
 
 @dataclass(frozen=True)
 class GridStats:
-    """Ground-truth figures of a world at one resolution."""
+    """Ground-truth figures of a world at one resolution.
+
+    Attributes
+    ----------
+    resolution : float
+        Cell size, metres.
+    rows, cols : int
+        The grid's shape.
+    free_cells : int
+        Free C-space cells reachable from the robot's start.
+    all_free_cells : int
+        All free C-space cells, unreachable pockets included.
+    components : int
+        4-connected components of free C-space.
+    cycles : int
+        Independent cycles of the reachable free space.
+    """
 
     resolution: float
     rows: int
@@ -123,15 +218,34 @@ class GridStats:
     cycles: int
 
     def as_dict(self) -> dict[str, float | int]:
+        """Return the figures as a dict, field name to value."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
 def reachable_free(
     world: World, spec: GridSpec, *, radius: float | None = None, t: float = 0.0
 ) -> NDArray[np.bool_]:
-    """Free C-space cells 4-connected to the robot's start: the places the robot can reach.
+    """Mark free C-space cells 4-connected to the robot's start: the places the robot can reach.
+
     Everything else (obstacles, their C-space margin, the outside, closed pockets) is the
-    ground-truth *occupied* of mapping."""
+    ground-truth *occupied* of mapping.
+
+    Parameters
+    ----------
+    world : World
+        The world; its ``start`` seeds the component.
+    spec : GridSpec
+        The grid, world frame, metres.
+    radius : float, optional
+        The robot's radius, metres (None: ``world.robot_radius``).
+    t : float
+        Time, seconds, for the doors' schedules.
+
+    Returns
+    -------
+    (rows, cols) ndarray of bool
+        True at reachable free cells; all False when the start is off the grid or not free.
+    """
     free = ~cspace_grid(world, spec, radius=radius, t=t)
     return _component_at(free, spec, world.start.x, world.start.y)
 
@@ -145,8 +259,25 @@ def _component_at(free: NDArray[np.bool_], spec: GridSpec, x: float, y: float) -
 
 
 def grid_stats(world: World, resolution: float, *, radius: float | None = None) -> GridStats:
-    """Free C-space cells reachable from the start (``free_cells``), all free cells including
-    unreachable pockets (``all_free_cells``), and the independent cycles of the reachable part."""
+    """Compute the ground-truth figures of a world at one resolution.
+
+    Free C-space cells reachable from the start (``free_cells``), all free cells including
+    unreachable pockets (``all_free_cells``), and the independent cycles of the reachable part.
+
+    Parameters
+    ----------
+    world : World
+        The world, on the grid of :func:`world_grid_spec`.
+    resolution : float
+        Cell size, metres.
+    radius : float, optional
+        The robot's radius, metres (None: ``world.robot_radius``).
+
+    Returns
+    -------
+    GridStats
+        The figures at time 0.
+    """
     spec = world_grid_spec(world, resolution)
     free = ~cspace_grid(world, spec, radius=radius)
     _, n = ndimage.label(free, structure=_FOUR)

@@ -26,6 +26,25 @@ def cast_rays(
     origins : (R, 2) metres, world frame; angles : (R,) radians, world frame.
     Rays that hit nothing within ``max_range`` get distance ``inf`` and cos_incidence 0.
     An origin inside an obstacle gives distance 0.
+
+    Parameters
+    ----------
+    obstacles : Obstacles
+        Boxes and circles, world frame.
+    origins : (R, 2) ndarray of float64
+        Ray origins, world frame, metres.
+    angles : (R,) ndarray of float64
+        Ray directions, world frame, radians.
+    max_range : float
+        Farthest hit counted, metres.
+
+    Returns
+    -------
+    distance : (R,) ndarray of float64
+        Distance to the first surface, metres; ``inf`` beyond ``max_range``, 0 from inside.
+    cos_incidence : (R,) ndarray of float64
+        Cosine of the angle between the ray and the surface normal, in [0, 1]
+        (1 head-on, 0 grazing or no hit).
     """
     # Strategy: slab intersection in every box's own frame, vectorised over (rays x boxes)
     # after discarding the boxes that lie beyond max_range of every origin.

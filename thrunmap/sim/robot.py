@@ -21,7 +21,21 @@ __all__ = ["DriveLimits", "Odometer", "OdometryModel", "integrate_arc"]
 
 @dataclass(frozen=True)
 class DriveLimits:
-    """Speed and acceleration limits of the base (B21 class)."""
+    """Speed and acceleration limits of the base (B21 class).
+
+    Attributes
+    ----------
+    max_speed : float
+        Forward speed limit, m/s.
+    max_turn_rate : float
+        Turn rate limit, rad/s.
+    max_accel : float
+        Forward acceleration limit, m/s^2.
+    max_turn_accel : float
+        Angular acceleration limit, rad/s^2.
+    wheel_base : float
+        Distance between the wheels, metres.
+    """
 
     max_speed: float = 0.9
     max_turn_rate: float = 1.2
@@ -39,6 +53,15 @@ class OdometryModel:
     wheel travel into rotation; ``sigma``: random error, metres per sqrt(metre) of wheel travel,
     independent per wheel and per step; multiplied by the floor's slip factor.
     ``scaled(f)`` multiplies every error by ``f`` (0 gives perfect odometry).
+
+    Attributes
+    ----------
+    scale_left, scale_right : float
+        Systematic relative error of each encoder's distance.
+    base_error : float
+        Relative error of the nominal wheel base.
+    sigma : float
+        Random error, metres per sqrt(metre) of wheel travel.
     """
 
     scale_left: float = 0.0001
@@ -47,6 +70,18 @@ class OdometryModel:
     sigma: float = 0.005
 
     def scaled(self, factor: float) -> OdometryModel:
+        """Return the model with every error multiplied by ``factor`` (0: perfect odometry).
+
+        Parameters
+        ----------
+        factor : float
+            Factor on all four errors.
+
+        Returns
+        -------
+        OdometryModel
+            The scaled model.
+        """
         return OdometryModel(
             self.scale_left * factor,
             self.scale_right * factor,
@@ -55,11 +90,27 @@ class OdometryModel:
         )
 
     def as_dict(self) -> dict[str, float]:
+        """Return the parameters as a dict, field name to value."""
         return asdict(self)
 
 
 def integrate_arc(pose: Pose, ds: float, dtheta: float) -> Pose:
-    """Move along an arc of length ``ds`` metres turning ``dtheta`` radians, exactly."""
+    """Move along an arc of length ``ds`` metres turning ``dtheta`` radians, exactly.
+
+    Parameters
+    ----------
+    pose : Pose
+        The start pose, metres and radians.
+    ds : float
+        Length of the arc, metres (negative backwards).
+    dtheta : float
+        Change of heading, radians.
+
+    Returns
+    -------
+    Pose
+        The end pose in the frame of ``pose``'s parent, heading wrapped into [-pi, pi).
+    """
     if abs(dtheta) < 1e-9:
         mid = pose.theta + dtheta / 2
         return Pose(
@@ -77,7 +128,24 @@ def integrate_arc(pose: Pose, ds: float, dtheta: float) -> Pose:
 
 
 class Odometer:
-    """Dead reckoning from noisy wheel encoders, in the ``odom`` frame (starts at the origin)."""
+    """Dead reckoning from noisy wheel encoders, in the ``odom`` frame (starts at the origin).
+
+    Parameters
+    ----------
+    model : OdometryModel
+        The encoders' errors.
+    limits : DriveLimits
+        The base; its ``wheel_base`` splits motion into wheel travel.
+    rng : numpy.random.Generator
+        Source of the random error.
+
+    Attributes
+    ----------
+    pose : Pose
+        The dead-reckoned pose, ``odom`` frame, metres and radians.
+    distance : float
+        True distance travelled so far, metres.
+    """
 
     def __init__(self, model: OdometryModel, limits: DriveLimits, rng: np.random.Generator) -> None:
         self.model, self.limits, self.rng = model, limits, rng
@@ -85,7 +153,24 @@ class Odometer:
         self.distance = 0.0
 
     def step(self, ds: float, dtheta: float, slip: float = 1.0) -> tuple[float, float]:
-        """Feed one true motion increment; return the measured (ds, dtheta) it integrated."""
+        """Feed one true motion increment; return the measured (ds, dtheta) it integrated.
+
+        Parameters
+        ----------
+        ds : float
+            True forward travel, metres.
+        dtheta : float
+            True change of heading, radians.
+        slip : float
+            Factor on the random error (the floor's slip at the robot).
+
+        Returns
+        -------
+        ds : float
+            Measured forward travel, metres.
+        dtheta : float
+            Measured change of heading, radians.
+        """
         b = self.limits.wheel_base
         left = ds - dtheta * b / 2
         right = ds + dtheta * b / 2

@@ -33,6 +33,21 @@ class PlanningGrid:
     ``clearance`` (rows, cols) metres to the nearest obstacle; ``index`` maps a cell to its node
     (-1 where the robot may not stand); ``length`` and ``cost`` are symmetric sparse graphs
     (8-connected, no corner cutting) weighted by metres and by metres times a wall penalty.
+
+    Attributes
+    ----------
+    spec : GridSpec
+        The grid, world frame, metres.
+    clearance : (rows, cols) ndarray of float64
+        Distance from each cell centre to the nearest obstacle, metres (capped).
+    index : (rows, cols) ndarray of int64
+        Node of each cell; -1 where the robot may not stand.
+    cells : (N,) ndarray of int64
+        Flat cell index of each node (the inverse of ``index``).
+    length : (N, N) scipy.sparse.csr_matrix
+        Step lengths between neighbouring nodes, metres.
+    cost : (N, N) scipy.sparse.csr_matrix
+        Step costs, metres times the wall penalty factor.
     """
 
     spec: GridSpec
@@ -53,9 +68,32 @@ class PlanningGrid:
         preferred: float = 0.7,
         penalty: float = 4.0,
     ) -> PlanningGrid:
-        """Cells whose clearance is at least robot radius + ``margin`` are drivable; a step
+        """Build the planning grid of a world for one obstacle state.
+
+        Cells whose clearance is at least robot radius + ``margin`` are drivable; a step
         costs its length times ``1 + penalty * shortfall``, the shortfall being how far (as a
-        fraction) the clearance falls below robot radius + ``preferred``."""
+        fraction) the clearance falls below robot radius + ``preferred``.
+
+        Parameters
+        ----------
+        world : World
+            The world (its bounds and robot radius).
+        obstacles : Obstacles
+            Everything solid, world frame.
+        resolution : float
+            Cell size, metres.
+        margin : float
+            Least clearance beyond the robot radius for a drivable cell, metres.
+        preferred : float
+            Clearance beyond the robot radius below which steps cost more, metres.
+        penalty : float
+            Cost factor at zero clearance beyond the robot radius, minus one.
+
+        Returns
+        -------
+        PlanningGrid
+            The graph of drivable cells.
+        """
         spec = world_grid_spec(world, resolution)
         r = world.robot_radius
         clearance = distance_field(spec, obstacles, max_distance=r + preferred + 1.0)
@@ -97,7 +135,20 @@ class PlanningGrid:
         return cls(spec, clearance, index, cells, sym(w_len), sym(w_cost))
 
     def node_near(self, x: float, y: float, *, within: float = 1.0) -> int:
-        """The drivable node nearest to the point, within ``within`` metres; -1 if none."""
+        """Return the drivable node nearest to the point, within ``within`` metres; -1 if none.
+
+        Parameters
+        ----------
+        x, y : float
+            The point, world frame, metres.
+        within : float
+            Search radius, metres (a square window of cells).
+
+        Returns
+        -------
+        int
+            The node, or -1 when no drivable cell lies in the window.
+        """
         r, c = self.spec.cell_from_point(x, y)
         k = math.ceil(within / self.spec.resolution)
         r0, r1 = max(0, r - k), min(self.spec.rows, r + k + 1)
@@ -111,13 +162,35 @@ class PlanningGrid:
         return int(window[rr[best], cc[best]])
 
     def xy(self, nodes: NDArray[np.int64]) -> NDArray[np.float64]:
-        """(K, 2) world coordinates of node centres."""
+        """Return the world coordinates of node centres.
+
+        Parameters
+        ----------
+        nodes : (K,) ndarray of int64
+            Nodes of the graph.
+
+        Returns
+        -------
+        (K, 2) ndarray of float64
+            Their cell centres, world frame, metres.
+        """
         flat = self.cells[nodes]
         rows, cols = np.divmod(flat, self.spec.cols)
         return self.spec.points_from_cells(np.stack([rows, cols], axis=1))
 
     def path(self, start: int, goal: int) -> NDArray[np.float64] | None:
-        """Cheapest path between two nodes as (K, 2) points, or None if unreachable."""
+        """Return the cheapest path between two nodes as (K, 2) points, or None if unreachable.
+
+        Parameters
+        ----------
+        start, goal : int
+            Nodes of the graph.
+
+        Returns
+        -------
+        (K, 2) ndarray of float64 or None
+            Cell centres from ``start`` to ``goal``, world frame, metres, by ``cost``.
+        """
         # A search bounded by a few times the straight-line distance settles most legs in a
         # small part of a large grid; only when that fails does the search cover everything.
         a, b = self.xy(np.array([start, goal], dtype=np.int64))
@@ -176,10 +249,35 @@ def plan_tour(
     cover: float = 2.5,
     waypoint_clearance: float = 0.35,
 ) -> tuple[PlanningGrid, list[int]]:
-    """Waypoint nodes of a tour from the start that passes within ``cover`` metres (along the
+    """Plan a tour: waypoint nodes from the start, with the planning grid they live in.
+
+    Waypoint nodes of a tour from the start that passes within ``cover`` metres (along the
     floor) of every reachable place, in visiting order, with the planning grid they live in.
 
     A world's own ``tour`` list, when given, is used as it stands.
+
+    Parameters
+    ----------
+    world : World
+        The world, planned on its ground truth at time 0.
+    resolution : float
+        Cell size, metres (raised for large worlds to keep the grid near 400,000 cells).
+    cover : float
+        Largest geodesic distance from a reachable place to the nearest waypoint, metres.
+    waypoint_clearance : float
+        Least clearance beyond the robot radius for a waypoint, metres.
+
+    Returns
+    -------
+    grid : PlanningGrid
+        The planning grid.
+    nodes : list of int
+        Waypoint nodes in visiting order, the start first.
+
+    Raises
+    ------
+    WorldError
+        When no drivable place lies within 1 m of the start or of a tour point.
     """
     # Strategy: farthest-point sampling by geodesic distance over the cells with comfortable
     # clearance, one Dijkstra per new waypoint, until every such cell is within `cover`; the

@@ -1,4 +1,6 @@
-"""The simulation loop: a differential-drive robot driving a route through a world, with people,
+"""The simulation loop: a differential-drive robot driving a route through a world.
+
+With people,
 doors that change, sonar (and optionally laser) scans and noisy odometry, streamed to a log.
 
 The loop asks a :class:`Driver` for the next place to go and follows a planned path there with
@@ -21,7 +23,7 @@ from numpy.typing import NDArray
 from .. import __version__
 from ..errors import ThrunmapError
 from ..geometry import Pose, wrap_angle
-from ..io.logs import OdomRecord, PeopleRecord, Record, ScanRecord
+from ..io.records import OdomRecord, PeopleRecord, Record, ScanRecord
 from .robot import DriveLimits, Odometer, OdometryModel, integrate_arc
 from .route import PlanningGrid, plan_tour
 from .sonar import LaserModel, SonarModel, simulate_laser, simulate_sonar
@@ -32,7 +34,33 @@ __all__ = ["Driver", "SimConfig", "SimSummary", "TourDriver", "run_simulation"]
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Everything that shapes a run besides the world. ``duration`` None: one tour, then stop."""
+    """Everything that shapes a run besides the world. ``duration`` None: one tour, then stop.
+
+    Attributes
+    ----------
+    seed : int
+        The run's one source of randomness (sensors and odometry draw from it).
+    duration : float or None
+        Simulated seconds to run, repeating the tour; None: one tour, then stop.
+    max_duration : float
+        Upper limit on a run without ``duration``, seconds.
+    sonar : SonarModel or None
+        The sonar ring; None for no sonar scans.
+    laser : LaserModel or None
+        The laser; None (the default) for no laser scans.
+    odometry : OdometryModel
+        The wheel encoders' errors.
+    limits : DriveLimits
+        Speed and acceleration limits of the base.
+    dt : float
+        Integration step, seconds.
+    scan_rate : float
+        Scans per second, Hz.
+    odom_rate : float
+        Odometry (and truth, people) records per second, Hz.
+    plan_resolution : float
+        Cell size of the ground-truth planning grid, metres.
+    """
 
     seed: int = 0
     duration: float | None = None
@@ -47,7 +75,20 @@ class SimConfig:
     plan_resolution: float = 0.1
 
     def metadata(self, world: World) -> dict[str, str]:
-        """The log's ``thrunmap`` metadata record (all values strings, JSON where structured)."""
+        """Return the log's ``thrunmap`` metadata record.
+
+        All values strings, JSON where structured.
+
+        Parameters
+        ----------
+        world : World
+            The world simulated (its name, robot radius and start pose are recorded).
+
+        Returns
+        -------
+        dict of str to str
+            The record: simulator version, world, seed, sensor and odometry models, rates.
+        """
         return {
             "simulator": f"thrunmap {__version__}",
             "world": world.name,
@@ -63,7 +104,31 @@ class SimConfig:
 
 @dataclass
 class SimSummary:
-    """What happened in a run."""
+    """What happened in a run.
+
+    Attributes
+    ----------
+    duration : float
+        Simulated time, seconds.
+    distance : float
+        Distance driven, metres.
+    scans : int
+        Sonar scans taken.
+    waypoints_reached, waypoints_skipped : int
+        Goals reached, and goals skipped (unreachable, refused or timed out).
+    safety_stops : int
+        Steps whose translation the safety layer refused.
+    replans : int
+        Paths planned again (a door changed, or the robot was blocked).
+    min_clearance : float
+        Smallest distance from the robot centre to a static obstacle or door, metres.
+    min_person_gap : float
+        Smallest distance from the robot centre to a person's edge, metres.
+    final_error : float
+        Dead-reckoning position error at the end, metres.
+    final_heading_error : float
+        Dead-reckoning heading error at the end, radians.
+    """
 
     duration: float = 0.0
     distance: float = 0.0
@@ -78,6 +143,7 @@ class SimSummary:
     final_heading_error: float = 0.0
 
     def as_dict(self) -> dict[str, float | int]:
+        """Return the figures as a dict, field name to value."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
@@ -113,7 +179,7 @@ class Driver(Protocol):
         ...
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
-        """The next point to drive to.
+        """Return the next point to drive to.
 
         Parameters
         ----------
@@ -132,7 +198,9 @@ class Driver(Protocol):
 
 
 class TourDriver:
-    """Visits ``points`` in order (the first is where the robot starts); with ``repeat`` it
+    """Visits ``points`` in order (the first is where the robot starts).
+
+    With ``repeat`` it
     goes back and forth along them forever: 1, 2, .., n-1, n-2, .., 0, 1, ..
 
     Parameters
@@ -154,10 +222,23 @@ class TourDriver:
         self.step = 1
 
     def observe(self, record: Record) -> None:
-        """The tour is fixed in advance: records change nothing."""
+        """Ignore the record: the tour is fixed in advance, records change nothing."""
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
-        """The next tour point (world frame, metres), or None at the end of a single tour."""
+        """Return the next tour point (world frame, metres), or None at the end of a single tour.
+
+        Parameters
+        ----------
+        pose : Pose
+            The robot's true pose, world frame (unused: the tour is fixed).
+        t : float
+            Simulated time, seconds (unused).
+
+        Returns
+        -------
+        tuple of (float, float), or None
+            ``(x, y)`` in the world frame, metres; None when a single tour is over.
+        """
         n = len(self.points)
         nxt = self.i + self.step
         if not 0 <= nxt < n:
@@ -170,8 +251,7 @@ class TourDriver:
 
 
 class _Crowd:
-    """People walking their waypoints; a person waits while the robot is in the way and turns
-    back after waiting too long."""
+    """People walking their waypoints, waiting for the robot and turning back after too long."""
 
     def __init__(self, people: tuple[Person, ...]) -> None:
         self.people = people
@@ -267,7 +347,7 @@ class _Follower:
 
 
 def _crowding(crowd: _Crowd, pose: Pose, nxt: Pose, radius: float) -> bool:
-    """True when the step brings the robot closer to a person already within a polite gap."""
+    """Tell whether the step brings the robot closer to a person already within a polite gap."""
     if not crowd.people:
         return False
     reach = radius + np.array([p.radius for p in crowd.people]) + 0.3
@@ -417,7 +497,7 @@ class _Run:
             self.progress(t)
 
     def plan_to(self, target: tuple[float, float], t: float) -> _Follower | None:
-        """A path from the current pose to ``target`` for the doors of time ``t``, or None."""
+        """Plan a path from the current pose to ``target`` for the doors of time ``t``, or None."""
         state = _door_state(self.world, t)
         if state not in self.grids:
             self.grids[state] = PlanningGrid.build(

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +38,34 @@ class SonarModel:
     cross-talk, noise), and the rest is the correct distance plus Gaussian noise ``sigma``.
     A long outcome is "no echo" with probability ``p_no_echo`` and otherwise uniform between the
     true distance and ``max_range``.
+
+    Attributes
+    ----------
+    count : int
+        Number of transducers, 16 or 24.
+    ring_radius : float
+        Distance of each transducer from the robot centre, metres.
+    cone_deg : float
+        Opening of the main cone, degrees.
+    rays : int
+        Rays per cone, spread evenly over it.
+    max_range, min_range : float
+        Range limits from the ring centre, metres; ``max_range`` means no echo.
+    sigma : float
+        Standard deviation of the noise on a correct distance, metres.
+    p_short : float
+        Probability of a spurious early echo per ray.
+    p_long_min, p_long_max : float
+        Probability of a long outcome at head-on and at grazing incidence.
+    critical_deg, width_deg : float
+        Centre and width of the sigmoid in the incidence angle, degrees.
+    p_no_echo : float
+        Probability that a long outcome is "no echo" (``max_range``).
+
+    Raises
+    ------
+    ValueError
+        When ``count`` is not 16 or 24, or ``rays`` is less than 1.
     """
 
     count: int = 24
@@ -54,6 +83,7 @@ class SonarModel:
     p_no_echo: float = 0.5
 
     def __post_init__(self) -> None:
+        """Check the transducer count and the rays per cone."""
         if self.count not in (16, 24):
             raise ValueError(f"sonar count must be 16 or 24, got {self.count}")
         if self.rays < 1:
@@ -71,11 +101,23 @@ class SonarModel:
         return np.linspace(-half, half, self.rays) if self.rays > 1 else np.zeros(1)
 
     def p_long(self, incidence_deg: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Probability of a long (specular) outcome for one ray at this incidence angle."""
+        """Return the probability of a long (specular) outcome for one ray at this incidence angle.
+
+        Parameters
+        ----------
+        incidence_deg : ndarray of float64
+            Angles between the ray and the surface normal, degrees, any shape.
+
+        Returns
+        -------
+        ndarray of float64
+            Probabilities in [p_long_min, p_long_max], with the shape of ``incidence_deg``.
+        """
         x = (np.asarray(incidence_deg) - self.critical_deg) / self.width_deg
         return self.p_long_min + (self.p_long_max - self.p_long_min) / (1.0 + np.exp(-x))
 
     def as_dict(self) -> dict[str, float | int]:
+        """Return the parameters as a dict, field name to value."""
         return asdict(self)
 
 
@@ -89,19 +131,57 @@ def _ray_geometry(model: SonarModel, pose: Pose) -> tuple[NDArray[np.float64], N
 
 
 def sonar_true_ranges(model: SonarModel, obstacles: Obstacles, pose: Pose) -> NDArray[np.float64]:
-    """(count,) noise-free first-echo distance per transducer, from the ring centre, capped at
-    ``max_range`` (what a perfect sonar would report)."""
+    """Compute the noise-free first-echo distance per transducer.
+
+    From the ring centre, capped at
+    ``max_range`` (what a perfect sonar would report).
+
+    Parameters
+    ----------
+    model : SonarModel
+        The ring's layout.
+    obstacles : Obstacles
+        Everything solid, world frame.
+    pose : Pose
+        The robot's pose, world frame, metres and radians.
+
+    Returns
+    -------
+    (count,) ndarray of float64
+        Distances from the ring centre, metres, at most ``max_range``.
+    """
     origins, angles = _ray_geometry(model, pose)
     dist, _ = cast_rays(obstacles, origins, angles, max_range=model.max_range)
     per_sensor = dist.reshape(model.count, model.rays).min(axis=1) + model.ring_radius
-    return np.minimum(per_sensor, model.max_range)
+    return cast(NDArray[np.float64], np.minimum(per_sensor, model.max_range))
 
 
 def simulate_sonar(
     model: SonarModel, obstacles: Obstacles, pose: Pose, rng: np.random.Generator
 ) -> NDArray[np.float32]:
-    """One scan of the ring at ``pose`` (world frame). Returns (count,) float32 ranges from the
-    ring centre, ``max_range`` for no echo."""
+    """Simulate one scan of the ring at ``pose`` (world frame).
+
+    Returns (count,) float32 ranges from the
+    ring centre, ``max_range`` for no echo. The noise model is the paper's footnote 2
+    ([Thr98] section 2.1), as described in :class:`SonarModel`.
+
+    Parameters
+    ----------
+    model : SonarModel
+        The ring and its noise model.
+    obstacles : Obstacles
+        Everything solid, world frame.
+    pose : Pose
+        The robot's pose, world frame, metres and radians.
+    rng : numpy.random.Generator
+        Source of the noise.
+
+    Returns
+    -------
+    (count,) ndarray of float32
+        Ranges from the ring centre, metres, in [min_range, max_range]; ``max_range`` for
+        no echo.
+    """
     origins, angles = _ray_geometry(model, pose)
     dist, cos_inc = cast_rays(obstacles, origins, angles, max_range=model.max_range)
     n = len(dist)
@@ -125,14 +205,30 @@ def simulate_sonar(
     value = np.where(short, short_value, np.where(long_, long_value, d + noise))
     first = value.reshape(model.count, model.rays).min(axis=1) + model.ring_radius
     first = np.clip(first, model.min_range, model.max_range)
-    return first.astype(np.float32)
+    return cast(NDArray[np.float32], first.astype(np.float32))
 
 
 @dataclass(frozen=True)
 class LaserModel:
-    """A planar laser range finder at the robot centre: ``beams`` beams over ``fov_deg``
+    """A planar laser range finder at the robot centre.
+
+    ``beams`` beams over ``fov_deg``
     (centred on the heading, ``fov_deg / beams`` apart), Gaussian noise ``sigma``, max-range
-    dropouts with probability ``p_dropout``; ``max_range`` means no return."""
+    dropouts with probability ``p_dropout``; ``max_range`` means no return.
+
+    Attributes
+    ----------
+    beams : int
+        Number of beams.
+    fov_deg : float
+        Field of view, degrees, centred on the heading.
+    max_range, min_range : float
+        Range limits, metres; ``max_range`` means no return.
+    sigma : float
+        Standard deviation of the range noise, metres.
+    p_dropout : float
+        Probability that a beam returns ``max_range``.
+    """
 
     beams: int = 180
     fov_deg: float = 180.0
@@ -143,19 +239,40 @@ class LaserModel:
 
     @property
     def angles(self) -> NDArray[np.float64]:
-        """(beams,) beam directions relative to the heading, radians: ``fov / beams`` apart,
-        symmetric about the heading (each beam at the centre of its share of the field)."""
+        """(beams,) beam directions relative to the heading, radians.
+
+        ``fov / beams`` apart,
+        symmetric about the heading (each beam at the centre of its share of the field).
+        """
         step = math.radians(self.fov_deg) / self.beams
         return (np.arange(self.beams, dtype=np.float64) - (self.beams - 1) / 2.0) * step
 
     def as_dict(self) -> dict[str, float | int]:
+        """Return the parameters as a dict, field name to value."""
         return asdict(self)
 
 
 def simulate_laser(
     model: LaserModel, obstacles: Obstacles, pose: Pose, rng: np.random.Generator
 ) -> NDArray[np.float32]:
-    """One laser scan at ``pose``: (beams,) float32 ranges, ``max_range`` for no return."""
+    """Simulate one laser scan at ``pose``: (beams,) float32 ranges, ``max_range`` for no return.
+
+    Parameters
+    ----------
+    model : LaserModel
+        The laser and its noise model.
+    obstacles : Obstacles
+        Everything solid, world frame.
+    pose : Pose
+        The robot's pose, world frame, metres and radians.
+    rng : numpy.random.Generator
+        Source of the noise.
+
+    Returns
+    -------
+    (beams,) ndarray of float32
+        Ranges from the robot centre, metres, in [min_range, max_range].
+    """
     angles = pose.theta + model.angles
     origins = np.repeat([[pose.x, pose.y]], len(angles), axis=0)
     dist, _ = cast_rays(obstacles, origins, angles, max_range=model.max_range)

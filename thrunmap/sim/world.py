@@ -43,8 +43,20 @@ DEFAULT_ROBOT_RADIUS = 0.25
 
 @dataclass(frozen=True)
 class Boxes:
-    """Oriented boxes. centre (N, 2) metres, half (N, 2) half-extents along the box axes,
-    yaw (N,) radians (box x axis against world x)."""
+    """Oriented boxes.
+
+    centre (N, 2) metres, half (N, 2) half-extents along the box axes,
+    yaw (N,) radians (box x axis against world x).
+
+    Attributes
+    ----------
+    centre : (N, 2) ndarray of float64
+        Box centres, world frame, metres.
+    half : (N, 2) ndarray of float64
+        Half-extents along each box's own x and y axes, metres.
+    yaw : (N,) ndarray of float64
+        Angle of each box's x axis against world x, radians.
+    """
 
     centre: NDArray[np.float64]
     half: NDArray[np.float64]
@@ -52,10 +64,23 @@ class Boxes:
 
     @classmethod
     def empty(cls) -> Boxes:
+        """Return a set of no boxes."""
         return cls(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
 
     @classmethod
     def concat(cls, parts: Sequence[Boxes]) -> Boxes:
+        """Join sets of boxes into one, in order.
+
+        Parameters
+        ----------
+        parts : sequence of Boxes
+            The sets to join (may be empty).
+
+        Returns
+        -------
+        Boxes
+            All their boxes, world frame.
+        """
         if not parts:
             return cls.empty()
         return cls(
@@ -65,10 +90,18 @@ class Boxes:
         )
 
     def __len__(self) -> int:
+        """Return the number of boxes."""
         return len(self.yaw)
 
     def corners(self) -> NDArray[np.float64]:
-        """(N, 4, 2) corner points in the world frame."""
+        """Return the boxes' corners.
+
+        Returns
+        -------
+        (N, 4, 2) ndarray of float64
+            Corner points in the world frame, metres, counter-clockwise from the box's
+            (-x, -y) corner.
+        """
         signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
         local = signs[None, :, :] * self.half[:, None, :]
         c, s = np.cos(self.yaw)[:, None], np.sin(self.yaw)[:, None]
@@ -79,14 +112,35 @@ class Boxes:
 
 @dataclass(frozen=True)
 class Obstacles:
-    """Everything solid at one instant: oriented boxes and circles (centre (M, 2), radius (M,))."""
+    """Everything solid at one instant: oriented boxes and circles (centre (M, 2), radius (M,)).
+
+    Attributes
+    ----------
+    boxes : Boxes
+        Walls, furniture and closed doors, world frame.
+    circle_centre : (M, 2) ndarray of float64
+        Centres of the circles (people), world frame, metres.
+    circle_radius : (M,) ndarray of float64
+        Their radii, metres.
+    """
 
     boxes: Boxes
     circle_centre: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
     circle_radius: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
     def distance(self, x: float, y: float) -> float:
-        """Exact distance (m) from the point to the nearest obstacle; 0 inside one."""
+        """Return the exact distance (m) from the point to the nearest obstacle; 0 inside one.
+
+        Parameters
+        ----------
+        x, y : float
+            The point, world frame, metres.
+
+        Returns
+        -------
+        float
+            Distance in metres; ``inf`` when there are no obstacles.
+        """
         best = math.inf
         b = self.boxes
         if len(b):
@@ -103,8 +157,21 @@ class Obstacles:
 
 @dataclass(frozen=True)
 class Door:
-    """A door leaf filling the gap from ``a`` to ``b`` when closed. ``schedule`` holds
-    (time in seconds, open) changes, sorted by time."""
+    """A door leaf filling the gap from ``a`` to ``b`` when closed.
+
+    ``schedule`` holds (time in seconds, open) changes, sorted by time.
+
+    Attributes
+    ----------
+    a, b : tuple of 2 float
+        The ends of the doorway, world frame, metres.
+    thickness : float
+        Thickness of the leaf, metres.
+    open : bool
+        Whether the door is open before the first scheduled change.
+    schedule : tuple of (float, bool)
+        (time in seconds, open) changes, sorted by time.
+    """
 
     a: tuple[float, float]
     b: tuple[float, float]
@@ -113,6 +180,18 @@ class Door:
     schedule: tuple[tuple[float, bool], ...] = ()
 
     def is_open(self, t: float) -> bool:
+        """Return whether the door is open at time ``t`` seconds (after the changes up to ``t``).
+
+        Parameters
+        ----------
+        t : float
+            Time, seconds.
+
+        Returns
+        -------
+        bool
+            The state set by the last scheduled change at or before ``t``, else ``open``.
+        """
         state = self.open
         for when, is_open in self.schedule:
             if t >= when:
@@ -120,13 +199,30 @@ class Door:
         return state
 
     def box(self) -> Boxes:
+        """Return the closed leaf as one box, world frame, metres."""
         return _segment_boxes([self.a, self.b], self.thickness, extend=False)
 
 
 @dataclass(frozen=True)
 class Person:
-    """A person: a circle walking its waypoints at ``speed`` m/s, pausing ``pause`` s at each,
-    back and forth (``loop: false``) or round (``loop: true``)."""
+    """A person: a circle walking its waypoints.
+
+    At ``speed`` m/s, pausing ``pause`` s at each,
+    back and forth (``loop: false``) or round (``loop: true``).
+
+    Attributes
+    ----------
+    waypoints : tuple of (float, float)
+        The points walked between, world frame, metres.
+    radius : float
+        Radius of the person's circle, metres.
+    speed : float
+        Walking speed, m/s.
+    pause : float
+        Time spent at each waypoint, seconds.
+    loop : bool
+        Walk round (last waypoint back to the first) instead of back and forth.
+    """
 
     waypoints: tuple[tuple[float, float], ...]
     radius: float = 0.25
@@ -137,7 +233,15 @@ class Person:
 
 @dataclass(frozen=True)
 class FloorPatch:
-    """An axis-aligned floor patch where odometry noise is multiplied by ``slip``."""
+    """An axis-aligned floor patch where odometry noise is multiplied by ``slip``.
+
+    Attributes
+    ----------
+    xmin, ymin, xmax, ymax : float
+        The patch's bounds, world frame, metres.
+    slip : float
+        Factor on the odometry noise inside the patch.
+    """
 
     xmin: float
     ymin: float
@@ -146,13 +250,42 @@ class FloorPatch:
     slip: float
 
     def contains(self, x: float, y: float) -> bool:
+        """Return whether the point (world frame, metres) lies in the patch, bounds included."""
         return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
 
 
 @dataclass(frozen=True)
 class World:
-    """A parsed, validated world. ``static`` holds walls and furniture; doors and people are
-    kept apart because they change in time. ``source`` is the YAML text it was read from."""
+    """A parsed, validated world.
+
+    ``static`` holds walls and furniture; doors and people are
+    kept apart because they change in time. ``source`` is the YAML text it was read from.
+
+    Attributes
+    ----------
+    name : str
+        The world's name.
+    description : str
+        Free text from the world file.
+    static : Boxes
+        Walls and furniture, world frame, metres.
+    doors : tuple of Door
+        The doors, with their schedules.
+    people : tuple of Person
+        The people walking in the world.
+    floor : tuple of FloorPatch
+        Patches where odometry noise is larger.
+    start : Pose
+        The robot's start pose, world frame, metres and radians.
+    robot_radius : float
+        The robot's radius, metres.
+    tour : tuple of (float, float)
+        Tour waypoints, world frame, metres (empty when the file gives none).
+    source : str
+        The YAML text the world was read from.
+    furniture_count : int
+        Number of ``boxes`` entries in the file.
+    """
 
     name: str
     description: str
@@ -169,8 +302,23 @@ class World:
     def obstacles(
         self, t: float = 0.0, *, people_xy: NDArray[np.float64] | None = None
     ) -> Obstacles:
-        """The solid obstacles at time ``t`` seconds: static boxes, closed doors, and people at
-        ``people_xy`` ((P, 2) metres; None leaves people out)."""
+        """Return the solid obstacles at time ``t`` seconds.
+
+        Static boxes, closed doors, and people at
+        ``people_xy`` ((P, 2) metres; None leaves people out).
+
+        Parameters
+        ----------
+        t : float
+            Time, seconds, for the doors' schedules.
+        people_xy : (P, 2) ndarray of float64, optional
+            Positions of the world's people, world frame, metres; None leaves people out.
+
+        Returns
+        -------
+        Obstacles
+            Everything solid at ``t``, world frame.
+        """
         closed = [d.box() for d in self.doors if not d.is_open(t)]
         boxes = Boxes.concat([self.static, *closed]) if closed else self.static
         if people_xy is None or not self.people:
@@ -179,7 +327,14 @@ class World:
         return Obstacles(boxes, np.asarray(people_xy, dtype=float).reshape(-1, 2), radii)
 
     def bounds(self) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) of everything in the world, doors included, metres."""
+        """Return the bounding box of everything in the world.
+
+        Returns
+        -------
+        tuple of 4 float
+            (xmin, ymin, xmax, ymax) of everything in the world, doors included, metres,
+            world frame (the start pose and people's waypoints count too).
+        """
         all_boxes = Boxes.concat([self.static, *[d.box() for d in self.doors]])
         pts = [all_boxes.corners().reshape(-1, 2)] if len(all_boxes) else []
         pts.append(np.array([[self.start.x, self.start.y]]))
@@ -190,7 +345,20 @@ class World:
         return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
 
     def slip_at(self, x: float, y: float) -> float:
-        """Odometry noise multiplier at a point (1 outside every patch; patches multiply)."""
+        """Return the odometry noise multiplier at a point.
+
+        1 outside every patch; patches multiply.
+
+        Parameters
+        ----------
+        x, y : float
+            The point, world frame, metres.
+
+        Returns
+        -------
+        float
+            The product of the ``slip`` of every patch holding the point.
+        """
         factor = 1.0
         for patch in self.floor:
             if patch.contains(x, y):
@@ -201,8 +369,7 @@ class World:
 def _segment_boxes(
     points: Sequence[Sequence[float]], thickness: float, *, extend: bool = True
 ) -> Boxes:
-    """Boxes for the segments of a polyline; ``extend`` lengthens each by half the thickness
-    at both ends so that consecutive segments meet without a notch at the corner."""
+    """Return boxes for a polyline's segments, ``extend``-ed by half the thickness (no notch)."""
     p = np.asarray(points, dtype=float)
     a, b = p[:-1], p[1:]
     d = b - a
@@ -293,6 +460,25 @@ def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> 
     """Validate a parsed world document and build the :class:`World`.
 
     Raises :class:`WorldError` naming the file, the entry and the problem.
+
+    Parameters
+    ----------
+    data : Any
+        The parsed YAML document (format ``thrunmap-world/1``, docs/worlds.md).
+    origin : str
+        Where it came from (a file name), for error messages and the default name.
+    source : str
+        The YAML text, kept as :attr:`World.source`.
+
+    Returns
+    -------
+    World
+        The world, lengths in metres, angles converted from degrees to radians.
+
+    Raises
+    ------
+    WorldError
+        Naming the file, the entry and the problem.
     """
     top = _Fields(data, "top level", origin)
     fmt = data.get("format")
@@ -397,7 +583,25 @@ def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> 
 
 
 def world_from_text(text: str, *, origin: str = "<world>") -> World:
-    """Parse a world file's YAML text."""
+    """Parse a world file's YAML text.
+
+    Parameters
+    ----------
+    text : str
+        The world file's YAML.
+    origin : str
+        Where it came from (a file name), for error messages.
+
+    Returns
+    -------
+    World
+        The validated world.
+
+    Raises
+    ------
+    WorldError
+        When the text is not YAML or not a valid world.
+    """
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
@@ -413,9 +617,33 @@ def world_variant(
     people: bool = True,
     doors: str = "schedule",
 ) -> World:
-    """``world`` with the robot's radius replaced, its people left out (``people=False``) or
+    """Return ``world`` with the robot, people or doors changed.
+
+    ``world`` with the robot's radius replaced, its people left out (``people=False``) or
     every door held ``"open"`` or ``"closed"`` for the whole run; the YAML text is edited
-    the same way, so the log's attached world says what was simulated."""
+    the same way, so the log's attached world says what was simulated.
+
+    Parameters
+    ----------
+    world : World
+        The world to vary.
+    robot_radius : float, optional
+        A new robot radius, metres (None keeps the world's).
+    people : bool
+        Keep the world's people.
+    doors : {"schedule", "open", "closed"}
+        Keep the doors' schedules, or hold every door open or closed.
+
+    Returns
+    -------
+    World
+        The varied world, its ``source`` the edited YAML.
+
+    Raises
+    ------
+    ValueError
+        When ``doors`` is none of the three choices.
+    """
     data = yaml.safe_load(world.source)
     if robot_radius is not None:
         data.setdefault("robot", {})["radius"] = robot_radius

@@ -13,13 +13,36 @@ __all__ = ["bundled_world_names", "load_world"]
 
 
 def bundled_world_names() -> list[str]:
-    """Names of the worlds shipped inside the package, sorted."""
+    """Return the names of the worlds shipped inside the package, sorted.
+
+    Returns
+    -------
+    list of str
+        Names accepted by :func:`load_world` (``thrunmap/worlds/NAME.yaml``).
+    """
     folder = resources.files("thrunmap") / "worlds"
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
 def load_world(spec: str | Path) -> World:
-    """Load a world by bundled name (``map1``), procedural spec (``office:SEED``) or file path."""
+    """Load a world by bundled name (``map1``), procedural spec (``office:SEED``) or file path.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A bundled world's name, ``office:SEED`` (integer seed), or a path to a world file.
+
+    Returns
+    -------
+    World
+        The validated world.
+
+    Raises
+    ------
+    WorldError
+        When the seed is not an integer, the file is missing, unreadable or invalid, or the
+        name is not a bundled world.
+    """
     text_spec = str(spec)
     if text_spec.startswith("office:"):
         seed_text = text_spec.split(":", 1)[1]

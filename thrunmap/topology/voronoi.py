@@ -1,0 +1,146 @@
+"""The discrete Voronoi diagram of free space and the removal of its short spurs ([Thr98]
+section 3.1, step 2).
+
+The diagram is the set of free cells with at least two nearest obstacle cells (basis points);
+on a grid, the cells beside the bisector of two different basis points. It is one cell thick
+and 8-connected.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+__all__ = ["drop_spurs", "neighbour_count", "voronoi"]
+
+
+def voronoi(
+    free: NDArray[np.bool_], *, basis_separation: float = 2.0, min_angle_deg: float = 120.0
+) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.int64]]:
+    """The discrete Voronoi diagram of free space ([Thr98] section 3.1, step 2).
+
+    Parameters
+    ----------
+    free : (rows, cols) ndarray of bool
+        True = free; cells beyond the border count as occupied.
+    basis_separation : float
+        Cells: two 4-neighbours whose basis points lie at least this far apart straddle a
+        bisector.
+    min_angle_deg : float
+        Degrees: the two basis points must be seen at least this far apart from the cell
+        (0 keeps every branch; 120 leaves out the branches into room corners).
+
+    Returns
+    -------
+    diagram : (rows, cols) ndarray of bool
+        True on the diagram (free cells only).
+    clearance : (rows, cols) ndarray of float64
+        Cells: distance from every cell's centre to its nearest occupied cell's centre (0 on
+        occupied cells).
+    basis : (2, rows, cols) ndarray of int64
+        The (row, col) of every cell's nearest occupied cell (-1 or ``rows``/``cols`` for the
+        border beyond the grid).
+    """
+    # Strategy: distance_transform_edt gives each free cell its nearest occupied cell (the
+    # basis point). Where two 4-neighbours have basis points far apart, the two cells lie on
+    # either side of the bisector of two different obstacle points; of each such pair the cell
+    # with the larger clearance (ties: the one to the right or above) joins the diagram, which
+    # keeps it one cell thick. Two points at clearance d seen at an angle a apart are
+    # 2 d sin(a / 2) apart: that is the angle test.
+    padded = np.pad(free, 1, constant_values=False)
+    dist, idx = ndimage.distance_transform_edt(padded, return_indices=True)
+    dist = dist[1:-1, 1:-1]
+    idx = idx[:, 1:-1, 1:-1] - 1
+    diagram = np.zeros(free.shape, dtype=bool)
+    for axis in (0, 1):
+        a = [slice(None), slice(None)]
+        b = [slice(None), slice(None)]
+        a[axis] = slice(0, -1)
+        b[axis] = slice(1, None)
+        ta, tb = tuple(a), tuple(b)
+        sep = np.hypot(idx[0][ta] - idx[0][tb], idx[1][ta] - idx[1][tb])
+        spread = 2.0 * np.minimum(dist[ta], dist[tb]) * math.sin(math.radians(min_angle_deg) / 2)
+        both = free[ta] & free[tb] & (sep >= np.maximum(basis_separation, spread))
+        pick_a = both & (dist[ta] > dist[tb])
+        pick_b = both & ~pick_a
+        diagram[ta] |= pick_a
+        diagram[tb] |= pick_b
+    return diagram, dist, idx
+
+
+def neighbour_count(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """The number of 8-neighbours of every cell that are set in ``mask``.
+
+    Parameters
+    ----------
+    mask : (rows, cols) ndarray of bool
+        A diagram (or any mask); cells beyond the border count as unset.
+
+    Returns
+    -------
+    (rows, cols) ndarray of int64
+        0 to 8 per cell (the cell itself not counted): on a one-cell-thick diagram, 1 at a
+        dead end, 2 along a branch, 3 or more at a junction.
+    """
+    return np.asarray(
+        ndimage.convolve(mask.astype(np.int64), np.ones((3, 3), dtype=np.int64), mode="constant")
+        - mask,
+        dtype=np.int64,
+    )
+
+
+def drop_spurs(diagram: NDArray[np.bool_], length_cells: int) -> NDArray[np.bool_]:
+    """The diagram without its short dead-end branches (``--spur-length``, docs/topology.md).
+
+    From each dead end, walk along the diagram to the first junction (a cell with three or
+    more diagram neighbours in the input); a walk of at most ``length_cells`` cells that
+    reaches one is deleted, the junction kept. Walks that stop elsewhere (a longer branch,
+    an isolated piece) delete nothing.
+
+    Parameters
+    ----------
+    diagram : (rows, cols) ndarray of bool
+        A one-cell-thick diagram, as :func:`voronoi` makes it; left unchanged.
+    length_cells : int
+        The longest spur removed, in cells.
+
+    Returns
+    -------
+    (rows, cols) ndarray of bool
+        A copy of ``diagram`` without the spurs.
+    """
+    d = diagram.copy()
+    count = neighbour_count(d)
+    ends = np.argwhere(d & (count == 1))
+    rows, cols = d.shape
+    for r0, c0 in ends:
+        path = [(int(r0), int(c0))]
+        seen = {path[0]}
+        r, c = path[0]
+        while len(path) <= length_cells:
+            nxt = [
+                (r + dr, c + dc)
+                for dr in (-1, 0, 1)
+                for dc in (-1, 0, 1)
+                if (dr or dc)
+                and 0 <= r + dr < rows
+                and 0 <= c + dc < cols
+                and d[r + dr, c + dc]
+                and (r + dr, c + dc) not in seen
+            ]
+            if len(nxt) != 1:
+                break
+            r, c = nxt[0]
+            if count[r, c] > 2:  # reached a junction: the walk up to here is the spur
+                break
+            path.append((r, c))
+            seen.add((r, c))
+        else:
+            continue
+        if len(path) <= length_cells and count[r, c] > 2:
+            for cell in path:
+                d[cell] = False
+    return d
