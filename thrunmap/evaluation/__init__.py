@@ -1,8 +1,9 @@
-"""Scores against ground truth, for reports and tables: map scores against the world a
-simulated log carries (``scoring``), the probabilistic metrics (``metrics``), the relation
-metric of Kümmerle et al. (``relations``), trajectory errors (``trajectory``) and log
-summaries (``info``). It reads ground truth (the world attached to a log) through the
-simulator's rasters.
+"""Scores against ground truth, for reports and tables.
+
+Map scores against the world a simulated log carries (``scoring``), the probabilistic metrics
+(``metrics``), the relation metric of Kümmerle et al. (``relations``), trajectory errors
+(``trajectory``) and log summaries (``info``). It reads ground truth (the world attached to a log)
+through the simulator's rasters.
 """
 
 from __future__ import annotations

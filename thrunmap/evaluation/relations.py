@@ -1,7 +1,8 @@
-"""The relation metric of Kümmerle et al., "On measuring the accuracy of SLAM algorithms"
-(Autonomous Robots 27(4), 2009): a trajectory is scored by how well it reproduces relative
-poses between pairs of times, checked by hand against the sensor data, rather than against
-a global ground truth nobody has.
+"""The relation metric of Kümmerle et al.
+
+"On measuring the accuracy of SLAM algorithms" (Autonomous Robots 27(4), 2009): a trajectory is
+scored by how well it reproduces relative poses between pairs of times, checked by hand against the
+sensor data, rather than against a global ground truth nobody has.
 
 A relations file (:mod:`thrunmap.io.relations`) holds lines ``t1 t2 x y z roll pitch yaw``:
 the pose of the robot at t2 in the frame of the robot at t1. For each relation whose two times
@@ -62,8 +63,16 @@ class RelationScore:
     translation_max: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        """The score as JSON values: ``relations`` and ``scored``, then (when any relation was
-        scored) the error figures, keys as the field names."""
+        """Return the score as JSON values.
+
+        ``relations`` and ``scored``, then (when any relation was scored) the error figures,
+        keys as the field names.
+
+        Returns
+        -------
+        dict of str to Any
+            The counts and figures, metres and degrees.
+        """
         out: dict[str, Any] = {"relations": self.relations, "scored": self.scored}
         if self.scored:
             out.update(
@@ -83,12 +92,14 @@ class RelationScore:
 
 
 def _nearest(times: tuple[float, ...], t: float, tolerance: float) -> int | None:
+    """Return the index of the time nearest ``t`` (sorted ``times``), None beyond ``tolerance``."""
     i = bisect_left(times, t)
     near = [j for j in (i - 1, i) if 0 <= j < len(times) and abs(times[j] - t) <= tolerance]
     return min(near, key=lambda j: abs(times[j] - t)) if near else None
 
 
 def _stats(values: list[float]) -> tuple[float, float]:
+    """Return the mean and the (population) standard deviation of ``values``."""
     n = len(values)
     mean = sum(values) / n
     return mean, math.sqrt(sum((v - mean) ** 2 for v in values) / n)
@@ -101,9 +112,11 @@ def relation_errors(
     time_offset: float = 0.0,
     tolerance: float = 0.01,
 ) -> RelationScore:
-    """Translational (m) and rotational (degrees) relation errors of ``trajectory``: mean and
-    standard deviation of the absolute errors and of the squared ones, and how many relations
-    could be scored (both times matched to a trajectory pose).
+    """Score ``trajectory`` by its relation errors (Kümmerle et al. 2009).
+
+    Translational (m) and rotational (degrees) errors: mean and standard deviation of the
+    absolute errors and of the squared ones, and how many relations could be scored (both
+    times matched to a trajectory pose).
 
     Parameters
     ----------

@@ -1,6 +1,7 @@
-"""Mapping drivers: a robot that maps as it goes and moves by its own value function
-([Thr98] section 2.5), exploring the unexplored or navigating to a goal. The simulator drives
-them through its ``Driver`` protocol; they use only the mapping side (occupancy grids,
+"""Mapping drivers: a robot that maps as it goes ([Thr98] section 2.5).
+
+It moves by its own value function, exploring the unexplored or navigating to a goal. The simulator
+drives them through its ``Driver`` protocol; they use only the mapping side (occupancy grids,
 position tracking, grid planning) and never import the simulator.
 """
 

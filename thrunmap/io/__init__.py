@@ -1,8 +1,10 @@
-"""Every file format, its reader and writer side by side in one module: MCAP logs (``logs``:
-``LogReader``, ``LogWriter``) of the typed records every stage reads (``records``), rosbag2 folders (``rosbag2``), CARMEN logs
-(``carmen``), map folders (``maps``), topology folders and plan tables (``topology``), TUM
-trajectories (``tum``) and relation files (``relations``). The lowest stage, below all others:
-it imports no stage and works on arrays and on the records it defines itself.
+"""Every file format, its reader and writer side by side in one module.
+
+MCAP logs (``logs``: ``LogReader``, ``LogWriter``) of the typed records every stage reads
+(``records``), rosbag2 folders (``rosbag2``), CARMEN logs (``carmen``), map folders (``maps``),
+topology folders and plan tables (``topology``), TUM trajectories (``tum``) and relation files
+(``relations``). The lowest stage, below all others: it imports no stage and works on arrays and on
+the records it defines itself.
 """
 
 from __future__ import annotations

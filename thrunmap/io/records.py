@@ -1,5 +1,7 @@
-"""The typed records of a log, as every stage reads them: scans, odometry and truth poses,
-people, the topic names, and what one pass over a log gathers (`LogData`).
+"""The typed records of a log, as every stage reads them.
+
+Scans, odometry and truth poses, people, the topic names, and what one pass over a log
+gathers (`LogData`).
 
 They are independent of the file format: `thrunmap.io.logs` reads and writes them as MCAP
 logs of ROS 2 messages, `thrunmap.io.carmen` reads them from CARMEN text logs, and the

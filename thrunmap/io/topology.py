@@ -60,9 +60,21 @@ class NodeRecord(TypedDict):
 
 
 class LinkRecord(TypedDict):
-    """One critical line in ``topology.json``: the two regions (``source`` < ``target``),
-    the multigraph key, the critical point (x, y), the line's two ends ((x, y), (x, y)) and
-    its width, all in metres."""
+    """One critical line in ``topology.json``, lengths in metres, world frame.
+
+    Attributes
+    ----------
+    source, target : int
+        The two regions it separates, ``source`` < ``target``.
+    key : int
+        The multigraph key (0, 1, ... for parallel lines between the same two regions).
+    critical_point : list of float
+        (x, y), metres.
+    ends : list of list of float
+        The line's two ends, ((x, y), (x, y)), metres.
+    width : float
+        Distance between the two basis points, metres.
+    """
 
     source: int
     target: int
@@ -85,8 +97,21 @@ class StatisticsRecord(TypedDict):
 
 
 class GraphRecord(TypedDict):
-    """``graph`` of ``topology.json``: resolution (m/cell), origin (x, y) of cell (0, 0)'s
-    lower-left corner (m), statistics, the map it came from and the extraction options."""
+    """``graph`` of ``topology.json``: the grid, the figures and where they came from.
+
+    Attributes
+    ----------
+    resolution : float
+        Cell size, metres.
+    origin : list of float
+        (x, y) of cell (0, 0)'s lower-left corner, metres, world frame.
+    statistics : StatisticsRecord
+        The topology's figures.
+    source : str
+        The map it came from.
+    options : dict of str to float
+        The extraction options.
+    """
 
     resolution: float
     origin: list[float]
@@ -131,7 +156,7 @@ class TopologyStatistics:
     mean_plan_regions: float
 
     def as_dict(self) -> StatisticsRecord:
-        """The record as written in ``graph.statistics`` and printed by ``--json``."""
+        """Return the record as written in ``graph.statistics`` and printed by ``--json``."""
         return cast(StatisticsRecord, asdict(self))
 
 
@@ -139,16 +164,24 @@ class LineLike(Protocol):
     """What the writer needs of a critical line (metres, world frame)."""
 
     @property
-    def regions(self) -> tuple[int, int]: ...
+    def regions(self) -> tuple[int, int]:
+        """The two regions the line separates, smaller id first."""
+        ...
 
     @property
-    def critical_point(self) -> tuple[float, float]: ...
+    def critical_point(self) -> tuple[float, float]:
+        """The critical point (x, y), metres, world frame."""
+        ...
 
     @property
-    def ends(self) -> tuple[tuple[float, float], tuple[float, float]]: ...
+    def ends(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The line's two ends, ((x, y), (x, y)), metres, world frame."""
+        ...
 
     @property
-    def width(self) -> float: ...
+    def width(self) -> float:
+        """Distance between the two basis points, metres."""
+        ...
 
 
 def node_link_data(
@@ -160,7 +193,7 @@ def node_link_data(
     source: str,
     options: dict[str, float],
 ) -> NodeLinkDoc:
-    """A topology as networkx node-link data (an undirected multigraph).
+    """Describe a topology as networkx node-link data (an undirected multigraph).
 
     Parameters
     ----------
@@ -241,8 +274,9 @@ def write_topology(
     *,
     pruned: bool = False,
 ) -> None:
-    """Write ``topology.json``, ``regions.npy`` and ``plans.npz`` (``_pruned`` ones with
-    ``pruned``) into ``folder``.
+    """Write ``topology.json``, ``regions.npy`` and ``plans.npz`` into ``folder``.
+
+    With ``pruned``, the ``_pruned`` ones.
 
     Parameters
     ----------
@@ -356,8 +390,9 @@ def read_topology(folder: Path, *, pruned: bool = False) -> Topology:
 
 @dataclass(frozen=True)
 class PlanTables:
-    """Every region plan and every triplet plan of a topology, pre-computed so that a query
-    is a table look-up ([Thr98] section 3.2).
+    """Every region plan and every triplet plan of a topology, pre-computed.
+
+    A query is then a table look-up ([Thr98] section 3.2).
 
     Attributes
     ----------

@@ -1,7 +1,8 @@
-"""Metric maps from interpreted scans ([Thr98] section 2): occupancy grids with Bayesian
-integration in log-odds and decay (``occupancy``), wall directions and the wall term
-(``walls``), and position tracking interleaved with mapping: the objective J, anytime descent
-and the tracking loop (``localization``, section 2.3). It reads logs, never the simulator.
+"""Metric maps from interpreted scans ([Thr98] section 2).
+
+Occupancy grids with Bayesian integration in log-odds and decay (``occupancy``), wall directions and
+the wall term (``walls``), and position tracking interleaved with mapping: the objective J, anytime
+descent and the tracking loop (``localization``, section 2.3). It reads logs, never the simulator.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
-"""The thin layer the CLI calls: each function runs one stage from files to files (simulate,
-explore, build-grid and score-map, import carmen, localize, interpret and train-net,
-extract-topology, plan and evaluate-loss). The top stage, and the only one where the
+"""The thin layer the CLI calls: one function per stage, from files to files.
+
+Stages: simulate, explore, build-grid and score-map, import carmen, localize, interpret and
+train-net, extract-topology, plan and evaluate-loss. The top stage, and the only one where the
 simulator's ground truth meets the mapping side.
 """
 

@@ -1,5 +1,7 @@
-"""The mapping robot's stages (``thrunmap explore`` and ``thrunmap navigate``): a driver that maps
-as it goes, its evaluation against the world's ground truth, its report and its files.
+"""The mapping robot's stages (``thrunmap explore`` and ``thrunmap navigate``).
+
+A driver that maps as it goes, its evaluation against the world's ground truth, its report and its
+files.
 
 The drivers (:mod:`thrunmap.exploration.drivers`) see only what a robot would; everything that
 needs the truth (the free C-space it should cover, the doors, its true poses) is here, in
@@ -80,7 +82,7 @@ class DriveOptions:
 
 
 def make_driver(world: World, config: SimConfig, options: DriveOptions) -> MappingDriver:
-    """A mapping driver for ``world``.
+    """Make a mapping driver for ``world`` ([Thr98] section 2.5).
 
     Its map covers the world's extent (the only thing it is told of the world besides its start
     pose) and it interprets the ring the config simulates. The start and the goal are checked
@@ -245,7 +247,7 @@ class TruthWatch:
         self._note_coverage()
 
     def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
-        """The driver's next goal (see :meth:`MappingDriver.next_goal`).
+        """Ask the driver for its next goal (see :meth:`MappingDriver.next_goal`).
 
         Parameters
         ----------
@@ -264,7 +266,7 @@ class TruthWatch:
         return goal
 
     def _note_coverage(self) -> None:
-        """The free cells explored, once for each value-function update the last call made."""
+        """Record the free cells explored, once per value-function update the last call made."""
         # The map changes only when a scan is integrated, and an update follows the scan in
         # the same call: the map now is the map of every update that call made.
         updates = len(self.driver.stats.coverage)
@@ -295,16 +297,16 @@ class PositionError:
     diverged: int
 
     def as_dict(self) -> dict[str, Any]:
-        """The errors as JSON values (keys as the field names)."""
+        """Return the errors as JSON values (keys as the field names)."""
         return {"rmse": self.rmse, "max": self.max, "final": self.final, "diverged": self.diverged}
 
 
 @dataclass(frozen=True)
 class PlannerSummary:
-    """The cost of one way of re-planning, per value-function update (the first update, from
-    scratch for every method, left out).
+    """The cost of one way of re-planning, per value-function update.
 
-    The figures are None when there was no update to summarise.
+    The first update, from scratch for every method, is left out. The figures are None when
+    there was no update to summarise.
 
     Attributes
     ----------
@@ -326,7 +328,18 @@ class PlannerSummary:
 
     @classmethod
     def of(cls, cost: PlannerCost) -> PlannerSummary:
-        """The summary of ``cost`` (see :meth:`PlannerCost.summary`)."""
+        """Summarise ``cost`` (see :meth:`PlannerCost.summary`).
+
+        Parameters
+        ----------
+        cost : PlannerCost
+            One way of re-planning's recorded backups and seconds per update.
+
+        Returns
+        -------
+        PlannerSummary
+            Its figures, or ``updates=0`` and None figures when there was no update.
+        """
         figures = cost.summary()
         if not figures["updates"]:
             return cls(updates=0)
@@ -341,7 +354,7 @@ class PlannerSummary:
         )
 
     def as_dict(self) -> dict[str, Any]:
-        """The figures as JSON values: ``updates`` only when there were none."""
+        """Return the figures as JSON values: ``updates`` only when there were none."""
         if not self.updates:
             return {"updates": 0}
         return {
@@ -357,8 +370,10 @@ class PlannerSummary:
 
 @dataclass(frozen=True)
 class DoorWatch:
-    """One door of the world as the robot's map saw it. Scans are numbered from 1, counted
-    among those the driver integrated; None where it never happened.
+    """One door of the world as the robot's map saw it.
+
+    Scans are numbered from 1, counted among those the driver integrated; None where it never
+    happened.
 
     Attributes
     ----------
@@ -386,7 +401,7 @@ class DoorWatch:
     final_max_p: float | None
 
     def as_dict(self) -> dict[str, Any]:
-        """The door's figures as JSON values (keys as the field names)."""
+        """Return the door's figures as JSON values (keys as the field names)."""
         return {
             "open_at_start": self.open_at_start,
             "first_within_3m_scan": self.first_within_3m_scan,
@@ -400,8 +415,9 @@ class DoorWatch:
 
 @dataclass(frozen=True)
 class DriverReport:
-    """What a mapping run did, against the ground truth (the "exploration" or "navigation" part
-    of ``thrunmap explore`` and ``thrunmap navigate``).
+    """What a mapping run did, against the ground truth.
+
+    The "exploration" or "navigation" part of ``thrunmap explore`` and ``thrunmap navigate``.
 
     Attributes
     ----------
@@ -461,9 +477,17 @@ class DriverReport:
     doors: dict[str, DoorWatch] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        """The report as JSON values: keys as the field names, ``goal``, ``reached`` and
-        ``unreachable`` only navigating, ``position_error``, ``planner`` and ``doors`` only
-        when there is one (nested dataclasses as their own dicts, tuples as lists)."""
+        """Return the report as JSON values.
+
+        Keys are the field names; ``goal``, ``reached`` and ``unreachable`` only navigating,
+        ``position_error``, ``planner`` and ``doors`` only when there is one (nested
+        dataclasses as their own dicts, tuples as lists).
+
+        Returns
+        -------
+        dict of str to Any
+            The report, ready for ``json.dumps``.
+        """
         out: dict[str, Any] = {
             "mode": self.mode,
             "poses": self.poses,
@@ -493,7 +517,7 @@ class DriverReport:
 
 
 def driver_report(watch: TruthWatch, threshold: float = 0.5) -> DriverReport:
-    """What a mapping run did, against the ground truth.
+    """Sum up what a mapping run did, against the ground truth.
 
     Parameters
     ----------
@@ -578,7 +602,7 @@ def write_driver_outputs(
     png: Path | None,
     force: bool,
 ) -> None:
-    """The robot's own map as a map folder and the picture of [Thr98] Fig. 12.
+    """Write the robot's own map as a map folder, and the picture of [Thr98] Fig. 12.
 
     Parameters
     ----------

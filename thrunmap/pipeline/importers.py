@@ -79,7 +79,7 @@ class CarmenSummary:
     lines_per_second: float
 
     def as_dict(self) -> dict[str, Any]:
-        """The summary as JSON values (keys as the field names)."""
+        """Return the summary as JSON values (keys as the field names)."""
         return {
             "out": self.out,
             "lines": self.lines,
@@ -96,11 +96,29 @@ class CarmenSummary:
 
 
 def drifted(poses: list[Pose], factor: float, seed: int) -> list[Pose]:
-    """The trajectory an odometer with the simulator's error model (scaled by ``factor``)
+    """Simulate odometry drift along a trajectory.
+
+    The result is what an odometer with the simulator's error model (scaled by ``factor``)
     would have measured along ``poses``: each increment is fed to the wheel-encoder model as
     a turn towards where the robot went, a straight drive there and a turn to its new
-    heading (exact for any increment, sideways or backwards too, when the error is 0), and the
-    measured motions are integrated from the first pose."""
+    heading (exact for any increment, sideways or backwards too, when the error is 0), and
+    the measured motions are integrated from the first pose.
+
+    Parameters
+    ----------
+    poses : list of Pose
+        The trajectory, world frame, metres and radians.
+    factor : float
+        Scale of the simulator's odometry error model (0: no error).
+    seed : int
+        Seed of the error's random generator.
+
+    Returns
+    -------
+    list of Pose
+        The drifted trajectory, one pose per input pose, starting at ``poses[0]``, world
+        frame, metres and radians.
+    """
     from ..sim.robot import DriveLimits, Odometer, OdometryModel
 
     odometer = Odometer(OdometryModel().scaled(factor), DriveLimits(), np.random.default_rng(seed))
@@ -123,10 +141,12 @@ def drifted(poses: list[Pose], factor: float, seed: int) -> list[Pose]:
 
 
 def import_carmen(src: Path, out: Path, options: CarmenImport) -> CarmenSummary:
-    """Convert a CARMEN log into an MCAP log: /scan (sensor_msgs/LaserScan), /odom and /tf
-    (from ODOM lines, or from the laser lines' poses when there are none), and with
-    ``truth_from_scans`` the laser lines' poses on /ground_truth (for corrected logs, whose
-    laser poses are a reference trajectory).
+    """Convert a CARMEN log into an MCAP log.
+
+    The log gets /scan (sensor_msgs/LaserScan), /odom and /tf (from ODOM lines, or from the
+    laser lines' poses when there are none), and with ``truth_from_scans`` the laser lines'
+    poses on /ground_truth (for corrected logs, whose laser poses are a reference
+    trajectory).
 
     Parameters
     ----------

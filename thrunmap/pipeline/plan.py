@@ -27,7 +27,7 @@ __all__ = [
 def _cell(
     name: str, xy: tuple[float, float], labels: np.ndarray, spec: GridSpec
 ) -> tuple[int, int]:
-    """The free cell at a world point, or an error naming the nearest free cell."""
+    """Return the free cell at a world point; raise an error naming the nearest free cell."""
     from scipy import ndimage
 
     rows, cols = labels.shape
@@ -77,7 +77,7 @@ class PlanResult:
     optimal_path: list[list[float]]
 
     def as_dict(self) -> dict[str, Any]:
-        """The result as a JSON object (``plan --json``)."""
+        """Return the result as a JSON object (``plan --json``)."""
         return {
             "topology": self.topology,
             "pruned": self.pruned,
@@ -118,6 +118,7 @@ def plan_files(
     Returns
     -------
     PlanResult
+        The query's cells, region sequence, both paths (metres, world frame) and the loss.
     """
     from ..planning.hierarchy import edge_costs
 
@@ -226,11 +227,12 @@ ROWS = (
 
 
 def loss_table(report: LossReport, paper: str | None, pruned: bool) -> str:
-    """The report as a Markdown table, with the paper's column beside it when asked.
+    """Write the report as a Markdown table, with [Thr98]'s column beside it when asked.
 
     Parameters
     ----------
     report : LossReport
+        The figures of the loss experiment, lengths in metres.
     paper : {"map1", "map2", "map3"} or None
         Put [Thr98]'s column for this map beside ours.
     pruned : bool
@@ -275,8 +277,22 @@ class LossExperiment:
     report: LossReport
 
     def as_dict(self, *, seconds: bool = True) -> dict[str, Any]:
-        """The experiment as a JSON object: ``loss.json`` without ``seconds`` (timings differ
-        between runs), ``--json`` with."""
+        """Return the experiment as a JSON object.
+
+        ``loss.json`` is written without ``seconds`` (timings differ between runs), ``--json``
+        prints it with.
+
+        Parameters
+        ----------
+        seconds : bool
+            Include the stage timings.
+
+        Returns
+        -------
+        dict of str to Any
+            The report's fields, then ``topology``, ``pruned``, ``paper``, ``metric`` (and
+            ``seconds``).
+        """
         return {
             **self.report.as_dict(seconds=False),
             "topology": self.topology,
@@ -329,6 +345,7 @@ def evaluate_loss_files(
     Returns
     -------
     LossExperiment
+        The folder, the options and the report, lengths in metres.
     """
     from ..planning.hierarchy import edge_costs
     from ..planning.loss import evaluate_loss

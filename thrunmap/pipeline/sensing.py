@@ -1,5 +1,8 @@
-"""The sensing stages: train-net (simulated scans -> sensor model) and interpret (a log's scans
-and their local maps, [Thr98] Fig. 3)."""
+"""The sensing stages: train-net and interpret.
+
+Train-net turns simulated scans into a sensor model; interpret draws a log's scans and their
+local maps ([Thr98] Fig. 3).
+"""
 
 from __future__ import annotations
 
@@ -60,7 +63,7 @@ class InterpretResult:
     resolution: float
 
     def as_dict(self) -> dict[str, Any]:
-        """The result as JSON values (keys as the field names, tuples as lists)."""
+        """Return the result as JSON values (keys as the field names, tuples as lists)."""
         return {
             "log": self.log,
             "scans": list(self.scans),
@@ -77,8 +80,10 @@ def train_model(
     *,
     progress: Callable[[str, float, float], None] | None = None,
 ) -> tuple[TrainReport, Path, Path]:
-    """Train the sonar network, write the model to ``out`` and its report beside it
-    (``OUT.report.json`` and ``OUT.report.txt``).
+    """Train the sonar network ([Thr98] section 2.1) and write the model and its report.
+
+    The model goes to ``out``, the report beside it (``OUT.report.json`` and
+    ``OUT.report.txt``).
 
     Parameters
     ----------
@@ -109,6 +114,7 @@ def train_model(
 
 
 def _write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (through a ``.part`` file)."""
     tmp = path.with_name(path.name + ".part")
     tmp.write_text(text)
     os.replace(tmp, path)
@@ -124,9 +130,10 @@ def interpret_log(
     sensor: str = "sonar",
     topics: TopicNames | None = None,
 ) -> InterpretResult:
-    """Render chosen scans of a log and their interpretations side by side, like [Thr98]
-    Fig. 3: the scan from above, then the local occupancy maps (network and classic for sonar,
-    the beam model for laser).
+    """Render chosen scans of a log and their interpretations side by side ([Thr98] Fig. 3).
+
+    Per scan: the scan from above, then the local occupancy maps (network and classic for
+    sonar, the beam model for laser).
 
     Parameters
     ----------

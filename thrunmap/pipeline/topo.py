@@ -48,8 +48,9 @@ class TopologyReport:
     topology : str
         The folder written.
     unpruned : TopologyStatistics
+        The figures of the topology as extracted.
     pruned : TopologyStatistics or None
-        With ``--prune``.
+        The figures of the pruned one, with ``--prune``.
     """
 
     topology: str
@@ -57,8 +58,14 @@ class TopologyReport:
     pruned: TopologyStatistics | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        """The report as a JSON object (``extract-topology --json``), statistics serialised
-        as in ``topology.json``."""
+        """Return the report as a JSON object (``extract-topology --json``).
+
+        Returns
+        -------
+        dict of str to Any
+            ``topology``, ``unpruned`` and (with ``--prune``) ``pruned``, the statistics
+            serialised as in ``topology.json``.
+        """
         out: dict[str, Any] = {"topology": self.topology, "unpruned": self.unpruned.as_dict()}
         if self.pruned is not None:
             out["pruned"] = self.pruned.as_dict()
@@ -72,9 +79,11 @@ def load_free_space(
     resolution: float | None = None,
     free_level: int = 250,
 ) -> FreeSpace:
-    """Free space of a map folder (explored cells with P(occupied) below ``threshold``), a
-    map_server yaml (its free cells; unknown counts as occupied), or an image (grey value of at
-    least ``free_level`` is free; ``resolution`` m per pixel must be given).
+    """Read the free space of a map folder, a map_server yaml or an image.
+
+    In a map folder, the explored cells with P(occupied) below ``threshold`` are free; in a
+    map_server yaml, its free cells (unknown counts as occupied); in an image, grey values of
+    at least ``free_level`` (``resolution`` m per pixel must be given).
 
     Parameters
     ----------
@@ -90,6 +99,7 @@ def load_free_space(
     Returns
     -------
     FreeSpace
+        The mask (row 0 at the lowest y), its grid geometry and the path it came from.
     """
     from PIL import Image, UnidentifiedImageError
 
@@ -183,8 +193,26 @@ def extract_topology_files(
 
 
 def export_ground_truth_map(world: World, out: Path, *, resolution: float, force: bool) -> Path:
-    """Write a world's ground-truth C-space as a map folder (free where the robot can reach
-    and stand, occupied elsewhere; everything explored), for extract-topology and Nav2."""
+    """Write a world's ground-truth C-space as a map folder, for extract-topology and Nav2.
+
+    Free where the robot can reach and stand, occupied elsewhere; everything explored.
+
+    Parameters
+    ----------
+    world : World
+        The simulated world.
+    out : Path
+        The map folder to write.
+    resolution : float
+        Cell size, metres.
+    force : bool
+        Replace an existing ``out``.
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
     from ..render import render_map
     from ..sim.raster import reachable_free, world_grid_spec
 

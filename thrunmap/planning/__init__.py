@@ -1,7 +1,9 @@
-"""Planning ([Thr98] sections 2.5, 3.2 and 4): grid planning by value iteration with the
-selective reset and bounding box, the exact shortest-path engine and steepest descent
-(``grid``); the hierarchical planner over the region graph, its hop-count and triplet plans
-(``hierarchy``); and the loss and efficiency experiment of Tables 2 and 3 (``loss``).
+"""Planning ([Thr98] sections 2.5, 3.2 and 4).
+
+Grid planning by value iteration with the selective reset and bounding box, the exact shortest-path
+engine and steepest descent (``grid``); the hierarchical planner over the region graph, its
+hop-count and triplet plans (``hierarchy``); and the loss and efficiency experiment of Tables 2 and
+3 (``loss``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
-"""The hierarchical planner of [Thr98] section 3.2 for one query: the topological plan (hop
-count over the region graph), the triplet plans that drive the robot through it, and the
-final-goal plan inside the last region; beside it the grid-optimal path.
+"""The hierarchical planner of [Thr98] section 3.2, for one query.
+
+The topological plan (hop count over the region graph), the triplet plans that drive the
+robot through it, and the final-goal plan inside the last region; beside it the grid-optimal
+path.
 
 For the plan T_1 .. T_n and each triple <T_i, T_i+1, T_i+2> (T_n+1 := T_n), a plan over the
 cells of T_i, T_i+1 and T_i+2 leads to the cost-nearest cell of T_i+2; the robot follows it
@@ -75,7 +77,7 @@ class PlanSummary:
     optimal_cells: int
 
     def as_dict(self) -> dict[str, Any]:
-        """The fields as a JSON object (``plan --json``)."""
+        """Return the fields as a JSON object (``plan --json``)."""
         return asdict(self)
 
 
@@ -98,7 +100,18 @@ class HierarchicalPlan:
     optimal: list[tuple[int, int]]
 
     def summary(self, resolution: float) -> PlanSummary:
-        """Lengths and loss at ``resolution`` metres per cell."""
+        """Measure the driven and the optimal path.
+
+        Parameters
+        ----------
+        resolution : float
+            Cell size, metres.
+
+        Returns
+        -------
+        PlanSummary
+            The region sequence, both lengths (metres) and the loss.
+        """
         hier = path_length(self.path) * resolution
         best = path_length(self.optimal) * resolution
         return PlanSummary(
@@ -113,7 +126,18 @@ class HierarchicalPlan:
 
 
 def path_length(path: list[tuple[int, int]]) -> float:
-    """Length in cells of a path of 8-connected moves."""
+    """Measure a path of 8-connected moves.
+
+    Parameters
+    ----------
+    path : list of (int, int)
+        Cells (row, col), each one move from the one before.
+
+    Returns
+    -------
+    float
+        The length, cells (1 per straight move, sqrt 2 per diagonal one).
+    """
     total = 0.0
     for (r0, c0), (r1, c1) in pairwise(path):
         total += math.sqrt(2.0) if (r0 != r1 and c0 != c1) else 1.0
@@ -121,10 +145,24 @@ def path_length(path: list[tuple[int, int]]) -> float:
 
 
 def hop_plan(neighbours: list[list[int]], start: int, goal: int) -> list[int] | None:
-    """The hop-count region sequence from ``start`` to ``goal``: from the smaller-numbered
-    of the two regions, the neighbour one hop nearer the other with the smallest id; the
-    plan the other way is the same sequence reversed (plans are symmetric, as [Thr98]'s
-    are). None when the goal is not connected."""
+    """Find the hop-count region sequence from ``start`` to ``goal`` ([Thr98] section 3.2).
+
+    From the smaller-numbered of the two regions, each step goes to the neighbour one hop
+    nearer the other with the smallest id; the plan the other way is the same sequence
+    reversed (plans are symmetric, as [Thr98]'s are).
+
+    Parameters
+    ----------
+    neighbours : list of list of int
+        The adjacent regions of every region, sorted.
+    start, goal : int
+        Region ids.
+
+    Returns
+    -------
+    list of int or None
+        The regions T_1 = ``start`` .. T_n = ``goal``; None when the goal is not connected.
+    """
     if start > goal:
         back = _hop_plan(neighbours, goal, start)
         return None if back is None else back[::-1]
@@ -132,6 +170,7 @@ def hop_plan(neighbours: list[list[int]], start: int, goal: int) -> list[int] | 
 
 
 def _hop_plan(neighbours: list[list[int]], start: int, goal: int) -> list[int] | None:
+    """Return the hop-count plan from ``start`` to ``goal``, ties to the smallest id."""
     dist = {goal: 0}
     frontier = [goal]
     while frontier:
@@ -157,10 +196,27 @@ def metric_plan(
     start: int,
     goal: int,
 ) -> list[int] | None:
-    """The region sequence of least total edge cost (``costs[(a, b)]``, symmetric), ties to
-    the smaller total hop count, then to the smallest next region; symmetric like
-    :func:`hop_plan`. None when the goal is not connected. Dijkstra written out: the graphs
-    have tens of nodes, and the tie-breaking must be exact."""
+    """Find the region sequence of least total metric edge cost.
+
+    Ties go to the smaller total hop count, then to the smallest next region; plans are
+    symmetric like :func:`hop_plan`'s. Dijkstra is written out: the graphs have tens of
+    nodes, and the tie-breaking must be exact.
+
+    Parameters
+    ----------
+    neighbours : list of list of int
+        The adjacent regions of every region, sorted.
+    costs : dict of (int, int) to float
+        Edge cost per ordered pair of adjacent regions, metres, symmetric
+        (:func:`edge_costs`).
+    start, goal : int
+        Region ids.
+
+    Returns
+    -------
+    list of int or None
+        The regions ``start`` .. ``goal``; None when the goal is not connected.
+    """
     if start > goal:
         back = metric_plan(neighbours, costs, goal, start)
         return None if back is None else back[::-1]
@@ -259,8 +315,7 @@ def _descend(
 def _values(
     passable: NDArray[np.bool_], goals: NDArray[np.bool_], free: NDArray[np.bool_]
 ) -> NDArray[np.float64]:
-    """Value iteration over the bounding box of ``passable`` (the rest stays infinite);
-    diagonals may cut past any free cell."""
+    """Run value iteration in the bounding box of ``passable``, diagonals past any free cell."""
     out = np.full(passable.shape, np.inf)
     rr, cc = np.nonzero(passable)
     if len(rr) == 0:
@@ -305,10 +360,35 @@ def plan_query(
     costs: dict[tuple[int, int], float] | None = None,
     tables: PlanTables | None = None,
 ) -> HierarchicalPlan:
-    """Plan from cell ``start`` to cell ``goal`` over the regions ``labels`` (-1: not free);
-    with ``costs`` the region sequence minimises metric edge costs instead of hops. With
+    """Plan one query hierarchically, and the grid-optimal path beside it ([Thr98] section 3.2).
+
+    With ``costs`` the region sequence minimises metric edge costs instead of hops. With
     ``tables`` (made with the same costs) the region plan and the triplet legs are looked
-    up; only the final-goal plan is computed."""
+    up; only the final-goal plan is computed.
+
+    Parameters
+    ----------
+    labels : (rows, cols) ndarray of int32
+        Region id per cell, -1 outside free space.
+    neighbours : list of list of int
+        The adjacent regions of every region, sorted.
+    start, goal : (int, int)
+        Cells (row, col), both free.
+    costs : dict of (int, int) to float, optional
+        Metric edge costs, metres (:func:`edge_costs`); hop count without.
+    tables : PlanTables, optional
+        Precomputed plans (:func:`build_tables`).
+
+    Returns
+    -------
+    HierarchicalPlan
+        The region sequence, the driven path and the optimal path, cells (row, col).
+
+    Raises
+    ------
+    PlanError
+        The goal is not connected to the start, or a plan gets stuck.
+    """
     free = labels >= 0
     a, b = int(labels[start]), int(labels[goal])
     if tables is not None:
@@ -366,6 +446,8 @@ def build_tables(
     Returns
     -------
     PlanTables
+        The plan of every ordered pair of connected regions, and for every triple those
+        plans use, the next cell (row-major index) from each cell of its first region.
     """
     from .grid import move_graph
 
@@ -387,8 +469,10 @@ def check_tables(
     neighbours: list[list[int]],
     costs: dict[tuple[int, int], float] | None = None,
 ) -> None:
-    """Check that stored plan tables belong to a topology: the same region plans, a triplet
-    plan for each triple they use, over the cells of its first region.
+    """Check that stored plan tables belong to a topology.
+
+    They must hold the same region plans, and a triplet plan for each triple they use, over
+    the cells of its first region.
 
     Parameters
     ----------
@@ -424,8 +508,20 @@ def check_tables(
 def region_plans(
     neighbours: list[list[int]], costs: dict[tuple[int, int], float] | None = None
 ) -> dict[tuple[int, int], list[int]]:
-    """The plan of every ordered pair of connected regions: hop count, or metric with
-    ``costs``."""
+    """Plan every ordered pair of connected regions ([Thr98] section 3.2).
+
+    Parameters
+    ----------
+    neighbours : list of list of int
+        The adjacent regions of every region, sorted.
+    costs : dict of (int, int) to float, optional
+        Metric edge costs, metres (:func:`edge_costs`); hop count without.
+
+    Returns
+    -------
+    dict of (int, int) to list of int
+        The region sequence per (start, goal) pair, ``(a, a)`` included.
+    """
     n = len(neighbours)
     plans: dict[tuple[int, int], list[int]] = {}
     for a in range(n):
@@ -441,7 +537,18 @@ def region_plans(
 
 
 def plan_triples(plans: dict[tuple[int, int], list[int]]) -> set[tuple[int, int, int]]:
-    """The distinct triples <T_i, T_i+1, T_i+2> (T_n+1 := T_n) the plans use."""
+    """Collect the distinct triples <T_i, T_i+1, T_i+2> (T_n+1 := T_n) the plans use.
+
+    Parameters
+    ----------
+    plans : dict of (int, int) to list of int
+        Region sequences, as :func:`region_plans` gives them.
+
+    Returns
+    -------
+    set of (int, int, int)
+        The triples ([Thr98] section 3.2).
+    """
     triples: set[tuple[int, int, int]] = set()
     for p in plans.values():
         padded = [*p, p[-1]]
@@ -455,8 +562,28 @@ def triplet_pointers(
     free: NDArray[np.bool_],
     triple: tuple[int, int, int],
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """A triple's plan as the cell steepest descent moves to from every cell (row-major) and
-    the step's length: values by Dijkstra over the three regions towards the third."""
+    """Compute a triple's plan as steepest-descent pointers ([Thr98] section 3.2).
+
+    Values come from Dijkstra over the three regions towards the third.
+
+    Parameters
+    ----------
+    graph : scipy.sparse.csr_matrix, (rows * cols, rows * cols)
+        The move graph of free space (:func:`~thrunmap.planning.grid.move_graph`), cells.
+    labels : (rows, cols) ndarray of int32
+        Region id per cell, -1 outside free space.
+    free : (rows, cols) ndarray of bool
+        Free cells.
+    triple : (int, int, int)
+        The regions <T_i, T_i+1, T_i+2>.
+
+    Returns
+    -------
+    pointer : (rows * cols,) ndarray of int64
+        The cell (row-major index) steepest descent moves to from every cell.
+    step : (rows * cols,) ndarray of float64
+        The length of that move, cells.
+    """
     from scipy.sparse.csgraph import dijkstra
 
     from .grid import descent_pointers, restrict_graph

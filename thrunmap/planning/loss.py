@@ -56,12 +56,60 @@ class LossBin:
 
 @dataclass(frozen=True)
 class LossReport:
-    """Every row of [Thr98] Tables 2 and 3 for one topology (lengths in metres unless named
-    in cells; percentages as mean ratios to the shortest path, ``_of_means`` as ratios of the
-    means), the loss by shortest-path length (Fig. 18-20) and the seconds each stage took.
+    """Every row of [Thr98] Tables 2 and 3 for one topology.
 
-    ``pairs`` (with ``detail``): (start, goal, shortest, plan-constrained, driven) per pair,
-    cells as row-major indices and lengths in cells; never serialised.
+    Lengths are in metres unless named in cells; percentages are mean ratios to the shortest
+    path, ``_of_means`` ones ratios of the means. Beside the tables: the loss by
+    shortest-path length (Fig. 18-20) and the seconds each stage took.
+
+    Attributes
+    ----------
+    grid_cells : int
+        Free cells of the map.
+    resolution : float
+        Cell size, metres.
+    spacing : float
+        Distance between sampled starts and goals, cells.
+    samples : int
+        Sampled free cells (each a start and a goal).
+    regions, triplets : int
+        Regions of the topology, and distinct triples the region plans use.
+    experiments : int
+        Pairs counted: distinct cells, the goal reachable on the grid, and reached.
+    not_reached : int
+        Valid pairs whose driven path did not reach the goal (not in ``experiments``).
+    shortest_path_m : float
+        Mean grid-shortest length, metres.
+    shortest_path_cells : float
+        The same in cells.
+    topological_path_regions : float
+        Mean number of regions in the plan.
+    path_with_topological_map_m : float
+        Mean length the triplet and final-goal planners drive, metres.
+    plan_constrained_path_m : float
+        Mean shortest length through the plan's regions in order, metres.
+    loss_topological_percent, loss_triplet_percent, loss_total_percent : float
+        Mean ratio of the topological, triplet and total loss to the shortest length,
+        percent.
+    loss_topological_percent_of_means, loss_triplet_percent_of_means : float
+        The mean losses as a ratio of the mean shortest length, percent.
+    loss_free_fraction : float
+        Fraction of the pairs with no loss at all (within 1e-6 cells).
+    max_loss_m : float
+        The largest total loss of a pair, metres.
+    complexity_grid : float
+        Free cells times the mean shortest length in cells ([Thr98] Table 3).
+    complexity_topological : float
+        Regions times the mean number of regions in a plan ([Thr98] Table 3).
+    complexity_factor : float
+        ``complexity_grid / complexity_topological`` (inf without regions).
+    loss_by_length : list of LossBin
+        Mean losses by shortest-path length, bins of ``bin_width`` metres (Fig. 18-20).
+    seconds : dict of str to float
+        Wall-clock seconds per stage.
+    pairs : list of (int, int, float, float, float) or None
+        With ``detail``: (start, goal, shortest, plan-constrained, driven) per pair, cells as
+        row-major indices and lengths in cells; never serialised.
     """
 
     grid_cells: int
@@ -92,12 +140,17 @@ class LossReport:
     pairs: list[tuple[int, int, float, float, float]] | None = field(default=None, repr=False)
 
     def as_dict(self, *, seconds: bool = True) -> dict[str, Any]:
-        """The report as a JSON object (``loss.json`` without ``seconds``, ``--json`` with).
+        """Return the report as a JSON object (``loss.json`` without ``seconds``, ``--json`` with).
 
         Parameters
         ----------
         seconds : bool
             Include the stage timings (they differ between runs).
+
+        Returns
+        -------
+        dict of str to Any
+            The fields but ``pairs``, ``loss_by_length`` as a list of objects.
         """
         skip = {"pairs"} if seconds else {"pairs", "seconds"}
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
@@ -108,8 +161,23 @@ class LossReport:
 
 
 def sample_cells(free: NDArray[np.bool_], spacing: float) -> NDArray[np.int64]:
-    """Row-major indices of the free cells on a grid ``spacing`` cells apart (rows and
-    columns at the rounded multiples of ``spacing``, so it need not be a whole number)."""
+    """Sample the free cells on a grid ``spacing`` cells apart ([Thr98] section 4).
+
+    Rows and columns are at the rounded multiples of ``spacing``, so it need not be a whole
+    number.
+
+    Parameters
+    ----------
+    free : (rows, cols) ndarray of bool
+        Free cells.
+    spacing : float
+        Distance between samples, cells.
+
+    Returns
+    -------
+    (N,) ndarray of int64
+        Row-major indices of the sampled free cells, ascending.
+    """
     rows, cols = free.shape
     grid = np.zeros_like(free)
     r = np.unique(np.round(np.arange(0, rows, spacing)).astype(np.int64))
@@ -120,6 +188,32 @@ def sample_cells(free: NDArray[np.bool_], spacing: float) -> NDArray[np.int64]:
 
 @dataclass
 class LossResult:
+    """The running sums of the loss experiment, for one start region or merged.
+
+    Lengths are in cells.
+
+    Attributes
+    ----------
+    experiments, not_reached : int
+        Pairs counted, and valid pairs whose driven path missed the goal.
+    sum_shortest, sum_constrained, sum_driven : float
+        Sums of the grid-shortest, plan-constrained and driven lengths, cells.
+    sum_plan_regions : float
+        Sum of the number of regions in each pair's plan.
+    sum_ratio_topo, sum_ratio_triplet : float
+        Sums of the topological and triplet loss over the shortest length.
+    loss_free : int
+        Pairs with no loss.
+    max_loss : float
+        The largest total loss, cells.
+    bins : dict of int to list of float
+        Per shortest-length bin: [pairs, unused, topological loss sum, triplet loss sum].
+    seconds : dict of str to float
+        Seconds per stage.
+    pairs : list of (int, int, float, float, float)
+        (start, goal, shortest, plan-constrained, driven) per pair, when kept.
+    """
+
     experiments: int = 0
     not_reached: int = 0
     sum_shortest: float = 0.0
@@ -135,6 +229,7 @@ class LossResult:
     pairs: list[tuple[int, int, float, float, float]] = field(default_factory=list)
 
     def merge(self, other: LossResult) -> None:
+        """Add the sums, bins and pairs of ``other`` to these, in place."""
         for name in (
             "experiments",
             "not_reached",
@@ -158,8 +253,7 @@ class LossResult:
 def _legs(
     nxt: NDArray[np.int64], step: NDArray[np.float64], inside: NDArray[np.bool_]
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Following ``nxt`` from every cell while it is ``inside``: where it leaves (or gets
-    stuck) and the length driven, by pointer doubling."""
+    """Follow ``nxt`` while ``inside`` by pointer doubling: where each cell leaves, and how far."""
     pos = np.where(inside, nxt, np.arange(len(nxt)))
     length = np.where(inside, step, 0.0)
     for _ in range(64):
@@ -184,7 +278,7 @@ def evaluate_loss(
     costs: dict[tuple[int, int], float] | None = None,
     tables: PlanTables | None = None,
 ) -> LossReport:
-    """Every row of Tables 2 and 3 for the pairs of a ``spacing``-cell grid of free cells.
+    """Compute every row of [Thr98] Tables 2 and 3 for a grid of sampled free cells.
 
     Parameters
     ----------
@@ -214,6 +308,7 @@ def evaluate_loss(
     Returns
     -------
     LossReport
+        The tables' rows, lengths in metres, for every ordered pair of distinct samples.
     """
     from scipy.sparse.csgraph import dijkstra
 
@@ -317,9 +412,7 @@ def evaluate_loss(
 def _pointers_from_table(
     moves: tuple[NDArray[np.int64], NDArray[np.int64]], size: int, shape: tuple[int, int]
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """A stored triplet plan as :func:`triplet_pointers` gives it, over the cells of its
-    first region (the only ones the legs read): next cell and step length (1, sqrt 2, or 0
-    where the cell points at itself)."""
+    """Return a stored triplet plan as :func:`triplet_pointers` does, on its first region."""
     cells, nxt_cells = moves
     cols = shape[1]
     nxt = np.arange(size, dtype=np.int64)
@@ -332,6 +425,8 @@ def _pointers_from_table(
 
 @dataclass
 class _Context:
+    """What :func:`_region_pairs` needs, shared with forked workers."""
+
     graph: Any
     samples: NDArray[np.int64]
     by_region: list[NDArray[np.int64]]
@@ -352,8 +447,7 @@ _CTX: _Context | None = None
 
 
 def _region_pairs(a: int) -> LossResult:
-    """Every pair whose start is in region ``a`` (the state comes from the module's context,
-    which forked workers inherit)."""
+    """Measure every pair whose start is in region ``a``, from the module's context."""
     ctx = _CTX
     assert ctx is not None
     graph, samples, by_region, plans = ctx.graph, ctx.samples, ctx.by_region, ctx.plans
@@ -483,18 +577,20 @@ class _Blocks:
         self.blocks: dict[tuple[int, int], Any] = {}
 
     def region(self, r: int) -> NDArray[np.int64]:
+        """Return the cells of region ``r``, row-major indices."""
         if r not in self.cells:
             self.cells[r] = np.flatnonzero(self.labels == r)
         return self.cells[r]
 
     def block(self, a: int, b: int) -> Any:
+        """Return the moves from the cells of ``a`` to those of ``b``, a sparse matrix."""
         if (a, b) not in self.blocks:
             self.blocks[(a, b)] = self.graph[self.region(a)][:, self.region(b)]
         return self.blocks[(a, b)]
 
 
 def _minplus(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(a x m) min-plus (m x b)."""
+    """Return the (a x m) by (m x b) min-plus product."""
     out = np.full((x.shape[0], y.shape[1]), np.inf)
     for k in range(x.shape[1]):
         np.minimum(out, x[:, k : k + 1] + y[k : k + 1, :], out=out)
@@ -502,11 +598,14 @@ def _minplus(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float
 
 
 class _Chains:
-    """Plan-constrained shortest lengths by the region boundaries: a path through the plan's
-    regions crosses from each region to the next by one move, so the lengths are min-plus
-    products of small matrices: inside a region, from the cells it was entered by to the
-    cells it is left from (Dijkstra inside the region), and the crossing moves themselves.
-    Chains with the same start region and plan prefix are computed once."""
+    """Plan-constrained shortest lengths by the region boundaries.
+
+    A path through the plan's regions crosses from each region to the next by one move, so
+    the lengths are min-plus products of small matrices: inside a region, from the cells it
+    was entered by to the cells it is left from (Dijkstra inside the region), and the
+    crossing moves themselves. Chains with the same start region and plan prefix are
+    computed once.
+    """
 
     def __init__(
         self,
@@ -550,6 +649,7 @@ class _Chains:
         return self.land_dist[r]
 
     def lengths(self, plan: list[int], goals: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Return plan-constrained lengths (start samples of ``plan[0]`` x ``goals``), cells."""
         a = plan[0]
         if len(plan) == 1:
             return self.inside[a][:, self.local[goals]]
@@ -585,8 +685,7 @@ def _constrained(
     starts: NDArray[np.int64],
     goals: NDArray[np.int64],
 ) -> NDArray[np.float64]:
-    """Shortest lengths (starts x goals) through the plan's regions in order: Dijkstra on a
-    layered graph whose layer k holds the cells of plan[k]."""
+    """Return shortest lengths (starts x goals) through the plan's regions, by a layered graph."""
     from scipy.sparse import bmat, csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
@@ -618,7 +717,7 @@ def _report(
     bin_width: float,
     pairs: list[tuple[int, int, float, float, float]] | None,
 ) -> LossReport:
-    """The sums of ``res`` as the report's means and ratios."""
+    """Turn the sums of ``res`` into the report's means and ratios."""
     n = max(res.experiments, 1)
     mean_d = res.sum_shortest / n
     mean_c = res.sum_constrained / n

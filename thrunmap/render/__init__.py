@@ -1,5 +1,8 @@
-"""Pictures for people, one module per stage: worlds and grids as PNG images (row 0 at the
-bottom, as in the map, written flipped so north is up)."""
+"""Pictures for people, one module per stage.
+
+Worlds and grids as PNG images (row 0 at the bottom, as in the map, written flipped so north
+is up).
+"""
 
 from __future__ import annotations
 

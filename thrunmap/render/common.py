@@ -48,3 +48,8 @@ def _region_colours(n: int) -> NDArray[np.uint8]:
     return np.array(
         [[int(255 * v) for v in colorsys.hsv_to_rgb(h, 0.45, 0.95)] for h in hues], dtype=np.uint8
     ).reshape(-1, 3)
+
+
+def _pixel_of_cell(cell: tuple[int, int], rows: int, k: int) -> tuple[float, float]:
+    """Image (u, v) of the centre of grid cell (row, col), ``k`` pixels per cell, north up."""
+    return ((cell[1] + 0.5) * k, (rows - cell[0] - 0.5) * k)

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from ..planning.loss import LossBin
-from .common import _region_colours
+from .common import _pixel_of_cell, _region_colours
 
 __all__ = ["render_loss_plot", "render_plan"]
 
@@ -21,8 +21,10 @@ def render_plan(
     *,
     scale: int | None = None,
 ) -> Image.Image:
-    """A plan on its map: regions in pale colours, the hierarchical path in red, the
-    grid-optimal path in blue, start (green) and goal (black) marked.
+    """Draw a plan on its map ([Thr98] section 3.2).
+
+    Regions in pale colours, the hierarchical path in red, the grid-optimal path in blue,
+    start (green) and goal (black) marked.
 
     Parameters
     ----------
@@ -58,7 +60,7 @@ def render_plan(
     draw = ImageDraw.Draw(img)
 
     def px(cell: tuple[int, int]) -> tuple[float, float]:
-        return ((cell[1] + 0.5) * k, (rows - cell[0] - 0.5) * k)
+        return _pixel_of_cell(cell, rows, k)
 
     for path, colour in ((optimal, (30, 90, 230)), (hierarchical, (220, 20, 20))):
         if len(path) > 1:
@@ -71,8 +73,10 @@ def render_plan(
 
 
 def render_loss_plot(bins: Sequence[LossBin], *, size: tuple[int, int] = (640, 360)) -> Image.Image:
-    """[Thr98] Fig. 18-20: the mean loss (m) against the shortest path's length (m), its
-    topological part (red), its triplet part (blue) and their sum (black).
+    """Plot the mean loss against the shortest path's length, as [Thr98] Fig. 18-20.
+
+    The mean loss (m) against the shortest path's length (m): its topological part (red),
+    its triplet part (blue) and their sum (black).
 
     Parameters
     ----------
@@ -84,6 +88,7 @@ def render_loss_plot(bins: Sequence[LossBin], *, size: tuple[int, int] = (640, 3
     Returns
     -------
     PIL.Image.Image
+        RGB, ``size`` pixels; the curves only when there are two bins with pairs or more.
     """
     w, h = size
     left, right, top, bottom = 56, 16, 16, 40

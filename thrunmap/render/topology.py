@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from ..topology import TopoMap
-from .common import _region_colours
+from .common import _pixel_of_cell, _region_colours
 
 __all__ = ["render_topology_panels"]
 
@@ -45,7 +45,7 @@ def render_topology_panels(
         )
 
     def px(cell: tuple[int, int]) -> tuple[float, float]:
-        return ((cell[1] + 0.5) * k, (rows - cell[0] - 0.5) * k)
+        return _pixel_of_cell(cell, rows, k)
 
     vor = base.copy()
     vor[topo.voronoi] = (30, 90, 230)
@@ -114,7 +114,7 @@ def render_topology_panels(
 
 
 def _region_anchor_cells(topo: TopoMap) -> list[tuple[int, int]]:
-    """A representative cell per region: the region's cell nearest to its centroid."""
+    """Pick a representative cell per region: its cell nearest to its centroid."""
     from scipy import ndimage
 
     out: list[tuple[int, int]] = []

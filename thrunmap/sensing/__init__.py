@@ -1,8 +1,9 @@
-"""Interpreting scans ([Thr98] section 2.1): one scan in, a robot-centred local grid of
-P(occupied) out, through the learned sonar network (numpy inference), the classic inverse
-sonar model or the laser beam model, all behind one ``Interpreter`` interface
-(``sensor_model``). Training the network (``thrunmap.sensing.training``) needs torch and the
-simulator, so it is not imported here: import it from its module.
+"""Interpreting scans ([Thr98] section 2.1).
+
+One scan in, a robot-centred local grid of P(occupied) out, through the learned sonar network (numpy
+inference), the classic inverse sonar model or the laser beam model, all behind one ``Interpreter``
+interface (``sensor_model``). Training the network (``thrunmap.sensing.training``) needs torch and
+the simulator, so it is not imported here: import it from its module.
 """
 
 from __future__ import annotations

@@ -1,4 +1,6 @@
-"""The simulator, the one source of ground truth: worlds (``world``) and their catalogue
+"""The simulator, the one source of ground truth.
+
+Worlds (``world``) and their catalogue
 (``worlds``), the procedural office (``generator``), ground-truth rasters (``raster``), ray
 casting (``raycast``), sonar and laser (``sonar``), the robot and its odometry (``robot``),
 the coverage tour (``route``) and the simulation loop with its ``Driver`` protocol

@@ -1,8 +1,9 @@
-"""Topological maps from occupancy grids ([Thr98] section 3.1): the Voronoi diagram of free
-space (``voronoi``), its critical points and lines (``critical``), the regions between them and
-the whole extraction (``regions``), the region graph and its statistics (``graph``), and the
-merging of small regions and pruning of the graph (``pruning``). Everything works on a boolean
-free-space mask; ``pipeline.topo`` reads maps and writes topology folders.
+"""Topological maps from occupancy grids ([Thr98] section 3.1).
+
+The Voronoi diagram of free space (``voronoi``), its critical points and lines (``critical``), the
+regions between them and the whole extraction (``regions``), the region graph and its statistics
+(``graph``), and the merging of small regions and pruning of the graph (``pruning``). Everything
+works on a boolean free-space mask; ``pipeline.topo`` reads maps and writes topology folders.
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ def critical_points(
     min_depth: float,
     min_separation: float,
 ) -> list[tuple[int, int]]:
-    """The critical points of a Voronoi diagram ([Thr98] section 3.1, step 3).
+    """Find the critical points of a Voronoi diagram ([Thr98] section 3.1, step 3).
 
     Parameters
     ----------
@@ -123,7 +123,7 @@ def critical_lines(
     *,
     resolution: float,
 ) -> tuple[NDArray[np.bool_], list[LineCells]]:
-    """The critical lines through the critical points ([Thr98] section 3.1, step 3).
+    """Draw the critical lines through the critical points ([Thr98] section 3.1, step 3).
 
     Each line runs from its point to the point's basis point and to the most distant basis
     point of its free 4-neighbours (the second one), drawn as cells.
@@ -185,7 +185,7 @@ def critical_lines(
 def _line_cells(
     a: tuple[float, float], b: tuple[float, float]
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """The cells of the segment from cell ``a`` to cell ``b``, both included."""
+    """Return the cells of the segment from cell ``a`` to cell ``b``, both included."""
     n = math.ceil(max(abs(b[0] - a[0]), abs(b[1] - a[1])) * 2) + 1
     t = np.linspace(0.0, 1.0, n)
     rr = np.rint(a[0] + (b[0] - a[0]) * t).astype(np.int64)

@@ -1,6 +1,8 @@
-"""The region graph ([Thr98] section 3.1): the ``TopoMap`` and ``CriticalLine`` records, one
-node per region and one edge per critical line, and the graph's statistics (cycles, the
-hop-count plans between all regions and the triplets they use).
+"""The region graph ([Thr98] section 3.1).
+
+The ``TopoMap`` and ``CriticalLine`` records, one node per region and one edge per critical line,
+and the graph's statistics (cycles, the hop-count plans between all regions and the triplets they
+use).
 
 The graph is a multigraph: two critical lines between the same two regions are two edges, so
 they make a cycle.
@@ -21,8 +23,9 @@ __all__ = ["CriticalLine", "TopoMap", "hop_plans", "statistics", "triplets"]
 
 @dataclass(frozen=True)
 class CriticalLine:
-    """A critical line ([Thr98] section 3.1, step 3): from a critical point to its two basis
-    points.
+    """A critical line ([Thr98] section 3.1, step 3).
+
+    It runs from a critical point to its two basis points.
 
     Attributes
     ----------
@@ -89,7 +92,13 @@ class TopoMap:
         return [(int(line.regions[0]), int(line.regions[1])) for line in self.lines]
 
     def neighbours(self) -> list[set[int]]:
-        """The adjacent regions of every region."""
+        """Find the adjacent regions of every region.
+
+        Returns
+        -------
+        list of set of int
+            Per region id, the ids of the regions a critical line joins it to.
+        """
         out: list[set[int]] = [set() for _ in range(self.regions)]
         for a, b in self.edges:
             out[a].add(b)
@@ -97,7 +106,13 @@ class TopoMap:
         return out
 
     def components(self) -> int:
-        """Connected components of the region graph."""
+        """Count the connected components of the region graph.
+
+        Returns
+        -------
+        int
+            Components, isolated regions included.
+        """
         parent = list(range(self.regions))
 
         def find(i: int) -> int:
@@ -117,7 +132,7 @@ class TopoMap:
 
 
 def hop_plans(topo: TopoMap) -> dict[tuple[int, int], list[int]]:
-    """The hop-count plan for every ordered pair of connected regions ([Thr98] section 3.2).
+    """Plan every ordered pair of connected regions by hop count ([Thr98] section 3.2).
 
     The plans are the ones :func:`thrunmap.planning.hierarchy.hop_plan` makes (ties broken as
     PAPER_NOTES fixes), so the statistics count the plans the planner follows.
@@ -140,7 +155,7 @@ def hop_plans(topo: TopoMap) -> dict[tuple[int, int], list[int]]:
 
 
 def triplets(topo: TopoMap, plans: dict[tuple[int, int], list[int]] | None = None) -> int:
-    """The number of distinct triplets the hop-count plans use ([Thr98] section 3.2).
+    """Count the distinct triplets the hop-count plans use ([Thr98] section 3.2).
 
     A triplet is <T_i, T_i+1, T_i+2> of a plan T_1 ... T_n, with T_n+1 := T_n.
 
@@ -162,8 +177,9 @@ def triplets(topo: TopoMap, plans: dict[tuple[int, int], list[int]] | None = Non
 
 
 def statistics(topo: TopoMap) -> TopologyStatistics:
-    """Regions, edges, independent cycles, triplets, and the mean plan length in regions
-    ([Thr98] section 3.2).
+    """Compute a topology's figures ([Thr98] section 3.2, Tables 2 and 3).
+
+    Regions, edges, independent cycles, triplets, and the mean plan length in regions.
 
     Parameters
     ----------

@@ -1,5 +1,6 @@
-"""Fewer regions: merging regions too small to be rooms, and pruning the region graph
-([Thr98] Table 3).
+"""Fewer regions ([Thr98] Table 3).
+
+Merging regions too small to be rooms, and pruning the region graph.
 
 Both keep region ids dense from 0 and drop the critical lines that end up inside one region.
 """
@@ -17,8 +18,10 @@ __all__ = ["merge_small_regions", "prune"]
 
 
 def merge_small_regions(topo: TopoMap, *, min_cells: float) -> TopoMap:
-    """Merge regions smaller than ``min_cells`` into the neighbour they share the longest
-    border with (``--min-region-area``, docs/topology.md).
+    """Merge regions smaller than ``min_cells`` into a neighbour ([Thr98] Table 3).
+
+    Each goes into the neighbour it shares the longest border with (``--min-region-area``,
+    docs/topology.md).
 
     The smallest region goes first (ties: the smaller id); a merged region that is still too
     small is merged again; a small region with no neighbour stays. Borders are 8-neighbour
@@ -133,8 +136,7 @@ def prune(topo: TopoMap) -> TopoMap:
 
 
 def _relabel(topo: TopoMap, old: int, new: int) -> None:
-    """Merge region ``old`` into ``new`` in place, renumber densely (ids above ``old`` move
-    down by one), and drop lines that became internal."""
+    """Merge region ``old`` into ``new`` in place, renumber densely, drop internal lines."""
     lab = topo.labels
     lab[lab == old] = new
     topo.labels = np.where(lab > old, lab - 1, lab).astype(np.int32)

@@ -1,5 +1,6 @@
-"""Regions of free space between the critical lines, and the whole extraction
-([Thr98] section 3.1): :func:`extract_topology` runs the Voronoi diagram, the critical points
+"""Regions of free space between the critical lines, and the whole extraction.
+
+[Thr98] section 3.1: :func:`extract_topology` runs the Voronoi diagram, the critical points
 and lines, the labelling of regions and the merging of small ones.
 
 Everything works on a boolean free-space mask (True = free) at a given resolution; thresholding
@@ -124,8 +125,9 @@ def extract_topology(
 def label_regions(
     free: NDArray[np.bool_], cut: NDArray[np.bool_], lines: list[LineCells], spec: GridSpec
 ) -> tuple[NDArray[np.int32], list[CriticalLine]]:
-    """The regions between the critical lines, and the two regions each line separates
-    ([Thr98] section 3.1).
+    """Label the regions between the critical lines ([Thr98] section 3.1).
+
+    Also find the two regions each line separates.
 
     The regions are the 4-connected components of free space minus the line cells; a line
     separates the two regions with the most cells 4-beside it (ties: the smaller id) and is
@@ -189,7 +191,7 @@ def _fill_lines(labels: NDArray[np.int32], free: NDArray[np.bool_]) -> NDArray[n
 
 
 def _public_line(line: LineCells, regions: tuple[int, int], spec: GridSpec) -> CriticalLine:
-    """A line in cells as a CriticalLine, its points at cell centres in metres."""
+    """Return a line in cells as a CriticalLine, its points at cell centres in metres."""
     (r, c), (b1, b2) = line.point, line.ends
     return CriticalLine(
         regions=(regions[0], regions[1]),

@@ -1,5 +1,6 @@
-"""The discrete Voronoi diagram of free space and the removal of its short spurs ([Thr98]
-section 3.1, step 2).
+"""The discrete Voronoi diagram of free space and the removal of its short spurs.
+
+[Thr98] section 3.1, step 2.
 
 The diagram is the set of free cells with at least two nearest obstacle cells (basis points);
 on a grid, the cells beside the bisector of two different basis points. It is one cell thick
@@ -20,7 +21,7 @@ __all__ = ["drop_spurs", "neighbour_count", "voronoi"]
 def voronoi(
     free: NDArray[np.bool_], *, basis_separation: float = 2.0, min_angle_deg: float = 120.0
 ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.int64]]:
-    """The discrete Voronoi diagram of free space ([Thr98] section 3.1, step 2).
+    """Compute the discrete Voronoi diagram of free space ([Thr98] section 3.1, step 2).
 
     Parameters
     ----------
@@ -72,7 +73,7 @@ def voronoi(
 
 
 def neighbour_count(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """The number of 8-neighbours of every cell that are set in ``mask``.
+    """Count the 8-neighbours of every cell that are set in ``mask``.
 
     Parameters
     ----------
@@ -93,7 +94,7 @@ def neighbour_count(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
 
 
 def drop_spurs(diagram: NDArray[np.bool_], length_cells: int) -> NDArray[np.bool_]:
-    """The diagram without its short dead-end branches (``--spur-length``, docs/topology.md).
+    """Remove the diagram's short dead-end branches (``--spur-length``, docs/topology.md).
 
     From each dead end, walk along the diagram to the first junction (a cell with three or
     more diagram neighbours in the input); a walk of at most ``length_cells`` cells that
