@@ -13,6 +13,7 @@ from .drivers import (
     GoalDriver,
     MappingDriver,
     PlannerCost,
+    ValueSnapshot,
     init_log_odds,
 )
 
@@ -22,5 +23,6 @@ __all__ = [
     "GoalDriver",
     "MappingDriver",
     "PlannerCost",
+    "ValueSnapshot",
     "init_log_odds",
 ]

@@ -51,10 +51,30 @@ __all__ = [
     "GoalDriver",
     "MappingDriver",
     "PlannerCost",
+    "ValueSnapshot",
     "init_log_odds",
 ]
 
 PoseSource = Literal["truth", "estimated"]
+
+
+@dataclass(frozen=True)
+class ValueSnapshot:
+    """The value function at one moment of a run, for the picture of [Thr98] Fig. 12 (a).
+
+    Attributes
+    ----------
+    t : float
+        Seconds since the start of the log.
+    values : (H, W) ndarray of float32
+        V over the robot's map, in cells of travel; inf where impassable or cut off.
+    pose : Pose
+        The robot's pose then, in its map's frame (metres and radians).
+    """
+
+    t: float
+    values: NDArray[np.float32]
+    pose: Pose
 
 
 @dataclass
@@ -254,8 +274,8 @@ class MappingDriver:
         The robot's own map.
     stats : ExplorationStats
         What it did, as it knows it.
-    snapshots : list of dict
-        ``{"t": seconds, "values": (H, W) float32, "pose": Pose}`` now and then.
+    snapshots : list of ValueSnapshot
+        The value function now and then.
     tracker : Tracker or None
         Its position tracker, with ``poses="estimated"``.
     """
@@ -330,7 +350,7 @@ class MappingDriver:
         self._shadow: ValueIteration | None = None  # selective reset without the box
         self.snapshot_every = snapshot_every
         self.replan_every = replan_every
-        self.snapshots: list[dict[str, Any]] = []
+        self.snapshots: list[ValueSnapshot] = []
         self._banned = np.zeros(spec.shape, dtype=bool)
         self._last: tuple[float, tuple[int, int], list[tuple[int, int]]] | None = None
 
@@ -636,7 +656,7 @@ class MappingDriver:
         s = self.stats
         s.coverage.append((t, int(self.grid.explored.sum())))
         if (s.updates - 1) % self.snapshot_every == 0:
-            self.snapshots.append({"t": t, "values": self.vi.values.astype(np.float32), "pose": me})
+            self.snapshots.append(ValueSnapshot(t, self.vi.values.astype(np.float32), me))
         return passable, weight
 
     def _early_done(self, me: Pose) -> bool:

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
+from ..exploration.drivers import ValueSnapshot
 from ..geometry import GridSpec
 from .maps import render_map
 
@@ -15,7 +14,7 @@ __all__ = ["render_exploration"]
 
 
 def render_exploration(
-    snapshot: dict[str, Any] | None,
+    snapshot: ValueSnapshot | None,
     probabilities: NDArray[np.floating],
     explored: NDArray[np.bool_],
     spec: GridSpec,
@@ -32,9 +31,9 @@ def render_exploration(
 
     Parameters
     ----------
-    snapshot : dict or None
-        The moment of panel (a): ``values`` ((H, W) array of float, V), ``pose``
-        (Pose, world frame) and ``t`` (seconds); None: panel (b) alone.
+    snapshot : ValueSnapshot or None
+        The moment of panel (a): the values V, the robot's pose and the time; None: panel (b)
+        alone.
     probabilities : (H, W) ndarray of float
         The final map, P(occupied) per cell, row 0 the lowest y.
     explored : (H, W) ndarray of bool
@@ -63,18 +62,18 @@ def render_exploration(
         return list(zip(u.tolist(), v.tolist(), strict=True))
 
     if snapshot is not None:
-        v = np.asarray(snapshot["values"], dtype=np.float64)
+        v = np.asarray(snapshot.values, dtype=np.float64)
         finite = np.isfinite(v)
         top = float(v[finite].max()) if finite.any() else 1.0
         g = (255 - np.clip(v / max(top, 1e-9), 0, 1) * 215).astype(np.uint8)
         rgb = np.stack([g, g, g], axis=-1)
         rgb[~finite] = (90, 20, 20)
         img = Image.fromarray(rgb[::-1]).resize((cols * k, rows * k), Image.Resampling.NEAREST)
-        pose = snapshot["pose"]
+        pose = snapshot.pose
         ((u, w),) = to_px(np.array([[pose.x, pose.y]]))
         r = max(3, 2 * k)
         ImageDraw.Draw(img).ellipse((u - r, w - r, u + r, w + r), fill=(230, 60, 0))
-        panels.append((f"(a) exploration values at t = {snapshot['t']:.0f} s", img))
+        panels.append((f"(a) exploration values at t = {snapshot.t:.0f} s", img))
     img = render_map(probabilities, explored, scale=k)
     draw = ImageDraw.Draw(img)
     if len(true_xy) > 1:
