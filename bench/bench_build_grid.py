@@ -21,7 +21,7 @@ from thrunmap.io.logs import LogReader
 from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.pipeline import GridOptions, build_grid, simulate_to_log
-from thrunmap.sensing.sensor_model import SonarNetwork
+from thrunmap.sensing.network import SonarNetwork
 from thrunmap.sim.simulator import SimConfig
 
 TARGET = 500.0

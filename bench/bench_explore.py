@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from thrunmap.exploration.drivers import MappingDriver
+from thrunmap.exploration import MappingDriver
 from thrunmap.pipeline.explore import (
     DriveOptions,
     PlannerSummary,

@@ -14,7 +14,8 @@ import time
 import numpy as np
 
 from thrunmap.io.records import ScanRecord
-from thrunmap.sensing.sensor_model import ClassicSonarModel, SonarNetwork, sonar_features
+from thrunmap.sensing.classic import ClassicSonarModel
+from thrunmap.sensing.network import SonarNetwork, sonar_features
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.worlds import load_world
 

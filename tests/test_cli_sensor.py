@@ -7,7 +7,7 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import main
-from thrunmap.sensing.sensor_model import default_model_path
+from thrunmap.sensing.network import default_model_path
 
 TINY = [
     "--train-worlds",

@@ -12,7 +12,7 @@ from scipy import ndimage
 
 from cli.main import main
 from thrunmap.errors import ThrunmapError
-from thrunmap.exploration.drivers import ExploreDriver, GoalDriver, MappingDriver
+from thrunmap.exploration import ExploreDriver, GoalDriver, MappingDriver
 from thrunmap.pipeline.explore import (
     DriveOptions,
     DriverReport,

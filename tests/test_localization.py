@@ -13,7 +13,7 @@ from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.mapping.localization import LocalizeOptions, MatchField, Objective, descend, localize
 from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.mapping.walls import fold, scan_lines, wall_direction, wall_term
-from thrunmap.sensing.sensor_model import LaserBeamModel
+from thrunmap.sensing.laser import LaserBeamModel
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.sonar import LaserModel
 from thrunmap.sim.world import World

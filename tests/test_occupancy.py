@@ -10,7 +10,7 @@ import pytest
 from thrunmap.geometry import GridSpec, Pose
 from thrunmap.io.maps import MapError, read_map, read_map_server, trinary, write_map
 from thrunmap.mapping.occupancy import OccupancyGrid
-from thrunmap.sensing.sensor_model import LocalGrid
+from thrunmap.sensing.local_grid import LocalGrid
 
 LOCAL = LocalGrid(0.1, 2.0)
 SPEC = GridSpec(0.1, -5.05, -5.05, 101, 101)  # cell centres on multiples of 0.1 m

@@ -14,7 +14,7 @@ from thrunmap.evaluation.scoring import MapScore, score_map
 from thrunmap.io.maps import MapData
 from thrunmap.io.records import OdomRecord, PeopleRecord, ScanRecord
 from thrunmap.mapping.occupancy import OccupancyGrid
-from thrunmap.sensing.sensor_model import SonarNetwork
+from thrunmap.sensing.network import SonarNetwork
 from thrunmap.sim.raster import distance_field, world_grid_spec
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.world import World, world_from_text

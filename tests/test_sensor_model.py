@@ -7,16 +7,12 @@ from typing import Any
 import numpy as np
 import pytest
 
+from thrunmap.errors import ModelError
 from thrunmap.evaluation.metrics import auc, cross_entropy
-from thrunmap.sensing.sensor_model import (
-    ClassicSonarModel,
-    LaserBeamModel,
-    LocalGrid,
-    ModelError,
-    SonarNetwork,
-    default_model_path,
-    sonar_features,
-)
+from thrunmap.sensing.classic import ClassicSonarModel
+from thrunmap.sensing.laser import LaserBeamModel
+from thrunmap.sensing.local_grid import LocalGrid
+from thrunmap.sensing.network import SonarNetwork, default_model_path, sonar_features
 from thrunmap.sensing.training import TrainConfig, train_network
 from thrunmap.sim.world import world_from_text
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "LogError",
     "LogFormatError",
+    "ModelError",
     "ThrunmapError",
     "WorldError",
 ]
@@ -29,3 +30,7 @@ class LogError(ThrunmapError):
 
 class LogFormatError(LogError):
     """A log's bytes or messages are malformed (truncated, corrupt, wrong types)."""
+
+
+class ModelError(ThrunmapError):
+    """A sensor model file is missing, damaged, or does not fit the scans."""

@@ -7,15 +7,9 @@ position tracking, grid planning) and never import the simulator.
 
 from __future__ import annotations
 
-from .drivers import (
-    ExplorationStats,
-    ExploreDriver,
-    GoalDriver,
-    MappingDriver,
-    PlannerCost,
-    ValueSnapshot,
-    init_log_odds,
-)
+from .driver import MappingDriver, init_log_odds
+from .modes import ExploreDriver, GoalDriver
+from .records import ExplorationStats, PlannerCost, ValueSnapshot
 
 __all__ = [
     "ExplorationStats",

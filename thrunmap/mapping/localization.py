@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from ..geometry import Pose, wrap_angle
 from ..io.records import ScanRecord
-from ..sensing.sensor_model import Interpreter
+from ..sensing.local_grid import Interpreter
 from .occupancy import OccupancyGrid
 from .walls import scan_lines, wall_direction, wall_term
 

@@ -3,7 +3,7 @@
 A driver that maps as it goes, its evaluation against the world's ground truth, its report and its
 files.
 
-The drivers (:mod:`thrunmap.exploration.drivers`) see only what a robot would; everything that
+The drivers (:mod:`thrunmap.exploration`) see only what a robot would; everything that
 needs the truth (the free C-space it should cover, the doors, its true poses) is here, in
 :class:`TruthWatch`, which sits between the simulator and the driver and reads the driver's map
 and poses after every record.
@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
-from ..exploration.drivers import (
+from ..exploration import (
     ExploreDriver,
     GoalDriver,
     MappingDriver,
@@ -29,7 +29,7 @@ from ..exploration.drivers import (
 )
 from ..geometry import Pose
 from ..io.records import OdomRecord, Record
-from ..sensing.sensor_model import SonarNetwork
+from ..sensing.network import SonarNetwork
 from ..sim.raster import cspace_grid, reachable_free, world_grid_spec
 from ..sim.simulator import SimConfig
 from ..sim.world import World

@@ -19,13 +19,10 @@ import numpy as np
 from ..errors import ThrunmapError
 from ..io.logs import LogReader
 from ..io.records import OdomRecord, ScanRecord, TopicNames
-from ..sensing.sensor_model import (
-    ClassicSonarModel,
-    Interpreter,
-    LaserBeamModel,
-    LocalGrid,
-    SonarNetwork,
-)
+from ..sensing.classic import ClassicSonarModel
+from ..sensing.laser import LaserBeamModel
+from ..sensing.local_grid import Interpreter, LocalGrid
+from ..sensing.network import SonarNetwork
 from .sensors import check_sonar_layout
 
 if TYPE_CHECKING:

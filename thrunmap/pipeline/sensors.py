@@ -11,12 +11,10 @@ from pathlib import Path
 
 from ..errors import ThrunmapError
 from ..io.records import ScanRecord
-from ..sensing.sensor_model import (
-    ClassicSonarModel,
-    Interpreter,
-    LaserBeamModel,
-    SonarNetwork,
-)
+from ..sensing.classic import ClassicSonarModel
+from ..sensing.laser import LaserBeamModel
+from ..sensing.local_grid import Interpreter
+from ..sensing.network import SonarNetwork
 
 __all__ = ["check_sonar_layout", "interpreter_for"]
 

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
-from ..exploration.drivers import ValueSnapshot
+from ..exploration import ValueSnapshot
 from ..geometry import GridSpec
 from .maps import render_map
 

@@ -31,7 +31,8 @@ from ..sim.raycast import cast_rays
 from ..sim.sonar import SonarModel, simulate_sonar
 from ..sim.world import World
 from ..sim.worlds import load_world
-from .sensor_model import Interpreter, LocalGrid, SonarNetwork, sonar_features
+from .local_grid import Interpreter, LocalGrid
+from .network import SonarNetwork, sonar_features
 
 __all__ = [
     "EVALUATION_WORLDS",
@@ -400,7 +401,7 @@ def train_network(
     # initial weights); full-batch validation after every epoch, keeping the best weights.
     import torch  # training alone needs torch
 
-    from .sensor_model import ClassicSonarModel
+    from .classic import ClassicSonarModel
 
     t0 = time.perf_counter()
     make_world = worlds or (lambda s: load_world(f"office:{s}"))
