@@ -1,4 +1,4 @@
-"""MCAP logs of ROS 2 messages: the typed records every stage reads, and their writer/reader.
+"""MCAP logs of ROS 2 messages: the writer and the reader of the records in `records`.
 
 A log is one bare ``.mcap`` file, profile ``ros2``, schemas ``ros2msg`` and messages ``cdr``,
 with standard message types only (schema text and CDR from the rosbags typestore), so Foxglove,
