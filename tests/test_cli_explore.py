@@ -10,27 +10,7 @@ import pytest
 from click.testing import CliRunner, Result
 
 from cli.main import main
-
-ROOMS = """format: thrunmap-world/1
-name: rooms
-robot: {start: {x: 1.5, y: 1.5, heading_deg: 0}}
-walls:
-  - {points: [[0, 0], [10, 0], [10, 6], [0, 6]], closed: true, thickness: 0.15}
-  - {points: [[5, 0], [5, 2]], thickness: 0.1}
-  - {points: [[5, 4], [5, 6]], thickness: 0.1}
-"""
-
-# Two rooms joined by a door near the start and by a far opening at the top.
-DOOR = """format: thrunmap-world/1
-name: tworooms
-robot: {start: {x: 2.0, y: 1.5, heading_deg: 0}}
-walls:
-  - {points: [[0, 0], [10, 0], [10, 8], [0, 8]], closed: true, thickness: 0.15}
-  - {points: [[5, 0], [5, 1.0]], thickness: 0.1}
-  - {points: [[5, 2.2], [5, 6.5]], thickness: 0.1}
-doors:
-  - {from: [5, 1.0], to: [5, 2.2], thickness: 0.05, open: true}
-"""
+from tests.conftest import DOOR, ROOMS
 
 
 def _invoke(args: list[str]) -> Result:

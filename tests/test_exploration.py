@@ -11,6 +11,7 @@ from click.testing import CliRunner
 from scipy import ndimage
 
 from cli.main import main
+from tests.conftest import DOOR, ROOMS
 from thrunmap.errors import ThrunmapError
 from thrunmap.exploration import ExploreDriver, GoalDriver, MappingDriver
 from thrunmap.pipeline.explore import (
@@ -23,27 +24,6 @@ from thrunmap.pipeline.explore import (
 from thrunmap.planning.grid import ValueIteration, descend_path
 from thrunmap.sim.simulator import SimConfig, SimSummary, run_simulation
 from thrunmap.sim.world import World, world_from_text, world_variant
-
-ROOMS = """format: thrunmap-world/1
-name: rooms
-robot: {start: {x: 1.5, y: 1.5, heading_deg: 0}}
-walls:
-  - {points: [[0, 0], [10, 0], [10, 6], [0, 6]], closed: true, thickness: 0.15}
-  - {points: [[5, 0], [5, 2]], thickness: 0.1}
-  - {points: [[5, 4], [5, 6]], thickness: 0.1}
-"""
-
-# Two rooms joined by a door near the start and by a far opening at the top.
-DOOR = """format: thrunmap-world/1
-name: tworooms
-robot: {start: {x: 2.0, y: 1.5, heading_deg: 0}}
-walls:
-  - {points: [[0, 0], [10, 0], [10, 8], [0, 8]], closed: true, thickness: 0.15}
-  - {points: [[5, 0], [5, 1.0]], thickness: 0.1}
-  - {points: [[5, 2.2], [5, 6.5]], thickness: 0.1}
-doors:
-  - {from: [5, 1.0], to: [5, 2.2], thickness: 0.05, open: true}
-"""
 
 
 def _run(
