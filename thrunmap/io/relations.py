@@ -7,12 +7,12 @@ the pose of the robot at t2 in the frame of the robot at t1 (the metric itself i
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ThrunmapError
 from ..geometry import Pose
+from ._text import numeric_rows
 
 __all__ = ["Relation", "read_relations"]
 
@@ -60,19 +60,15 @@ def read_relations(path: Path) -> list[Relation]:
     except (OSError, UnicodeDecodeError) as err:
         raise ThrunmapError(f"Relations file '{path}' cannot be read: {err}.") from err
     out: list[Relation] = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        fields = line.split()
-        if not fields or fields[0].startswith("#"):
-            continue
-        try:
-            values = [float(v) for v in fields]
-        except ValueError:
-            values = []
-        if len(values) != 8 or not all(math.isfinite(v) for v in values):
-            raise ThrunmapError(
-                f"Relations file '{path}' line {number}: expected 8 numbers "
-                "(t1 t2 x y z roll pitch yaw)."
-            )
+    rows = numeric_rows(
+        text,
+        count=8,
+        bad_line=lambda number: ThrunmapError(
+            f"Relations file '{path}' line {number}: expected 8 numbers "
+            "(t1 t2 x y z roll pitch yaw)."
+        ),
+    )
+    for _, values in rows:
         t1, t2, x, y, _z, _roll, _pitch, yaw = values
         out.append(Relation(t1, t2, Pose(x, y, yaw)))
     if not out:

@@ -5,12 +5,12 @@ One pose per line, ``t x y z qx qy qz qw``, as evo reads them.
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 
 from ..geometry import Pose, quaternion_from_yaw, yaw_from_quaternion
 from ..trajectory import Trajectory, TrajectoryError
+from ._text import numeric_rows
 
 __all__ = ["read_tum", "write_tum"]
 
@@ -63,20 +63,15 @@ def read_tum(path: Path) -> Trajectory:
         raise TrajectoryError(f"Trajectory file '{path}' cannot be read: {err}.") from err
     times: list[float] = []
     poses: list[Pose] = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        fields = line.split()
-        try:
-            values = [float(v) for v in fields]
-        except ValueError:
-            values = []
-        if len(values) != 8 or not all(math.isfinite(v) for v in values):
-            raise TrajectoryError(
-                f"Trajectory file '{path}' line {number}: expected 8 numbers "
-                "'t x y z qx qy qz qw' (TUM format)."
-            )
+    rows = numeric_rows(
+        text,
+        count=8,
+        bad_line=lambda number: TrajectoryError(
+            f"Trajectory file '{path}' line {number}: expected 8 numbers "
+            "'t x y z qx qy qz qw' (TUM format)."
+        ),
+    )
+    for number, values in rows:
         t, x, y, _, qx, qy, qz, qw = values
         if times and t <= times[-1]:
             raise TrajectoryError(
