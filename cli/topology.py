@@ -50,18 +50,18 @@ _TOPO = TopologyOptions()  # the defaults, in one place
     help="For an image MAP: grey values of at least this are free.",
 )
 @click.option(
-    "--epsilon",
-    type=click.FloatRange(0, min_open=True),
-    default=_TOPO.epsilon,
-    show_default=True,
-    help="Critical points: least clearance within this (m), along the Voronoi diagram.",
-)
-@click.option(
     "--min-depth",
     type=click.FloatRange(0),
     default=_TOPO.min_depth,
     show_default=True,
-    help="Critical points: at least this much (m) narrower than the widest there.",
+    help="Critical points: free space widens by at least this (m) on both sides.",
+)
+@click.option(
+    "--min-rise",
+    type=click.FloatRange(0),
+    default=_TOPO.min_rise,
+    show_default=True,
+    help="Critical points: and by at least this fraction of the passage's clearance.",
 )
 @click.option(
     "--min-angle",
@@ -76,13 +76,6 @@ _TOPO = TopologyOptions()  # the defaults, in one place
     default=_TOPO.spur_length,
     show_default=True,
     help="Drop Voronoi dead-end branches shorter than this (m).",
-)
-@click.option(
-    "--min-separation",
-    type=click.FloatRange(0),
-    default=_TOPO.min_separation,
-    show_default=True,
-    help="Of critical points closer than this (m), keep the narrowest.",
 )
 @click.option(
     "--min-region-area",
@@ -113,11 +106,10 @@ def extract_topology(
     threshold: float,
     resolution: float | None,
     free_level: int,
-    epsilon: float,
     min_depth: float,
+    min_rise: float,
     min_angle: float,
     spur_length: float,
-    min_separation: float,
     min_region_area: float,
     max_width: float,
     all_components: bool,
@@ -129,7 +121,7 @@ def extract_topology(
 
     MAP is a map folder (from build-grid or `worlds --export-map`), a map_server yaml, or an
     image with --resolution. Builds the Voronoi diagram of free space, finds the critical points
-    (local minima of clearance along it), draws the critical lines to their two nearest
+    (the narrowest cells of passages between wider spaces), draws the critical lines to their two nearest
     obstacles, and makes one region per part of free space they cut off and one graph edge per
     line. Writes OUT/topology.json (networkx node-link multigraph), regions.npy and
     topology.png (the paper's Fig. 13 a-f; with --prune also Fig. 14 e-f and the pruned files).
@@ -146,9 +138,8 @@ def extract_topology(
     options = TopologyOptions(
         min_angle_deg=min_angle,
         min_depth=min_depth,
-        epsilon=epsilon,
+        min_rise=min_rise,
         spur_length=spur_length,
-        min_separation=min_separation,
         min_region_area=min_region_area,
         max_width=max_width,
     )

@@ -12,9 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
-from .voronoi import neighbour_count
 
 __all__ = ["LineCells", "critical_lines", "critical_points"]
 
@@ -29,8 +27,7 @@ class LineCells(NamedTuple):
     ends : ((int, int), (int, int))
         The two basis points' cells (row, col).
     rows, cols : (N,) ndarray of int64
-        The line's free cells, from the point to the first end, then to the second (a cell
-        may repeat).
+        The line's free cells, from the first end to the second.
     width : float
         Distance between the two basis points, metres.
     """
@@ -47,12 +44,29 @@ def critical_points(
     opposite: NDArray[np.bool_],
     clearance: NDArray[np.float64],
     *,
-    steps: int,
     max_clearance: float,
     min_depth: float,
-    min_separation: float,
+    min_rise: float,
 ) -> list[tuple[int, int]]:
     """Find the critical points of a Voronoi diagram ([Thr98] section 3.1, step 3).
+
+    A critical point is the narrowest place of a *passage*: a stretch of the diagram that is
+    narrower than the space on two sides of it. For a diagram cell p of clearance c, its
+    passage is the 8-connected piece of the diagram around p whose clearance stays below the
+    rise level ``T = c + max(min_depth, min_rise * c)``. p is critical when
+
+    - no cell of its passage is narrower than p (p is the passage's minimum: the persistence
+      of the minimum is at least ``T - c``),
+    - the diagram leaves the passage, at the rise level or wider, on two sides: removing the
+      passage's narrowest cells splits it into at least two pieces that reach a wider cell,
+    - its clearance is at most ``max_clearance`` and its two basis points lie on opposite
+      sides (``opposite``).
+
+    Of the passage's narrowest cells (within a quarter of a cell of its minimum) the one
+    nearest their mean position is the point. Every passage gives at most one point and two
+    passages never share a cell, so no suppression radius is needed; nothing depends on the
+    scan order or on the map's orientation except exact ties between cells equally near that
+    mean (the first in row-major order).
 
     Parameters
     ----------
@@ -64,56 +78,152 @@ def critical_points(
         with ``min_angle_deg``); only these can be critical points.
     clearance : (rows, cols) ndarray of float64
         Cells: distance to the nearest occupied cell.
-    steps : int
-        The neighbourhood (epsilon), in 3 x 3 steps along the diagram.
     max_clearance : float
         Cells: points with a larger clearance (half of ``max_width``) are left out.
     min_depth : float
-        Cells: the largest clearance within the neighbourhood must exceed the point's by at
-        least this much.
-    min_separation : float
-        Cells: of two points closer than this, the narrower stays (ties: the first in
-        row-major order).
+        Cells: the least rise of the clearance on both sides of a passage.
+    min_rise : float
+        The least rise as a fraction of the passage's clearance (0.4: the space on both sides
+        is at least 1.4 times as wide).
 
     Returns
     -------
     list of (int, int)
         The points' cells (row, col), narrowest first (ties in row-major order).
     """
-    count = neighbour_count(diagram)
+    # Strategy: the minima of the clearance along the diagram and their persistence come from
+    # one union-find pass over the diagram's cells in order of clearance (a merge tree; no
+    # library computes persistence on a pixel graph with these tie rules, so it is written
+    # out). Only minima that live at least up to their rise level are looked at further: a
+    # breadth-first walk of their passage for the two-sided test.
+    rows, cols = diagram.shape
+    flat_d = diagram.ravel()
+    cells = np.flatnonzero(flat_d)
+    if len(cells) == 0:
+        return []
+    c = clearance.ravel()
+    index = np.full(rows * cols, -1, dtype=np.int64)
+    index[cells] = np.arange(len(cells))
+    nbrs = _diagram_neighbours(cells, index, rows, cols)
+    values = c[cells]
+    order = np.lexsort((cells, values))
+    n = len(cells)
+    real = opposite.ravel()[cells].tolist()  # only these cells can be minima
+    vals = values.tolist()
+    parent = list(range(n))
+    # Per component root: the order of its minimum (n: none yet) and that minimum's cell.
+    age = [n] * n
+    low = [-1] * n
+    done = [False] * n
+    is_min = [False] * n
+    death = [math.inf] * n
 
-    # Strategy: a critical point has the least clearance of the diagram within epsilon and is
-    # no dead end; plateaus (equal clearance along a corridor) are thinned by keeping, among
-    # candidates closer than min_separation, the narrowest, ties by row-major index.
-    # The epsilon-neighbourhood is taken along the diagram (repeated 3 x 3 filters that never
-    # leave it), so that a room's corner branch does not shadow the doorway beside it.
-    masked = np.where(opposite, clearance, np.inf)
-    local_min = masked.copy()
-    local_max = np.where(diagram, clearance, -np.inf)
-    for _ in range(steps):
-        local_min = np.where(
-            opposite,
-            ndimage.minimum_filter(local_min, size=3, mode="constant", cval=np.inf),
-            np.inf,
-        )
-        local_max = np.where(
-            diagram,
-            ndimage.maximum_filter(local_max, size=3, mode="constant", cval=-np.inf),
-            -np.inf,
-        )
-    candidates = np.argwhere(
-        opposite
-        & (masked <= local_min + 1e-9)
-        & (count >= 2)
-        & (clearance <= max_clearance)
-        & (local_max >= clearance + min_depth)
-    )
-    order = sorted(candidates.tolist(), key=lambda rc: (clearance[rc[0], rc[1]], rc[0], rc[1]))
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for rank, k in enumerate(order.tolist()):
+        done[k] = True
+        roots = {find(m) for m in nbrs[k] if done[m]}
+        if real[k] and all(low[r] < 0 for r in roots):
+            is_min[k] = True  # a new minimum: nothing narrower reaches this cell yet
+            age[k], low[k] = rank, k
+        # The oldest component survives; the minima of the others die at this clearance.
+        roots.add(k)
+        old = min(roots, key=lambda r: (age[r], r))
+        for young in roots:
+            if young != old:
+                if low[young] >= 0:
+                    death[low[young]] = vals[k]
+                parent[young] = old
+    born = [
+        k
+        for k in order.tolist()
+        if is_min[k]
+        and death[k] >= vals[k] + max(min_depth, min_rise * vals[k])
+        and vals[k] <= max_clearance
+    ]
     chosen: list[tuple[int, int]] = []
-    for r, c in order:
-        if all((r - q[0]) ** 2 + (c - q[1]) ** 2 >= min_separation**2 for q in chosen):
-            chosen.append((int(r), int(c)))
+    flat_opp = opposite.ravel()
+    for k in born:
+        level = values[k] + max(min_depth, min_rise * values[k])
+        basin, exits = _passage(k, nbrs, values, level)
+        if not exits:
+            continue
+        narrow = [i for i in basin if values[i] <= values[k] + 0.25 and flat_opp[cells[i]]]
+        if not narrow:
+            continue
+        sides = _sides(basin, exits, set(narrow), nbrs)
+        if sides < 2:
+            continue
+        rr, cc = np.divmod(cells[narrow], cols)
+        mr, mc = rr.mean(), cc.mean()
+        best = int(np.lexsort((cells[narrow], (rr - mr) ** 2 + (cc - mc) ** 2))[0])
+        chosen.append((int(rr[best]), int(cc[best])))
+    chosen.sort(key=lambda rc: (clearance[rc], rc[0], rc[1]))
     return chosen
+
+
+def _diagram_neighbours(
+    cells: NDArray[np.int64], index: NDArray[np.int64], rows: int, cols: int
+) -> list[list[int]]:
+    """Return, per diagram cell, the indices of its 8-neighbours on the diagram."""
+    r, c = np.divmod(cells, cols)
+    table = np.full((len(cells), 8), -1, dtype=np.int64)
+    k = 0
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if not (dr or dc):
+                continue
+            rr, cc = r + dr, c + dc
+            ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+            table[ok, k] = index[rr[ok] * cols + cc[ok]]
+            k += 1
+    return [[j for j in row if j >= 0] for row in table.tolist()]
+
+
+def _passage(
+    start: int, nbrs: list[list[int]], values: NDArray[np.float64], level: float
+) -> tuple[list[int], set[int]]:
+    """Walk the diagram from ``start`` below ``level``: the passage and the cells it leaves by."""
+    seen = {start}
+    basin = [start]
+    exits: set[int] = set()
+    head = 0
+    while head < len(basin):
+        i = basin[head]
+        head += 1
+        for j in nbrs[i]:
+            if j in seen:
+                continue
+            seen.add(j)
+            if values[j] < level:
+                basin.append(j)
+            else:
+                exits.add(j)
+    return basin, exits
+
+
+def _sides(basin: list[int], exits: set[int], narrow: set[int], nbrs: list[list[int]]) -> int:
+    """Count the pieces of passage-and-exits, without its narrowest cells, that hold an exit."""
+    keep = (set(basin) | exits) - narrow
+    seen: set[int] = set()
+    sides = 0
+    for e in sorted(exits):
+        if e in seen or e in narrow:
+            continue
+        sides += 1
+        stack = [e]
+        seen.add(e)
+        while stack:
+            i = stack.pop()
+            for j in nbrs[i]:
+                if j in keep and j not in seen:
+                    seen.add(j)
+                    stack.append(j)
+    return sides
 
 
 def critical_lines(
@@ -125,8 +235,10 @@ def critical_lines(
 ) -> tuple[NDArray[np.bool_], list[LineCells]]:
     """Draw the critical lines through the critical points ([Thr98] section 3.1, step 3).
 
-    Each line runs from its point to the point's basis point and to the most distant basis
-    point of its free 4-neighbours (the second one), drawn as cells.
+    A line joins the point's two basis points: its own (the nearest occupied cell) and, of
+    the basis points of its free 8-neighbours, the one farthest from the first. It is drawn
+    as the straight segment between the two, so it crosses the passage at the point (up to
+    the rounding of cells) and its two sides are half-planes (docs/topology.md).
 
     Parameters
     ----------
@@ -153,19 +265,15 @@ def critical_lines(
     for r, c in points:
         b1 = (int(basis[0, r, c]), int(basis[1, r, c]))
         best, b2 = -1.0, b1
-        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-            rr, cc = r + dr, c + dc
-            if 0 <= rr < rows and 0 <= cc < cols and free[rr, cc]:
-                cand = (int(basis[0, rr, cc]), int(basis[1, rr, cc]))
-                sep = math.hypot(cand[0] - b1[0], cand[1] - b1[1])
-                if sep > best:
-                    best, b2 = sep, cand
-        cells_r, cells_c = [], []
-        for end in (b1, b2):
-            lr, lc = _line_cells((r, c), end)
-            cells_r.append(lr)
-            cells_c.append(lc)
-        lr, lc = np.concatenate(cells_r), np.concatenate(cells_c)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                rr, cc = r + dr, c + dc
+                if (dr or dc) and 0 <= rr < rows and 0 <= cc < cols and free[rr, cc]:
+                    cand = (int(basis[0, rr, cc]), int(basis[1, rr, cc]))
+                    sep = math.hypot(cand[0] - b1[0], cand[1] - b1[1])
+                    if sep > best + 1e-9:
+                        best, b2 = sep, cand
+        lr, lc = _line_cells(b1, b2)
         ok = (lr >= 0) & (lr < rows) & (lc >= 0) & (lc < cols)
         lr, lc = lr[ok], lc[ok]
         keep = free[lr, lc]

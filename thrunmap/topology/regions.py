@@ -9,7 +9,7 @@ a probabilistic map, or reading a map_server map or an image, happens before.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +20,7 @@ from ..geometry import GridSpec
 from .critical import LineCells, critical_lines, critical_points
 from .graph import CriticalLine, TopoMap
 from .pruning import merge_small_regions
-from .voronoi import drop_spurs, voronoi
+from .voronoi import bisector_masks, drop_spurs
 
 __all__ = ["TopologyError", "TopologyOptions", "extract_topology", "label_regions"]
 
@@ -37,25 +37,24 @@ class TopologyOptions:
 
     ``basis_separation`` (cells) and ``min_angle_deg``: a free cell is on the Voronoi diagram
     when a 4-neighbour's nearest obstacle cell lies at least ``basis_separation`` cells from its
-    own and the two basis points are seen from the cell at least ``min_angle_deg`` apart (so the
-    cell is about equally far from two obstacle points on opposite sides; the branches that
-    run into the corners of rooms, where the two points sit on walls at right angles, are
-    left out). ``epsilon`` (m): a critical point has the smallest clearance of the diagram
-    within this distance, and ``min_depth`` (m) less than the largest there (a corridor of even
-    width has no critical points). ``spur_length`` (m): diagram branches with a
-    dead end shorter than this are dropped first. ``min_separation`` (m): of two critical points
-    closer than this, the narrower stays. ``min_region_area`` (m^2): smaller regions are merged
-    into the neighbour they share the longest border with. ``max_width`` (m): critical lines
-    longer than this (a clearance of half of it) are not drawn: openings that wide are no
-    doorways.
+    own; only cells whose two basis points are seen at least ``min_angle_deg`` apart (on
+    opposite sides, not in the corner of a room) can be critical points. ``min_depth`` (m)
+    and ``min_rise`` (a fraction): a critical point is the narrowest cell of a passage, the
+    piece of the diagram around it narrower than its clearance c plus
+    ``max(min_depth, min_rise * c)``, and the diagram must leave that passage on two sides (a
+    corridor of even width, or one whose sides open into doors, has none). ``spur_length``
+    (m): diagram branches with a dead end shorter than this are dropped first.
+    ``min_region_area`` (m^2): smaller regions are merged into the neighbour they share the
+    longest border with. ``max_width`` (m): passages wider than this (a clearance of half of
+    it) get no line: openings that wide are no doorways.
     """
 
     basis_separation: float = 2.0
     min_angle_deg: float = 120.0
+    branch_angle_deg: float = 60.0
     min_depth: float = 0.1
-    epsilon: float = 1.0
+    min_rise: float = 0.4
     spur_length: float = 0.5
-    min_separation: float = 1.0
     min_region_area: float = 2.0
     max_width: float = 3.0
 
@@ -101,25 +100,63 @@ def extract_topology(
             "The map has no free space (after thresholding); check --threshold "
             "or the image's free level."
         )
-    diagram, dist, idx = voronoi(free, basis_separation=opt.basis_separation, min_angle_deg=0.0)
-    diagram = drop_spurs(diagram, max(1, round(opt.spur_length / resolution)))
-    opposite, _, _ = voronoi(
-        free, basis_separation=opt.basis_separation, min_angle_deg=opt.min_angle_deg
+    # Strategy: everything runs on the bounding box of free space plus one occupied cell all
+    # round (the rest of a map is occupied or unknown and changes nothing), then goes back
+    # into the whole grid.
+    rr, cc = np.nonzero(free)
+    r0, r1 = max(int(rr.min()) - 1, 0), min(int(rr.max()) + 2, free.shape[0])
+    c0, c1 = max(int(cc.min()) - 1, 0), min(int(cc.max()) + 2, free.shape[1])
+    sub = free[r0:r1, c0:c1]
+    sub_spec = GridSpec(
+        resolution,
+        spec.origin_x + c0 * resolution,
+        spec.origin_y + r0 * resolution,
+        r1 - r0,
+        c1 - c0,
     )
+    padded = np.pad(sub, 1, constant_values=False)
+    dist_p, idx_p = ndimage.distance_transform_edt(padded, return_indices=True)
+    dist = np.ascontiguousarray(dist_p[1:-1, 1:-1])
+    idx = np.ascontiguousarray(idx_p[:, 1:-1, 1:-1] - 1)
+    full, opposite = bisector_masks(
+        sub,
+        dist,
+        idx,
+        basis_separation=opt.basis_separation,
+        angles_deg=(opt.branch_angle_deg, opt.min_angle_deg),
+    )
+    diagram = drop_spurs(full, max(1, round(opt.spur_length / resolution)))
     opposite &= diagram
     chosen = critical_points(
         diagram,
         opposite,
         dist,
-        steps=max(1, round(opt.epsilon / resolution)),
         max_clearance=opt.max_width / resolution / 2.0,
         min_depth=opt.min_depth / resolution,
-        min_separation=opt.min_separation / resolution,
+        min_rise=opt.min_rise,
     )
-    cut, raw_lines = critical_lines(free, idx, chosen, resolution=resolution)
-    labels, lines = label_regions(free, cut, raw_lines, spec)
-    topo = TopoMap(free, spec, labels, lines, diagram, chosen, dist * resolution)
+    cut, raw_lines = critical_lines(sub, idx, chosen, resolution=resolution)
+    sub_labels, lines = label_regions(sub, cut, raw_lines, sub_spec)
+    labels = np.full(free.shape, -1, dtype=np.int32)
+    labels[r0:r1, c0:c1] = sub_labels
+    whole_diagram = np.zeros(free.shape, dtype=bool)
+    whole_diagram[r0:r1, c0:c1] = diagram
+    clearance = np.zeros(free.shape)
+    clearance[r0:r1, c0:c1] = dist * resolution
+    lines = [_shifted(line, r0, c0) for line in lines]
+    points = [(r + r0, c + c0) for r, c in chosen]
+    topo = TopoMap(free, spec, labels, lines, whole_diagram, points, clearance)
     return merge_small_regions(topo, min_cells=opt.min_region_area / resolution**2)
+
+
+def _shifted(line: CriticalLine, dr: int, dc: int) -> CriticalLine:
+    """Return a line whose cells are moved by (dr, dc) (its metres stay)."""
+    (r, c), (b1, b2) = line.cell, line.end_cells
+    return replace(
+        line,
+        cell=(r + dr, c + dc),
+        end_cells=((b1[0] + dr, b1[1] + dc), (b2[0] + dr, b2[1] + dc)),
+    )
 
 
 def label_regions(
@@ -131,8 +168,12 @@ def label_regions(
 
     The regions are the 4-connected components of free space minus the line cells; a line
     separates the two regions with the most cells 4-beside it (ties: the smaller id) and is
-    dropped when fewer than two regions touch it. Then each line cell goes to the nearest
-    region.
+    dropped when fewer than two regions touch it. Each cell of a line then goes to the
+    region on its side of the straight line between the line's two ends (cells whose centre
+    lies on it: to the smaller id), so that both regions end in a straight digital edge and
+    a shortest path between two cells of one region never gains by crossing the line and
+    coming back (docs/topology.md). Line cells left over (lines that separate nothing) go to
+    a 4-neighbouring region, the smallest id first.
 
     Parameters
     ----------
@@ -157,6 +198,7 @@ def label_regions(
     rows, cols = free.shape
     labels = np.asarray(ndimage.label(free & ~cut, structure=_FOUR)[0], dtype=np.int32) - 1
     out: list[CriticalLine] = []  # labels: -1 where not free or on a line
+    sides: list[tuple[LineCells, int, int]] = []
     for line in lines:
         lr, lc = line.rows, line.cols
         if len(lr) == 0:
@@ -170,24 +212,56 @@ def label_regions(
             ndimage.binary_dilation(ring, structure=_FOUR) & ~cut[r0:r1, c0:c1] & free[r0:r1, c0:c1]
         )
         found, counts = np.unique(labels[r0:r1, c0:c1][ring], return_counts=True)
-        sides = [(int(k), int(v)) for k, v in zip(found, counts, strict=True) if k >= 0]
-        if len(sides) < 2:
+        touching = [(int(k), int(v)) for k, v in zip(found, counts, strict=True) if k >= 0]
+        if len(touching) < 2:
             continue  # the line separates nothing
-        sides.sort(key=lambda kv: (-kv[1], kv[0]))
-        a, b = sorted((sides[0][0], sides[1][0]))
+        touching.sort(key=lambda kv: (-kv[1], kv[0]))
+        a, b = sorted((touching[0][0], touching[1][0]))
         out.append(_public_line(line, (a, b), spec))
-    return _fill_lines(labels, free), out
+        sides.append((line, a, b))
+    filled = labels.copy()
+    for line, a, b in sides:
+        _split_line(filled, labels, line, a, b)
+    return _fill_rest(filled, free), out
 
 
-def _fill_lines(labels: NDArray[np.int32], free: NDArray[np.bool_]) -> NDArray[np.int32]:
-    """Give the free cells of critical lines to the nearest region."""
-    unlabelled = free & (labels < 0)
-    if not unlabelled.any() or not (labels >= 0).any():
-        return labels
-    _, (ir, ic) = ndimage.distance_transform_edt(labels < 0, return_indices=True)
+def _split_line(
+    filled: NDArray[np.int32], labels: NDArray[np.int32], line: LineCells, a: int, b: int
+) -> None:
+    """Give a line's cells to region ``a`` or ``b`` by their side of the line, in place."""
+    (r0, c0), (r1, c1) = line.ends
+    nr, nc = c1 - c0, -(r1 - r0)  # a normal of the line
+    rows, cols = labels.shape
+    # Which side a lies on: the mean side of a's cells 4-beside the line.
+    side = (line.rows - r0) * nr + (line.cols - c0) * nc
+    votes = 0.0
+    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+        rr, cc = line.rows + dr, line.cols + dc
+        ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        rr, cc = rr[ok], cc[ok]
+        s = (rr - r0) * nr + (cc - c0) * nc
+        lab = labels[rr, cc]
+        votes += float(np.sum(np.sign(s[lab == a]))) - float(np.sum(np.sign(s[lab == b])))
+    sign_a = 1.0 if votes >= 0 else -1.0
+    todo = filled[line.rows, line.cols] < 0  # a cell on two lines keeps its first region
+    to_a = np.where(side * sign_a > 0, True, np.where(side * sign_a < 0, False, a < b))
+    filled[line.rows[todo], line.cols[todo]] = np.where(to_a[todo], a, b).astype(np.int32)
+
+
+def _fill_rest(labels: NDArray[np.int32], free: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """Give every free cell still without a region the smallest 4-neighbouring region."""
     out = labels.copy()
-    out[unlabelled] = labels[ir[unlabelled], ic[unlabelled]]
-    return out
+    while True:
+        todo = free & (out < 0)
+        if not todo.any() or not (out >= 0).any():
+            return out
+        big = np.iinfo(np.int32).max
+        pad = np.pad(np.where(out >= 0, out, big), 1, constant_values=big)
+        best = np.minimum.reduce([pad[:-2, 1:-1], pad[2:, 1:-1], pad[1:-1, :-2], pad[1:-1, 2:]])
+        take = todo & (best < big)
+        if not take.any():
+            return out  # free cells cut off from every region (none in practice)
+        out[take] = best[take]
 
 
 def _public_line(line: LineCells, regions: tuple[int, int], spec: GridSpec) -> CriticalLine:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-__all__ = ["drop_spurs", "neighbour_count", "voronoi"]
+__all__ = ["bisector_cells", "bisector_masks", "drop_spurs", "neighbour_count", "voronoi"]
 
 
 def voronoi(
@@ -45,31 +45,95 @@ def voronoi(
         The (row, col) of every cell's nearest occupied cell (-1 or ``rows``/``cols`` for the
         border beyond the grid).
     """
+    padded = np.pad(free, 1, constant_values=False)
+    dist, idx = ndimage.distance_transform_edt(padded, return_indices=True)
+    dist = np.ascontiguousarray(dist[1:-1, 1:-1])
+    idx = np.ascontiguousarray(idx[:, 1:-1, 1:-1] - 1)
+    diagram = bisector_cells(
+        free, dist, idx, basis_separation=basis_separation, min_angle_deg=min_angle_deg
+    )
+    return diagram, dist, idx
+
+
+def bisector_cells(
+    free: NDArray[np.bool_],
+    clearance: NDArray[np.float64],
+    basis: NDArray[np.int64],
+    *,
+    basis_separation: float = 2.0,
+    min_angle_deg: float = 120.0,
+) -> NDArray[np.bool_]:
+    """Return the Voronoi diagram's cells from a distance transform (see :func:`voronoi`).
+
+    Parameters
+    ----------
+    free : (rows, cols) ndarray of bool
+        True = free.
+    clearance : (rows, cols) ndarray of float64
+        Cells to the nearest occupied cell, as :func:`voronoi` returns it.
+    basis : (2, rows, cols) ndarray of int64
+        The nearest occupied cell of every cell, as :func:`voronoi` returns it.
+    basis_separation, min_angle_deg : float
+        As for :func:`voronoi`.
+
+    Returns
+    -------
+    (rows, cols) ndarray of bool
+        True on the diagram.
+    """
     # Strategy: distance_transform_edt gives each free cell its nearest occupied cell (the
     # basis point). Where two 4-neighbours have basis points far apart, the two cells lie on
     # either side of the bisector of two different obstacle points; of each such pair the cell
     # with the larger clearance (ties: the one to the right or above) joins the diagram, which
     # keeps it one cell thick. Two points at clearance d seen at an angle a apart are
     # 2 d sin(a / 2) apart: that is the angle test.
-    padded = np.pad(free, 1, constant_values=False)
-    dist, idx = ndimage.distance_transform_edt(padded, return_indices=True)
-    dist = dist[1:-1, 1:-1]
-    idx = idx[:, 1:-1, 1:-1] - 1
-    diagram = np.zeros(free.shape, dtype=bool)
+    return bisector_masks(
+        free, clearance, basis, basis_separation=basis_separation, angles_deg=(min_angle_deg,)
+    )[0]
+
+
+def bisector_masks(
+    free: NDArray[np.bool_],
+    clearance: NDArray[np.float64],
+    basis: NDArray[np.int64],
+    *,
+    basis_separation: float,
+    angles_deg: tuple[float, ...],
+) -> list[NDArray[np.bool_]]:
+    """Return :func:`bisector_cells` for several angles at once (one pass over the grid).
+
+    Parameters
+    ----------
+    free, clearance, basis : ndarray
+        As for :func:`bisector_cells`.
+    basis_separation : float
+        As for :func:`voronoi`.
+    angles_deg : tuple of float
+        The ``min_angle_deg`` of each mask.
+
+    Returns
+    -------
+    list of (rows, cols) ndarray of bool
+        One diagram per angle.
+    """
+    dist, idx = clearance, basis
+    out = [np.zeros(free.shape, dtype=bool) for _ in angles_deg]
     for axis in (0, 1):
         a = [slice(None), slice(None)]
         b = [slice(None), slice(None)]
         a[axis] = slice(0, -1)
         b[axis] = slice(1, None)
         ta, tb = tuple(a), tuple(b)
+        both = free[ta] & free[tb]
         sep = np.hypot(idx[0][ta] - idx[0][tb], idx[1][ta] - idx[1][tb])
-        spread = 2.0 * np.minimum(dist[ta], dist[tb]) * math.sin(math.radians(min_angle_deg) / 2)
-        both = free[ta] & free[tb] & (sep >= np.maximum(basis_separation, spread))
-        pick_a = both & (dist[ta] > dist[tb])
-        pick_b = both & ~pick_a
-        diagram[ta] |= pick_a
-        diagram[tb] |= pick_b
-    return diagram, dist, idx
+        near = np.minimum(dist[ta], dist[tb])
+        far = dist[ta] > dist[tb]
+        for mask, angle in zip(out, angles_deg, strict=True):
+            spread = 2.0 * math.sin(math.radians(angle) / 2) * near
+            on = both & (sep >= np.maximum(basis_separation, spread))
+            mask[ta] |= on & far
+            mask[tb] |= on & ~far
+    return out
 
 
 def neighbour_count(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
