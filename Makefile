@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test test-fast lint demo bench bench-rooms sample-logs model map-scores topology tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
+.PHONY: install test test-fast lint demo bench bench-rooms sample-logs model map-scores topology topology-truth tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
 
 install: $(STAMP)
 
@@ -92,6 +92,14 @@ $(TOPO)/gt_%/map.npz: | install
 $(TOPO)/%/topology.json: $(TOPO)/gt_%/map.npz
 	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
 topology: $(foreach w,map1 map2 map3,$(TOPO)/$(w)/topology.json)
+
+# extract-topology on the ground-truth C-space of procedural office floors office:0..39 at
+# 0.10 and 0.15 m, against the rooms, doors and corridors they were drawn from (doors found,
+# lines across rooms and corridors, rotations and mirrors, room recall and precision).
+TRUTH_SEEDS := 40
+topology-truth: install
+	mkdir -p results
+	$(BIN)/python tools/topology_truth.py --seeds $(TRUTH_SEEDS) --resolutions 0.10,0.15 | tee results/topology_truth.md
 
 # Tables 2 and 3 on the ground-truth topologies, with at least the paper's number of
 # experiments per map (start/goal grids every SPACING_map cells).

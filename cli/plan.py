@@ -17,8 +17,8 @@ from .options import emit_json, err_console, json_option, parse_point, quiet_opt
 @click.option(
     "--metric",
     is_flag=True,
-    help="Choose the region sequence by metric edge costs (centroid to critical point to "
-    "centroid) instead of the paper's hop count.",
+    help="Choose the region sequence by length instead of the paper's hop count: shortest "
+    "paths over the critical lines, door to door, for these two points.",
 )
 @click.option(
     "--png",
@@ -40,8 +40,9 @@ def plan(
 ) -> None:
     """Plan a path with the topological map, as [Thr98] section 3.2.
 
-    The hop-count plan over the region graph, driven through by the triplet plans and, in the
-    goal's region, the final-goal plan; beside it the shortest grid path (8-connected, no
+    The hop-count plan over the region graph (with --metric the shortest path over the
+    critical lines), driven through by the triplet plans and, in the goal's region, the
+    final-goal plan; beside it the shortest grid path (8-connected, no
     corner cutting). Prints both lengths, the loss and the region sequence.
 
     \b
@@ -84,7 +85,8 @@ def plan(
 @click.option(
     "--metric",
     is_flag=True,
-    help="Plan region sequences by metric edge costs instead of hop count.",
+    help="Plan each pair's region sequence by length (shortest paths over the critical "
+    "lines, door to door) instead of hop count.",
 )
 @click.option(
     "--spacing",
@@ -135,7 +137,8 @@ def evaluate_loss(
     """The loss and efficiency experiment of [Thr98] section 4 (Tables 2 and 3).
 
     For every ordered pair of start and goal cells on an evenly spaced grid of free cells:
-    the shortest grid path, the shortest path through the hop-count plan's regions in order,
+    the shortest grid path, the shortest path through the plan's regions in order (the
+    hop-count plan, or with --metric each pair's metric plan),
     and the path the triplet and final-goal planners drive. Reports the mean lengths, the
     losses (topological: plan-constrained minus shortest; triplet: driven minus
     plan-constrained; as mean ratios and as ratios of means), the loss-free fraction, the

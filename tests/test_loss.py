@@ -11,6 +11,7 @@ from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, l
 from thrunmap.planning.grid import shortest_costs
 from thrunmap.planning.hierarchy import path_length, plan_query
 from thrunmap.planning.loss import evaluate_loss
+from thrunmap.planning.metric import Line, LineGraph, lines_from_topology
 from thrunmap.sim.worlds import load_world
 from thrunmap.topology import TopologyOptions
 
@@ -18,7 +19,7 @@ from thrunmap.topology import TopologyOptions
 @pytest.fixture(scope="module", params=["map2", "map3"])
 def topo(
     request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> tuple[np.ndarray, list[list[int]], float, int]:
+) -> tuple[np.ndarray, list[list[int]], float, int, list[Line]]:
     folder = tmp_path_factory.mktemp("loss")
     world = load_world(request.param)
     gt = export_ground_truth_map(world, folder / "gt", resolution=0.15, force=True)
@@ -26,13 +27,13 @@ def topo(
         load_free_space(gt), folder / "t", TopologyOptions(), prune_graph=False, force=True
     )
     t = read_topology(folder / "t")
-    return t.labels, t.neighbours, t.spec.resolution, t.statistics.cycles
+    return t.labels, t.neighbours, t.spec.resolution, t.statistics.cycles, lines_from_topology(t)
 
 
 def test_fast_evaluation_matches_a_simple_one_pair_by_pair(
-    topo: tuple[np.ndarray, list[list[int]], float, int],
+    topo: tuple[np.ndarray, list[list[int]], float, int, list[Line]],
 ) -> None:
-    labels, nbrs, res, _ = topo
+    labels, nbrs, res, *_ = topo
     report = evaluate_loss(labels, nbrs, res, spacing=12, detail=True)
     pairs = report.pairs
     assert pairs is not None
@@ -53,9 +54,9 @@ def test_fast_evaluation_matches_a_simple_one_pair_by_pair(
 
 
 def test_invariants_and_no_topological_loss_without_cycles(
-    topo: tuple[np.ndarray, list[list[int]], float, int],
+    topo: tuple[np.ndarray, list[list[int]], float, int, list[Line]],
 ) -> None:
-    labels, nbrs, res, cycles = topo
+    labels, nbrs, res, cycles, _ = topo
     report = evaluate_loss(labels, nbrs, res, spacing=8, detail=True)
     assert report.pairs is not None
     d, c, h = (np.array([p[i] for p in report.pairs]) for i in (2, 3, 4))
@@ -72,9 +73,9 @@ def test_invariants_and_no_topological_loss_without_cycles(
 
 
 def test_boundary_chains_equal_the_layered_dijkstra(
-    topo: tuple[np.ndarray, list[list[int]], float, int],
+    topo: tuple[np.ndarray, list[list[int]], float, int, list[Line]],
 ) -> None:
-    labels, nbrs, res, _ = topo
+    labels, nbrs, res, *_ = topo
     fast = evaluate_loss(labels, nbrs, res, spacing=10, detail=True)
     slow = evaluate_loss(labels, nbrs, res, spacing=10, detail=True, reference=True)
     assert fast.pairs is not None and slow.pairs is not None
@@ -85,18 +86,25 @@ def test_boundary_chains_equal_the_layered_dijkstra(
     assert fast.loss_topological_percent == pytest.approx(slow.loss_topological_percent)
 
 
-def test_metric_plans_take_the_cheaper_way_round() -> None:
-    from thrunmap.planning.hierarchy import metric_plan
-
-    # A ring 0-1-2-3-0 plus a chord 0-4-2: by hops 0-1-2 and 0-4-2 tie (1 wins), by cost the
-    # short chord wins.
-    nbrs = [[1, 3, 4], [0, 2], [1, 3, 4], [0, 2], [0, 2]]
-    costs: dict[tuple[int, int], float] = {}
-    for a, b, c in [(0, 1, 5.0), (1, 2, 5.0), (2, 3, 1.0), (3, 0, 1.0), (0, 4, 2.0), (4, 2, 2.0)]:
-        costs[(a, b)] = costs[(b, a)] = c
-    assert metric_plan(nbrs, costs, 0, 2) == [0, 3, 2]
-    assert metric_plan(nbrs, costs, 1, 3) in ([1, 2, 3], [1, 0, 3])
-    assert metric_plan([[1], [0], []], {(0, 1): 1.0, (1, 0): 1.0}, 0, 2) is None
+def test_metric_plans_on_the_ground_truth(
+    topo: tuple[np.ndarray, list[list[int]], float, int, list[Line]],
+) -> None:
+    labels, nbrs, res, _, lines = topo
+    graph = LineGraph(labels, lines)
+    report = evaluate_loss(labels, nbrs, res, spacing=12, detail=True, metric=graph)
+    hop = evaluate_loss(labels, nbrs, res, spacing=12)
+    assert report.pairs is not None and report.pair_plans is not None
+    assert report.experiments == hop.experiments and report.not_reached == 0
+    d, c, h = (np.array([p[i] for p in report.pairs]) for i in (2, 3, 4))
+    assert (c >= d - 1e-9).all() and (h >= c - 1e-9).all()
+    assert report.loss_topological_percent <= hop.loss_topological_percent + 0.05
+    cols = labels.shape[1]
+    rng = np.random.default_rng(4)
+    for k in rng.choice(len(report.pairs), size=6, replace=False):
+        s, g, _, _, length = report.pairs[k]
+        plan = plan_query(labels, nbrs, divmod(s, cols), divmod(g, cols), metric=graph)
+        assert tuple(plan.regions) == report.pair_plans[k]
+        assert length == pytest.approx(path_length(plan.path), abs=1e-9)
 
 
 def test_evaluate_loss_command_writes_the_tables(tmp_path: Path) -> None:
@@ -149,9 +157,9 @@ def test_invariants_on_procedural_offices(tmp_path: Path, seed: int) -> None:
 
 
 def test_results_do_not_depend_on_the_number_of_processes(
-    topo: tuple[np.ndarray, list[list[int]], float, int],
+    topo: tuple[np.ndarray, list[list[int]], float, int, list[Line]],
 ) -> None:
-    labels, nbrs, res, _ = topo
+    labels, nbrs, res, *_ = topo
     one = evaluate_loss(labels, nbrs, res, spacing=11, jobs=1)
     two = evaluate_loss(labels, nbrs, res, spacing=11, jobs=2)
     assert json.dumps(one.as_dict(seconds=False), sort_keys=True) == json.dumps(

@@ -43,9 +43,9 @@ def table(folder: Path, pruned: bool, what: str = "ground-truth C-space") -> str
 
 
 def metric(folder: Path) -> str:
-    """The unpruned maps planned by metric edge costs instead of hop count."""
+    """The unpruned maps planned by the metric planner instead of hop count."""
     lines = [
-        "## Metric edge costs (unpruned): loss against the hop-count plans",
+        "## The metric planner (unpruned): loss against the hop-count plans",
         "",
         "| | " + " | ".join(f"{m} hops | {m} metric" for m in MAPS) + " |",
         "|---|" + "---|---|" * len(MAPS),

@@ -3,7 +3,8 @@
 Map scores against the world a simulated log carries (``scoring``), the probabilistic metrics
 (``metrics``), the relation metric of Kümmerle et al. (``relations``), trajectory errors
 (``trajectory``) and log summaries (``info``). It reads ground truth (the world attached to a log)
-through the simulator's rasters.
+through the simulator's rasters. ``topology_truth`` judges topologies of procedural office floors
+against the rooms, doors and corridors they were drawn from (imported on its own).
 """
 
 from __future__ import annotations

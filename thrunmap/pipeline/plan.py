@@ -55,7 +55,7 @@ class PlanResult:
     topology : str
         The folder.
     pruned, metric : bool
-        The pruned topology; metric edge costs instead of hop count.
+        The pruned topology; the metric planner's region sequence instead of hop count.
     looked_up : bool
         The region plan and triplet legs came from the folder's plan tables.
     start, goal : list of float
@@ -113,23 +113,25 @@ def plan_files(
     picture : Path, optional
         Draw the regions and both paths into this PNG.
     metric : bool
-        Choose the region sequence by metric edge costs instead of hops.
+        Choose the region sequence with the metric planner (shortest paths over the critical
+        lines, for these two cells; docs/planning.md) instead of hop count.
 
     Returns
     -------
     PlanResult
         The query's cells, region sequence, both paths (metres, world frame) and the loss.
     """
-    from ..planning.hierarchy import edge_costs
+    from ..planning.metric import LineGraph, lines_from_topology
 
     topo = read_topology(topology, pruned=pruned)
     labels, spec = topo.labels, topo.spec
     start = _cell("start", start_xy, labels, spec)
     goal = _cell("goal", goal_xy, labels, spec)
-    costs = edge_costs(topo.nodes, topo.links) if metric else None
-    # The hop-count plans were tabulated by extract-topology; metric ones are planned here.
+    # The hop-count plans were tabulated by extract-topology; metric ones are planned here,
+    # and driven by the same triplet and final-goal planners (computed, not looked up).
+    graph = LineGraph(labels, lines_from_topology(topo)) if metric else None
     tables = None if metric else read_plan_tables(topology, pruned=pruned)
-    plan = plan_query(labels, topo.neighbours, start, goal, costs, tables)
+    plan = plan_query(labels, topo.neighbours, start, goal, graph, tables)
 
     def world(cells: list[tuple[int, int]]) -> list[list[float]]:
         xy = spec.points_from_cells(np.array(cells, dtype=np.int64).reshape(-1, 2))
@@ -263,7 +265,7 @@ class LossExperiment:
     topology : str
         The folder.
     pruned, metric : bool
-        The pruned topology; metric edge costs instead of hop count.
+        The pruned topology; the metric planner instead of hop count.
     paper : str or None
         The map whose [Thr98] column loss.md shows.
     report : LossReport
@@ -319,7 +321,8 @@ def evaluate_loss_files(
 
     Writes loss.json, loss.csv (the loss by shortest-path length), loss.md (the table) and
     loss.png (Fig. 18-20). The hop-count region plans and triplet plans are read from the
-    folder's plan tables (checked against its regions and graph); metric ones are computed.
+    folder's plan tables (checked against its regions and graph); metric plans (one per
+    start and goal cell) and their triplet plans are computed.
 
     Parameters
     ----------
@@ -340,15 +343,15 @@ def evaluate_loss_files(
     jobs : int
         Processes for the searches.
     metric : bool
-        Plan region sequences by metric edge costs.
+        Plan each pair's region sequence with the metric planner (docs/planning.md).
 
     Returns
     -------
     LossExperiment
         The folder, the options and the report, lengths in metres.
     """
-    from ..planning.hierarchy import edge_costs
     from ..planning.loss import evaluate_loss
+    from ..planning.metric import LineGraph, lines_from_topology
     from ..render import render_loss_plot
     from ._files import output_folder
 
@@ -362,7 +365,7 @@ def evaluate_loss_files(
         spacing=spacing,
         bin_width=bin_width,
         jobs=jobs,
-        costs=edge_costs(topo.nodes, topo.links) if metric else None,
+        metric=LineGraph(topo.labels, lines_from_topology(topo)) if metric else None,
         tables=None if metric else read_plan_tables(topology, pruned=pruned),
     )
     result = LossExperiment(str(topology), pruned, paper, metric, report)

@@ -2,8 +2,8 @@
 
 Grid planning by value iteration with the selective reset and bounding box, the exact shortest-path
 engine and steepest descent (``grid``); the hierarchical planner over the region graph, its
-hop-count and triplet plans (``hierarchy``); and the loss and efficiency experiment of Tables 2 and
-3 (``loss``).
+hop-count and triplet plans (``hierarchy``); the metric topological planner over the critical
+lines (``metric``); and the loss and efficiency experiment of Tables 2 and 3 (``loss``).
 """
 
 from __future__ import annotations
@@ -25,9 +25,7 @@ from .hierarchy import (
     PlanSummary,
     build_tables,
     check_tables,
-    edge_costs,
     hop_plan,
-    metric_plan,
     path_length,
     plan_query,
     plan_triples,
@@ -35,11 +33,15 @@ from .hierarchy import (
     triplet_pointers,
 )
 from .loss import LossBin, LossReport, LossResult, evaluate_loss, sample_cells
+from .metric import Candidate, Line, LineGraph, lines_from_topology, loop_erased
 
 __all__ = [
     "MOVES",
     "ROW_MAJOR",
+    "Candidate",
     "HierarchicalPlan",
+    "Line",
+    "LineGraph",
     "LossBin",
     "LossReport",
     "LossResult",
@@ -51,10 +53,10 @@ __all__ = [
     "check_tables",
     "descend_path",
     "descent_pointers",
-    "edge_costs",
     "evaluate_loss",
     "hop_plan",
-    "metric_plan",
+    "lines_from_topology",
+    "loop_erased",
     "move_graph",
     "path_length",
     "plan_query",

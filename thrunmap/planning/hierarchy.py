@@ -1,20 +1,21 @@
 """The hierarchical planner of [Thr98] section 3.2, for one query.
 
-The topological plan (hop count over the region graph), the triplet plans that drive the
-robot through it, and the final-goal plan inside the last region; beside it the grid-optimal
-path.
+The topological plan (hop count over the region graph, or with ``metric`` the metric
+planner's region sequence, :mod:`.metric`), the triplet plans that drive the robot through
+it, and the final-goal plan inside the last region; beside it the grid-optimal path.
 
 For the plan T_1 .. T_n and each triple <T_i, T_i+1, T_i+2> (T_n+1 := T_n), a plan over the
 cells of T_i, T_i+1 and T_i+2 leads to the cost-nearest cell of T_i+2; the robot follows it
 (steepest descent) while in T_i and hands over to the next triple when it enters T_i+1. In
-T_n a plan to the goal, moving only through T_n, takes it home. Ties go to the smallest
-region id (plans) and the smallest row-major cell index (moves), as PAPER_NOTES 3.2 fixes.
+T_n a plan to the goal, moving only through T_n, takes it home. Moves break ties by the
+smallest row-major cell index (PAPER_NOTES 3.2). Hop-count plans break ties as
+:func:`hop_plan` says: planned from the smaller region id, each step to the smallest id one
+hop nearer, and the other direction is the reverse.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from itertools import pairwise
 from typing import Any
@@ -23,8 +24,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
-from ..io.topology import LinkRecord, NodeRecord, PlanTables
+from ..io.topology import PlanTables
 from .grid import MOVES, ValueIteration, shortest_costs
+from .metric import LineGraph
 
 __all__ = [
     "HierarchicalPlan",
@@ -32,9 +34,7 @@ __all__ = [
     "PlanSummary",
     "build_tables",
     "check_tables",
-    "edge_costs",
     "hop_plan",
-    "metric_plan",
     "path_length",
     "plan_query",
     "plan_triples",
@@ -147,9 +147,11 @@ def path_length(path: list[tuple[int, int]]) -> float:
 def hop_plan(neighbours: list[list[int]], start: int, goal: int) -> list[int] | None:
     """Find the hop-count region sequence from ``start`` to ``goal`` ([Thr98] section 3.2).
 
-    From the smaller-numbered of the two regions, each step goes to the neighbour one hop
-    nearer the other with the smallest id; the plan the other way is the same sequence
-    reversed (plans are symmetric, as [Thr98]'s are).
+    The plan between regions m < M is planned from m: each step goes to the neighbour one
+    hop nearer M (breadth-first hop counts from M) with the smallest id. The plan from M to
+    m is that sequence reversed (plans are symmetric, as [Thr98]'s are), so the smallest-id
+    rule holds along the plan from the smaller region only: on a ring of six regions 1 -> 4
+    is [1, 0, 5, 4] and 4 -> 1 is [4, 5, 0, 1], not [4, 3, 2, 1].
 
     Parameters
     ----------
@@ -188,97 +190,6 @@ def _hop_plan(neighbours: list[list[int]], start: int, goal: int) -> list[int] |
         here = path[-1]
         path.append(min(m for m in neighbours[here] if dist.get(m) == dist[here] - 1))
     return path
-
-
-def metric_plan(
-    neighbours: list[list[int]],
-    costs: dict[tuple[int, int], float],
-    start: int,
-    goal: int,
-) -> list[int] | None:
-    """Find the region sequence of least total metric edge cost.
-
-    Ties go to the smaller total hop count, then to the smallest next region; plans are
-    symmetric like :func:`hop_plan`'s. Dijkstra is written out: the graphs have tens of
-    nodes, and the tie-breaking must be exact.
-
-    Parameters
-    ----------
-    neighbours : list of list of int
-        The adjacent regions of every region, sorted.
-    costs : dict of (int, int) to float
-        Edge cost per ordered pair of adjacent regions, metres, symmetric
-        (:func:`edge_costs`).
-    start, goal : int
-        Region ids.
-
-    Returns
-    -------
-    list of int or None
-        The regions ``start`` .. ``goal``; None when the goal is not connected.
-    """
-    if start > goal:
-        back = metric_plan(neighbours, costs, goal, start)
-        return None if back is None else back[::-1]
-    import heapq
-
-    best: dict[int, tuple[float, int]] = {goal: (0.0, 0)}
-    heap = [(0.0, 0, goal)]
-    while heap:
-        cost, hops, node = heapq.heappop(heap)
-        if (cost, hops) > best[node]:
-            continue
-        for m in neighbours[node]:
-            cand = (cost + costs[(m, node)], hops + 1)
-            if m not in best or cand < best[m]:
-                best[m] = cand
-                heapq.heappush(heap, (cand[0], cand[1], m))
-    if start not in best:
-        return None
-    path = [start]
-    while path[-1] != goal:
-        here = path[-1]
-        cost_here, hops_here = best[here]
-        path.append(
-            min(
-                m
-                for m in neighbours[here]
-                if m in best
-                and abs(best[m][0] + costs[(here, m)] - cost_here) < 1e-9
-                and best[m][1] == hops_here - 1
-            )
-        )
-    return path
-
-
-def edge_costs(
-    nodes: Sequence[NodeRecord], links: Sequence[LinkRecord]
-) -> dict[tuple[int, int], float]:
-    """Metric edge costs of a topology.
-
-    Parameters
-    ----------
-    nodes : sequence of NodeRecord
-        The regions, with their centroids (m).
-    links : sequence of LinkRecord
-        The critical lines, with their critical points (m).
-
-    Returns
-    -------
-    dict of (int, int) to float
-        For both directions of every edge: from one region's centroid to the critical point
-        of the line between them and on to the other's centroid (m), the cheapest line where
-        there are several.
-    """
-    centroid = {int(n["id"]): n["centroid"] for n in nodes}
-    out: dict[tuple[int, int], float] = {}
-    for link in links:
-        a, b = int(link["source"]), int(link["target"])
-        px, py = link["critical_point"]
-        cost = math.dist(centroid[a], (px, py)) + math.dist((px, py), centroid[b])
-        for key in ((a, b), (b, a)):
-            out[key] = min(out.get(key, math.inf), cost)
-    return out
 
 
 def _descend(
@@ -357,14 +268,15 @@ def plan_query(
     neighbours: list[list[int]],
     start: tuple[int, int],
     goal: tuple[int, int],
-    costs: dict[tuple[int, int], float] | None = None,
+    metric: LineGraph | None = None,
     tables: PlanTables | None = None,
 ) -> HierarchicalPlan:
     """Plan one query hierarchically, and the grid-optimal path beside it ([Thr98] section 3.2).
 
-    With ``costs`` the region sequence minimises metric edge costs instead of hops. With
-    ``tables`` (made with the same costs) the region plan and the triplet legs are looked
-    up; only the final-goal plan is computed.
+    With ``metric`` the region sequence is the metric planner's (:mod:`.metric`, over the
+    critical lines, for these two cells) instead of the hop-count plan; the triplet and
+    final-goal planners that drive it are the same. With ``tables`` the hop-count region
+    plan and the triplet legs are looked up; only the final-goal plan is computed.
 
     Parameters
     ----------
@@ -374,10 +286,11 @@ def plan_query(
         The adjacent regions of every region, sorted.
     start, goal : (int, int)
         Cells (row, col), both free.
-    costs : dict of (int, int) to float, optional
-        Metric edge costs, metres (:func:`edge_costs`); hop count without.
+    metric : LineGraph, optional
+        The line graph of ``labels`` (:class:`~thrunmap.planning.metric.LineGraph`); hop
+        count without.
     tables : PlanTables, optional
-        Precomputed plans (:func:`build_tables`).
+        Precomputed hop-count plans (:func:`build_tables`); not with ``metric``.
 
     Returns
     -------
@@ -388,15 +301,19 @@ def plan_query(
     ------
     PlanError
         The goal is not connected to the start, or a plan gets stuck.
+    ValueError
+        Both ``metric`` and ``tables`` were given.
     """
     free = labels >= 0
     a, b = int(labels[start]), int(labels[goal])
-    if tables is not None:
+    if metric is not None and tables is not None:
+        raise ValueError("the plan tables hold hop-count plans; give them without metric")
+    if metric is not None:
+        regions = metric.plan(start, goal)
+    elif tables is not None:
         regions = tables.plans.get((a, b))
-    elif costs is None:
-        regions = hop_plan(neighbours, a, b)
     else:
-        regions = metric_plan(neighbours, costs, a, b)
+        regions = hop_plan(neighbours, a, b)
     if regions is None:
         raise PlanError(f"the goal's region {b} is not connected to the start's region {a}")
     goal_mask = np.zeros_like(free)
@@ -427,12 +344,8 @@ def plan_query(
     return HierarchicalPlan(regions, path, optimal)
 
 
-def build_tables(
-    labels: NDArray[np.int32],
-    neighbours: list[list[int]],
-    costs: dict[tuple[int, int], float] | None = None,
-) -> PlanTables:
-    """All region plans and their triplet plans, for look-ups ([Thr98] section 3.2).
+def build_tables(labels: NDArray[np.int32], neighbours: list[list[int]]) -> PlanTables:
+    """All hop-count region plans and their triplet plans, for look-ups ([Thr98] section 3.2).
 
     Parameters
     ----------
@@ -440,8 +353,6 @@ def build_tables(
         Region id per cell, -1 outside free space.
     neighbours : list of list of int
         The adjacent regions of every region, sorted.
-    costs : dict of (int, int) to float, optional
-        Metric edge costs (:func:`edge_costs`); hop count without.
 
     Returns
     -------
@@ -451,7 +362,7 @@ def build_tables(
     """
     from .grid import move_graph
 
-    plans = region_plans(neighbours, costs)
+    plans = region_plans(neighbours)
     free = labels >= 0
     graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
     flat = labels.ravel()
@@ -467,7 +378,6 @@ def check_tables(
     tables: PlanTables,
     labels: NDArray[np.int32],
     neighbours: list[list[int]],
-    costs: dict[tuple[int, int], float] | None = None,
 ) -> None:
     """Check that stored plan tables belong to a topology.
 
@@ -482,15 +392,13 @@ def check_tables(
         The topology's regions, -1 outside free space.
     neighbours : list of list of int
         The adjacent regions of every region, sorted.
-    costs : dict of (int, int) to float, optional
-        The metric edge costs the tables were made with; hop count without.
 
     Raises
     ------
     PlanError
         The tables do not match; the message says to extract the topology again.
     """
-    plans = region_plans(neighbours, costs)
+    plans = region_plans(neighbours)
     flat = labels.ravel()
     ok = tables.plans == plans and set(tables.moves) == plan_triples(plans)
     if ok:
@@ -505,17 +413,16 @@ def check_tables(
         )
 
 
-def region_plans(
-    neighbours: list[list[int]], costs: dict[tuple[int, int], float] | None = None
-) -> dict[tuple[int, int], list[int]]:
-    """Plan every ordered pair of connected regions ([Thr98] section 3.2).
+def region_plans(neighbours: list[list[int]]) -> dict[tuple[int, int], list[int]]:
+    """Plan every ordered pair of connected regions by hop count ([Thr98] section 3.2).
+
+    The plans :func:`hop_plan` makes: the tables of extract-topology, ``plan`` and
+    ``evaluate-loss`` all come from here.
 
     Parameters
     ----------
     neighbours : list of list of int
         The adjacent regions of every region, sorted.
-    costs : dict of (int, int) to float, optional
-        Metric edge costs, metres (:func:`edge_costs`); hop count without.
 
     Returns
     -------
@@ -526,11 +433,7 @@ def region_plans(
     plans: dict[tuple[int, int], list[int]] = {}
     for a in range(n):
         for b in range(n):
-            p = (
-                hop_plan(neighbours, a, b)
-                if costs is None
-                else metric_plan(neighbours, costs, a, b)
-            )
+            p = hop_plan(neighbours, a, b)
             if p is not None:
                 plans[(a, b)] = p
     return plans

@@ -3,10 +3,11 @@
 For start/goal pairs of an evenly spaced grid of free cells, three lengths:
 
 - the grid-shortest path (8-connected, no corner cutting), by Dijkstra from every start;
-- the plan-constrained shortest path: the shortest path through the regions of the
-  hop-count plan in the plan's order, by Dijkstra on a layered graph (layer k: the cells of
-  the plan's k-th region; moves within a layer or on to the next), from all starts of a
-  region at once;
+- the plan-constrained shortest path: the shortest path through the regions of the plan
+  (the hop-count plan of the two regions, or with ``metric`` the metric planner's plan of the
+  two cells) in the plan's order, by min-plus products over the region boundaries (tested
+  against a Dijkstra on the layered graph: layer k the cells of the plan's k-th region, moves
+  within a layer or on to the next), from all starts of a region at once;
 - the length the triplet and final-goal planners drive (:mod:`thrunmap.hierarchy`): per
   triple, the next cell of every cell by steepest descent (ties to the smallest row-major
   index), the leg to the entry into the next region by pointer doubling, then the
@@ -29,6 +30,7 @@ from numpy.typing import NDArray
 from ..io.topology import PlanTables
 from .grid import SQRT2, move_graph
 from .hierarchy import check_tables, plan_triples, region_plans, triplet_pointers
+from .metric import LineGraph
 
 __all__ = ["LossBin", "LossReport", "LossResult", "evaluate_loss", "sample_cells"]
 
@@ -100,7 +102,10 @@ class LossReport:
     complexity_grid : float
         Free cells times the mean shortest length in cells ([Thr98] Table 3).
     complexity_topological : float
-        Regions times the mean number of regions in a plan ([Thr98] Table 3).
+        Regions times the mean number of regions in a plan ([Thr98] Table 3); for metric
+        plans plus the mean size of the query's search (docs/planning.md): the line graph's
+        nodes and edges, the start and goal, and their joins to the nodes of their regions
+        (0 for a start and goal in one region, which need no search).
     complexity_factor : float
         ``complexity_grid / complexity_topological`` (inf without regions).
     loss_by_length : list of LossBin
@@ -110,6 +115,8 @@ class LossReport:
     pairs : list of (int, int, float, float, float) or None
         With ``detail``: (start, goal, shortest, plan-constrained, driven) per pair, cells as
         row-major indices and lengths in cells; never serialised.
+    pair_plans : list of tuple of int or None
+        With ``detail``: the region plan of each pair of ``pairs``; never serialised.
     """
 
     grid_cells: int
@@ -138,6 +145,7 @@ class LossReport:
     loss_by_length: list[LossBin]
     seconds: dict[str, float]
     pairs: list[tuple[int, int, float, float, float]] | None = field(default=None, repr=False)
+    pair_plans: list[tuple[int, ...]] | None = field(default=None, repr=False)
 
     def as_dict(self, *, seconds: bool = True) -> dict[str, Any]:
         """Return the report as a JSON object (``loss.json`` without ``seconds``, ``--json`` with).
@@ -150,9 +158,10 @@ class LossReport:
         Returns
         -------
         dict of str to Any
-            The fields but ``pairs``, ``loss_by_length`` as a list of objects.
+            The fields but ``pairs`` and ``pair_plans``, ``loss_by_length`` as a list of
+            objects.
         """
-        skip = {"pairs"} if seconds else {"pairs", "seconds"}
+        skip = {"pairs", "pair_plans"} if seconds else {"pairs", "pair_plans", "seconds"}
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
         out["loss_by_length"] = [asdict(b) for b in self.loss_by_length]
         if seconds:
@@ -200,6 +209,8 @@ class LossResult:
         Sums of the grid-shortest, plan-constrained and driven lengths, cells.
     sum_plan_regions : float
         Sum of the number of regions in each pair's plan.
+    sum_search : float
+        Sum of the size of each pair's metric search (nodes and edges it touches).
     sum_ratio_topo, sum_ratio_triplet : float
         Sums of the topological and triplet loss over the shortest length.
     loss_free : int
@@ -212,6 +223,8 @@ class LossResult:
         Seconds per stage.
     pairs : list of (int, int, float, float, float)
         (start, goal, shortest, plan-constrained, driven) per pair, when kept.
+    pair_plans : list of tuple of int
+        The region plan of each of ``pairs``, when kept.
     """
 
     experiments: int = 0
@@ -220,6 +233,7 @@ class LossResult:
     sum_constrained: float = 0.0
     sum_driven: float = 0.0
     sum_plan_regions: float = 0.0
+    sum_search: float = 0.0
     sum_ratio_topo: float = 0.0
     sum_ratio_triplet: float = 0.0
     loss_free: int = 0
@@ -227,6 +241,7 @@ class LossResult:
     bins: dict[int, list[float]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     pairs: list[tuple[int, int, float, float, float]] = field(default_factory=list)
+    pair_plans: list[tuple[int, ...]] = field(default_factory=list)
 
     def merge(self, other: LossResult) -> None:
         """Add the sums, bins and pairs of ``other`` to these, in place."""
@@ -237,6 +252,7 @@ class LossResult:
             "sum_constrained",
             "sum_driven",
             "sum_plan_regions",
+            "sum_search",
             "sum_ratio_topo",
             "sum_ratio_triplet",
             "loss_free",
@@ -248,6 +264,7 @@ class LossResult:
             for i in range(4):
                 acc[i] += v[i]
         self.pairs.extend(other.pairs)
+        self.pair_plans.extend(other.pair_plans)
 
 
 def _legs(
@@ -275,7 +292,7 @@ def evaluate_loss(
     detail: bool = False,
     reference: bool = False,
     jobs: int = 1,
-    costs: dict[tuple[int, int], float] | None = None,
+    metric: LineGraph | None = None,
     tables: PlanTables | None = None,
 ) -> LossReport:
     """Compute every row of [Thr98] Tables 2 and 3 for a grid of sampled free cells.
@@ -298,17 +315,23 @@ def evaluate_loss(
         Plan-constrained lengths by the layered-graph Dijkstra (slow; for tests).
     jobs : int
         Processes for the per-region searches.
-    costs : dict of (int, int) to float, optional
-        Metric edge costs for the region plans; hop count without.
+    metric : LineGraph, optional
+        The line graph of ``labels`` (:class:`~thrunmap.planning.metric.LineGraph`): each
+        pair's region plan is the metric planner's for its two cells; hop count without.
     tables : PlanTables, optional
-        The topology's stored plan tables (made with the same ``costs``): the region plans
-        and triplet plans are taken from them instead of computed; checked against the
-        topology first.
+        The topology's stored hop-count plan tables: the region plans and triplet plans are
+        taken from them instead of computed; checked against the topology first. Not with
+        ``metric``.
 
     Returns
     -------
     LossReport
         The tables' rows, lengths in metres, for every ordered pair of distinct samples.
+
+    Raises
+    ------
+    ValueError
+        ``metric`` and ``tables`` were both given, or ``metric`` belongs to other labels.
     """
     from scipy.sparse.csgraph import dijkstra
 
@@ -325,13 +348,29 @@ def evaluate_loss(
 
     # 2. Plans between regions, and the triplet tables.
     t0 = time.perf_counter()
-
-    if tables is not None:
-        check_tables(tables, labels, neighbours, costs)
+    sample_region = flat_labels[samples]
+    by_region = [np.flatnonzero(sample_region == r) for r in range(n_regions)]
+    metric_dist: list[NDArray[np.float64]] | None = None
+    if metric is not None:
+        if tables is not None:
+            raise ValueError("the plan tables hold hop-count plans; give them without metric")
+        if metric.labels.shape != labels.shape or not np.array_equal(metric.labels, labels):
+            raise ValueError("the line graph belongs to other region labels")
+        # Every pair's plan, here in the parent (before any fork), for the triples they use;
+        # the workers choose the same plans again, block by block.
+        metric_dist = [metric.distances(r, samples[by_region[r]]) for r in range(n_regions)]
+        plans: dict[tuple[int, int], list[int]] = {}
+        used = _metric_plans(metric, metric_dist, by_region)
+        triples = plan_triples({(k, k): list(p) for k, p in enumerate(used)})  # values only
+        res.seconds["metric plans"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+    elif tables is not None:
+        check_tables(tables, labels, neighbours)
         plans = tables.plans
+        triples = plan_triples(plans)
     else:
-        plans = region_plans(neighbours, costs)
-    triples = plan_triples(plans)
+        plans = region_plans(neighbours)
+        triples = plan_triples(plans)
     entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
     for triple in sorted(triples):
         if tables is not None:
@@ -343,8 +382,6 @@ def evaluate_loss(
 
     # 3. Per region pair: constrained and driven lengths for all its start/goal samples.
     t0 = time.perf_counter()
-    sample_region = flat_labels[samples]
-    by_region = [np.flatnonzero(sample_region == r) for r in range(n_regions)]
     # Distances inside each region from its samples (the final-goal planner), over the
     # region's own cells (``local`` numbers the cells of each region from 0). The move graph
     # is symmetric (unit weights), so distances to the samples are distances from them too.
@@ -374,6 +411,8 @@ def evaluate_loss(
         bin_width,
         detail,
         reference,
+        metric,
+        metric_dist,
     )
     global _CTX
     _CTX = ctx
@@ -406,7 +445,29 @@ def evaluate_loss(
         spacing,
         bin_width,
         res.pairs if detail else None,
+        res.pair_plans if detail else None,
+        metric is not None,
     )
+
+
+def _metric_plans(
+    metric: LineGraph, dist: list[NDArray[np.float64]], by_region: list[NDArray[np.int64]]
+) -> list[tuple[int, ...]]:
+    """Return the distinct metric plans of all sample pairs, sorted."""
+    used: set[tuple[int, ...]] = set()
+    for a in range(len(by_region)):
+        if not len(by_region[a]):
+            continue
+        for b in range(len(by_region)):
+            if not len(by_region[b]):
+                continue
+            if a == b:
+                used.add((a,))
+                continue
+            choice = metric.choose(a, b, dist[a], dist[b])
+            cands = metric.candidates(a, b)
+            used.update(cands[k].plan for k in np.unique(choice[choice >= 0]).tolist())
+    return sorted(used)
 
 
 def _pointers_from_table(
@@ -441,6 +502,8 @@ class _Context:
     bin_width: float
     detail: bool
     reference: bool
+    metric: LineGraph | None
+    metric_dist: list[NDArray[np.float64]] | None
 
 
 _CTX: _Context | None = None
@@ -451,9 +514,7 @@ def _region_pairs(a: int) -> LossResult:
     ctx = _CTX
     assert ctx is not None
     graph, samples, by_region, plans = ctx.graph, ctx.samples, ctx.by_region, ctx.plans
-    entry, inside_dist, local, flat_labels = ctx.entry, ctx.inside_dist, ctx.local, ctx.flat_labels
-    blocks, chains, resolution, bin_width = ctx.blocks, ctx.chains, ctx.resolution, ctx.bin_width
-    detail, reference = ctx.detail, ctx.reference
+    metric, metric_dist = ctx.metric, ctx.metric_dist
     n_regions = len(by_region)
     res = LossResult()
     res.seconds = {"grid search": 0.0, "constrained search": 0.0}
@@ -471,93 +532,163 @@ def _region_pairs(a: int) -> LossResult:
     res.seconds["grid search"] = time.perf_counter() - t
     for b in range(n_regions):
         goals = by_region[b]
-        plan = plans.get((a, b))
-        if not len(goals) or plan is None:
+        if not len(goals):
             continue
-        s_cells, g_cells = samples[starts], samples[goals]
-        # Plan-constrained shortest: the layered graph of the plan's regions.
-        tc = time.perf_counter()
-        if reference:
-            constrained = _constrained(blocks, plan, s_cells, g_cells)
-        else:
-            constrained = chains.lengths(plan, g_cells)
-        res.seconds["constrained search"] += time.perf_counter() - tc
-        # Driven: the triplet legs, then the final-goal plan inside b.
-        pos = s_cells.copy()
-        driven = np.zeros(len(s_cells))
-        stage = np.zeros(len(s_cells), dtype=np.int64)
-        where = np.full(n_regions, -1, dtype=np.int64)  # region -> its place in the plan
-        where[plan] = np.arange(len(plan))
-        padded = [*plan, plan[-1]]
-        stuck = np.zeros(len(s_cells), dtype=bool)
-        for _ in range(len(plan) + 1):
-            todo = (stage < len(plan) - 1) & ~stuck
-            if not todo.any():
-                break
-            for k in np.unique(stage[todo]):
-                sel = todo & (stage == k)
-                leave, length = entry[(padded[k], padded[k + 1], padded[k + 2])]
-                new = leave[pos[sel]]
-                driven[sel] += length[pos[sel]]
-                nk = where[flat_labels[new]]
-                stuck[np.flatnonzero(sel)[(nk <= k)]] = True
-                pos[sel] = new
-                stage[sel] = np.where(nk > k, nk, stage[sel])
-        final = inside_dist[b][:, local[pos]].T  # (starts, goals): entry -> goal in b
-        h_all = driven[:, None] + final
-        h_all[stuck] = np.inf
-        d_all = shortest_a[:, goals]
-        # A pair counts when it is two cells and the goal is reachable on the grid; it
-        # reaches its goal when the driven length is finite. (One pass per test; most
-        # blocks have every pair valid, and then nothing is copied.)
-        valid = np.isfinite(d_all) & (d_all > 0)
-        reached = np.isfinite(h_all)
-        res.not_reached += int(np.count_nonzero(valid & ~reached))
-        ok = valid & reached
-        n_ok = int(np.count_nonzero(ok))
-        if n_ok == 0:
+        if metric is None:
+            plan = plans.get((a, b))
+            if plan is not None:
+                _measure(ctx, res, plan, starts, goals, shortest_a, None, 0.0)
             continue
-        if n_ok == ok.size:
-            d, c, h = d_all.ravel(), constrained.ravel(), h_all.ravel()
-        else:
-            d, c, h = d_all[ok], constrained[ok], h_all[ok]
-        if detail:
-            si, gi = np.nonzero(ok)
-            res.pairs.extend(
-                zip(
-                    s_cells[si].tolist(),
-                    g_cells[gi].tolist(),
-                    d.tolist(),
-                    c.tolist(),
-                    h.tolist(),
-                    strict=True,
-                )
-            )
-        topo = c - d
-        trip = h - c
-        inv = 1.0 / d
-        total = topo + trip
-        res.experiments += n_ok
-        res.sum_shortest += float(d.sum())
-        res.sum_constrained += float(c.sum())
-        res.sum_driven += float(h.sum())
-        res.sum_plan_regions += len(plan) * n_ok
-        res.sum_ratio_topo += float(np.dot(topo, inv))
-        res.sum_ratio_triplet += float(np.dot(trip, inv))
-        res.loss_free += int(np.count_nonzero(total <= 1e-6))
-        res.max_loss = max(res.max_loss, float(total.max()))
-        bins = (d * (resolution / bin_width)).astype(np.int64)  # d > 0: floor
-        size = int(bins.max()) + 1
-        counts = np.bincount(bins, minlength=size)
-        topo_sum = np.bincount(bins, weights=topo, minlength=size)
-        trip_sum = np.bincount(bins, weights=trip, minlength=size)
-        for k in np.flatnonzero(counts):
-            acc = res.bins.setdefault(int(k), [0.0, 0.0, 0.0, 0.0])
-            acc[0] += float(counts[k])
-            acc[2] += float(topo_sum[k])
-            acc[3] += float(trip_sum[k])
+        if a == b:  # the metric plan of two cells of one region: [a], no search
+            _measure(ctx, res, [a], starts, goals, shortest_a, None, 0.0)
+            continue
+        # The metric plan depends on the cells: group the pairs by their region sequence.
+        assert metric_dist is not None
+        choice = metric.choose(a, b, metric_dist[a], metric_dist[b])
+        cands = metric.candidates(a, b)
+        groups: dict[tuple[int, ...], NDArray[np.bool_]] = {}
+        for k in np.unique(choice).tolist():
+            key = cands[k].plan if k >= 0 else ()
+            mask = choice == k
+            groups[key] = groups[key] | mask if key in groups else mask
+        # The query's search: the line graph, the start and goal, and their joins to it.
+        search = float(
+            metric.n_nodes + 2 + metric.n_edges + metric_dist[a].shape[1] + metric_dist[b].shape[1]
+        )
+        for key in sorted(groups):
+            if key:
+                _measure(ctx, res, list(key), starts, goals, shortest_a, groups[key], search)
+            else:  # no path of the line graph: valid pairs do not reach their goal
+                d_all = shortest_a[:, goals]
+                valid = np.isfinite(d_all) & (d_all > 0) & groups[key]
+                res.not_reached += int(np.count_nonzero(valid))
     res.seconds["total"] = time.perf_counter() - t_all
     return res
+
+
+def _measure(
+    ctx: _Context,
+    res: LossResult,
+    plan: list[int],
+    starts: NDArray[np.int64],
+    goals: NDArray[np.int64],
+    shortest_a: NDArray[np.float64],
+    keep: NDArray[np.bool_] | None,
+    search: float,
+) -> None:
+    """Add the pairs of a start/goal block that follow ``plan`` to ``res``.
+
+    ``starts`` and ``goals`` index the samples; ``keep`` (starts x goals) selects the pairs
+    that follow the plan, all of them when None. ``search`` is the size of each pair's
+    topological search (0 for stored plans).
+    """
+    samples, entry, inside_dist = ctx.samples, ctx.entry, ctx.inside_dist
+    local, flat_labels, blocks, chains = ctx.local, ctx.flat_labels, ctx.blocks, ctx.chains
+    resolution, bin_width, detail, reference = (
+        ctx.resolution,
+        ctx.bin_width,
+        ctx.detail,
+        ctx.reference,
+    )
+    n_regions = len(ctx.by_region)
+    b = plan[-1]
+    rows = cols = np.zeros(0, dtype=np.int64)
+    if keep is None:
+        s_cells, g_cells = samples[starts], samples[goals]
+        d_all = shortest_a[:, goals]
+    else:
+        # Only the rows and columns with a pair of this plan (the lengths are per pair).
+        rows, cols = np.flatnonzero(keep.any(axis=1)), np.flatnonzero(keep.any(axis=0))
+        s_cells, g_cells = samples[starts[rows]], samples[goals[cols]]
+        d_all = shortest_a[rows][:, goals[cols]]
+    # Plan-constrained shortest: the layered graph of the plan's regions.
+    tc = time.perf_counter()
+    if reference:
+        constrained = _constrained(blocks, plan, s_cells, g_cells)
+    else:
+        constrained = chains.lengths(plan, g_cells)
+        if keep is not None:
+            constrained = constrained[rows]
+    res.seconds["constrained search"] += time.perf_counter() - tc
+    # Driven: the triplet legs, then the final-goal plan inside b.
+    pos = s_cells.copy()
+    driven = np.zeros(len(s_cells))
+    stage = np.zeros(len(s_cells), dtype=np.int64)
+    where = np.full(n_regions, -1, dtype=np.int64)  # region -> its place in the plan
+    where[plan] = np.arange(len(plan))
+    padded = [*plan, plan[-1]]
+    stuck = np.zeros(len(s_cells), dtype=bool)
+    for _ in range(len(plan) + 1):
+        todo = (stage < len(plan) - 1) & ~stuck
+        if not todo.any():
+            break
+        for k in np.unique(stage[todo]):
+            sel = todo & (stage == k)
+            leave, length = entry[(padded[k], padded[k + 1], padded[k + 2])]
+            new = leave[pos[sel]]
+            driven[sel] += length[pos[sel]]
+            nk = where[flat_labels[new]]
+            stuck[np.flatnonzero(sel)[(nk <= k)]] = True
+            pos[sel] = new
+            stage[sel] = np.where(nk > k, nk, stage[sel])
+    final = inside_dist[b][:, local[pos]].T  # (starts, goals): entry -> goal in b
+    if keep is not None:
+        final = final[:, cols]
+    h_all = driven[:, None] + final
+    h_all[stuck] = np.inf
+    # A pair counts when it is two cells and the goal is reachable on the grid; it
+    # reaches its goal when the driven length is finite. (One pass per test; most
+    # blocks have every pair valid, and then nothing is copied.)
+    valid = np.isfinite(d_all) & (d_all > 0)
+    if keep is not None:
+        valid &= keep[np.ix_(rows, cols)]
+    reached = np.isfinite(h_all)
+    res.not_reached += int(np.count_nonzero(valid & ~reached))
+    ok = valid & reached
+    n_ok = int(np.count_nonzero(ok))
+    if n_ok == 0:
+        return
+    if n_ok == ok.size:
+        d, c, h = d_all.ravel(), constrained.ravel(), h_all.ravel()
+    else:
+        d, c, h = d_all[ok], constrained[ok], h_all[ok]
+    if detail:
+        si, gi = np.nonzero(ok)
+        res.pairs.extend(
+            zip(
+                s_cells[si].tolist(),
+                g_cells[gi].tolist(),
+                d.tolist(),
+                c.tolist(),
+                h.tolist(),
+                strict=True,
+            )
+        )
+        res.pair_plans.extend([tuple(plan)] * n_ok)
+    topo = c - d
+    trip = h - c
+    inv = 1.0 / d
+    total = topo + trip
+    res.experiments += n_ok
+    res.sum_shortest += float(d.sum())
+    res.sum_constrained += float(c.sum())
+    res.sum_driven += float(h.sum())
+    res.sum_plan_regions += len(plan) * n_ok
+    res.sum_search += search * n_ok
+    res.sum_ratio_topo += float(np.dot(topo, inv))
+    res.sum_ratio_triplet += float(np.dot(trip, inv))
+    res.loss_free += int(np.count_nonzero(total <= 1e-6))
+    res.max_loss = max(res.max_loss, float(total.max()))
+    bins = (d * (resolution / bin_width)).astype(np.int64)  # d > 0: floor
+    size = int(bins.max()) + 1
+    counts = np.bincount(bins, minlength=size)
+    topo_sum = np.bincount(bins, weights=topo, minlength=size)
+    trip_sum = np.bincount(bins, weights=trip, minlength=size)
+    for k in np.flatnonzero(counts):
+        acc = res.bins.setdefault(int(k), [0.0, 0.0, 0.0, 0.0])
+        acc[0] += float(counts[k])
+        acc[2] += float(topo_sum[k])
+        acc[3] += float(trip_sum[k])
 
 
 def _search(args: tuple[Any, NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.float64]:
@@ -716,6 +847,8 @@ def _report(
     spacing: float,
     bin_width: float,
     pairs: list[tuple[int, int, float, float, float]] | None,
+    pair_plans: list[tuple[int, ...]] | None,
+    metric: bool,
 ) -> LossReport:
     """Turn the sums of ``res`` into the report's means and ratios."""
     n = max(res.experiments, 1)
@@ -725,6 +858,8 @@ def _report(
     plan_regions = res.sum_plan_regions / n
     grid_complexity = int(free.sum()) * mean_d
     topo_complexity = regions * plan_regions
+    if metric:  # the line-graph search of each query (docs/planning.md)
+        topo_complexity += res.sum_search / n
     return LossReport(
         grid_cells=int(free.sum()),
         resolution=resolution,
@@ -761,4 +896,5 @@ def _report(
         ],
         seconds=res.seconds,
         pairs=pairs,
+        pair_plans=pair_plans,
     )

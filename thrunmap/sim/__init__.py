@@ -10,7 +10,7 @@ works on logs from real robots.
 
 from __future__ import annotations
 
-from .generator import office_world
+from .generator import OfficeDoor, OfficePlan, office_plan, office_world
 from .raster import (
     GridStats,
     cspace_grid,
@@ -52,6 +52,8 @@ __all__ = [
     "Obstacles",
     "Odometer",
     "OdometryModel",
+    "OfficeDoor",
+    "OfficePlan",
     "Person",
     "PlanningGrid",
     "SimConfig",
@@ -68,6 +70,7 @@ __all__ = [
     "integrate_arc",
     "load_world",
     "obstacle_grid",
+    "office_plan",
     "office_world",
     "plan_tour",
     "reachable_free",

@@ -6,6 +6,8 @@ corridor and furniture standing against its walls. With cycles, either the two c
 joined at both ends (the middle row of rooms becomes an island) or some rooms have two doors
 onto the corridor. The result is an ordinary world document (``thrunmap-world/1``), so the
 World's ``source`` can be stored in a log and read back with :func:`world_from_text`.
+``office_plan(seed)`` draws the same floor and returns with it the truth it was drawn from:
+the rooms, doors and corridors (:class:`OfficePlan`), for checks that know the answer.
 """
 
 # Strategy: lay the floor out in a frame whose x axis is the building's long side, as rows of
@@ -28,7 +30,7 @@ import yaml
 from ..errors import WorldError
 from .world import FORMAT, World, world_from_dict
 
-__all__ = ["office_world"]
+__all__ = ["OfficeDoor", "OfficePlan", "office_plan", "office_world"]
 
 T_OUT = 0.2  # outer wall thickness, m
 T_IN = 0.15  # partition thickness, m
@@ -159,8 +161,60 @@ def _door_gap(rng: np.random.Generator, a: float, b: float, where: str) -> tuple
     return (round(g0, 2), round(g0 + dw, 2))
 
 
+@dataclass(frozen=True)
+class OfficeDoor:
+    """A door gap of an office floor, world frame.
+
+    Attributes
+    ----------
+    ends : ((float, float), (float, float))
+        The gap's two end points (x, y) on the wall's centre line, metres: the clear opening
+        between the two wall pieces, lower coordinate first.
+    thickness : float
+        Thickness of the wall the gap is in, metres.
+    room : int
+        Index into :attr:`OfficePlan.rooms` of the room the door belongs to.
+    """
+
+    ends: tuple[tuple[float, float], tuple[float, float]]
+    thickness: float
+    room: int
+
+
+@dataclass(frozen=True)
+class OfficePlan:
+    """A procedural office floor and the truth it was drawn from, world frame.
+
+    Attributes
+    ----------
+    world : World
+        The floor, exactly as :func:`office_world` returns it.
+    rooms : tuple of (float, float, float, float)
+        Per room, its inner rectangle (xmin, ymin, xmax, ymax), metres: the faces of its
+        walls, furniture inside.
+    doors : tuple of OfficeDoor
+        Every door gap, rooms in order and each room's doors in order.
+    corridors : tuple of (float, float, float, float)
+        The corridors' rectangles (xmin, ymin, xmax, ymax) between wall faces, metres: the
+        main corridor(s) along the building's long axis, then the link corridor(s) that join
+        two main corridors at the building's end(s), between the main corridors' faces. The
+        rectangles touch but do not overlap.
+    cycles : bool
+        Whether the floor was drawn with cycles (see :func:`office_world`).
+    """
+
+    world: World
+    rooms: tuple[Rect, ...]
+    doors: tuple[OfficeDoor, ...]
+    corridors: tuple[Rect, ...]
+    cycles: bool
+
+
 def office_world(seed: int, *, cycles: bool | None = None) -> World:
     """Draw a procedural office floor from ``seed``.
+
+    The floor alone; :func:`office_plan` gives the same floor with its rooms, doors and
+    corridors.
 
     Parameters
     ----------
@@ -176,6 +230,32 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
         Named ``office:SEED``, with ``source`` holding its world YAML. Building 15-35 m by
         12-25 m; one corridor (two when the short side is 17 m or more), 1.6-2.4 m wide;
         rooms 3-8 m wide; doors 0.9-1.2 m; the robot starts in a corridor.
+
+    Raises
+    ------
+    WorldError
+        When ``seed`` is negative.
+    """
+    return office_plan(seed, cycles=cycles).world
+
+
+def office_plan(seed: int, *, cycles: bool | None = None) -> OfficePlan:
+    """Draw a procedural office floor from ``seed``, with its ground-truth layout.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of ``numpy.random.default_rng``; the same seed always gives the same floor.
+    cycles : bool or None
+        True for a floor whose free space has at least one cycle, False for none, None to
+        let the seed decide (a fair coin).
+
+    Returns
+    -------
+    OfficePlan
+        The world (the one :func:`office_world` returns for the same arguments) and its rooms,
+        doors and corridors in the world frame (x and y swapped where the building is taller
+        than wide, as in the world).
 
     Raises
     ------
@@ -198,6 +278,7 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
     # rows: (y of south wall, y of north wall, door side, x from, x to)
     rows: list[tuple[float, float, str, float, float]] = []
     corridors: list[tuple[float, float]] = []
+    links: list[tuple[float, float]] = []  # link corridors: x from, x to
     two = width >= 17.0
     if two:
         top_d = min(5.5, (width - 2 * cw - 3.5) / 2)
@@ -212,6 +293,10 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
             left_link, right_link = False, True
         mx0 = cw if left_link else 0.0
         mx1 = length - cw if right_link else length
+        if left_link:
+            links.append((T_OUT / 2, mx0 - T_IN / 2))
+        if right_link:
+            links.append((mx1 + T_IN / 2, length - T_OUT / 2))
         rows.append((0.0, c1[0], "north", 0.0, length))
         rows.append((c2[1], width, "south", 0.0, length))
         dm = c2[0] - c1[1]
@@ -286,7 +371,29 @@ def office_world(seed: int, *, cycles: bool | None = None) -> World:
     n_rooms = len(rooms)
     name = f"office:{seed}"
     doc = _document(name, floor, start, transpose, n_rooms, len(corridors), want_cycles)
-    return world_from_dict(doc, origin=name, source=yaml.safe_dump(doc, sort_keys=False))
+    world = world_from_dict(doc, origin=name, source=yaml.safe_dump(doc, sort_keys=False))
+
+    def rect(x0: float, y0: float, x1: float, y1: float) -> Rect:
+        return (_r(y0), _r(x0), _r(y1), _r(x1)) if transpose else (_r(x0), _r(y0), _r(x1), _r(y1))
+
+    def point(x: float, y: float) -> tuple[float, float]:
+        return (_r(y), _r(x)) if transpose else (_r(x), _r(y))
+
+    doors: list[OfficeDoor] = []
+    for k, (room, _) in enumerate(rooms):
+        for side, g0, g1 in room.doors:
+            y = room.y0 - T_IN / 2 if side == "south" else room.y1 + T_IN / 2
+            doors.append(OfficeDoor((point(g0, y), point(g1, y)), T_IN, k))
+    halls = [rect(T_OUT / 2, a + T_IN / 2, length - T_OUT / 2, b - T_IN / 2) for a, b in corridors]
+    # link corridors run between the faces of the two main corridors
+    halls += [rect(a, corridors[0][1] - T_IN / 2, b, corridors[-1][0] + T_IN / 2) for a, b in links]
+    return OfficePlan(
+        world=world,
+        rooms=tuple(rect(r.x0, r.y0, r.x1, r.y1) for r, _ in rooms),
+        doors=tuple(doors),
+        corridors=tuple(halls),
+        cycles=want_cycles,
+    )
 
 
 def _document(

@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 
 __all__ = ["LineCells", "critical_lines", "critical_points"]
@@ -47,6 +48,8 @@ def critical_points(
     max_clearance: float,
     min_depth: float,
     min_rise: float,
+    free: NDArray[np.bool_] | None = None,
+    basis: NDArray[np.int64] | None = None,
 ) -> list[tuple[int, int]]:
     """Find the critical points of a Voronoi diagram ([Thr98] section 3.1, step 3).
 
@@ -85,6 +88,10 @@ def critical_points(
     min_rise : float
         The least rise as a fraction of the passage's clearance (0.4: the space on both sides
         is at least 1.4 times as wide).
+    free, basis : ndarray, optional
+        The free-space mask and the basis points (:func:`critical_lines`'s): with them, the
+        point is the narrowest cell's cross-section, the shortest wall-to-wall line across
+        the passage among its narrowest cells.
 
     Returns
     -------
@@ -159,11 +166,37 @@ def critical_points(
         if sides < 2:
             continue
         rr, cc = np.divmod(cells[narrow], cols)
+        if free is not None and basis is not None:
+            # The narrowest cross-section: the shortest wall-to-wall line among the
+            # passage's narrowest diagram cells (then the most central of those).
+            width = np.array(
+                [
+                    _section_width(free, basis, diagram, (int(a), int(b)))
+                    for a, b in zip(rr, cc, strict=True)
+                ]
+            )
+            keep = width <= width.min() + 1e-6
+            rr, cc, idxs = rr[keep], cc[keep], cells[narrow][keep]
+        else:
+            idxs = cells[narrow]
         mr, mc = rr.mean(), cc.mean()
-        best = int(np.lexsort((cells[narrow], (rr - mr) ** 2 + (cc - mc) ** 2))[0])
+        best = int(np.lexsort((idxs, (rr - mr) ** 2 + (cc - mc) ** 2))[0])
         chosen.append((int(rr[best]), int(cc[best])))
     chosen.sort(key=lambda rc: (clearance[rc], rc[0], rc[1]))
     return chosen
+
+
+def _section_width(
+    free: NDArray[np.bool_],
+    basis: NDArray[np.int64],
+    diagram: NDArray[np.bool_],
+    point: tuple[int, int],
+) -> float:
+    """Return the length (cells) of the wall-to-wall line across the passage at ``point``."""
+    nr, nc = _normal(free, basis, diagram, point)
+    _, _, e1 = _ray(free, point, (nr, nc))
+    _, _, e2 = _ray(free, point, (-nr, -nc))
+    return math.hypot(e1[0] - e2[0], e1[1] - e2[1])
 
 
 def _diagram_neighbours(
@@ -232,13 +265,20 @@ def critical_lines(
     points: list[tuple[int, int]],
     *,
     resolution: float,
+    diagram: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray[np.bool_], list[LineCells]]:
     """Draw the critical lines through the critical points ([Thr98] section 3.1, step 3).
 
-    A line joins the point's two basis points: its own (the nearest occupied cell) and, of
-    the basis points of its free 8-neighbours, the one farthest from the first. It is drawn
-    as the straight segment between the two, so it crosses the passage at the point (up to
-    the rounding of cells) and its two sides are half-planes (docs/topology.md).
+    A line crosses the passage at its point, at right angles to the Voronoi diagram there,
+    from the first occupied cell on one side to the first on the other: in an even passage
+    those are the point's two basis points, and on a coarse or ragged grid (where the
+    nearest occupied cell may lie along the passage, not across it) the line still runs
+    from wall to wall. The diagram's direction at the point is the main axis of the
+    diagram cells within two cells of it (those 8-connected to it there); without
+    ``diagram``, or with fewer than three such cells, the line is at right angles to the
+    segment between the point's basis point and the farthest basis point of its
+    8-neighbours. Both sides of a straight line are half-planes, which the region labelling
+    relies on (docs/topology.md).
 
     Parameters
     ----------
@@ -251,6 +291,8 @@ def critical_lines(
         The critical points' cells (row, col).
     resolution : float
         m/cell, for the lines' widths.
+    diagram : (rows, cols) ndarray of bool, optional
+        The Voronoi diagram the points lie on.
 
     Returns
     -------
@@ -263,31 +305,111 @@ def critical_lines(
     cut = np.zeros_like(free)
     lines: list[LineCells] = []
     for r, c in points:
-        b1 = (int(basis[0, r, c]), int(basis[1, r, c]))
-        best, b2 = -1.0, b1
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                rr, cc = r + dr, c + dc
-                if (dr or dc) and 0 <= rr < rows and 0 <= cc < cols and free[rr, cc]:
-                    cand = (int(basis[0, rr, cc]), int(basis[1, rr, cc]))
-                    sep = math.hypot(cand[0] - b1[0], cand[1] - b1[1])
-                    if sep > best + 1e-9:
-                        best, b2 = sep, cand
-        lr, lc = _line_cells(b1, b2)
-        ok = (lr >= 0) & (lr < rows) & (lc >= 0) & (lc < cols)
-        lr, lc = lr[ok], lc[ok]
-        keep = free[lr, lc]
-        cut[lr[keep], lc[keep]] = True
+        nr, nc = _normal(free, basis, diagram, (r, c))
+        ends: list[tuple[int, int]] = []
+        cells_r: list[int] = []
+        cells_c: list[int] = []
+        for sign in (-1.0, 1.0):
+            walk_r, walk_c, end = _ray(free, (r, c), (sign * nr, sign * nc))
+            ends.append(end)
+            if sign < 0:
+                walk_r, walk_c = walk_r[::-1], walk_c[::-1]
+            cells_r.extend(walk_r)
+            cells_c.extend(walk_c)
+            if sign < 0:
+                cells_r.append(r)
+                cells_c.append(c)
+        lr = np.array(cells_r, dtype=np.int64)
+        lc = np.array(cells_c, dtype=np.int64)
+        cut[lr, lc] = True
+        b1, b2 = ends
+        # The line's point is the middle of its free cells (of two middle cells, the one
+        # farther from the walls; ties: the first), whichever diagram cell found it.
+        n = len(lr)
+        mid = [(n - 1) // 2, n // 2]
+        k = max(mid, key=lambda i: (_clear(basis, lr[i], lc[i]), -i))
         lines.append(
             LineCells(
-                point=(r, c),
+                point=(int(lr[k]), int(lc[k])),
                 ends=(b1, b2),
-                rows=lr[keep],
-                cols=lc[keep],
+                rows=lr,
+                cols=lc,
                 width=float(math.hypot(b1[0] - b2[0], b1[1] - b2[1]) * resolution),
             )
         )
     return cut, lines
+
+
+def _clear(basis: NDArray[np.int64], r: int, c: int) -> float:
+    """Return the distance from cell (r, c) to its basis point, cells."""
+    return math.hypot(float(basis[0, r, c] - r), float(basis[1, r, c] - c))
+
+
+def _normal(
+    free: NDArray[np.bool_],
+    basis: NDArray[np.int64],
+    diagram: NDArray[np.bool_] | None,
+    point: tuple[int, int],
+) -> tuple[float, float]:
+    """Return the unit direction (row, col) across the passage at ``point``."""
+    rows, cols = free.shape
+    r, c = point
+    if diagram is not None:
+        r0, r1, c0, c1 = max(r - 2, 0), min(r + 3, rows), max(c - 2, 0), min(c + 3, cols)
+        window = diagram[r0:r1, c0:c1]
+        lab, _ = ndimage.label(window, structure=np.ones((3, 3), dtype=bool))
+        mine = lab == lab[r - r0, c - c0]
+        if lab[r - r0, c - c0] > 0 and int(mine.sum()) >= 3:
+            pr, pc = np.nonzero(mine)
+            pts = np.stack([pr - pr.mean(), pc - pc.mean()])
+            w, v = np.linalg.eigh(pts @ pts.T)
+            dr, dc = float(v[0, 1]), float(v[1, 1])  # the main axis: along the passage
+            return _canonical(-dc, dr)
+    b1 = (int(basis[0, r, c]), int(basis[1, r, c]))
+    best, b2 = -1.0, b1
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            rr, cc = r + dr, c + dc
+            if (dr or dc) and 0 <= rr < rows and 0 <= cc < cols and free[rr, cc]:
+                cand = (int(basis[0, rr, cc]), int(basis[1, rr, cc]))
+                sep = math.hypot(cand[0] - b1[0], cand[1] - b1[1])
+                if sep > best + 1e-9:
+                    best, b2 = sep, cand
+    length = math.hypot(b2[0] - b1[0], b2[1] - b1[1]) or 1.0
+    return _canonical((b2[0] - b1[0]) / length, (b2[1] - b1[1]) / length)
+
+
+def _canonical(nr: float, nc: float) -> tuple[float, float]:
+    """Return the unit vector (nr, nc) or its opposite, whichever points up or right."""
+    length = math.hypot(nr, nc) or 1.0
+    nr, nc = nr / length, nc / length
+    return (nr, nc) if (nr, nc) >= (0.0, 0.0) or (nr > 1e-12) else (-nr, -nc)
+
+
+def _ray(
+    free: NDArray[np.bool_], start: tuple[int, int], step: tuple[float, float]
+) -> tuple[list[int], list[int], tuple[int, int]]:
+    """March from ``start`` along ``step`` by half cells: the free cells met, then the first
+    occupied cell (or the last cell inside the grid)."""
+    rows, cols = free.shape
+    out_r: list[int] = []
+    out_c: list[int] = []
+    last = start
+    k = 1
+    while True:
+        fr = start[0] + 0.5 * k * step[0]
+        fc = start[1] + 0.5 * k * step[1]
+        cell = (math.floor(fr + 0.5), math.floor(fc + 0.5))
+        k += 1
+        if cell == last:
+            continue
+        if not (0 <= cell[0] < rows and 0 <= cell[1] < cols):
+            return out_r, out_c, last
+        if not free[cell]:
+            return out_r, out_c, cell
+        out_r.append(cell[0])
+        out_c.append(cell[1])
+        last = cell
 
 
 def _line_cells(

@@ -20,7 +20,7 @@ from ..geometry import GridSpec
 from .critical import LineCells, critical_lines, critical_points
 from .graph import CriticalLine, TopoMap
 from .pruning import merge_small_regions
-from .voronoi import bisector_masks, drop_spurs
+from .voronoi import bisector_cells, branch_cells, drop_spurs
 
 __all__ = ["TopologyError", "TopologyOptions", "extract_topology", "label_regions"]
 
@@ -51,7 +51,6 @@ class TopologyOptions:
 
     basis_separation: float = 2.0
     min_angle_deg: float = 120.0
-    branch_angle_deg: float = 60.0
     min_depth: float = 0.1
     min_rise: float = 0.4
     spur_length: float = 0.5
@@ -118,14 +117,11 @@ def extract_topology(
     dist_p, idx_p = ndimage.distance_transform_edt(padded, return_indices=True)
     dist = np.ascontiguousarray(dist_p[1:-1, 1:-1])
     idx = np.ascontiguousarray(idx_p[:, 1:-1, 1:-1] - 1)
-    full, opposite = bisector_masks(
-        sub,
-        dist,
-        idx,
-        basis_separation=opt.basis_separation,
-        angles_deg=(opt.branch_angle_deg, opt.min_angle_deg),
+    full = branch_cells(sub, dist, idx, basis_separation=opt.basis_separation)
+    opposite = bisector_cells(
+        sub, dist, idx, basis_separation=opt.basis_separation, min_angle_deg=opt.min_angle_deg
     )
-    diagram = drop_spurs(full, max(1, round(opt.spur_length / resolution)))
+    diagram = drop_spurs(full, max(1, round(opt.spur_length / resolution)), dist)
     opposite &= diagram
     chosen = critical_points(
         diagram,
@@ -134,8 +130,10 @@ def extract_topology(
         max_clearance=opt.max_width / resolution / 2.0,
         min_depth=opt.min_depth / resolution,
         min_rise=opt.min_rise,
+        free=sub,
+        basis=idx,
     )
-    cut, raw_lines = critical_lines(sub, idx, chosen, resolution=resolution)
+    cut, raw_lines = critical_lines(sub, idx, chosen, resolution=resolution, diagram=diagram)
     sub_labels, lines = label_regions(sub, cut, raw_lines, sub_spec)
     labels = np.full(free.shape, -1, dtype=np.int32)
     labels[r0:r1, c0:c1] = sub_labels
@@ -144,7 +142,7 @@ def extract_topology(
     clearance = np.zeros(free.shape)
     clearance[r0:r1, c0:c1] = dist * resolution
     lines = [_shifted(line, r0, c0) for line in lines]
-    points = [(r + r0, c + c0) for r, c in chosen]
+    points = [(line.point[0] + r0, line.point[1] + c0) for line in raw_lines]
     topo = TopoMap(free, spec, labels, lines, whole_diagram, points, clearance)
     return merge_small_regions(topo, min_cells=opt.min_region_area / resolution**2)
 

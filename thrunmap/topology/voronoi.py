@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-__all__ = ["bisector_cells", "bisector_masks", "drop_spurs", "neighbour_count", "voronoi"]
+__all__ = ["bisector_cells", "bisector_masks", "branch_cells", "drop_spurs", "neighbour_count", "voronoi"]
 
 
 def voronoi(
@@ -136,6 +136,69 @@ def bisector_masks(
     return out
 
 
+def branch_cells(
+    free: NDArray[np.bool_],
+    clearance: NDArray[np.float64],
+    basis: NDArray[np.int64],
+    *,
+    basis_separation: float = 2.0,
+    min_gap: float = 1.5,
+) -> NDArray[np.bool_]:
+    """Return the Voronoi diagram's cells between two *different* obstacles.
+
+    As :func:`bisector_cells` with no angle test, but the cells between two basis points on
+    one obstacle boundary are left out: the point halfway between the two basis points must
+    be free with a clearance of at least ``min_gap`` cells (free space separates them). A
+    wall drawn as a staircase of cells (any wall not along the grid) has basis points that
+    jump every few cells, and without this test every jump grows a branch at right angles
+    to the wall; the branches between the jambs of a door, between the two walls of a
+    corridor or into a room's corner all pass.
+
+    Parameters
+    ----------
+    free, clearance, basis : ndarray
+        As for :func:`bisector_cells`.
+    basis_separation : float
+        Cells: two 4-neighbours whose basis points lie at least this far apart straddle a
+        bisector.
+    min_gap : float
+        Cells: the least clearance of the point halfway between the two basis points.
+
+    Returns
+    -------
+    (rows, cols) ndarray of bool
+        True on the diagram.
+    """
+    rows, cols = free.shape
+    out = np.zeros(free.shape, dtype=bool)
+    for axis in (0, 1):
+        a = [slice(None), slice(None)]
+        b = [slice(None), slice(None)]
+        a[axis] = slice(0, -1)
+        b[axis] = slice(1, None)
+        ta, tb = tuple(a), tuple(b)
+        ra, ca, rb, cb = basis[0][ta], basis[1][ta], basis[0][tb], basis[1][tb]
+        on = free[ta] & free[tb] & (np.hypot(ra - rb, ca - cb) >= basis_separation)
+        # The clearance halfway between the two basis points: of the up to four cells
+        # nearest that point, the largest (so that no rounding rule favours a direction).
+        mr2, mc2 = ra + rb, ca + cb  # twice the halfway point
+        gap = np.zeros(on.shape)
+        for r_half in (mr2 // 2, (mr2 + 1) // 2):
+            for c_half in (mc2 // 2, (mc2 + 1) // 2):
+                gap = np.maximum(
+                    gap, clearance[np.clip(r_half, 0, rows - 1), np.clip(c_half, 0, cols - 1)]
+                )
+        # A gap of one free cell each side (a passage two cells wide) passes when its basis
+        # points face each other (seen at least 90 degrees apart).
+        near = np.minimum(clearance[ta], clearance[tb])
+        facing = np.hypot(ra - rb, ca - cb) >= math.sqrt(2.0) * near
+        on &= (gap >= min_gap) | ((gap >= 1.0) & facing)
+        far = clearance[ta] > clearance[tb]
+        out[ta] |= on & far
+        out[tb] |= on & ~far
+    return out
+
+
 def neighbour_count(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
     """Count the 8-neighbours of every cell that are set in ``mask``.
 
@@ -157,13 +220,19 @@ def neighbour_count(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
     )
 
 
-def drop_spurs(diagram: NDArray[np.bool_], length_cells: int) -> NDArray[np.bool_]:
+def drop_spurs(
+    diagram: NDArray[np.bool_],
+    length_cells: int,
+    clearance: NDArray[np.float64] | None = None,
+) -> NDArray[np.bool_]:
     """Remove the diagram's short dead-end branches (``--spur-length``, docs/topology.md).
 
     From each dead end, walk along the diagram to the first junction (a cell with three or
     more diagram neighbours in the input); a walk of at most ``length_cells`` cells that
     reaches one is deleted, the junction kept. Walks that stop elsewhere (a longer branch,
-    an isolated piece) delete nothing.
+    an isolated piece) delete nothing. With ``clearance``, a walk whose dead end is wider
+    than its junction is kept too: it does not run into a corner but out into open space
+    (where a coarse grid broke the diagram between a doorway and the room beyond).
 
     Parameters
     ----------
@@ -171,6 +240,8 @@ def drop_spurs(diagram: NDArray[np.bool_], length_cells: int) -> NDArray[np.bool
         A one-cell-thick diagram, as :func:`voronoi` makes it; left unchanged.
     length_cells : int
         The longest spur removed, in cells.
+    clearance : (rows, cols) ndarray of float64, optional
+        Distance to the nearest occupied cell; keeps the spurs that widen towards their end.
 
     Returns
     -------
@@ -205,7 +276,8 @@ def drop_spurs(diagram: NDArray[np.bool_], length_cells: int) -> NDArray[np.bool
             seen.add((r, c))
         else:
             continue
-        if len(path) <= length_cells and count[r, c] > 2:
+        widens = clearance is not None and clearance[path[0]] > clearance[r, c]
+        if len(path) <= length_cells and count[r, c] > 2 and not widens:
             for cell in path:
                 d[cell] = False
     return d
