@@ -92,6 +92,13 @@ _TOPO = TopologyOptions()  # the defaults, in one place
     help="No critical lines across openings wider than this (m).",
 )
 @click.option(
+    "--room-area",
+    type=click.FloatRange(0),
+    default=_TOPO.room_area,
+    show_default=True,
+    help="--prune never merges two regions this large (m^2), rooms; 0: the paper's rule.",
+)
+@click.option(
     "--all-components",
     is_flag=True,
     help="Keep every connected part of free space (default: the largest only).",
@@ -112,6 +119,7 @@ def extract_topology(
     spur_length: float,
     min_region_area: float,
     max_width: float,
+    room_area: float,
     all_components: bool,
     force: bool,
     quiet: bool,
@@ -120,11 +128,12 @@ def extract_topology(
     """Cut a map's free space into regions at its narrow places, as a graph.
 
     MAP is a map folder (from build-grid or `worlds --export-map`), a map_server yaml, or an
-    image with --resolution. Builds the Voronoi diagram of free space, finds the critical points
-    (the narrowest cells of passages between wider spaces), draws the critical lines to their two nearest
-    obstacles, and makes one region per part of free space they cut off and one graph edge per
-    line. Writes OUT/topology.json (networkx node-link multigraph), regions.npy and
-    topology.png (the paper's Fig. 13 a-f; with --prune also Fig. 14 e-f and the pruned files).
+    image with --resolution. Builds the Voronoi diagram of free space, finds the critical
+    points (the narrowest cells of passages between wider spaces), draws the critical lines
+    across them from wall to wall, and makes one region per part of free space they cut off
+    and one graph edge per line. Writes OUT/topology.json (networkx node-link multigraph),
+    regions.npy and topology.png (the paper's Fig. 13 a-f; with --prune also Fig. 14 e-f and
+    the pruned files).
 
     \b
     Examples:
@@ -142,6 +151,7 @@ def extract_topology(
         spur_length=spur_length,
         min_region_area=min_region_area,
         max_width=max_width,
+        room_area=room_area,
     )
     space = load_free_space(
         map_path, threshold=threshold, resolution=resolution, free_level=free_level

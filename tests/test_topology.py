@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -68,11 +69,11 @@ def test_regions_partition_free_space_and_lines_touch_both_regions(seed: int) ->
     assert topo.cycles >= 0 and topo.components() == 1
 
 
-def strip_map(edges: list[tuple[int, int]], n: int) -> TopoMap:
-    """A TopoMap with regions as vertical strips and the given edges (for pruning tests)."""
+def strip_map(edges: list[tuple[int, int]], n: int, resolution: float = 0.5) -> TopoMap:
+    """A TopoMap with regions as vertical strips of 12 cells and the given edges (pruning)."""
     labels = np.repeat(np.arange(n, dtype=np.int32)[None, :], 4, axis=0).repeat(3, axis=1)
     free = np.ones(labels.shape, bool)
-    spec = GridSpec(1.0, 0.0, 0.0, *labels.shape)
+    spec = GridSpec(resolution, 0.0, 0.0, *labels.shape)
     lines = [
         CriticalLine(e, (0, 0), ((0, 0), (0, 0)), (0.0, 0.0), ((0.0, 0.0), (0.0, 0.0)), 1.0)
         for e in edges
@@ -87,6 +88,25 @@ def test_pruning_folds_a_corridor_chain_and_leaves_branching_nodes() -> None:
     assert pruned.regions == 4  # the chain 3-4-5 became one region
     assert sorted(len(s) for s in pruned.neighbours()) == [1, 1, 1, 3]
     assert pruned.cycles == 0
+
+
+def test_pruning_never_fuses_two_rooms() -> None:
+    # The same chain with regions of 12 m^2 (rooms): nothing may merge; the paper's rule
+    # alone (room_area 0) folds the chain as before.
+    rooms = strip_map([(0, 1), (0, 2), (0, 3), (3, 4), (4, 5)], 6, resolution=1.0)
+    assert prune(rooms).regions == 6
+    assert prune(rooms, room_area=0.0).regions == 4
+    # A small region (a stretch of passage, 3.2 m^2) between two rooms folds into one.
+    cols = np.array([0, 0, 0, 0, 1, 2, 2, 2, 2], dtype=np.int32)
+    labels = np.repeat(cols[None, :], 4, axis=0)
+    small = replace(rooms, free=np.ones(labels.shape, bool), labels=labels, lines=rooms.lines[:1])
+    small = replace(
+        small,
+        spec=GridSpec(0.9, 0.0, 0.0, *labels.shape),
+        lines=[replace(rooms.lines[0], regions=(0, 1)), replace(rooms.lines[0], regions=(1, 2))],
+    )
+    pruned = prune(small)
+    assert pruned.regions == 2 and pruned.edges == [(0, 1)]
 
 
 def test_pruning_keeps_cycles() -> None:

@@ -82,7 +82,6 @@ CASES = [pytest.param(s, r, id=f"office:{s}-{r:.2f}") for s in SEEDS for r in RE
 RECALL_MIN = 0.98
 PRECISION_MIN = 0.98
 LOSS_SPACING = 20.0  # cells between sampled starts and goals (3 m at 0.15 m)
-LOSS_TOLERANCE = 1e-9  # cells: round-off; no real detour on the grid is under 1e-4 cells
 
 
 @cache
@@ -259,8 +258,8 @@ def test_cycle_free_floors_have_no_topological_loss(seed: int) -> None:
     )
     assert rep.experiments > 0 and rep.not_reached == 0
     assert rep.pairs is not None
-    lost = [(s, g, c - d) for s, g, d, c, _ in rep.pairs if c - d > LOSS_TOLERANCE]
-    assert not lost and abs(rep.loss_topological_percent) < 1e-9, (
+    lost = [(s, g, c - d) for s, g, d, c, _ in rep.pairs if c != d]
+    assert not lost and rep.loss_topological_percent == 0.0, (
         f"{plan.world.name} (cycles=False) at {resolution} m: {topo.regions} regions, "
         f"{len(topo.lines)} lines, graph cycles {topo.cycles}; topological loss "
         f"{rep.loss_topological_percent!r} %, {len(lost)} of {rep.experiments} pairs lose; "

@@ -172,7 +172,7 @@ def extract_topology_files(
             sizes = np.bincount(labels.ravel())[1:]
             free = labels == 1 + int(np.argmax(sizes))
     topo = extract_topology(free, space.spec, options=options)
-    pruned = prune(topo) if prune_graph else None
+    pruned = prune(topo, room_area=options.room_area) if prune_graph else None
     option_values = asdict(options)
 
     def write(folder: Path, t: TopoMap, stats: TopologyStatistics, *, is_pruned: bool) -> None:

@@ -652,6 +652,13 @@ def _measure(
         d, c, h = d_all.ravel(), constrained.ravel(), h_all.ravel()
     else:
         d, c, h = d_all[ok], constrained[ok], h_all[ok]
+    # Every length is m + n sqrt(2) cells for whole m, n (straight and diagonal moves), and
+    # two different such lengths under 10^5 cells differ by more than 3e-6 (sqrt(2) is
+    # badly approximable: |q sqrt(2) - p| > 1 / (3 q)). Lengths that two searches summed in
+    # a different order agree on within 1e-7 are therefore the same length, and are made
+    # equal, so that a topology without loss measures exactly 0.
+    c = np.where(np.abs(c - d) <= 1e-7, d, c)
+    h = np.where(np.abs(h - c) <= 1e-7, c, h)
     if detail:
         si, gi = np.nonzero(ok)
         res.pairs.extend(

@@ -14,7 +14,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-
 __all__ = ["LineCells", "critical_lines", "critical_points"]
 
 
@@ -114,57 +113,13 @@ def critical_points(
     nbrs = _diagram_neighbours(cells, index, rows, cols)
     values = c[cells]
     order = np.lexsort((cells, values))
-    n = len(cells)
     real = opposite.ravel()[cells].tolist()  # only these cells can be minima
     vals = values.tolist()
-    parent = list(range(n))
-    # Per component root: the order of its minimum (n: none yet) and that minimum's cell.
-    age = [n] * n
-    low = [-1] * n
-    done = [False] * n
-    is_min = [False] * n
-    death = [math.inf] * n
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for rank, k in enumerate(order.tolist()):
-        done[k] = True
-        roots = {find(m) for m in nbrs[k] if done[m]}
-        if real[k] and all(low[r] < 0 for r in roots):
-            is_min[k] = True  # a new minimum: nothing narrower reaches this cell yet
-            age[k], low[k] = rank, k
-        # The oldest component survives; the minima of the others die at this clearance.
-        roots.add(k)
-        old = min(roots, key=lambda r: (age[r], r))
-        for young in roots:
-            if young != old:
-                if low[young] >= 0:
-                    death[low[young]] = vals[k]
-                parent[young] = old
-    born = [
-        k
-        for k in order.tolist()
-        if is_min[k]
-        and death[k] >= vals[k] + max(min_depth, min_rise * vals[k])
-        and vals[k] <= max_clearance
-    ]
+    ranked = order.tolist()
+    passages = _sweep(ranked, nbrs, vals, real, max_clearance, min_depth, min_rise)
     chosen: list[tuple[int, int]] = []
-    flat_opp = opposite.ravel()
-    for k in born:
-        level = values[k] + max(min_depth, min_rise * values[k])
-        basin, exits = _passage(k, nbrs, values, level)
-        if not exits:
-            continue
-        narrow = [i for i in basin if values[i] <= values[k] + 0.25 and flat_opp[cells[i]]]
-        if not narrow:
-            continue
-        sides = _sides(basin, exits, set(narrow), nbrs)
-        if sides < 2:
-            continue
+    for k in sorted(passages, key=lambda i: (vals[i], int(cells[i]))):
+        narrow = passages[k]
         rr, cc = np.divmod(cells[narrow], cols)
         if free is not None and basis is not None:
             # The narrowest cross-section: the shortest wall-to-wall line among the
@@ -197,6 +152,91 @@ def _section_width(
     _, _, e1 = _ray(free, point, (nr, nc))
     _, _, e2 = _ray(free, point, (-nr, -nc))
     return math.hypot(e1[0] - e2[0], e1[1] - e2[1])
+
+
+def _sweep(
+    ranked: list[int],
+    nbrs: list[list[int]],
+    vals: list[float],
+    real: list[bool],
+    max_clearance: float,
+    min_depth: float,
+    min_rise: float,
+) -> dict[int, list[int]]:
+    """Find the passages: the minima of the clearance along the diagram that pass the tests.
+
+    One union-find pass over the cells in ``ranked`` order (by clearance; a merge tree). A
+    real cell with no minimum among its processed neighbours' components is a new minimum,
+    with a rise level ``T = c + max(min_depth, min_rise * c)``. Where components meet, the
+    younger of their minima dies (something narrower lies within its passage). When the
+    pass reaches a living minimum's rise level, its component is exactly its passage (the
+    cells below T connected to it): the two-sided test runs on it there. A minimum that
+    fails it (a niche, a dead end) stops counting, so that it cannot outlive a doorway
+    beside it that is wider but a true passage.
+
+    Returns
+    -------
+    dict of int to list of int
+        Per passage's minimum, its narrowest cells (within a quarter of a cell above it,
+        with basis points on opposite sides).
+    """
+    # Written out: no library computes this merge tree with a test at each minimum's level.
+    import heapq
+
+    n = len(vals)
+    parent = list(range(n))
+    members: list[list[int]] = [[i] for i in range(n)]
+    age = [n] * n  # per root: the order of its living minimum (n: none)
+    best = [-1] * n  # per root: that minimum's cell
+    done = [False] * n
+    alive = [False] * n
+    pending: list[tuple[float, int, int]] = []  # (rise level, order, minimum)
+    passages: dict[int, list[int]] = {}
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def evaluate(m: int) -> None:
+        root = find(m)
+        if not alive[m] or best[root] != m:
+            return
+        basin = members[root]
+        inside = set(basin)
+        exits = {j for i in basin for j in nbrs[i] if j not in inside}
+        narrow = [i for i in basin if vals[m] - 1e-9 <= vals[i] <= vals[m] + 0.25 and real[i]]
+        if exits and _sides(basin, exits, set(narrow), nbrs) >= 2:
+            passages[m] = narrow
+        else:
+            alive[m] = False
+            age[root], best[root] = n, -1
+
+    for rank, k in enumerate(ranked):
+        while pending and pending[0][0] <= vals[k]:
+            evaluate(heapq.heappop(pending)[2])
+        done[k] = True
+        roots = {find(m) for m in nbrs[k] if done[m]}
+        if real[k] and all(best[r] < 0 for r in roots) and vals[k] <= max_clearance:
+            alive[k] = True  # a new minimum: nothing narrower reaches this cell
+            age[k], best[k] = rank, k
+            heapq.heappush(pending, (vals[k] + max(min_depth, min_rise * vals[k]), rank, k))
+        roots.add(k)
+        old = min(roots, key=lambda r: (age[r], r))
+        for young in roots:
+            if young == old:
+                continue
+            if best[young] >= 0 and best[young] not in passages:
+                alive[best[young]] = False  # it dies below its rise level
+            parent[young] = old
+            if len(members[old]) < len(members[young]):
+                members[old], members[young] = members[young], members[old]
+            members[old].extend(members[young])
+            members[young] = []
+    while pending:
+        evaluate(heapq.heappop(pending)[2])
+    return passages
 
 
 def _diagram_neighbours(
@@ -301,7 +341,6 @@ def critical_lines(
     lines : list of LineCells
         One per point, in the points' order.
     """
-    rows, cols = free.shape
     cut = np.zeros_like(free)
     lines: list[LineCells] = []
     for r, c in points:
@@ -327,7 +366,7 @@ def critical_lines(
         # farther from the walls; ties: the first), whichever diagram cell found it.
         n = len(lr)
         mid = [(n - 1) // 2, n // 2]
-        k = max(mid, key=lambda i: (_clear(basis, lr[i], lc[i]), -i))
+        k = max(mid, key=lambda i: (_clear(basis, int(lr[i]), int(lc[i])), -i))
         lines.append(
             LineCells(
                 point=(int(lr[k]), int(lc[k])),
@@ -362,7 +401,7 @@ def _normal(
         if lab[r - r0, c - c0] > 0 and int(mine.sum()) >= 3:
             pr, pc = np.nonzero(mine)
             pts = np.stack([pr - pr.mean(), pc - pc.mean()])
-            w, v = np.linalg.eigh(pts @ pts.T)
+            _, v = np.linalg.eigh(pts @ pts.T)
             dr, dc = float(v[0, 1]), float(v[1, 1])  # the main axis: along the passage
             return _canonical(-dc, dr)
     b1 = (int(basis[0, r, c]), int(basis[1, r, c]))
@@ -389,8 +428,11 @@ def _canonical(nr: float, nc: float) -> tuple[float, float]:
 def _ray(
     free: NDArray[np.bool_], start: tuple[int, int], step: tuple[float, float]
 ) -> tuple[list[int], list[int], tuple[int, int]]:
-    """March from ``start`` along ``step`` by half cells: the free cells met, then the first
-    occupied cell (or the last cell inside the grid)."""
+    """March from ``start`` along ``step`` by half cells.
+
+    Returns the free cells met, then the first occupied cell (or the last cell inside the
+    grid).
+    """
     rows, cols = free.shape
     out_r: list[int] = []
     out_c: list[int] = []

@@ -100,16 +100,22 @@ def merge_small_regions(topo: TopoMap, *, min_cells: float) -> TopoMap:
     return replace(topo, labels=labels, lines=kept)
 
 
-def prune(topo: TopoMap) -> TopoMap:
+def prune(topo: TopoMap, *, room_area: float = 4.0) -> TopoMap:
     """[Thr98] Table 3: merge adjacent regions while neither has more than two neighbours.
 
     The first such pair (smallest ids) is merged, into the smaller id, until none is left.
-    Pairs joined by two or more lines are not merged (that would erase a cycle).
+    Pairs joined by two or more lines are not merged (that would erase a cycle), and neither
+    are two regions of at least ``room_area`` each: a critical line between two such
+    regions is a door between two rooms (or a room and a corridor), and pruning never fuses
+    them; it folds the small pieces (a stretch of passage between two lines, an alcove) into
+    their neighbours.
 
     Parameters
     ----------
     topo : TopoMap
         Left unchanged.
+    room_area : float
+        m^2: two regions this large or larger are never merged (0: the paper's rule alone).
 
     Returns
     -------
@@ -117,8 +123,10 @@ def prune(topo: TopoMap) -> TopoMap:
         The pruned copy: labels renumbered densely, lines that became internal dropped.
     """
     out = replace(topo, labels=topo.labels.copy(), lines=list(topo.lines))
+    room_cells = room_area / topo.spec.resolution**2
     while True:
         nbrs = out.neighbours()
+        sizes = np.bincount(out.labels[out.labels >= 0], minlength=out.regions)
         multiplicity: dict[tuple[int, int], int] = {}
         for e in out.edges:
             multiplicity[e] = multiplicity.get(e, 0) + 1
@@ -126,7 +134,10 @@ def prune(topo: TopoMap) -> TopoMap:
             (
                 (a, b)
                 for (a, b), k in sorted(multiplicity.items())
-                if k == 1 and len(nbrs[a]) <= 2 and len(nbrs[b]) <= 2
+                if k == 1
+                and len(nbrs[a]) <= 2
+                and len(nbrs[b]) <= 2
+                and (room_area <= 0 or min(sizes[a], sizes[b]) < room_cells)
             ),
             None,
         )

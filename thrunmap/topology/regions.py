@@ -46,7 +46,8 @@ class TopologyOptions:
     (m): diagram branches with a dead end shorter than this are dropped first.
     ``min_region_area`` (m^2): smaller regions are merged into the neighbour they share the
     longest border with. ``max_width`` (m): passages wider than this (a clearance of half of
-    it) get no line: openings that wide are no doorways.
+    it) get no line: openings that wide are no doorways. ``room_area`` (m^2): pruning never
+    merges two regions of at least this area (rooms).
     """
 
     basis_separation: float = 2.0
@@ -56,6 +57,7 @@ class TopologyOptions:
     spur_length: float = 0.5
     min_region_area: float = 2.0
     max_width: float = 3.0
+    room_area: float = 4.0
 
 
 def extract_topology(

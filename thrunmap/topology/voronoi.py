@@ -15,7 +15,14 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-__all__ = ["bisector_cells", "bisector_masks", "branch_cells", "drop_spurs", "neighbour_count", "voronoi"]
+__all__ = [
+    "bisector_cells",
+    "bisector_masks",
+    "branch_cells",
+    "drop_spurs",
+    "neighbour_count",
+    "voronoi",
+]
 
 
 def voronoi(
