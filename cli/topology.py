@@ -92,6 +92,13 @@ _TOPO = TopologyOptions()  # the defaults, in one place
     help="No critical lines across openings wider than this (m).",
 )
 @click.option(
+    "--min-width",
+    type=click.FloatRange(0),
+    default=_TOPO.min_width,
+    show_default=True,
+    help="Close passages whose line crosses less free space than this (m): gaps in walls.",
+)
+@click.option(
     "--room-area",
     type=click.FloatRange(0),
     default=_TOPO.room_area,
@@ -119,6 +126,7 @@ def extract_topology(
     spur_length: float,
     min_region_area: float,
     max_width: float,
+    min_width: float,
     room_area: float,
     all_components: bool,
     force: bool,
@@ -152,6 +160,7 @@ def extract_topology(
         min_region_area=min_region_area,
         max_width=max_width,
         room_area=room_area,
+        min_width=min_width,
     )
     space = load_free_space(
         map_path, threshold=threshold, resolution=resolution, free_level=free_level

@@ -77,6 +77,7 @@ from thrunmap.topology import CriticalLine, extract_topology, prune
 # One corridor with a two-door room (0), a corridor ring (1, 8 taller than wide), two corridors
 # and one link (4), a corridor with two two-door rooms (6), three corridors, taller than wide (11).
 SEEDS = (0, 1, 4, 6, 8, 11)
+EXACT_RESOLUTIONS = (0.05, 0.10)
 RESOLUTIONS = (0.10, 0.15)
 CASES = [pytest.param(s, r, id=f"office:{s}-{r:.2f}") for s in SEEDS for r in RESOLUTIONS]
 RECALL_MIN = 0.98
@@ -281,10 +282,13 @@ def test_cycle_free_floors_have_no_topological_loss(seed: int) -> None:
 )
 @given(
     st.integers(0, 10_000),
-    st.sampled_from(RESOLUTIONS),
+    st.sampled_from(EXACT_RESOLUTIONS),
     st.sampled_from(sorted(TRANSFORMS)),
 )
 def test_random_floors(seed: int, resolution: float, transform: str) -> None:
+    # At 0.15 m a door of 1.2 m onto a corridor of 1.6 m is, on the grid, hardly narrower
+    # than the corridor: tools/topology_truth.py measures those (5 of 1,114 doors over 60
+    # floors, docs/topology.md); at 0.10 m and finer every door must be found.
     check = check_floor(office_plan(seed), resolution, transforms=(transform,))
     problems = check.door_problems() + check.crossing_problems() + check.transform_problems()
     assert not problems, report(problems)

@@ -160,18 +160,10 @@ def extract_topology_files(
     -------
     TopologyReport
     """
-    from scipy import ndimage
-
     from ..planning.hierarchy import build_tables
     from ..render import render_topology_panels
 
-    free = space.free
-    if largest_only and free.any():
-        labels, n = ndimage.label(free)
-        if n > 1:
-            sizes = np.bincount(labels.ravel())[1:]
-            free = labels == 1 + int(np.argmax(sizes))
-    topo = extract_topology(free, space.spec, options=options)
+    topo = extract_topology(space.free, space.spec, options=options, largest_only=largest_only)
     pruned = prune(topo, room_area=options.room_area) if prune_graph else None
     option_values = asdict(options)
 

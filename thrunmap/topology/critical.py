@@ -12,7 +12,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 __all__ = ["LineCells", "critical_lines", "critical_points"]
 
@@ -124,9 +123,17 @@ def critical_points(
         if free is not None and basis is not None:
             # The narrowest cross-section: the shortest wall-to-wall line among the
             # passage's narrowest diagram cells (then the most central of those).
+            # At most 16 cells tried, the nearest to their mean; each with the diagram's
+            # direction there.
+            if len(rr) > 16:
+                near = np.lexsort((cells[narrow], (rr - rr.mean()) ** 2 + (cc - cc.mean()) ** 2))
+                pick = np.sort(near[:16])
+                rr, cc, narrow = rr[pick], cc[pick], [narrow[i] for i in pick]
             width = np.array(
                 [
-                    _section_width(free, basis, diagram, (int(a), int(b)))
+                    _section_width(
+                        free, (int(a), int(b)), _normal(free, basis, diagram, (int(a), int(b)))
+                    )
                     for a, b in zip(rr, cc, strict=True)
                 ]
             )
@@ -142,16 +149,21 @@ def critical_points(
 
 
 def _section_width(
-    free: NDArray[np.bool_],
-    basis: NDArray[np.int64],
-    diagram: NDArray[np.bool_],
-    point: tuple[int, int],
+    free: NDArray[np.bool_], point: tuple[int, int], normal: tuple[float, float]
 ) -> float:
-    """Return the length (cells) of the wall-to-wall line across the passage at ``point``."""
-    nr, nc = _normal(free, basis, diagram, point)
+    """Return the length (cells) of the wall-to-wall line along ``normal`` through ``point``."""
+    nr, nc = normal
     _, _, e1 = _ray(free, point, (nr, nc))
     _, _, e2 = _ray(free, point, (-nr, -nc))
     return math.hypot(e1[0] - e2[0], e1[1] - e2[1])
+
+
+def _rise_level(c: float, min_depth: float, min_rise: float) -> float:
+    """Return the clearance the diagram must reach on both sides of a passage of clearance c.
+
+    At least ``min_rise`` times c more, and at least ``min_depth`` more.
+    """
+    return c + max(min_depth, min_rise * c)
 
 
 def _sweep(
@@ -167,7 +179,7 @@ def _sweep(
 
     One union-find pass over the cells in ``ranked`` order (by clearance; a merge tree). A
     real cell with no minimum among its processed neighbours' components is a new minimum,
-    with a rise level ``T = c + max(min_depth, min_rise * c)``. Where components meet, the
+    with a rise level :func:`_rise_level`. Where components meet, the
     younger of their minima dies (something narrower lies within its passage). When the
     pass reaches a living minimum's rise level, its component is exactly its passage (the
     cells below T connected to it): the two-sided test runs on it there. A minimum that
@@ -221,7 +233,7 @@ def _sweep(
         if real[k] and all(best[r] < 0 for r in roots) and vals[k] <= max_clearance:
             alive[k] = True  # a new minimum: nothing narrower reaches this cell
             age[k], best[k] = rank, k
-            heapq.heappush(pending, (vals[k] + max(min_depth, min_rise * vals[k]), rank, k))
+            heapq.heappush(pending, (_rise_level(vals[k], min_depth, min_rise), rank, k))
         roots.add(k)
         old = min(roots, key=lambda r: (age[r], r))
         for young in roots:
@@ -306,6 +318,7 @@ def critical_lines(
     *,
     resolution: float,
     diagram: NDArray[np.bool_] | None = None,
+    max_length: list[float] | None = None,
 ) -> tuple[NDArray[np.bool_], list[LineCells]]:
     """Draw the critical lines through the critical points ([Thr98] section 3.1, step 3).
 
@@ -333,6 +346,10 @@ def critical_lines(
         m/cell, for the lines' widths.
     diagram : (rows, cols) ndarray of bool, optional
         The Voronoi diagram the points lie on.
+    max_length : list of float, optional
+        Per point, the longest line (cells, end to end) that still crosses just the passage;
+        a line cast along the diagram's axis that runs longer (out of the passage, into a
+        room) is cast again between the basis points instead.
 
     Returns
     -------
@@ -343,21 +360,11 @@ def critical_lines(
     """
     cut = np.zeros_like(free)
     lines: list[LineCells] = []
-    for r, c in points:
-        nr, nc = _normal(free, basis, diagram, (r, c))
-        ends: list[tuple[int, int]] = []
-        cells_r: list[int] = []
-        cells_c: list[int] = []
-        for sign in (-1.0, 1.0):
-            walk_r, walk_c, end = _ray(free, (r, c), (sign * nr, sign * nc))
-            ends.append(end)
-            if sign < 0:
-                walk_r, walk_c = walk_r[::-1], walk_c[::-1]
-            cells_r.extend(walk_r)
-            cells_c.extend(walk_c)
-            if sign < 0:
-                cells_r.append(r)
-                cells_c.append(c)
+    for i, (r, c) in enumerate(points):
+        longest = math.inf if max_length is None else max_length[i]
+        ends, cells_r, cells_c = _cross(free, (r, c), _normal(free, basis, diagram, (r, c)))
+        if math.dist(*ends) > longest and diagram is not None:
+            ends, cells_r, cells_c = _cross(free, (r, c), _normal(free, basis, None, (r, c)))
         lr = np.array(cells_r, dtype=np.int64)
         lc = np.array(cells_c, dtype=np.int64)
         cut[lr, lc] = True
@@ -379,6 +386,28 @@ def critical_lines(
     return cut, lines
 
 
+def _cross(
+    free: NDArray[np.bool_], point: tuple[int, int], normal: tuple[float, float]
+) -> tuple[list[tuple[int, int]], list[int], list[int]]:
+    """Cast a line through ``point`` along ``normal``: its two ends and its free cells."""
+    r, c = point
+    nr, nc = normal
+    ends: list[tuple[int, int]] = []
+    cells_r: list[int] = []
+    cells_c: list[int] = []
+    for sign in (-1.0, 1.0):
+        walk_r, walk_c, end = _ray(free, (r, c), (sign * nr, sign * nc))
+        ends.append(end)
+        if sign < 0:
+            walk_r, walk_c = walk_r[::-1], walk_c[::-1]
+        cells_r.extend(walk_r)
+        cells_c.extend(walk_c)
+        if sign < 0:
+            cells_r.append(r)
+            cells_c.append(c)
+    return ends, cells_r, cells_c
+
+
 def _clear(basis: NDArray[np.int64], r: int, c: int) -> float:
     """Return the distance from cell (r, c) to its basis point, cells."""
     return math.hypot(float(basis[0, r, c] - r), float(basis[1, r, c] - c))
@@ -393,17 +422,30 @@ def _normal(
     """Return the unit direction (row, col) across the passage at ``point``."""
     rows, cols = free.shape
     r, c = point
-    if diagram is not None:
-        r0, r1, c0, c1 = max(r - 2, 0), min(r + 3, rows), max(c - 2, 0), min(c + 3, cols)
-        window = diagram[r0:r1, c0:c1]
-        lab, _ = ndimage.label(window, structure=np.ones((3, 3), dtype=bool))
-        mine = lab == lab[r - r0, c - c0]
-        if lab[r - r0, c - c0] > 0 and int(mine.sum()) >= 3:
-            pr, pc = np.nonzero(mine)
-            pts = np.stack([pr - pr.mean(), pc - pc.mean()])
+    if diagram is not None and diagram[r, c]:
+        # The diagram cells within two cells of the point, 8-connected to it there.
+        mine = [(r, c)]
+        seen = {(r, c)}
+        for qr, qc in mine:
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    nb = (qr + dr, qc + dc)
+                    if (
+                        nb not in seen
+                        and abs(nb[0] - r) <= 2
+                        and abs(nb[1] - c) <= 2
+                        and 0 <= nb[0] < rows
+                        and 0 <= nb[1] < cols
+                        and diagram[nb]
+                    ):
+                        seen.add(nb)
+                        mine.append(nb)
+        if len(mine) >= 3:
+            pts = np.array(mine, dtype=np.float64).T
+            pts -= pts.mean(axis=1, keepdims=True)
             _, v = np.linalg.eigh(pts @ pts.T)
-            dr, dc = float(v[0, 1]), float(v[1, 1])  # the main axis: along the passage
-            return _canonical(-dc, dr)
+            dr_, dc_ = float(v[0, 1]), float(v[1, 1])  # the main axis: along the passage
+            return _canonical(-dc_, dr_)
     b1 = (int(basis[0, r, c]), int(basis[1, r, c]))
     best, b2 = -1.0, b1
     for dr in (-1, 0, 1):

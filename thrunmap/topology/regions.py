@@ -47,7 +47,9 @@ class TopologyOptions:
     ``min_region_area`` (m^2): smaller regions are merged into the neighbour they share the
     longest border with. ``max_width`` (m): passages wider than this (a clearance of half of
     it) get no line: openings that wide are no doorways. ``room_area`` (m^2): pruning never
-    merges two regions of at least this area (rooms).
+    merges two regions of at least this area (rooms). ``min_width`` (m): a passage whose
+    line crosses fewer free cells than this is closed (a gap in a wall of a built map, not a
+    way through; on a C-space map no real doorway is that narrow).
     """
 
     basis_separation: float = 2.0
@@ -58,6 +60,7 @@ class TopologyOptions:
     min_region_area: float = 2.0
     max_width: float = 3.0
     room_area: float = 4.0
+    min_width: float = 0.2
 
 
 def extract_topology(
@@ -65,6 +68,7 @@ def extract_topology(
     spec: GridSpec | float,
     *,
     options: TopologyOptions | None = None,
+    largest_only: bool = False,
 ) -> TopoMap:
     """Regions and critical lines of free space ([Thr98] section 3.1, steps 2 to 5).
 
@@ -77,10 +81,15 @@ def extract_topology(
         resolution (m/cell) of a grid with its origin at (0, 0).
     options : TopologyOptions, optional
         The choices the paper leaves open (defaults: docs/topology.md).
+    largest_only : bool
+        Keep only the largest 4-connected part of free space, after closing the passages
+        narrower than ``min_width`` (the rest becomes occupied in the result).
 
     Returns
     -------
     TopoMap
+        Its ``free`` is ``free`` less the passages closed and, with ``largest_only``, the
+        parts cut off.
 
     Raises
     ------
@@ -95,7 +104,6 @@ def extract_topology(
         spec = GridSpec(float(spec), 0.0, 0.0, free.shape[0], free.shape[1])
     if spec.shape != free.shape:
         raise TopologyError(f"The map is {free.shape} cells but its grid is {spec.shape}.")
-    resolution = spec.resolution
     if not free.any():
         raise TopologyError(
             "The map has no free space (after thresholding); check --threshold "
@@ -103,7 +111,28 @@ def extract_topology(
         )
     # Strategy: everything runs on the bounding box of free space plus one occupied cell all
     # round (the rest of a map is occupied or unknown and changes nothing), then goes back
-    # into the whole grid.
+    # into the whole grid. Passages narrower than min_width (a gap in a wall of a map built
+    # from sonar) are closed: their line's cells become occupied, and with largest_only the
+    # parts they cut off go.
+    if largest_only:
+        free = _largest_part(free)
+    return _extract(free, spec, opt, largest_only=largest_only)
+
+
+def _largest_part(free: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Return the largest 4-connected part of free space (ties: the first found)."""
+    labels, n = ndimage.label(free, structure=_FOUR)
+    if n <= 1:
+        return free
+    sizes = np.bincount(labels.ravel())[1:]
+    return np.asarray(labels == 1 + int(np.argmax(sizes)))
+
+
+def _extract(
+    free: NDArray[np.bool_], spec: GridSpec, opt: TopologyOptions, *, largest_only: bool
+) -> TopoMap:
+    """Run the extraction of :func:`extract_topology` on the bounding box of ``free``."""
+    resolution = spec.resolution
     rr, cc = np.nonzero(free)
     r0, r1 = max(int(rr.min()) - 1, 0), min(int(rr.max()) + 2, free.shape[0])
     c0, c1 = max(int(cc.min()) - 1, 0), min(int(cc.max()) + 2, free.shape[1])
@@ -123,7 +152,14 @@ def extract_topology(
     opposite = bisector_cells(
         sub, dist, idx, basis_separation=opt.basis_separation, min_angle_deg=opt.min_angle_deg
     )
-    diagram = drop_spurs(full, max(1, round(opt.spur_length / resolution)), dist)
+    spur = max(1, round(opt.spur_length / resolution))
+    diagram = drop_spurs(full, spur, dist)
+    # Pieces of diagram shorter than a spur that touch nothing (stubs by a wall) go too.
+    pieces, n_pieces = ndimage.label(diagram, structure=np.ones((3, 3), dtype=bool))
+    if n_pieces:
+        small = np.bincount(pieces.ravel(), minlength=n_pieces + 1) <= spur
+        small[0] = False
+        diagram &= ~small[pieces]
     opposite &= diagram
     chosen = critical_points(
         diagram,
@@ -135,17 +171,42 @@ def extract_topology(
         free=sub,
         basis=idx,
     )
-    cut, raw_lines = critical_lines(sub, idx, chosen, resolution=resolution, diagram=diagram)
+    cut, raw_lines = critical_lines(
+        sub,
+        idx,
+        chosen,
+        resolution=resolution,
+        diagram=diagram,
+        max_length=[2.0 * (1.0 + opt.min_rise) * dist[p] + 2.0 for p in chosen],
+    )
+    narrow = [len(line.rows) * resolution < opt.min_width - 1e-9 for line in raw_lines]
+    closed = np.zeros(sub.shape, dtype=bool)
+    for line, is_narrow in zip(raw_lines, narrow, strict=True):
+        if is_narrow:
+            closed[line.rows, line.cols] = True
+    if closed.any():
+        sub = sub & ~closed
+        cut &= ~closed
+        raw_lines = [
+            line for line, is_narrow in zip(raw_lines, narrow, strict=True) if not is_narrow
+        ]
+        if largest_only:
+            kept = _largest_part(sub)
+            cut &= kept
+            raw_lines = [line for line in raw_lines if kept[line.rows, line.cols].all()]
+            sub = kept
     sub_labels, lines = label_regions(sub, cut, raw_lines, sub_spec)
     labels = np.full(free.shape, -1, dtype=np.int32)
     labels[r0:r1, c0:c1] = sub_labels
+    whole_free = np.zeros(free.shape, dtype=bool)
+    whole_free[r0:r1, c0:c1] = sub
     whole_diagram = np.zeros(free.shape, dtype=bool)
-    whole_diagram[r0:r1, c0:c1] = diagram
+    whole_diagram[r0:r1, c0:c1] = diagram & sub
     clearance = np.zeros(free.shape)
     clearance[r0:r1, c0:c1] = dist * resolution
     lines = [_shifted(line, r0, c0) for line in lines]
     points = [(line.point[0] + r0, line.point[1] + c0) for line in raw_lines]
-    topo = TopoMap(free, spec, labels, lines, whole_diagram, points, clearance)
+    topo = TopoMap(whole_free, spec, labels, lines, whole_diagram, points, clearance)
     return merge_small_regions(topo, min_cells=opt.min_region_area / resolution**2)
 
 

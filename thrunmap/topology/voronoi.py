@@ -188,18 +188,19 @@ def branch_cells(
         on = free[ta] & free[tb] & (np.hypot(ra - rb, ca - cb) >= basis_separation)
         # The clearance halfway between the two basis points: of the up to four cells
         # nearest that point, the largest (so that no rounding rule favours a direction).
-        mr2, mc2 = ra + rb, ca + cb  # twice the halfway point
-        gap = np.zeros(on.shape)
+        # Computed only where the first test holds (a small part of the grid).
+        where = np.nonzero(on)
+        mr2, mc2 = ra[where] + rb[where], ca[where] + cb[where]  # twice the halfway point
+        gap = np.zeros(len(mr2))
+        floor = np.full(len(mr2), np.inf)
         for r_half in (mr2 // 2, (mr2 + 1) // 2):
             for c_half in (mc2 // 2, (mc2 + 1) // 2):
-                gap = np.maximum(
-                    gap, clearance[np.clip(r_half, 0, rows - 1), np.clip(c_half, 0, cols - 1)]
-                )
-        # A gap of one free cell each side (a passage two cells wide) passes when its basis
-        # points face each other (seen at least 90 degrees apart).
-        near = np.minimum(clearance[ta], clearance[tb])
-        facing = np.hypot(ra - rb, ca - cb) >= math.sqrt(2.0) * near
-        on &= (gap >= min_gap) | ((gap >= 1.0) & facing)
+                here = clearance[np.clip(r_half, 0, rows - 1), np.clip(c_half, 0, cols - 1)]
+                gap = np.maximum(gap, here)
+                floor = np.minimum(floor, here)
+        # A passage two cells wide has free cells of clearance 1 all round its middle; two
+        # basis points on one staircase wall have an occupied cell there.
+        on[where] = (gap >= min_gap) | (floor >= 1.0)
         far = clearance[ta] > clearance[tb]
         out[ta] |= on & far
         out[tb] |= on & ~far
