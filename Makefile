@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test test-fast lint demo bench bench-rooms sample-logs model map-scores topology topology-truth tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
+.PHONY: install test test-fast lint demo bench bench-rooms sample-logs model map-scores topology topology-truth topology-figures tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
 
 install: $(STAMP)
 
@@ -101,6 +101,10 @@ topology-truth: install
 	mkdir -p results
 	$(BIN)/python tools/topology_truth.py --seeds $(TRUTH_SEEDS) --resolutions 0.10,0.15 | tee results/topology_truth.md
 
+# The pictures of docs/topology.md: each step of extract-topology on office floors (fixed seeds).
+topology-figures: install
+	$(BIN)/python tools/topology_figures.py --out docs/img
+
 # Tables 2 and 3 on the ground-truth topologies, with at least the paper's number of
 # experiments per map (start/goal grids every SPACING_map cells).
 LOSS := results/loss
@@ -180,7 +184,9 @@ $(MAPPED)/%_unpruned/loss.json: $(MAPPED)/%_topo/topology.json
 	$(BIN)/thrunmap evaluate-loss $(<D) -q --spacing $(SPACING_$*) --paper $* --out $(@D) --force
 $(MAPPED)/%_pruned/loss.json: $(MAPPED)/%_topo/topology.json
 	$(BIN)/thrunmap evaluate-loss $(<D) -q --pruned --spacing $(SPACING_$*) --paper $* --out $(@D) --force
-MAPPED_LOSS := $(foreach w,map1 map2 map3,$(MAPPED)/$(w)_unpruned/loss.json $(MAPPED)/$(w)_pruned/loss.json)
+$(MAPPED)/%_metric/loss.json: $(MAPPED)/%_topo/topology.json
+	$(BIN)/thrunmap evaluate-loss $(<D) -q --metric --spacing $(SPACING_$*) --paper $* --out $(@D) --force
+MAPPED_LOSS := $(foreach w,map1 map2 map3,$(MAPPED)/$(w)_unpruned/loss.json $(MAPPED)/$(w)_pruned/loss.json $(MAPPED)/$(w)_metric/loss.json)
 $(TABLES)/table2.md $(TABLES)/table3.md: $(MAPPED_LOSS) loss-tables tools/loss_tables.py
 	mkdir -p $(TABLES)
 	$(BIN)/python tools/loss_tables.py $(LOSS) --mapped $(MAPPED) --out $(TABLES) --what "$(MAPPED_WHAT)"

@@ -4,9 +4,10 @@
     python tools/loss_tables.py GT_FOLDER --mapped DIR --out results   # `make table2 table3`
 
 GT_FOLDER holds the runs on the ground-truth C-space topologies ({map}_unpruned, {map}_pruned,
-{map}_metric); --mapped the runs on the topologies of the localized sonar maps. With --out,
-OUT/table2.md and OUT/table3.md give both (mapped first: the paper's maps were built from
-estimated poses) and OUT/tables.json the figures behind them.
+{map}_metric); --mapped the runs on the topologies of the localized sonar maps (the same three
+kinds). With --out, OUT/table2.md and OUT/table3.md give both (mapped first: the paper's maps
+were built from estimated poses; table2.md also the metric planner's losses) and
+OUT/tables.json the figures behind them.
 """
 
 from __future__ import annotations
@@ -89,6 +90,13 @@ def main() -> int:
             + "\n"
             + table(gt, pruned)
         )
+        if not pruned:
+            text += (
+                "\n"
+                + metric(args.mapped).replace("(unpruned)", f"(unpruned, {mapped_what})")
+                + "\n"
+                + metric(gt).replace("(unpruned)", "(unpruned, ground-truth C-space)")
+            )
         (args.out / f"table{number}.md").write_text(text)
         print(text)
         for m in MAPS:
@@ -98,6 +106,14 @@ def main() -> int:
             figures[f"{m}_{name}_ground_truth"] = json.loads(
                 (gt / f"{m}_{name}" / "loss.json").read_text()
             )
+        for m in MAPS:
+            if not pruned:
+                figures[f"{m}_metric_mapped"] = json.loads(
+                    (args.mapped / f"{m}_metric" / "loss.json").read_text()
+                )
+                figures[f"{m}_metric_ground_truth"] = json.loads(
+                    (gt / f"{m}_metric" / "loss.json").read_text()
+                )
     (args.out / "tables.json").write_text(json.dumps(figures, indent=1, sort_keys=True) + "\n")
     return 0
 
