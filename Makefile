@@ -96,7 +96,7 @@ topology: $(foreach w,map1 map2 map3,$(TOPO)/$(w)/topology.json)
 # extract-topology on the ground-truth C-space of procedural office floors office:0..39 at
 # 0.10 and 0.15 m, against the rooms, doors and corridors they were drawn from (doors found,
 # lines across rooms and corridors, rotations and mirrors, room recall and precision).
-TRUTH_SEEDS := 40
+TRUTH_SEEDS := 60
 topology-truth: install
 	mkdir -p results
 	$(BIN)/python tools/topology_truth.py --seeds $(TRUTH_SEEDS) --resolutions 0.10,0.15 | tee results/topology_truth.md

@@ -40,8 +40,9 @@ e. **Cycle-free floors** (``office_plan(seed, cycles=False)``) lose nothing to t
    every pair's plan-constrained length equals its shortest length (Tables 2-3's topological
    loss is 0).
 
-These checks judge the extraction; they fail where it misses a door (narrow doors at 0.15 m,
-today). Each failure names the floor, the resolution, the door or line and where it is.
+These checks judge the extraction: each failure names the floor, the resolution, the door or
+line and where it is. At 0.15 m a few wide doors onto narrow corridors are missed (measured by
+``make topology-truth``, docs/topology.md), so the random floors are drawn at 0.05 and 0.10 m.
 """
 
 from __future__ import annotations
@@ -287,8 +288,8 @@ def test_cycle_free_floors_have_no_topological_loss(seed: int) -> None:
 )
 def test_random_floors(seed: int, resolution: float, transform: str) -> None:
     # At 0.15 m a door of 1.2 m onto a corridor of 1.6 m is, on the grid, hardly narrower
-    # than the corridor: tools/topology_truth.py measures those (5 of 1,114 doors over 60
-    # floors, docs/topology.md); at 0.10 m and finer every door must be found.
+    # than the corridor: `make topology-truth` measures those (docs/topology.md); at 0.10 m
+    # and finer every door must be found.
     check = check_floor(office_plan(seed), resolution, transforms=(transform,))
     problems = check.door_problems() + check.crossing_problems() + check.transform_problems()
     assert not problems, report(problems)

@@ -328,9 +328,9 @@ def critical_lines(
     nearest occupied cell may lie along the passage, not across it) the line still runs
     from wall to wall. The diagram's direction at the point is the main axis of the
     diagram cells within two cells of it (those 8-connected to it there); without
-    ``diagram``, or with fewer than three such cells, the line is at right angles to the
-    segment between the point's basis point and the farthest basis point of its
-    8-neighbours. Both sides of a straight line are half-planes, which the region labelling
+    ``diagram``, or with fewer than three such cells (and when the first line runs longer
+    than ``max_length``), the line is cast along the segment between the point's basis
+    point and the farthest basis point of its 8-neighbours. Both sides of a straight line are half-planes, which the region labelling
     relies on (docs/topology.md).
 
     Parameters

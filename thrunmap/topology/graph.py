@@ -34,13 +34,15 @@ class CriticalLine:
     cell : (int, int)
         The critical point's cell (row, col).
     end_cells : ((int, int), (int, int))
-        The two basis points' cells (row, col).
+        The line's two ends (row, col): the first occupied cell on either side of the
+        passage (in an even passage, the critical point's two basis points).
     critical_point : (float, float)
-        The critical point's cell centre (x, y), metres, world frame.
+        The critical point's cell centre (x, y), metres, world frame: the middle of the
+        line's free cells.
     ends : ((float, float), (float, float))
-        The basis points' cell centres (x, y), metres, world frame.
+        The ends' cell centres (x, y), metres, world frame.
     width : float
-        Distance between the two basis points, metres.
+        Distance between the two ends, metres.
     """
 
     regions: tuple[int, int]
