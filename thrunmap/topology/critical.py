@@ -330,8 +330,8 @@ def critical_lines(
     diagram cells within two cells of it (those 8-connected to it there); without
     ``diagram``, or with fewer than three such cells (and when the first line runs longer
     than ``max_length``), the line is cast along the segment between the point's basis
-    point and the farthest basis point of its 8-neighbours. Both sides of a straight line are half-planes, which the region labelling
-    relies on (docs/topology.md).
+    point and the farthest basis point of its 8-neighbours. Both sides of a straight line
+    are half-planes, which the region labelling relies on (docs/topology.md).
 
     Parameters
     ----------
