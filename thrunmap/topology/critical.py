@@ -123,11 +123,11 @@ def critical_points(
         if free is not None and basis is not None:
             # The narrowest cross-section: the shortest wall-to-wall line among the
             # passage's narrowest diagram cells (then the most central of those).
-            # At most 16 cells tried, the nearest to their mean; each with the diagram's
+            # At most 8 cells tried, the nearest to their mean; each with the diagram's
             # direction there.
-            if len(rr) > 16:
+            if len(rr) > 8:
                 near = np.lexsort((cells[narrow], (rr - rr.mean()) ** 2 + (cc - cc.mean()) ** 2))
-                pick = np.sort(near[:16])
+                pick = np.sort(near[:8])
                 rr, cc, narrow = rr[pick], cc[pick], [narrow[i] for i in pick]
             width = np.array(
                 [
@@ -441,11 +441,16 @@ def _normal(
                         seen.add(nb)
                         mine.append(nb)
         if len(mine) >= 3:
-            pts = np.array(mine, dtype=np.float64).T
-            pts -= pts.mean(axis=1, keepdims=True)
-            _, v = np.linalg.eigh(pts @ pts.T)
-            dr_, dc_ = float(v[0, 1]), float(v[1, 1])  # the main axis: along the passage
-            return _canonical(-dc_, dr_)
+            # The main axis of the cells (along the passage), from their 2 x 2 scatter
+            # matrix in closed form: the angle 0.5 atan2(2 s_rc, s_rr - s_cc).
+            n = len(mine)
+            mr = sum(q[0] for q in mine) / n
+            mc = sum(q[1] for q in mine) / n
+            s_rr = sum((q[0] - mr) ** 2 for q in mine)
+            s_cc = sum((q[1] - mc) ** 2 for q in mine)
+            s_rc = sum((q[0] - mr) * (q[1] - mc) for q in mine)
+            angle = 0.5 * math.atan2(2.0 * s_rc, s_rr - s_cc)
+            return _canonical(-math.sin(angle), math.cos(angle))
     b1 = (int(basis[0, r, c]), int(basis[1, r, c]))
     best, b2 = -1.0, b1
     for dr in (-1, 0, 1):

@@ -264,15 +264,14 @@ def label_regions(
         lr, lc = line.rows, line.cols
         if len(lr) == 0:
             continue
-        # The line's neighbourhood, in a window around it (not the whole map).
-        r0, r1 = max(int(lr.min()) - 1, 0), min(int(lr.max()) + 2, rows)
-        c0, c1 = max(int(lc.min()) - 1, 0), min(int(lc.max()) + 2, cols)
-        ring = np.zeros((r1 - r0, c1 - c0), dtype=bool)
-        ring[lr - r0, lc - c0] = True
-        ring = (
-            ndimage.binary_dilation(ring, structure=_FOUR) & ~cut[r0:r1, c0:c1] & free[r0:r1, c0:c1]
-        )
-        found, counts = np.unique(labels[r0:r1, c0:c1][ring], return_counts=True)
+        # The cells 4-beside the line (each once), free and on no line.
+        nr = np.concatenate([lr - 1, lr + 1, lr, lr])
+        nc = np.concatenate([lc, lc, lc - 1, lc + 1])
+        ok = (nr >= 0) & (nr < rows) & (nc >= 0) & (nc < cols)
+        flat = np.unique(nr[ok] * cols + nc[ok])
+        ring_r, ring_c = np.divmod(flat, cols)
+        keep = free[ring_r, ring_c] & ~cut[ring_r, ring_c]
+        found, counts = np.unique(labels[ring_r[keep], ring_c[keep]], return_counts=True)
         touching = [(int(k), int(v)) for k, v in zip(found, counts, strict=True) if k >= 0]
         if len(touching) < 2:
             continue  # the line separates nothing
