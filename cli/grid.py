@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from .options import (
+    FiniteFloatRange,
     emit_json,
     err_console,
     json_option,
@@ -72,7 +73,7 @@ def _print_score(console: Any, score: MapScore) -> None:
 @model_option
 @click.option(
     "--resolution",
-    type=click.FloatRange(0, 2.0, min_open=True),
+    type=FiniteFloatRange(0, 2.0, min_open=True),
     default=0.15,
     show_default=True,
     help="Cell size (m).",
@@ -85,7 +86,7 @@ def _print_score(console: Any, score: MapScore) -> None:
 )
 @click.option(
     "--gamma",
-    type=click.FloatRange(0, 1, min_open=True),
+    type=FiniteFloatRange(0, 1, min_open=True),
     default=0.9999,
     show_default=True,
     help="Decay of old evidence per scan (1: none).",
@@ -105,7 +106,7 @@ def _print_score(console: Any, score: MapScore) -> None:
 )
 @click.option(
     "--update-margin",
-    type=click.FloatRange(0, 0.5, max_open=True),
+    type=FiniteFloatRange(0, 0.5, max_open=True),
     default=0.15,
     show_default=True,
     help="A scan updates a cell only where its local P(occupied) "

@@ -6,7 +6,14 @@ from pathlib import Path
 
 import click
 
-from .options import emit_json, err_console, json_option, quiet_option, seed_option
+from .options import (
+    FiniteFloatRange,
+    emit_json,
+    err_console,
+    json_option,
+    quiet_option,
+    seed_option,
+)
 
 
 @click.group("import")
@@ -40,7 +47,7 @@ def import_group() -> None:
 )
 @click.option(
     "--drift",
-    type=click.FloatRange(0, 100),
+    type=FiniteFloatRange(0, 100),
     default=0.0,
     show_default=True,
     help="Add wheel-encoder drift to the odometry: the simulator's error model scaled by "
@@ -61,7 +68,7 @@ def import_group() -> None:
 )
 @click.option(
     "--max-range",
-    type=click.FloatRange(0, None, min_open=True),
+    type=FiniteFloatRange(0, None, min_open=True),
     default=81.83,
     show_default=True,
     help="FLASER readings at or beyond this are no returns (ROBOTLASER1 lines carry their own).",

@@ -9,6 +9,7 @@ import click
 
 from .grid import _print_score
 from .options import (
+    FiniteFloatRange,
     emit_json,
     err_console,
     json_option,
@@ -33,7 +34,7 @@ def _gain(name: str, text: str) -> Callable[[FC], FC]:
     sonar, laser = TUNED["sonar"][name], TUNED["laser"][name]
     return click.option(
         f"--{name}",
-        type=click.FloatRange(0, None),
+        type=FiniteFloatRange(0, None),
         default=None,
         help=f"{text} [default: {sonar:g} for sonar, {laser:g} for laser]",
     )
@@ -68,14 +69,14 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
 @model_option
 @click.option(
     "--resolution",
-    type=click.FloatRange(0, 2.0, min_open=True),
+    type=FiniteFloatRange(0, 2.0, min_open=True),
     default=0.15,
     show_default=True,
     help="Cell size (m).",
 )
 @click.option(
     "--gamma",
-    type=click.FloatRange(0, 1, min_open=True),
+    type=FiniteFloatRange(0, 1, min_open=True),
     default=0.9999,
     show_default=True,
     help="Decay of old evidence per scan (1: none).",
@@ -208,7 +209,7 @@ def localize(
 )
 @click.option(
     "--tolerance",
-    type=click.FloatRange(0, None),
+    type=FiniteFloatRange(0, None),
     default=0.01,
     show_default=True,
     help="How far (s) a relation's time may be from the nearest trajectory pose.",

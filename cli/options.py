@@ -18,6 +18,20 @@ if TYPE_CHECKING:
     from thrunmap.sim.simulator import SimConfig
     from thrunmap.sim.world import World
 
+
+class FiniteFloatRange(click.FloatRange):
+    """``click.FloatRange`` that also refuses NaN and infinities (which compare as in range)."""
+
+    name = "float range"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        """Convert like ``FloatRange``, then refuse a value that is not finite."""
+        out = super().convert(value, param, ctx)
+        if not math.isfinite(out):
+            self.fail(f"{value!r} is not a finite number.", param, ctx)
+        return out
+
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 seed_option = click.option(
@@ -142,7 +156,7 @@ def duration_option(help_text: str) -> Callable[[F], F]:
     """--duration: simulated seconds (positive), default None."""
     return click.option(
         "--duration",
-        type=click.FloatRange(min=0, min_open=True),
+        type=FiniteFloatRange(min=0, min_open=True),
         default=None,
         help=help_text,
     )
@@ -177,35 +191,35 @@ def robot_options(*, no_sonar: bool) -> Callable[[F], F]:
     stack += [
         click.option(
             "--odom-noise",
-            type=click.FloatRange(min=0),
+            type=FiniteFloatRange(min=0),
             default=1.0,
             show_default=True,
             help="Multiplier of every odometry error (0: perfect dead reckoning).",
         ),
         click.option(
             "--max-speed",
-            type=click.FloatRange(min=0.05, max=2.0),
+            type=FiniteFloatRange(min=0.05, max=2.0),
             default=0.9,
             show_default=True,
             help="Top speed, m/s.",
         ),
         click.option(
             "--scan-rate",
-            type=click.FloatRange(min=0.5, max=50),
+            type=FiniteFloatRange(min=0.5, max=50),
             default=5.0,
             show_default=True,
             help="Scans per second.",
         ),
         click.option(
             "--odom-rate",
-            type=click.FloatRange(min=1, max=100),
+            type=FiniteFloatRange(min=1, max=100),
             default=10.0,
             show_default=True,
             help="Odometry, /tf and ground-truth messages per second.",
         ),
         click.option(
             "--robot-radius",
-            type=click.FloatRange(min=0.1, max=1.0),
+            type=FiniteFloatRange(min=0.1, max=1.0),
             default=None,
             help="Override the world's robot radius (m).",
         ),
@@ -247,14 +261,14 @@ def mapping_robot_options(prefix: str = "") -> Callable[[F], F]:
         ),
         click.option(
             "--gamma",
-            type=click.FloatRange(min=0, max=1, min_open=True),
+            type=FiniteFloatRange(min=0, max=1, min_open=True),
             default=0.9999,
             show_default=True,
             help=f"{prefix}Decay of the robot's map per scan (1: no decay).",
         ),
         click.option(
             "--resolution",
-            type=click.FloatRange(min=0.05, max=0.5),
+            type=FiniteFloatRange(min=0.05, max=0.5),
             default=0.15,
             show_default=True,
             help=f"{prefix}Cell size of the robot's map, metres.",

@@ -6,7 +6,14 @@ from pathlib import Path
 
 import click
 
-from .options import emit_json, err_console, json_option, parse_point, quiet_option
+from .options import (
+    FiniteFloatRange,
+    emit_json,
+    err_console,
+    json_option,
+    parse_point,
+    quiet_option,
+)
 
 
 @click.command("plan")
@@ -90,7 +97,7 @@ def plan(
 )
 @click.option(
     "--spacing",
-    type=click.FloatRange(1, 1000),
+    type=FiniteFloatRange(1, 1000),
     default=4.0,
     show_default=True,
     help="Starts and goals are the free cells of a grid this many cells apart (need not be "
@@ -99,7 +106,7 @@ def plan(
 @click.option("--all-pairs", is_flag=True, help="Every pair of free cells (--spacing 1).")
 @click.option(
     "--bin-width",
-    type=click.FloatRange(0, None, min_open=True),
+    type=FiniteFloatRange(0, None, min_open=True),
     default=2.0,
     show_default=True,
     help="Width (m) of the shortest-path length bins of the loss distribution.",

@@ -9,6 +9,7 @@ import click
 from thrunmap.sensing.training import EVALUATION_WORLDS, TrainConfig
 
 from .options import (
+    FiniteFloatRange,
     emit_json,
     err_console,
     json_option,
@@ -93,13 +94,13 @@ _TRAIN = TrainConfig()  # the defaults of train-net, in one place
 )
 @click.option(
     "--learning-rate",
-    type=click.FloatRange(0, 1, min_open=True),
+    type=FiniteFloatRange(0, 1, min_open=True),
     default=_TRAIN.learning_rate,
     show_default=True,
 )
 @click.option(
     "--resolution",
-    type=click.FloatRange(0.02, 1.0),
+    type=FiniteFloatRange(0.02, 1.0),
     default=_TRAIN.resolution,
     show_default=True,
     help="Local grid resolution (m) of the training cells.",
@@ -225,7 +226,7 @@ def train_net(
 )
 @click.option(
     "--resolution",
-    type=click.FloatRange(0.02, 1.0),
+    type=FiniteFloatRange(0.02, 1.0),
     default=0.15,
     show_default=True,
     help="Local grid resolution (m).",

@@ -10,6 +10,7 @@ from rich.table import Table
 
 from .exploration import drive_options, run_robot
 from .options import (
+    FiniteFloatRange,
     duration_option,
     emit_json,
     json_option,
@@ -252,7 +253,7 @@ def info(
 @click.option("--force", is_flag=True, help="Replace existing --export-map folders.")
 @click.option(
     "--resolution",
-    type=click.FloatRange(min=0.01, max=1.0),
+    type=FiniteFloatRange(min=0.01, max=1.0),
     default=0.1,
     show_default=True,
     help="Grid resolution (m) for --stats and --png.",

@@ -8,7 +8,7 @@ import click
 
 from thrunmap.topology import TopologyOptions
 
-from .options import emit_json, err_console, json_option, quiet_option
+from .options import FiniteFloatRange, emit_json, err_console, json_option, quiet_option
 
 _TOPO = TopologyOptions()  # the defaults, in one place
 
@@ -31,14 +31,14 @@ _TOPO = TopologyOptions()  # the defaults, in one place
 )
 @click.option(
     "--threshold",
-    type=click.FloatRange(0, 1, min_open=True, max_open=True),
+    type=FiniteFloatRange(0, 1, min_open=True, max_open=True),
     default=0.5,
     show_default=True,
     help="A map folder's cells below this P(occupied) (and explored) are free.",
 )
 @click.option(
     "--resolution",
-    type=click.FloatRange(0, 10, min_open=True),
+    type=FiniteFloatRange(0, 10, min_open=True),
     default=None,
     help="Metres per pixel, for an image MAP.",
 )
@@ -51,56 +51,56 @@ _TOPO = TopologyOptions()  # the defaults, in one place
 )
 @click.option(
     "--min-depth",
-    type=click.FloatRange(0),
+    type=FiniteFloatRange(0),
     default=_TOPO.min_depth,
     show_default=True,
     help="Critical points: free space widens by at least this (m) on both sides.",
 )
 @click.option(
     "--min-rise",
-    type=click.FloatRange(0),
+    type=FiniteFloatRange(0),
     default=_TOPO.min_rise,
     show_default=True,
     help="Critical points: and by at least this fraction of the passage's clearance.",
 )
 @click.option(
     "--min-angle",
-    type=click.FloatRange(0, 180),
+    type=FiniteFloatRange(0, 180),
     default=_TOPO.min_angle_deg,
     show_default=True,
     help="Degrees between a critical point's two basis points.",
 )
 @click.option(
     "--spur-length",
-    type=click.FloatRange(0),
+    type=FiniteFloatRange(0),
     default=_TOPO.spur_length,
     show_default=True,
     help="Drop Voronoi dead-end branches shorter than this (m).",
 )
 @click.option(
     "--min-region-area",
-    type=click.FloatRange(0),
+    type=FiniteFloatRange(0),
     default=_TOPO.min_region_area,
     show_default=True,
     help="Merge regions smaller than this (m^2) into a neighbour.",
 )
 @click.option(
     "--max-width",
-    type=click.FloatRange(0, min_open=True),
+    type=FiniteFloatRange(0, min_open=True),
     default=_TOPO.max_width,
     show_default=True,
     help="No critical lines across openings wider than this (m).",
 )
 @click.option(
     "--min-width",
-    type=click.FloatRange(0),
+    type=FiniteFloatRange(0),
     default=_TOPO.min_width,
     show_default=True,
     help="Close passages whose line crosses less free space than this (m): gaps in walls.",
 )
 @click.option(
     "--room-area",
-    type=click.FloatRange(0),
+    type=FiniteFloatRange(0),
     default=_TOPO.room_area,
     show_default=True,
     help="--prune never merges two regions this large (m^2), rooms; 0: the paper's rule.",

@@ -147,6 +147,31 @@ def test_bad_maps(tmp_path: Path) -> None:
     assert not (tmp_path / "t").exists()
 
 
+@pytest.mark.parametrize(
+    "option", ["--min-rise", "--min-width", "--room-area", "--max-width", "--min-depth"]
+)
+@pytest.mark.parametrize("value", ["nan", "inf", "-1"])
+def test_topology_options_must_be_finite_and_in_range(
+    tmp_path: Path, option: str, value: str
+) -> None:
+    Image.fromarray(np.full((20, 20), 255, np.uint8)).save(tmp_path / "white.png")
+    result = CliRunner().invoke(
+        main,
+        [
+            "extract-topology",
+            str(tmp_path / "white.png"),
+            "--resolution",
+            "0.05",
+            option,
+            value,
+            "--out",
+            str(tmp_path / "t"),
+        ],
+    )
+    assert result.exit_code == 2 and option in result.output, result.output
+    assert not (tmp_path / "t").exists()
+
+
 def test_cli_on_a_ground_truth_map(tmp_path: Path) -> None:
     runner = CliRunner()
     gt = tmp_path / "gt"

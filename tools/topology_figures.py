@@ -66,12 +66,13 @@ from thrunmap.topology import (
     LineCells,
     TopologyOptions,
     TopoMap,
-    critical_lines,
-    critical_points,
-    drop_spurs,
+    bisector_cells,
+    branch_cells,
+    clean_diagram,
+    distance_and_basis,
     extract_topology,
+    find_lines,
 )
-from thrunmap.topology.voronoi import bisector_cells, branch_cells
 
 RESOLUTION = 0.10  # m per cell
 OPTIONS = TopologyOptions()
@@ -240,14 +241,7 @@ class Stages:
 
 def without_spurs(full: Mask, clearance: NDArray[np.float64]) -> Mask:
     """Drop a diagram's spurs and its pieces no longer than a spur, as the extraction does."""
-    spur = max(1, round(OPTIONS.spur_length / RESOLUTION))
-    diagram = drop_spurs(full, spur, clearance)
-    pieces, n = ndimage.label(diagram, structure=EIGHT)
-    if n:
-        small = np.bincount(pieces.ravel(), minlength=n + 1) <= spur
-        small[0] = False
-        diagram &= ~small[pieces]
-    return diagram
+    return clean_diagram(full, max(1, round(OPTIONS.spur_length / RESOLUTION)), clearance)
 
 
 def points_and_lines(
@@ -258,24 +252,7 @@ def points_and_lines(
     basis: NDArray[np.int64],
 ) -> tuple[list[Cell], list[LineCells]]:
     """Find the critical points and lines of a diagram with the extraction's options."""
-    points = critical_points(
-        diagram,
-        opposite,
-        clearance,
-        max_clearance=OPTIONS.max_width / RESOLUTION / 2.0,
-        min_depth=OPTIONS.min_depth / RESOLUTION,
-        min_rise=OPTIONS.min_rise,
-        free=free,
-        basis=basis,
-    )
-    _, lines = critical_lines(
-        free,
-        basis,
-        points,
-        resolution=RESOLUTION,
-        diagram=diagram,
-        max_length=[2.0 * (1.0 + OPTIONS.min_rise) * clearance[p] + 2.0 for p in points],
-    )
+    points, _, lines = find_lines(free, diagram, opposite, clearance, basis, RESOLUTION, OPTIONS)
     return points, lines
 
 
@@ -294,10 +271,7 @@ def stages(free: Mask, spec: GridSpec) -> Stages:
     Stages
         The steps, and the extraction's result.
     """
-    padded = np.pad(free, 1, constant_values=False)
-    dist_p, idx_p = ndimage.distance_transform_edt(padded, return_indices=True)
-    clearance = np.ascontiguousarray(dist_p[1:-1, 1:-1])
-    basis = np.ascontiguousarray(idx_p[:, 1:-1, 1:-1] - 1)
+    clearance, basis = distance_and_basis(free)
     sep = OPTIONS.basis_separation
     plain = bisector_cells(free, clearance, basis, basis_separation=sep, min_angle_deg=0.0)
     full = branch_cells(free, clearance, basis, basis_separation=sep)

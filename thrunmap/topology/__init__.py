@@ -11,8 +11,16 @@ from __future__ import annotations
 from .critical import LineCells, critical_lines, critical_points
 from .graph import CriticalLine, TopoMap, hop_plans, statistics, triplets
 from .pruning import merge_small_regions, prune
-from .regions import TopologyError, TopologyOptions, extract_topology, label_regions
-from .voronoi import drop_spurs, neighbour_count, voronoi
+from .regions import TopologyError, TopologyOptions, extract_topology, find_lines, label_regions
+from .voronoi import (
+    bisector_cells,
+    branch_cells,
+    clean_diagram,
+    distance_and_basis,
+    drop_spurs,
+    neighbour_count,
+    voronoi,
+)
 
 __all__ = [
     "CriticalLine",
@@ -20,10 +28,15 @@ __all__ = [
     "TopoMap",
     "TopologyError",
     "TopologyOptions",
+    "bisector_cells",
+    "branch_cells",
+    "clean_diagram",
     "critical_lines",
     "critical_points",
+    "distance_and_basis",
     "drop_spurs",
     "extract_topology",
+    "find_lines",
     "hop_plans",
     "label_regions",
     "merge_small_regions",

@@ -102,8 +102,7 @@ def critical_points(
     # out). Only minima that live at least up to their rise level are looked at further: a
     # breadth-first walk of their passage for the two-sided test.
     rows, cols = diagram.shape
-    flat_d = diagram.ravel()
-    cells = np.flatnonzero(flat_d)
+    cells = np.flatnonzero(diagram.ravel())
     if len(cells) == 0:
         return []
     c = clearance.ravel()
@@ -152,10 +151,7 @@ def _section_width(
     free: NDArray[np.bool_], point: tuple[int, int], normal: tuple[float, float]
 ) -> float:
     """Return the length (cells) of the wall-to-wall line along ``normal`` through ``point``."""
-    nr, nc = normal
-    _, _, e1 = _ray(free, point, (nr, nc))
-    _, _, e2 = _ray(free, point, (-nr, -nc))
-    return math.hypot(e1[0] - e2[0], e1[1] - e2[1])
+    return math.dist(*_cross(free, point, normal)[0])
 
 
 def _rise_level(c: float, min_depth: float, min_rise: float) -> float:
@@ -267,28 +263,6 @@ def _diagram_neighbours(
             table[ok, k] = index[rr[ok] * cols + cc[ok]]
             k += 1
     return [[j for j in row if j >= 0] for row in table.tolist()]
-
-
-def _passage(
-    start: int, nbrs: list[list[int]], values: NDArray[np.float64], level: float
-) -> tuple[list[int], set[int]]:
-    """Walk the diagram from ``start`` below ``level``: the passage and the cells it leaves by."""
-    seen = {start}
-    basin = [start]
-    exits: set[int] = set()
-    head = 0
-    while head < len(basin):
-        i = basin[head]
-        head += 1
-        for j in nbrs[i]:
-            if j in seen:
-                continue
-            seen.add(j)
-            if values[j] < level:
-                basin.append(j)
-            else:
-                exits.add(j)
-    return basin, exits
 
 
 def _sides(basin: list[int], exits: set[int], narrow: set[int], nbrs: list[list[int]]) -> int:
@@ -499,14 +473,3 @@ def _ray(
         out_r.append(cell[0])
         out_c.append(cell[1])
         last = cell
-
-
-def _line_cells(
-    a: tuple[float, float], b: tuple[float, float]
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Return the cells of the segment from cell ``a`` to cell ``b``, both included."""
-    n = math.ceil(max(abs(b[0] - a[0]), abs(b[1] - a[1])) * 2) + 1
-    t = np.linspace(0.0, 1.0, n)
-    rr = np.rint(a[0] + (b[0] - a[0]) * t).astype(np.int64)
-    cc = np.rint(a[1] + (b[1] - a[1]) * t).astype(np.int64)
-    return rr, cc

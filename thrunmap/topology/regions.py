@@ -20,9 +20,15 @@ from ..geometry import GridSpec
 from .critical import LineCells, critical_lines, critical_points
 from .graph import CriticalLine, TopoMap
 from .pruning import merge_small_regions
-from .voronoi import bisector_cells, branch_cells, drop_spurs
+from .voronoi import bisector_cells, branch_cells, clean_diagram, distance_and_basis
 
-__all__ = ["TopologyError", "TopologyOptions", "extract_topology", "label_regions"]
+__all__ = [
+    "TopologyError",
+    "TopologyOptions",
+    "extract_topology",
+    "find_lines",
+    "label_regions",
+]
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
 
@@ -144,41 +150,13 @@ def _extract(
         r1 - r0,
         c1 - c0,
     )
-    padded = np.pad(sub, 1, constant_values=False)
-    dist_p, idx_p = ndimage.distance_transform_edt(padded, return_indices=True)
-    dist = np.ascontiguousarray(dist_p[1:-1, 1:-1])
-    idx = np.ascontiguousarray(idx_p[:, 1:-1, 1:-1] - 1)
+    dist, idx = distance_and_basis(sub)
     full = branch_cells(sub, dist, idx, basis_separation=opt.basis_separation)
-    opposite = bisector_cells(
+    diagram = clean_diagram(full, max(1, round(opt.spur_length / resolution)), dist)
+    opposite = diagram & bisector_cells(
         sub, dist, idx, basis_separation=opt.basis_separation, min_angle_deg=opt.min_angle_deg
     )
-    spur = max(1, round(opt.spur_length / resolution))
-    diagram = drop_spurs(full, spur, dist)
-    # Pieces of diagram shorter than a spur that touch nothing (stubs by a wall) go too.
-    pieces, n_pieces = ndimage.label(diagram, structure=np.ones((3, 3), dtype=bool))
-    if n_pieces:
-        small = np.bincount(pieces.ravel(), minlength=n_pieces + 1) <= spur
-        small[0] = False
-        diagram &= ~small[pieces]
-    opposite &= diagram
-    chosen = critical_points(
-        diagram,
-        opposite,
-        dist,
-        max_clearance=opt.max_width / resolution / 2.0,
-        min_depth=opt.min_depth / resolution,
-        min_rise=opt.min_rise,
-        free=sub,
-        basis=idx,
-    )
-    cut, raw_lines = critical_lines(
-        sub,
-        idx,
-        chosen,
-        resolution=resolution,
-        diagram=diagram,
-        max_length=[2.0 * (1.0 + opt.min_rise) * dist[p] + 2.0 for p in chosen],
-    )
+    _, cut, raw_lines = find_lines(sub, diagram, opposite, dist, idx, resolution, opt)
     narrow = [len(line.rows) * resolution < opt.min_width - 1e-9 for line in raw_lines]
     closed = np.zeros(sub.shape, dtype=bool)
     for line, is_narrow in zip(raw_lines, narrow, strict=True):
@@ -208,6 +186,60 @@ def _extract(
     points = [(line.point[0] + r0, line.point[1] + c0) for line in raw_lines]
     topo = TopoMap(whole_free, spec, labels, lines, whole_diagram, points, clearance)
     return merge_small_regions(topo, min_cells=opt.min_region_area / resolution**2)
+
+
+def find_lines(
+    free: NDArray[np.bool_],
+    diagram: NDArray[np.bool_],
+    opposite: NDArray[np.bool_],
+    clearance: NDArray[np.float64],
+    basis: NDArray[np.int64],
+    resolution: float,
+    options: TopologyOptions,
+) -> tuple[list[tuple[int, int]], NDArray[np.bool_], list[LineCells]]:
+    """Find a diagram's critical points and draw their lines, with ``options`` in metres.
+
+    Parameters
+    ----------
+    free : (rows, cols) ndarray of bool
+        True = free.
+    diagram, opposite : (rows, cols) ndarray of bool
+        The cleaned diagram, and its cells with basis points on opposite sides.
+    clearance, basis : ndarray
+        As :func:`~thrunmap.topology.voronoi.distance_and_basis` returns them.
+    resolution : float
+        m/cell.
+    options : TopologyOptions
+        The extraction's options.
+
+    Returns
+    -------
+    points : list of (int, int)
+        The critical points the sweep chose (:func:`~thrunmap.topology.critical_points`).
+    cut : (rows, cols) ndarray of bool
+        The free cells on any line.
+    lines : list of LineCells
+        One per point (:func:`~thrunmap.topology.critical_lines`).
+    """
+    points = critical_points(
+        diagram,
+        opposite,
+        clearance,
+        max_clearance=options.max_width / resolution / 2.0,
+        min_depth=options.min_depth / resolution,
+        min_rise=options.min_rise,
+        free=free,
+        basis=basis,
+    )
+    cut, lines = critical_lines(
+        free,
+        basis,
+        points,
+        resolution=resolution,
+        diagram=diagram,
+        max_length=[2.0 * (1.0 + options.min_rise) * clearance[p] + 2.0 for p in points],
+    )
+    return points, cut, lines
 
 
 def _shifted(line: CriticalLine, dr: int, dc: int) -> CriticalLine:

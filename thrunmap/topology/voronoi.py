@@ -19,6 +19,8 @@ __all__ = [
     "bisector_cells",
     "bisector_masks",
     "branch_cells",
+    "clean_diagram",
+    "distance_and_basis",
     "drop_spurs",
     "neighbour_count",
     "voronoi",
@@ -52,14 +54,37 @@ def voronoi(
         The (row, col) of every cell's nearest occupied cell (-1 or ``rows``/``cols`` for the
         border beyond the grid).
     """
-    padded = np.pad(free, 1, constant_values=False)
-    dist, idx = ndimage.distance_transform_edt(padded, return_indices=True)
-    dist = np.ascontiguousarray(dist[1:-1, 1:-1])
-    idx = np.ascontiguousarray(idx[:, 1:-1, 1:-1] - 1)
+    dist, idx = distance_and_basis(free)
     diagram = bisector_cells(
         free, dist, idx, basis_separation=basis_separation, min_angle_deg=min_angle_deg
     )
     return diagram, dist, idx
+
+
+def distance_and_basis(
+    free: NDArray[np.bool_],
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Return every cell's clearance and basis point (cells beyond the grid are occupied).
+
+    Parameters
+    ----------
+    free : (rows, cols) ndarray of bool
+        True = free.
+
+    Returns
+    -------
+    clearance : (rows, cols) ndarray of float64
+        Cells from every cell's centre to its nearest occupied cell's centre (0 on occupied
+        cells).
+    basis : (2, rows, cols) ndarray of int64
+        The (row, col) of that cell (-1 or ``rows``/``cols`` for the border beyond the grid).
+    """
+    padded = np.pad(free, 1, constant_values=False)
+    dist, idx = ndimage.distance_transform_edt(padded, return_indices=True)
+    return (
+        np.ascontiguousarray(dist[1:-1, 1:-1]),
+        np.ascontiguousarray(idx[:, 1:-1, 1:-1] - 1),
+    )
 
 
 def bisector_cells(
@@ -226,6 +251,36 @@ def neighbour_count(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
         - mask,
         dtype=np.int64,
     )
+
+
+def clean_diagram(
+    diagram: NDArray[np.bool_], length_cells: int, clearance: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """Drop a diagram's spurs (:func:`drop_spurs`) and its pieces of at most ``length_cells``.
+
+    Pieces that short touch nothing: stubs beside a wall.
+
+    Parameters
+    ----------
+    diagram : (rows, cols) ndarray of bool
+        A diagram, left unchanged.
+    length_cells : int
+        The longest spur, and the largest piece, removed, in cells.
+    clearance : (rows, cols) ndarray of float64
+        Distance to the nearest occupied cell (spurs that widen towards their end stay).
+
+    Returns
+    -------
+    (rows, cols) ndarray of bool
+        The cleaned copy.
+    """
+    out = drop_spurs(diagram, length_cells, clearance)
+    pieces, n_pieces = ndimage.label(out, structure=np.ones((3, 3), dtype=bool))
+    if n_pieces:
+        small = np.bincount(pieces.ravel(), minlength=n_pieces + 1) <= length_cells
+        small[0] = False
+        out &= ~small[pieces]
+    return out
 
 
 def drop_spurs(
