@@ -203,6 +203,7 @@ def run_robot(
     and picture go to ``map_out`` and ``png``) and print its summary: simulate, explore and
     navigate end here."""
     from thrunmap.pipeline import simulate_to_log
+    from thrunmap.pipeline._files import staged_outputs
     from thrunmap.pipeline.explore import (
         TruthWatch,
         driver_report,
@@ -212,15 +213,29 @@ def run_robot(
 
     if out.suffix != ".mcap":
         raise click.UsageError(f"--out '{out}' must end in .mcap.")
-    if map_out is not None and map_out.exists() and not force:
-        raise click.UsageError(f"--map-out '{map_out}' exists; pass --force to replace it.")
     if png is not None and png.suffix != ".png":
         raise click.UsageError(f"--png '{png}' must end in .png.")
     console = err_console(quiet or as_json)
     watch = None if drive is None else TruthWatch(w, make_driver(w, config, drive))
     duration = config.duration
-    with progress_bar(duration or 0, f"simulating {w.name}", quiet=quiet or not duration) as tick:
-        w, summary, count = simulate_to_log(w, out, config, progress=tick, driver=watch)
+    key = "exploration" if drive is not None and drive.mode == "explore" else "navigation"
+    report = None
+    # The log, the map and the picture appear together, or none of them.
+    with staged_outputs(out, map_out, png, force=force) as staged:
+        # Without --duration the run ends when the tour (or the exploration) does: the bar
+        # then counts simulated seconds without a total.
+        with progress_bar(duration, f"simulating {w.name}", quiet=quiet, unit="s") as tick:
+            w, summary, count = simulate_to_log(
+                w, staged.path(out), config, progress=tick, driver=watch
+            )
+        if watch is not None:
+            write_driver_outputs(
+                watch,
+                map_out=None if map_out is None else staged.path(map_out),
+                png=None if png is None else staged.path(png),
+                force=True,
+            )
+            report = driver_report(watch)
     result: dict[str, Any] = {
         "log": str(out),
         "world": w.name,
@@ -228,11 +243,7 @@ def run_robot(
         "messages": count,
         **summary.as_dict(),
     }
-    key = "exploration" if drive is not None and drive.mode == "explore" else "navigation"
-    report = None
-    if watch is not None:
-        write_driver_outputs(watch, map_out=map_out, png=png, force=force)
-        report = driver_report(watch)
+    if report is not None:
         result[key] = report.as_dict()
     if as_json:
         emit_json(result)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -11,11 +12,15 @@ from .options import (
     FiniteFloatRange,
     emit_json,
     err_console,
+    force_option,
+    gamma_option,
     json_option,
     model_option,
     out_console,
     progress_bar,
     quiet_option,
+    resolution_option,
+    sensor_option,
     topic_options,
 )
 
@@ -32,6 +37,8 @@ def _extent(text: str | None) -> tuple[float, float, float, float] | None:
         raise click.BadParameter(
             f"'{text}' is not XMIN,YMIN,XMAX,YMAX in metres.", param_hint="--extent"
         ) from None
+    if not all(math.isfinite(v) for v in (x0, y0, x1, y1)):
+        raise click.BadParameter(f"'{text}' is not four finite numbers.", param_hint="--extent")
     if not (x1 > x0 and y1 > y0):
         raise click.BadParameter(
             f"'{text}': XMAX must exceed XMIN and YMAX YMIN.", param_hint="--extent"
@@ -62,35 +69,16 @@ def _print_score(console: Any, score: MapScore) -> None:
     show_default=True,
     help="Where the scans were taken: odom, truth (simulated logs), or a TUM file.",
 )
-@click.option(
-    "--sensor",
-    type=click.Choice(["network", "classic", "laser"]),
-    default="network",
-    show_default=True,
-    help="Interpretation: the sonar network, the classic inverse "
-    "sonar model, or the laser beam model (/scan).",
-)
+@sensor_option()
 @model_option
-@click.option(
-    "--resolution",
-    type=FiniteFloatRange(0, 2.0, min_open=True),
-    default=0.15,
-    show_default=True,
-    help="Cell size (m).",
-)
+@resolution_option()
 @click.option(
     "--extent",
     default=None,
     metavar="XMIN,YMIN,XMAX,YMAX",
     help="Map extent in metres (default: the trajectory plus the sensor range).",
 )
-@click.option(
-    "--gamma",
-    type=FiniteFloatRange(0, 1, min_open=True),
-    default=0.9999,
-    show_default=True,
-    help="Decay of old evidence per scan (1: none).",
-)
+@gamma_option()
 @click.option(
     "--init-map",
     type=click.Path(path_type=Path, exists=False),
@@ -112,7 +100,7 @@ def _print_score(console: Any, score: MapScore) -> None:
     help="A scan updates a cell only where its local P(occupied) "
     "differs from 0.5 by more than this (weak evidence is left out).",
 )
-@click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
+@force_option()
 @click.option("--no-score", is_flag=True, help="Do not score against the log's ground truth.")
 @topic_options
 @quiet_option
@@ -179,7 +167,7 @@ def build_grid(
     )
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     console = err_console(quiet or as_json)
-    with progress_bar(0, "integrating", quiet=True) as tick:
+    with progress_bar(1.0, "integrating", quiet=quiet or as_json) as tick:
         result = run_build(log, out, options, topics=topics, progress=tick)
     if as_json:
         emit_json(result.as_dict())

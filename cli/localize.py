@@ -12,11 +12,15 @@ from .options import (
     FiniteFloatRange,
     emit_json,
     err_console,
+    force_option,
+    gamma_option,
     json_option,
     model_option,
     out_console,
     progress_bar,
     quiet_option,
+    resolution_option,
+    sensor_option,
     topic_options,
 )
 
@@ -58,29 +62,10 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
     required=True,
     help="Folder to write (trajectory.tum, the map files, localize.json, localize.png).",
 )
-@click.option(
-    "--sensor",
-    type=click.Choice(["network", "classic", "laser"]),
-    default="network",
-    show_default=True,
-    help="Interpretation: the sonar network, the classic inverse sonar model, "
-    "or the laser beam model (/scan).",
-)
+@sensor_option()
 @model_option
-@click.option(
-    "--resolution",
-    type=FiniteFloatRange(0, 2.0, min_open=True),
-    default=0.15,
-    show_default=True,
-    help="Cell size (m).",
-)
-@click.option(
-    "--gamma",
-    type=FiniteFloatRange(0, 1, min_open=True),
-    default=0.9999,
-    show_default=True,
-    help="Decay of old evidence per scan (1: none).",
-)
+@resolution_option()
+@gamma_option()
 @_gain("a1", "Gain of the odometry position term (per m^2).")
 @_gain("a2", "Gain of the odometry heading term (per rad^2).")
 @_gain("a3", "Gain of the map correlation.")
@@ -98,7 +83,7 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
     is_flag=True,
     help="Track without odometry (the last motion is repeated as the prediction).",
 )
-@click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
+@force_option()
 @click.option("--no-score", is_flag=True, help="Do not score the maps against the log's world.")
 @topic_options
 @quiet_option
@@ -174,7 +159,7 @@ def localize(
     )
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     console = err_console(quiet or as_json)
-    with progress_bar(0, "localizing", quiet=True) as tick:
+    with progress_bar(1.0, "localizing", quiet=quiet or as_json) as tick:
         result = localize_log(log, out, job, topics=topics, progress=tick)
     if as_json:
         emit_json(result.as_dict())
@@ -202,7 +187,7 @@ def localize(
 @click.argument("relations", type=click.Path(path_type=Path, dir_okay=False))
 @click.option(
     "--time-offset",
-    type=float,
+    type=FiniteFloatRange(),
     default=0.0,
     show_default=True,
     help="Seconds added to the relations' times to reach the trajectory's clock.",

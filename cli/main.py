@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
 from typing import Any
 
 import click
@@ -20,12 +26,45 @@ from .simulation import info, simulate, worlds
 from .topology import extract_topology
 
 
+class _Terminated(BaseException):
+    """SIGTERM arrived: unwinds the run like KeyboardInterrupt, so every output still being
+    written under a temporary name is removed on the way out (Python's default for SIGTERM is
+    to die on the spot, leaving them behind)."""
+
+
+@contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    """Turn SIGTERM into :class:`_Terminated` in this process while a command runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    owner = os.getpid()
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if os.getpid() != owner:  # a forked worker: die as the default would
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise _Terminated
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 class _Group(click.Group):
-    """Turns the library's expected failures into one-line errors with exit code 1."""
+    """Turns the library's expected failures into one-line errors with exit code 1, and
+    SIGTERM into a clean stop (exit code 143, nothing half-written left)."""
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
-            return super().invoke(ctx)
+            with _sigterm_unwinds():
+                return super().invoke(ctx)
+        except _Terminated:
+            click.echo("Error: stopped by SIGTERM; no output was written.", err=True)
+            raise SystemExit(128 + signal.SIGTERM) from None
         except ThrunmapError as err:
             raise click.ClickException(str(err)) from err
         except OSError as err:  # disk full, permissions: expected outside our control

@@ -12,7 +12,13 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.progress import (
+    BarColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 if TYPE_CHECKING:
     from thrunmap.sim.simulator import SimConfig
@@ -55,6 +61,80 @@ sonars_option = click.option(
     show_default=True,
     help="Transducers in the sonar ring.",
 )
+
+
+def force_option(help_text: str = "Replace the outputs if they exist.") -> Callable[[F], F]:
+    """--force: the one rule of every command, an existing output is replaced only with it."""
+    return click.option("--force", is_flag=True, help=help_text)
+
+
+def _defaults() -> Any:
+    """The library's defaults of the mapping options (GridOptions), read where they live."""
+    from thrunmap.pipeline.grid import GridOptions
+
+    return GridOptions()
+
+
+SENSORS = ("network", "classic", "laser")
+
+
+def sensor_option(help_text: str | None = None) -> Callable[[F], F]:
+    """--sensor: which interpretation, the same three everywhere (network, classic, laser)."""
+    return click.option(
+        "--sensor",
+        type=click.Choice(SENSORS),
+        default=_defaults().sensor,
+        show_default=True,
+        help=help_text
+        or "Interpretation: the sonar network, the classic inverse sonar model, or the laser "
+        "beam model (/scan).",
+    )
+
+
+def resolution_option(
+    default: float | None = None,
+    help_text: str = "Cell size (m).",
+    *,
+    low: float = 0.01,
+    high: float = 2.0,
+) -> Callable[[F], F]:
+    """--resolution in metres, within [low, high] (default: the library's map resolution)."""
+    return click.option(
+        "--resolution",
+        type=FiniteFloatRange(low, high),
+        default=_defaults().resolution if default is None else default,
+        show_default=True,
+        help=help_text,
+    )
+
+
+def optional_resolution_option(help_text: str) -> Callable[[F], F]:
+    """--resolution without a default (for inputs that carry their own)."""
+    return click.option(
+        "--resolution", type=FiniteFloatRange(0.001, 10.0), default=None, help=help_text
+    )
+
+
+def gamma_option(help_text: str = "Decay of old evidence per scan (1: none).") -> Callable[[F], F]:
+    """--gamma, the decay per scan of [Thr98] section 2.4, in (0, 1]."""
+    return click.option(
+        "--gamma",
+        type=FiniteFloatRange(0, 1, min_open=True),
+        default=_defaults().gamma,
+        show_default=True,
+        help=help_text,
+    )
+
+
+def given(ctx: click.Context, name: str) -> bool:
+    """Whether the user gave option ``name`` (a parameter name), rather than its default."""
+    source = ctx.get_parameter_source(name)
+    return source is not None and source not in (
+        click.core.ParameterSource.DEFAULT,
+        click.core.ParameterSource.DEFAULT_MAP,
+    )
+
+
 json_option = click.option(
     "--json", "as_json", is_flag=True, help="Print machine-readable results as JSON on stdout."
 )
@@ -111,23 +191,36 @@ def out_console() -> Console:
 
 @contextmanager
 def progress_bar(
-    total: float, description: str, *, quiet: bool
+    total: float | None, description: str, *, quiet: bool, unit: str = ""
 ) -> Iterator[Callable[[float], None]]:
-    """A rich progress bar on stderr, shown only on a terminal and without --quiet; yields a
-    callback taking the amount done so far."""
+    """A rich progress bar on stderr, shown only on a terminal and without --quiet.
+
+    Yields a callback taking the amount done so far. With ``total`` None (a run whose length
+    is not known in advance) the bar pulses and shows the amount done, in ``unit``.
+    """
     if quiet or not sys.stderr.isatty():
         yield lambda done: None
         return
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>3.0f}%"),
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    ) as bar:
+    if total is None:
+        columns = [
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed:,.0f}" + (f" {unit}" if unit else "")),
+            TimeElapsedColumn(),
+        ]
+    else:
+        columns = [
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.percentage:>3.0f}%"),
+            TimeRemainingColumn(),
+        ]
+    with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task(description, total=total)
-        yield lambda done: bar.update(task, completed=min(done, total))
+        if total is None:
+            yield lambda done: bar.update(task, completed=done)
+        else:
+            yield lambda done: bar.update(task, completed=min(done, total))
 
 
 def parse_point(text: str, option: str) -> tuple[float, float]:
@@ -249,7 +342,7 @@ def robot_options(*, no_sonar: bool) -> Callable[[F], F]:
 def mapping_robot_options(prefix: str = "") -> Callable[[F], F]:
     """The mapping robot's options (explore, navigate; ``simulate --explore/--goal``, whose
     help texts start with ``prefix``): --poses, --gamma, --resolution, --init-map, --map-out,
-    --png, --compare-planners, --force."""
+    --png, --compare-planners, and --force (for every output of the run)."""
     stack = [
         click.option(
             "--poses",
@@ -259,19 +352,9 @@ def mapping_robot_options(prefix: str = "") -> Callable[[F], F]:
             help=f"{prefix}Map at the true poses, or at the poses the robot tracks itself "
             "(odometry, map matching and walls, as localize does).",
         ),
-        click.option(
-            "--gamma",
-            type=FiniteFloatRange(min=0, max=1, min_open=True),
-            default=0.9999,
-            show_default=True,
-            help=f"{prefix}Decay of the robot's map per scan (1: no decay).",
-        ),
-        click.option(
-            "--resolution",
-            type=FiniteFloatRange(min=0.05, max=0.5),
-            default=0.15,
-            show_default=True,
-            help=f"{prefix}Cell size of the robot's map, metres.",
+        gamma_option(f"{prefix}Decay of the robot's map per scan (1: no decay)."),
+        resolution_option(
+            help_text=f"{prefix}Cell size of the robot's map, metres.", low=0.05, high=0.5
         ),
         click.option(
             "--init-map",
@@ -299,7 +382,7 @@ def mapping_robot_options(prefix: str = "") -> Callable[[F], F]:
             help=f"{prefix}Also time every value-function update with the reset alone and from "
             "scratch (with and without the bounding box), for the report.",
         ),
-        click.option("--force", is_flag=True, help="Replace an existing --map-out folder."),
+        force_option("Replace the outputs (--out, --map-out, --png) if they exist."),
     ]
 
     def decorate(func: F) -> F:

@@ -10,8 +10,10 @@ from .options import (
     FiniteFloatRange,
     emit_json,
     err_console,
+    force_option,
     json_option,
     parse_point,
+    progress_bar,
     quiet_option,
 )
 
@@ -33,6 +35,7 @@ from .options import (
     default=None,
     help="Draw the regions, the hierarchical path (red) and the grid-optimal path (blue).",
 )
+@force_option("Replace an existing --png file.")
 @quiet_option
 @json_option
 def plan(
@@ -42,6 +45,7 @@ def plan(
     pruned: bool,
     metric: bool,
     png: Path | None,
+    force: bool,
     quiet: bool,
     as_json: bool,
 ) -> None:
@@ -66,6 +70,7 @@ def plan(
         pruned=pruned,
         picture=png,
         metric=metric,
+        force=force,
     )
     if as_json:
         emit_json(result.as_dict())
@@ -124,7 +129,7 @@ def plan(
     show_default=True,
     help="Processes for the grid searches.",
 )
-@click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
+@force_option()
 @quiet_option
 @json_option
 def evaluate_loss(
@@ -159,17 +164,19 @@ def evaluate_loss(
     """
     from thrunmap.pipeline.plan import evaluate_loss_files, loss_table
 
-    result = evaluate_loss_files(
-        topology,
-        out,
-        pruned=pruned,
-        spacing=1.0 if all_pairs else spacing,
-        bin_width=bin_width,
-        paper=paper,
-        force=force,
-        jobs=jobs,
-        metric=metric,
-    )
+    with progress_bar(1.0, "measuring pairs", quiet=quiet) as tick:
+        result = evaluate_loss_files(
+            topology,
+            out,
+            pruned=pruned,
+            spacing=1.0 if all_pairs else spacing,
+            bin_width=bin_width,
+            paper=paper,
+            force=force,
+            jobs=jobs,
+            metric=metric,
+            progress=tick,
+        )
     if as_json:
         emit_json(result.as_dict())
         return

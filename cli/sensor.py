@@ -12,12 +12,15 @@ from .options import (
     FiniteFloatRange,
     emit_json,
     err_console,
+    force_option,
     json_option,
     model_option,
     out_option,
     progress_bar,
     quiet_option,
+    resolution_option,
     seed_option,
+    sensor_option,
     sonars_option,
     topic_options,
 )
@@ -98,12 +101,8 @@ _TRAIN = TrainConfig()  # the defaults of train-net, in one place
     default=_TRAIN.learning_rate,
     show_default=True,
 )
-@click.option(
-    "--resolution",
-    type=FiniteFloatRange(0.02, 1.0),
-    default=_TRAIN.resolution,
-    show_default=True,
-    help="Local grid resolution (m) of the training cells.",
+@resolution_option(
+    _TRAIN.resolution, "Local grid resolution (m) of the training cells.", low=0.02, high=1.0
 )
 @click.option(
     "--test-worlds",
@@ -119,6 +118,7 @@ _TRAIN = TrainConfig()  # the defaults of train-net, in one place
     help="Target of cells hidden behind the first surface: 0.5 (soft) or their true occupancy.",
 )
 @seed_option
+@force_option("Replace the model and its report if they exist.")
 @quiet_option
 @json_option
 def train_net(
@@ -137,6 +137,7 @@ def train_net(
     test_worlds: str,
     hidden_target: str,
     seed: int,
+    force: bool,
     quiet: bool,
     as_json: bool,
 ) -> None:
@@ -197,7 +198,7 @@ def train_net(
         def progress(stage: str, done: float, total: float) -> None:
             tick(done / max(total, 1.0))
 
-        report, json_path, text_path = train_model(config, out, progress=progress)
+        report, json_path, text_path = train_model(config, out, progress=progress, force=force)
     if as_json:
         emit_json({"model": str(out), "report": str(json_path), **report.as_dict()})
         return
@@ -217,21 +218,13 @@ def train_net(
 )
 @out_option(help_text="PNG to write.")
 @model_option
-@click.option(
-    "--sensor",
-    type=click.Choice(["sonar", "laser"]),
-    default="sonar",
-    show_default=True,
-    help="Which scans to interpret.",
+@sensor_option(
+    "Which interpretation to draw: network (the sonar network beside the classic model, as "
+    "Fig. 3), classic (the classic inverse sonar model alone), or laser (the beam model, /scan)."
 )
-@click.option(
-    "--resolution",
-    type=FiniteFloatRange(0.02, 1.0),
-    default=0.15,
-    show_default=True,
-    help="Local grid resolution (m).",
-)
+@resolution_option(help_text="Local grid resolution (m).", low=0.02, high=1.0)
 @topic_options
+@force_option("Replace --out if it exists.")
 @json_option
 def interpret(
     log: Path,
@@ -244,6 +237,7 @@ def interpret(
     laser_topic: str,
     odom_topic: str,
     truth_topic: str,
+    force: bool,
     as_json: bool,
 ) -> None:
     """Draw scans and their local interpretations, as the paper's Fig. 3.
@@ -265,7 +259,14 @@ def interpret(
         raise click.UsageError(f"--out '{out}' must end in .png.")
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     result = interpret_log(
-        log, list(scans), out, model=model, resolution=resolution, sensor=sensor, topics=topics
+        log,
+        list(scans),
+        out,
+        model=model,
+        resolution=resolution,
+        sensor=sensor,
+        topics=topics,
+        force=force,
     )
     if as_json:
         emit_json(result.as_dict())

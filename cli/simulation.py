@@ -13,6 +13,8 @@ from .options import (
     FiniteFloatRange,
     duration_option,
     emit_json,
+    force_option,
+    given,
     json_option,
     mapping_robot_options,
     out_console,
@@ -92,18 +94,19 @@ def simulate(
     drives = explore or goal is not None
     if explore and goal is not None:
         raise click.UsageError("--explore and --goal exclude each other: explore, or go to a goal.")
+    ctx = click.get_current_context()
     used = [
-        name
-        for name, on in (
-            ("--poses", poses != "truth"),
-            ("--gamma", gamma != 0.9999),
-            ("--resolution", resolution != 0.15),
-            ("--init-map", init_map is not None),
-            ("--map-out", map_out is not None),
-            ("--png", png is not None),
-            ("--compare-planners", compare_planners),
+        f"--{name.replace('_', '-')}"
+        for name in (
+            "poses",
+            "gamma",
+            "resolution",
+            "init_map",
+            "map_out",
+            "png",
+            "compare_planners",
         )
-        if on
+        if given(ctx, name)
     ]
     if used and not drives:
         raise click.UsageError(
@@ -156,6 +159,7 @@ def simulate(
     default=None,
     help="Draw the true path, dead reckoning and sonar echoes over the world.",
 )
+@force_option("Replace --png if it exists.")
 @json_option
 def info(
     log: Path,
@@ -165,6 +169,7 @@ def info(
     truth_topic: str,
     no_sonar_stats: bool,
     png: Path | None,
+    force: bool,
     as_json: bool,
 ) -> None:
     """Summarise a log: topics, counts, duration, distance, drift and sonar quality.
@@ -182,7 +187,9 @@ def info(
     """
     from thrunmap.evaluation.info import log_info
     from thrunmap.io.records import TopicNames
+    from thrunmap.pipeline import check_outputs
 
+    check_outputs(png, force=force)
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     result = log_info(log, topics=topics, sonar_stats=not no_sonar_stats)
     if png is not None:
@@ -250,7 +257,7 @@ def info(
     help="Write the ground-truth C-space as a map folder (one world) or folders in this "
     "folder (several), at --resolution; --force replaces.",
 )
-@click.option("--force", is_flag=True, help="Replace existing --export-map folders.")
+@force_option("Replace existing --png files and --export-map folders.")
 @click.option(
     "--resolution",
     type=FiniteFloatRange(min=0.01, max=1.0),
@@ -266,7 +273,7 @@ def info(
 @click.option(
     "--at",
     "at_time",
-    type=float,
+    type=FiniteFloatRange(min=0),
     default=0.0,
     show_default=True,
     help="Time (s) at which to show doors.",
@@ -294,6 +301,7 @@ def worlds(
       thrunmap worlds office:3 --png office3.png
       thrunmap worlds map1 --export-map maps/gt_map1 --resolution 0.15
     """
+    from thrunmap.pipeline import check_outputs
     from thrunmap.pipeline.pictures import world_picture
     from thrunmap.render import atomic_save_image, render_world
     from thrunmap.sim.raster import grid_stats
@@ -301,11 +309,24 @@ def worlds(
 
     selected = list(names) or bundled_world_names()
     many = len(selected) > 1
+    loaded = [load_world(name) for name in selected]
+
+    def png_of(w: Any) -> Path | None:
+        if png is None:
+            return None
+        return png / f"{w.name.replace(':', '_')}.png" if many else png
+
+    def map_of(w: Any) -> Path | None:
+        if export_map is None:
+            return None
+        return export_map / w.name.replace(":", "_") if many else export_map
+
+    # Every output is checked before the first is written.
+    check_outputs(*(png_of(w) for w in loaded), *(map_of(w) for w in loaded), force=force)
     if png is not None and many:
         png.mkdir(parents=True, exist_ok=True)
     rows = []
-    for name in selected:
-        w = load_world(name)
+    for w in loaded:
         xmin, ymin, xmax, ymax = w.bounds()
         row: dict[str, Any] = {
             "name": w.name,
@@ -316,15 +337,15 @@ def worlds(
         }
         if stats:
             row.update(grid_stats(w, resolution).as_dict())
-        if png is not None:
-            target = png / f"{w.name.replace(':', '_')}.png" if many else png
+        target = png_of(w)
+        if target is not None:
             picture = world_picture(w, resolution=resolution, t=at_time)
             atomic_save_image(render_world(picture), target)
             row["png"] = str(target)
-        if export_map is not None:
+        folder = map_of(w)
+        if folder is not None:
             from thrunmap.pipeline import export_ground_truth_map
 
-            folder = export_map / w.name.replace(":", "_") if many else export_map
             export_ground_truth_map(w, folder, resolution=resolution, force=force)
             row["map"] = str(folder)
         rows.append(row)

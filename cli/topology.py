@@ -8,7 +8,15 @@ import click
 
 from thrunmap.topology import TopologyOptions
 
-from .options import FiniteFloatRange, emit_json, err_console, json_option, quiet_option
+from .options import (
+    FiniteFloatRange,
+    emit_json,
+    err_console,
+    force_option,
+    json_option,
+    optional_resolution_option,
+    quiet_option,
+)
 
 _TOPO = TopologyOptions()  # the defaults, in one place
 
@@ -36,12 +44,7 @@ _TOPO = TopologyOptions()  # the defaults, in one place
     show_default=True,
     help="A map folder's cells below this P(occupied) (and explored) are free.",
 )
-@click.option(
-    "--resolution",
-    type=FiniteFloatRange(0, 10, min_open=True),
-    default=None,
-    help="Metres per pixel, for an image MAP.",
-)
+@optional_resolution_option("Metres per pixel, for an image MAP (1 mm to 10 m).")
 @click.option(
     "--free-level",
     type=click.IntRange(0, 255),
@@ -110,7 +113,7 @@ _TOPO = TopologyOptions()  # the defaults, in one place
     is_flag=True,
     help="Keep every connected part of free space (default: the largest only).",
 )
-@click.option("--force", is_flag=True, help="Replace the output folder if it exists.")
+@force_option()
 @quiet_option
 @json_option
 def extract_topology(

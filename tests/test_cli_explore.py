@@ -73,7 +73,6 @@ def test_navigate_writes_the_bytes_of_simulate_goal(tmp_path: Path) -> None:
         (["navigate", "--goal", "nowhere"], "X,Y"),
         (["explore", "--png", "x.jpg"], "must end in .png"),
         (["navigate", "--goal", "8,4", "--png", "x.jpg"], "must end in .png"),
-        (["explore", "--map-out", "{tmp}"], "pass --force"),
         (["explore", "--gamma", "0"], "--gamma"),
     ],
 )

@@ -46,6 +46,8 @@ def _simulate(name: str, args: list[str], runs: Path) -> dict[str, Any]:
     if not out.exists():
         command, *rest = args
         cmd = [_thrunmap(), command, "--json", "--out", str(runs / f"{name}.mcap"), *rest]
+        if "--force" not in cmd:
+            cmd.append("--force")  # a rerun replaces what an interrupted one left
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise SystemExit(f"{' '.join(cmd)} failed:\n{done.stdout}{done.stderr}")

@@ -255,7 +255,15 @@ def _one(args: tuple[str, int, Path, Path, str]) -> dict[str, Any]:
     if condition == "none":
         sim_args.append("--no-people")
     sim = _cli(
-        "simulate", *sim_args, "--duration", f"{DURATION:g}", "--seed", str(seed), "--out", str(log)
+        "simulate",
+        *sim_args,
+        "--duration",
+        f"{DURATION:g}",
+        "--seed",
+        str(seed),
+        "--out",
+        str(log),
+        "--force",
     )
     stats = _log_stats(log)
     grid = _cli(

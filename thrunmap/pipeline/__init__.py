@@ -7,6 +7,7 @@ simulator's ground truth meets the mapping side.
 
 from __future__ import annotations
 
+from ._files import StagedOutputs, check_outputs, staged_outputs
 from .explore import (
     DoorWatch,
     DriveOptions,
@@ -51,9 +52,11 @@ __all__ = [
     "PlanResult",
     "PlannerSummary",
     "PositionError",
+    "StagedOutputs",
     "TopologyReport",
     "TruthWatch",
     "build_grid",
+    "check_outputs",
     "check_sonar_layout",
     "drifted",
     "driver_report",
@@ -71,6 +74,7 @@ __all__ = [
     "plan_files",
     "score_map_files",
     "simulate_to_log",
+    "staged_outputs",
     "train_model",
     "world_picture",
     "write_driver_outputs",

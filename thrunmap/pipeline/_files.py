@@ -1,9 +1,16 @@
-"""Writing output folders and files atomically."""
+"""Writing output folders and files atomically.
+
+One rule for every command: an output that exists is replaced only with ``--force``
+(:func:`check_outputs`, before any work), and a run with several outputs stages them under
+temporary names and puts them in place together when it succeeds (:func:`staged_outputs`), so
+a run that fails, or is stopped by SIGINT or SIGTERM, leaves no output and no temporary file.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -15,6 +22,112 @@ from ..mapping.occupancy import OccupancyGrid
 
 if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
+
+
+def check_outputs(*paths: Path | None, force: bool) -> None:
+    """Refuse outputs that exist (unless ``force``) or whose parent is not a folder.
+
+    Commands call it before any work, so a refused run costs nothing and writes nothing.
+
+    Parameters
+    ----------
+    *paths : Path or None
+        The run's outputs (files or folders); None entries are skipped.
+    force : bool
+        Existing outputs may be replaced.
+
+    Raises
+    ------
+    ThrunmapError
+        When an output exists without ``force``, or a parent of it is a file.
+    """
+    for path in paths:
+        if path is None:
+            continue
+        if (path.exists() or path.is_symlink()) and not force:
+            raise ThrunmapError(f"Output '{path}' exists; pass --force to replace it.")
+        for parent in path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise ThrunmapError(
+                        f"Cannot write '{path}': '{parent}' is a file, not a folder."
+                    )
+                break
+
+
+class StagedOutputs:
+    """The outputs of one run, staged under temporary names (``NAME.part``).
+
+    :meth:`path` gives the temporary name to write an output to (any writer; those that are
+    atomic themselves write ``NAME.part.part`` and rename it); :meth:`commit` puts every staged
+    output in place, replacing what was there; :meth:`discard` removes what is still staged.
+    """
+
+    def __init__(self) -> None:
+        self._staged: list[tuple[Path, Path]] = []
+
+    def path(self, target: Path) -> Path:
+        """Return the temporary name of ``target`` (nothing there yet)."""
+        part = target.with_name(target.name + ".part")
+        _remove(part)
+        self._staged.append((part, target))
+        return part
+
+    def commit(self) -> None:
+        """Put every staged output in place (replacing existing ones)."""
+        for part, target in self._staged:
+            if not (part.exists() or part.is_symlink()):
+                continue  # an optional output the run did not write
+            if target.is_dir() and not target.is_symlink():
+                old = target.with_name(target.name + ".old")
+                _remove(old)
+                os.replace(target, old)
+                os.replace(part, target)
+                _remove(old)
+            else:
+                os.replace(part, target)
+        self._staged = []
+
+    def discard(self) -> None:
+        """Remove every output still staged."""
+        for part, _ in self._staged:
+            _remove(part)
+        self._staged = []
+
+
+@contextmanager
+def staged_outputs(*paths: Path | None, force: bool) -> Iterator[StagedOutputs]:
+    """Check ``paths`` (:func:`check_outputs`), then yield a :class:`StagedOutputs`.
+
+    Its outputs are committed when the block ends normally and discarded when it ends by any
+    exception (errors, KeyboardInterrupt from SIGINT, SystemExit from SIGTERM).
+
+    Parameters
+    ----------
+    *paths : Path or None
+        The run's outputs, checked before the block runs.
+    force : bool
+        Existing outputs may be replaced.
+
+    Yields
+    ------
+    StagedOutputs
+        Where to write each output.
+    """
+    check_outputs(*paths, force=force)
+    staged = StagedOutputs()
+    try:
+        yield staged
+        staged.commit()
+    finally:
+        staged.discard()
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    elif path.exists() or path.is_symlink():
+        path.unlink()
 
 
 @contextmanager
@@ -41,8 +154,6 @@ def output_folder(out: Path, *, force: bool) -> Iterator[Path]:
     ThrunmapError
         When ``out`` exists and ``force`` is not given.
     """
-    import shutil
-
     if out.exists() and not force:
         raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
     part = out.with_name(out.name + ".part")

@@ -33,6 +33,7 @@ from ..sensing.network import SonarNetwork
 from ..sim.raster import cspace_grid, reachable_free, world_grid_spec
 from ..sim.simulator import SimConfig
 from ..sim.world import World
+from .grid import GAMMA, RESOLUTION
 
 __all__ = [
     "DoorWatch",
@@ -75,8 +76,8 @@ class DriveOptions:
     mode: Literal["explore", "goal"] = "explore"
     goal: tuple[float, float] | None = None
     poses: Literal["truth", "estimated"] = "truth"
-    gamma: float = 0.9999
-    resolution: float = 0.15
+    gamma: float = GAMMA
+    resolution: float = RESOLUTION
     init_map: Path | None = None
     compare_planners: bool = False
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -20,11 +20,19 @@ from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import read_tum
 from ..mapping.occupancy import OccupancyGrid
 from ..trajectory import Trajectory
-from ._files import map_data, write_map_folder
+from ._files import check_outputs, map_data, staged_outputs, write_map_folder
 from .sensors import interpreter_for
 
 if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
+
+
+# The mapping defaults, in one place: the decay and the evidence margin as the occupancy grid
+# defines them, and the paper's cell size. Every stage and option takes them from here.
+_OCCUPANCY = {f.name: f.default for f in fields(OccupancyGrid) if f.default is not MISSING}
+GAMMA: float = _OCCUPANCY["gamma"]
+UPDATE_MARGIN: float = _OCCUPANCY["update_margin"]
+RESOLUTION = 0.15
 
 
 @dataclass(frozen=True)
@@ -63,15 +71,15 @@ class GridOptions:
     poses: str = "odom"  # "odom", "truth", or a TUM file path
     sensor: str = "network"  # "network", "classic" or "laser"
     model: Path | None = None
-    resolution: float = 0.15
+    resolution: float = RESOLUTION
     extent: tuple[float, float, float, float] | None = None
-    gamma: float = 0.9999
+    gamma: float = GAMMA
     init_map: Path | None = None
     mcap: Path | None = None
     force: bool = False
     score: bool = True
     extent_margin: float = 1.0
-    update_margin: float = 0.15
+    update_margin: float = UPDATE_MARGIN
 
 
 @dataclass(frozen=True)
@@ -250,7 +258,7 @@ def build_grid(
     topics : TopicNames, optional
         Where the streams live in the log (default: thrunmap's names).
     progress : callable, optional
-        Called with the number of scans integrated so far.
+        Called with the fraction of the scans integrated so far (0 to 1).
 
     Returns
     -------
@@ -265,8 +273,7 @@ def build_grid(
     """
     from ..render import render_map
 
-    if out.exists() and not options.force:
-        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
+    check_outputs(out, options.mcap, force=options.force)
     reader = LogReader(log, topics or TopicNames())
     kind: ScanKind = "laser" if options.sensor == "laser" else "sonar"
     topic = reader.topics.laser if kind == "laser" else reader.topics.sonar
@@ -306,7 +313,7 @@ def build_grid(
         for local, (_, pose) in zip(maps, block, strict=True):
             grid.integrate(local, pose, local_resolution=interp.grid.resolution)
         if progress is not None:
-            progress(start + len(block))
+            progress((start + len(block)) / len(usable))
     first_scan, first_pose = usable[0]
     metadata = {
         "log": str(log),
@@ -329,10 +336,12 @@ def build_grid(
 
         score = score_map(map_data(grid, metadata), world_from_text(world_text), truth)
     picture = render_map(grid.probabilities, grid.explored, path_xy=xy, spec=spec)
-    write_map_folder(out, grid, metadata, picture, score, force=options.force)
-    if options.mcap is not None:
-        with LogWriter(options.mcap) as writer:
-            writer.occupancy_grid(scans[-1].t, spec, grid.probabilities, grid.explored)
+    # The map folder and the --mcap log appear together, or neither does.
+    with staged_outputs(out, options.mcap, force=options.force) as staged:
+        write_map_folder(staged.path(out), grid, metadata, picture, score, force=True)
+        if options.mcap is not None:
+            with LogWriter(staged.path(options.mcap)) as writer:
+                writer.occupancy_grid(scans[-1].t, spec, grid.probabilities, grid.explored)
     return GridResult(
         map=str(out),
         rows=spec.rows,

@@ -26,7 +26,7 @@ from ..mapping.localization import LocalizeOptions, localize
 from ..mapping.occupancy import OccupancyGrid
 from ..trajectory import Trajectory
 from ._files import map_data, output_folder, write_map_files
-from .grid import GridOptions, grid_spec_for
+from .grid import GAMMA, RESOLUTION, UPDATE_MARGIN, GridOptions, grid_spec_for
 from .sensors import interpreter_for
 
 if TYPE_CHECKING:
@@ -61,9 +61,9 @@ class LocalizeJob:
 
     sensor: str = "network"  # "network", "classic" or "laser"
     model: Path | None = None
-    resolution: float = 0.15
-    gamma: float = 0.9999
-    update_margin: float = 0.15
+    resolution: float = RESOLUTION
+    gamma: float = GAMMA
+    update_margin: float = UPDATE_MARGIN
     odometry: bool = True
     force: bool = False
     score: bool = True
@@ -210,6 +210,11 @@ def _read(
     return data.scans, data.odometry, data.truth
 
 
+def _fraction(progress: Callable[[float], None], total: int) -> Callable[[int], None]:
+    """Return a callback taking a count of ``total`` that reports the fraction done."""
+    return lambda done: progress(done / max(total, 1))
+
+
 def localize_log(
     log: Path,
     out: Path,
@@ -235,7 +240,7 @@ def localize_log(
     topics : TopicNames, optional
         Where the streams live in the log.
     progress : callable, optional
-        Called with the number of scans tracked so far.
+        Called with the fraction of the scans tracked so far (0 to 1).
 
     Returns
     -------
@@ -299,7 +304,7 @@ def localize_log(
         grid=grid,
         options=options,
         dead_reckoning=dead,
-        progress=progress,
+        progress=None if progress is None else _fraction(progress, len(usable)),
     )
     times, poses = result.times, result.poses
     anchor = {"t": times[0], "pose": [poses[0].x, poses[0].y, poses[0].theta]}

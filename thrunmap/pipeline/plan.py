@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -14,6 +15,7 @@ from ..geometry import GridSpec
 from ..io.topology import read_plan_tables, read_topology
 from ..planning.hierarchy import PlanSummary, plan_query
 from ..planning.loss import LossReport
+from ._files import check_outputs
 
 __all__ = [
     "LossExperiment",
@@ -99,6 +101,7 @@ def plan_files(
     pruned: bool = False,
     picture: Path | None = None,
     metric: bool = False,
+    force: bool = False,
 ) -> PlanResult:
     """Plan between two world points on a topology folder; optionally draw both paths.
 
@@ -115,6 +118,8 @@ def plan_files(
     metric : bool
         Choose the region sequence with the metric planner (shortest paths over the critical
         lines, for these two cells; docs/planning.md) instead of hop count.
+    force : bool
+        Replace an existing ``picture``.
 
     Returns
     -------
@@ -123,6 +128,7 @@ def plan_files(
     """
     from ..planning.metric import LineGraph, lines_from_topology
 
+    check_outputs(picture, force=force)
     topo = read_topology(topology, pruned=pruned)
     labels, spec = topo.labels, topo.spec
     start = _cell("start", start_xy, labels, spec)
@@ -316,6 +322,7 @@ def evaluate_loss_files(
     force: bool = False,
     jobs: int = 2,
     metric: bool = False,
+    progress: Callable[[float], None] | None = None,
 ) -> LossExperiment:
     """Run the loss experiment on a topology folder and write ``out``.
 
@@ -344,20 +351,28 @@ def evaluate_loss_files(
         Processes for the searches.
     metric : bool
         Plan each pair's region sequence with the metric planner (docs/planning.md).
+    progress : callable, optional
+        Called with the fraction of the start samples done (0 to 1).
 
     Returns
     -------
     LossExperiment
         The folder, the options and the report, lengths in metres.
     """
-    from ..planning.loss import evaluate_loss
+    from ..planning.loss import evaluate_loss, sample_cells
     from ..planning.metric import LineGraph, lines_from_topology
     from ..render import render_loss_plot
     from ._files import output_folder
 
-    if out.exists() and not force:
-        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
+    check_outputs(out, force=force)
     topo = read_topology(topology, pruned=pruned)
+    starts = len(sample_cells(topo.labels >= 0, spacing))
+    if starts < 2:
+        raise ThrunmapError(
+            f"Topology '{topology}': a grid every {spacing:g} cells holds {starts} free cell"
+            f"{'' if starts == 1 else 's'}, so there are no start/goal pairs to measure; "
+            "lower --spacing."
+        )
     report = evaluate_loss(
         topo.labels,
         topo.neighbours,
@@ -367,6 +382,7 @@ def evaluate_loss_files(
         jobs=jobs,
         metric=LineGraph(topo.labels, lines_from_topology(topo)) if metric else None,
         tables=None if metric else read_plan_tables(topology, pruned=pruned),
+        progress=progress,
     )
     result = LossExperiment(str(topology), pruned, paper, metric, report)
     csv = ["from_m,to_m,experiments,topological_loss_m,triplet_loss_m"]

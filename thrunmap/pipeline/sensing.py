@@ -18,11 +18,12 @@ import numpy as np
 
 from ..errors import ThrunmapError
 from ..io.logs import LogReader
-from ..io.records import OdomRecord, ScanRecord, TopicNames
+from ..io.records import OdomRecord, ScanKind, ScanRecord, TopicNames
 from ..sensing.classic import ClassicSonarModel
 from ..sensing.laser import LaserBeamModel
 from ..sensing.local_grid import Interpreter, LocalGrid
 from ..sensing.network import SonarNetwork
+from ._files import check_outputs, staged_outputs
 from .sensors import check_sonar_layout
 
 if TYPE_CHECKING:
@@ -76,6 +77,7 @@ def train_model(
     out: Path,
     *,
     progress: Callable[[str, float, float], None] | None = None,
+    force: bool = False,
 ) -> tuple[TrainReport, Path, Path]:
     """Train the sonar network ([Thr98] section 2.1) and write the model and its report.
 
@@ -90,6 +92,8 @@ def train_model(
         The model file to write (``.npz``).
     progress : callable taking (str, float, float), optional
         Called with the phase, the amount done and the total.
+    force : bool
+        Replace the model and its report if they exist (refused before training otherwise).
 
     Returns
     -------
@@ -100,13 +104,19 @@ def train_model(
     """
     from ..sensing.training import train_network
 
-    model, report = train_network(config, progress=progress)
-    model.save(out)
     base = out.with_suffix("")
     json_path = base.with_name(base.name + ".report.json")
     text_path = base.with_name(base.name + ".report.txt")
-    _write_text(json_path, json.dumps(report.as_dict(), indent=2, sort_keys=True) + "\n")
-    _write_text(text_path, report.summary() + "\n")
+    # Refused before hours of training, written together after them.
+    with staged_outputs(out, json_path, text_path, force=force) as staged:
+        model, report = train_network(config, progress=progress)
+        model.save(staged.path(out))
+        # The files hold no timings (same config and seed, same bytes); --json has them.
+        _write_text(
+            staged.path(json_path),
+            json.dumps(report.as_dict(seconds=False), indent=2, sort_keys=True) + "\n",
+        )
+        _write_text(staged.path(text_path), report.summary(seconds=False) + "\n")
     return report, json_path, text_path
 
 
@@ -124,8 +134,9 @@ def interpret_log(
     *,
     model: Path | None = None,
     resolution: float = 0.15,
-    sensor: str = "sonar",
+    sensor: str = "network",
     topics: TopicNames | None = None,
+    force: bool = False,
 ) -> InterpretResult:
     """Render chosen scans of a log and their interpretations side by side ([Thr98] Fig. 3).
 
@@ -144,10 +155,13 @@ def interpret_log(
         A sonar network model file (default: the one shipped for the ring size).
     resolution : float
         Cell size of the local maps, metres.
-    sensor : {"sonar", "laser"}
-        Which scans to draw.
+    sensor : {"network", "classic", "laser"}
+        The sonar network beside the classic model ([Thr98] Fig. 3), the classic model
+        alone, or the laser beam model.
     topics : TopicNames, optional
         Topic names, for logs from other tools.
+    force : bool
+        Replace ``out`` if it exists.
 
     Returns
     -------
@@ -157,14 +171,18 @@ def interpret_log(
     """
     from ..render import atomic_save_image, render_interpretation_sheet, render_scan_panel
 
+    check_outputs(out, force=force)
     reader = LogReader(log, topics or TopicNames())
-    topic = reader.topics.sonar if sensor == "sonar" else reader.topics.laser
-    reader.require(topic, "sensor_msgs/msg/LaserScan", option=f"--{sensor}-topic", what=sensor)
+    if sensor not in ("network", "classic", "laser"):
+        raise ValueError(f"sensor must be network, classic or laser, not {sensor!r}")
+    kind: ScanKind = "laser" if sensor == "laser" else "sonar"
+    topic = reader.topics.sonar if kind == "sonar" else reader.topics.laser
+    reader.require(topic, "sensor_msgs/msg/LaserScan", option=f"--{kind}-topic", what=kind)
     wanted = set(scans)
     found: dict[int, ScanRecord] = {}
     truth: list[OdomRecord] = []
     n = 0
-    for rec in reader.records(include=(sensor, "truth")):
+    for rec in reader.records(include=(kind, "truth")):
         if isinstance(rec, ScanRecord):
             if n in wanted:
                 found[n] = rec
@@ -174,20 +192,18 @@ def interpret_log(
     missing = sorted(wanted - set(found))
     if missing:
         raise ThrunmapError(
-            f"Log '{log}' has {n} {sensor} scans (0..{n - 1}); scan {missing[0]} is out of range."
+            f"Log '{log}' has {n} {kind} scans (0..{n - 1}); scan {missing[0]} is out of range."
         )
     first = found[scans[0]]
     interpreters: dict[str, Interpreter]
-    if sensor == "sonar":
+    if kind == "sonar":
         count = len(first.ranges)
         net = SonarNetwork.load(model, resolution=resolution, count=count)
         check_sonar_layout(log, first, net)
-        interpreters = {
-            "network": net,
-            "classic": ClassicSonarModel(
-                count=count, max_range=net.max_range, resolution=resolution
-            ),
-        }
+        classic = ClassicSonarModel(count=count, max_range=net.max_range, resolution=resolution)
+        # network: Fig. 3, the network beside the classic model; classic: the classic alone.
+        interpreters = {"network": net, "classic": classic} if sensor == "network" else {}
+        interpreters["classic"] = classic
         max_range = net.max_range
     else:
         interpreters = {

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -294,6 +295,7 @@ def evaluate_loss(
     jobs: int = 1,
     metric: LineGraph | None = None,
     tables: PlanTables | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> LossReport:
     """Compute every row of [Thr98] Tables 2 and 3 for a grid of sampled free cells.
 
@@ -322,6 +324,8 @@ def evaluate_loss(
         The topology's stored hop-count plan tables: the region plans and triplet plans are
         taken from them instead of computed; checked against the topology first. Not with
         ``metric``.
+    progress : callable, optional
+        Called with the fraction of the start samples done (0 to 1) as start regions finish.
 
     Returns
     -------
@@ -422,9 +426,9 @@ def evaluate_loss(
 
         # Each start region is independent: the workers inherit the tables by fork.
         with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
-            parts = list(pool.map(_region_pairs, range(n_regions)))
+            parts = _tracked(pool.map(_region_pairs, range(n_regions)), by_region, progress)
     else:
-        parts = [_region_pairs(a) for a in range(n_regions)]
+        parts = _tracked(map(_region_pairs, range(n_regions)), by_region, progress)
     _CTX = None
     for part in parts:  # merged in region order, so the sums do not depend on ``jobs``
         res.merge(part)
@@ -448,6 +452,23 @@ def evaluate_loss(
         res.pair_plans if detail else None,
         metric is not None,
     )
+
+
+def _tracked(
+    parts: Iterator[LossResult],
+    by_region: list[NDArray[np.int64]],
+    progress: Callable[[float], None] | None,
+) -> list[LossResult]:
+    """Collect the start regions' results in order, reporting the share of starts done."""
+    total = max(sum(len(b) for b in by_region), 1)
+    done = 0
+    out = []
+    for r, part in enumerate(parts):
+        out.append(part)
+        done += len(by_region[r])
+        if progress is not None:
+            progress(done / total)
+    return out
 
 
 def _metric_plans(

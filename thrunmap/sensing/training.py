@@ -295,28 +295,42 @@ class TrainReport:
     seconds: float = 0.0
     scores: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
 
-    def as_dict(self) -> dict[str, Any]:
+    def as_dict(self, *, seconds: bool = True) -> dict[str, Any]:
         """Return the report as plain, JSON-ready data.
+
+        Parameters
+        ----------
+        seconds : bool
+            Include the wall-clock time (left out of the report files, which must not
+            change between identical runs).
 
         Returns
         -------
         dict
             ``dataclasses.asdict`` of the report.
         """
-        return asdict(self)
+        data = asdict(self)
+        if not seconds:
+            del data["seconds"]
+        return data
 
-    def summary(self) -> str:
+    def summary(self, *, seconds: bool = True) -> str:
         """Summarise the report for people.
+
+        Parameters
+        ----------
+        seconds : bool
+            Say how long the training took.
 
         Returns
         -------
         str
             One line on the training, then one line of scores per evaluation set.
         """
+        took = f" in {self.seconds:.0f} s" if seconds else ""
         lines = [
             f"trained on {self.examples:,} cells from {len(self.config['train_seeds'])} "
-            f"office worlds in {self.seconds:.0f} s; best epoch {self.best_epoch} of "
-            f"{self.epochs_run}"
+            f"office worlds{took}; best epoch {self.best_epoch} of {self.epochs_run}"
         ]
         for where, by_model in self.scores.items():
             parts = [
@@ -395,11 +409,16 @@ def train_network(
     Raises
     ------
     ThrunmapError
-        A world to sample has no free space around its start.
+        A world to sample has no free space around its start, or torch is not installed.
     """
     # Strategy: all randomness from config.seed (numpy for data and shuffling, torch for the
     # initial weights); full-batch validation after every epoch, keeping the best weights.
-    import torch  # training alone needs torch
+    try:
+        import torch  # training alone needs torch, the extra thrunmap[train]
+    except ImportError as err:
+        raise ThrunmapError(
+            f"training needs torch ({err}); install it with: pip install 'thrunmap[train]'"
+        ) from err
 
     from .classic import ClassicSonarModel
 
