@@ -56,7 +56,7 @@ def _sigterm_unwinds() -> Iterator[None]:
 
 class _Group(click.Group):
     """Turns the library's expected failures into one-line errors with exit code 1, and
-    SIGTERM into a clean stop (exit code 143, nothing half-written left)."""
+    SIGINT and SIGTERM into a clean stop (exit codes 130 and 143, nothing half-written left)."""
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
@@ -65,6 +65,9 @@ class _Group(click.Group):
         except _Terminated:
             click.echo("Error: stopped by SIGTERM; no output was written.", err=True)
             raise SystemExit(128 + signal.SIGTERM) from None
+        except KeyboardInterrupt:
+            click.echo("\nError: interrupted (SIGINT); no output was written.", err=True)
+            raise SystemExit(128 + signal.SIGINT) from None
         except ThrunmapError as err:
             raise click.ClickException(str(err)) from err
         except OSError as err:  # disk full, permissions: expected outside our control

@@ -425,7 +425,9 @@ def evaluate_loss(
         from concurrent.futures import ProcessPoolExecutor
 
         # Each start region is independent: the workers inherit the tables by fork.
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        with ProcessPoolExecutor(
+            jobs, mp_context=multiprocessing.get_context("fork"), initializer=_worker_signals
+        ) as pool:
             parts = _tracked(pool.map(_region_pairs, range(n_regions)), by_region, progress)
     else:
         parts = _tracked(map(_region_pairs, range(n_regions)), by_region, progress)
@@ -452,6 +454,17 @@ def evaluate_loss(
         res.pair_plans if detail else None,
         metric is not None,
     )
+
+
+def _worker_signals() -> None:
+    """Leave SIGINT to the parent, which stops the workers and cleans up.
+
+    A worker interrupted on its own would print its traceback.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _tracked(
