@@ -691,3 +691,40 @@ def test_damaged_carmen(inputs: Inputs, tmp_path: Path, damage: str) -> None:
     result = invoke(["import", "carmen", str(bad), "-o", f"{out}/c.mcap"])
     assert_clean_failure(result, 1, "bad.clf")
     assert files_under(out) == set()
+
+
+WORLD_DAMAGE: dict[str, tuple[str, str]] = {
+    # name: (text replaced in the two-room world, replacement)
+    "NaN thickness": ("thickness: 0.15", "thickness: .nan"),
+    "infinite wall point": ("[10, 0]", "[.inf, 0]"),
+    "start inside a wall": ("x: 1.5, y: 1.5", "x: 5.0, y: 1.0"),
+    "negative radius": ("radius: 0.25", "radius: -1"),
+    "NaN person speed": ("speed: 0.6", "speed: .nan"),
+    "NaN door time": ("{t: 20, open: false}", "{t: .nan, open: false}"),
+    "no walls": ("walls:", "walls: []\nold_walls:"),
+    "not YAML": ("format:", "\x00format:"),
+}
+
+WORLD_READERS: dict[str, Callable[[Path, Path], list[str]]] = {
+    "simulate": lambda w, o: ["simulate", "-w", str(w), "--duration", "2", "-o", f"{o}/r.mcap"],
+    "explore": lambda w, o: ["explore", "-w", str(w), "--duration", "2", "-o", f"{o}/r.mcap"],
+    "navigate": lambda w, o: [
+        *["navigate", "-w", str(w), "--goal", B, "--duration", "2", "-o", f"{o}/r.mcap"]
+    ],
+    "worlds": lambda w, o: ["worlds", str(w), "--stats", "--png", f"{o}/w.png"],
+}
+
+
+@pytest.mark.parametrize("damage", list(WORLD_DAMAGE), ids=list(WORLD_DAMAGE))
+@pytest.mark.parametrize("reader", list(WORLD_READERS), ids=list(WORLD_READERS))
+def test_damaged_worlds(tmp_path: Path, reader: str, damage: str) -> None:
+    old, new = WORLD_DAMAGE[damage]
+    text = Path(WORLD).read_text()
+    assert old in text
+    world = tmp_path / "bad_world.yaml"
+    world.write_text(text.replace(old, new, 1))
+    out = tmp_path / "out"
+    out.mkdir()
+    result = invoke(WORLD_READERS[reader](world, out))
+    assert_clean_failure(result, 1, "bad_world.yaml")
+    assert files_under(out) == set()

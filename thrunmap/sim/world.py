@@ -567,6 +567,12 @@ def world_from_dict(data: Any, *, origin: str = "<world>", source: str = "") -> 
     static = Boxes.concat(parts)
     if len(static) == 0:
         raise top.fail("the world has no walls or boxes; add at least one wall.")
+    clearance = Obstacles(static).distance(start.x, start.y)
+    if clearance < radius:
+        raise robot.fail(
+            f"the start ({start.x:g}, {start.y:g}) is {max(clearance, 0.0):.2f} m from a wall or "
+            f"box, less than the robot's radius {radius:g} m; move 'start' into free space."
+        )
     return World(
         name,
         str(data.get("description", "")),
