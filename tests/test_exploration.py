@@ -202,9 +202,9 @@ def test_bad_goals_and_starts_are_clear_errors() -> None:
     )
     with pytest.raises(ThrunmapError, match="cannot be reached from the start"):
         make_driver(boxed, config, DriveOptions(mode="goal", goal=(8.0, 6.2)))
-    stuck = world_from_text(DOOR.replace("{x: 2.0, y: 1.5", "{x: 5.0, y: 4.0"), origin="stuck.yaml")
-    with pytest.raises(ThrunmapError, match="no free space around its start"):
-        make_driver(stuck, config, DriveOptions())
+    # A start inside a wall is refused when the world is read, before any driver is made.
+    with pytest.raises(ThrunmapError, match="stuck.yaml: robot: the start .* free space"):
+        world_from_text(DOOR.replace("{x: 2.0, y: 1.5", "{x: 5.0, y: 4.0"), origin="stuck.yaml")
 
 
 def test_deprecated_simulate_explore_and_goal_from_the_command_line(tmp_path: Path) -> None:

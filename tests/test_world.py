@@ -30,13 +30,23 @@ def test_box_rasterises_to_the_cells_it_covers() -> None:
 
 
 def test_thin_diagonal_wall_has_no_4_connected_gap() -> None:
-    w = world("walls:\n  - {points: [[0.03, 0.0], [2.03, 2.0]], thickness: 0.02}\n")
+    w = world(
+        "walls:\n  - {points: [[0.03, 0.0], [2.03, 2.0]], thickness: 0.02}\n",
+        HEADER.replace("x: 0.5, y: 0.5", "x: 0.5, y: 1.5"),
+    )
     spec = GridSpec(0.1, 0.0, 0.0, 20, 20)
     free = ~obstacle_grid(w, spec)
     from scipy import ndimage
 
     _, n = ndimage.label(free)  # 4-connectivity by default
     assert n == 2
+
+
+def test_a_start_closer_to_a_wall_than_the_radius_is_refused() -> None:
+    body = "walls:\n  - {points: [[0.0, 0.7], [2.0, 0.7]], thickness: 0.1}\n"
+    world(body, HEADER.replace("radius: 0.25", "radius: 0.1"))  # 0.15 m from the wall
+    with pytest.raises(WorldError, match=r"test.yaml: robot: the start \(0.5, 0.5\) is 0.15 m"):
+        world(body)
 
 
 def test_cspace_is_the_obstacle_grown_by_the_robot_radius() -> None:
