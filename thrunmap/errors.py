@@ -8,8 +8,10 @@ what was expected or what to do.
 from __future__ import annotations
 
 __all__ = [
+    "GridError",
     "LogError",
     "LogFormatError",
+    "MapError",
     "ModelError",
     "ThrunmapError",
     "WorldError",
@@ -34,3 +36,11 @@ class LogFormatError(LogError):
 
 class ModelError(ThrunmapError):
     """A sensor model file is missing, damaged, or does not fit the scans."""
+
+
+class GridError(ThrunmapError):
+    """A grid's geometry is invalid (resolution, origin, shape) or too large to allocate."""
+
+
+class MapError(ThrunmapError):
+    """A map folder or file is missing, malformed, or does not fit."""

@@ -15,15 +15,65 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import GridError, ThrunmapError
+
 _A = TypeVar("_A", float, NDArray[np.float64])
 
 __all__ = [
+    "MAX_GRID_CELLS",
+    "MIN_MAP_RESOLUTION",
     "GridSpec",
     "Pose",
+    "check_grid_cells",
     "quaternion_from_yaw",
     "wrap_angle",
     "yaw_from_quaternion",
 ]
+
+
+MAX_GRID_CELLS = 200_000_000
+"""The most cells a grid may have: 2e8.
+
+That is a 1.4 km square at 0.1 m or a 700 m square at 5 cm, beyond any building a robot maps;
+its log-odds alone take 1.6 GB, which a workstation still allocates. A grid asked for beyond it
+(an extent or a resolution typed wrong, a damaged file) is refused before anything is allocated.
+"""
+
+MIN_MAP_RESOLUTION = 1e-3
+"""The finest cell size a map file or image may declare, metres (one millimetre).
+
+Every map stage works in metres (region areas, passage widths, spur lengths); at a finer
+resolution those turn into absurd cell counts, so a smaller value is a mistake in the file or
+the option.
+"""
+
+
+def check_grid_cells(
+    rows: float, cols: float, what: str, fix: str, error: type[ThrunmapError] = GridError
+) -> None:
+    """Refuse a grid of more than :data:`MAX_GRID_CELLS` cells before it is allocated.
+
+    Parameters
+    ----------
+    rows, cols : float
+        The grid's shape (may be non-integral or infinite estimates).
+    what : str
+        What asks for the grid, for the message (e.g. "The grid over 20 x 20 m at 1e-09 m").
+    fix : str
+        What to do, for the message (e.g. "coarsen --resolution or narrow --extent").
+    error : type of ThrunmapError
+        The error to raise (a file reader raises its own).
+
+    Raises
+    ------
+    GridError
+        (or ``error``) When ``rows * cols`` exceeds :data:`MAX_GRID_CELLS` (or is not finite).
+    """
+    cells = float(rows) * float(cols)
+    if not math.isfinite(cells) or cells > MAX_GRID_CELLS:
+        raise error(
+            f"{what} needs {cells:.3g} cells, more than the limit of {MAX_GRID_CELLS:.0e}; {fix}."
+        )
 
 
 def wrap_angle(a: _A) -> _A:
@@ -154,11 +204,17 @@ class GridSpec:
     Attributes
     ----------
     resolution : float
-        Cell size, metres per cell.
+        Cell size, metres per cell; finite and above 0.
     origin_x, origin_y : float
-        Lower-left corner of cell (0, 0), metres, world frame.
+        Lower-left corner of cell (0, 0), metres, world frame; finite.
     rows, cols : int
-        Shape of the grid.
+        Shape of the grid; at most :data:`MAX_GRID_CELLS` cells.
+
+    Raises
+    ------
+    GridError
+        When the resolution or the origin is not finite, the resolution not above 0, the
+        shape negative, or the grid larger than :data:`MAX_GRID_CELLS` cells.
     """
 
     resolution: float
@@ -166,6 +222,26 @@ class GridSpec:
     origin_y: float
     rows: int
     cols: int
+
+    def __post_init__(self) -> None:
+        """Check the geometry, so that no invalid or unallocatable grid exists."""
+        if not (math.isfinite(self.resolution) and self.resolution > 0.0):
+            raise GridError(
+                f"A grid's resolution must be a finite number of metres above 0, got "
+                f"{self.resolution!r}."
+            )
+        if not (math.isfinite(self.origin_x) and math.isfinite(self.origin_y)):
+            raise GridError(
+                f"A grid's origin must be finite, got ({self.origin_x!r}, {self.origin_y!r})."
+            )
+        if self.rows < 0 or self.cols < 0:
+            raise GridError(f"A grid's shape must not be negative, got {self.rows} x {self.cols}.")
+        check_grid_cells(
+            self.rows,
+            self.cols,
+            f"A grid of {self.rows} x {self.cols} cells at {self.resolution:g} m",
+            "coarsen --resolution or narrow --extent",
+        )
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -189,9 +265,33 @@ class GridSpec:
         -------
         GridSpec
             A grid of at least one row and one column with origin (xmin, ymin).
+
+        Raises
+        ------
+        GridError
+            When a corner or the resolution is not finite, the resolution not above 0, or the
+            grid would have more than :data:`MAX_GRID_CELLS` cells (checked before any size
+            is rounded, so that no huge number is ever formed).
         """
-        cols = max(1, math.ceil((xmax - xmin) / resolution - 1e-9))
-        rows = max(1, math.ceil((ymax - ymin) / resolution - 1e-9))
+        if not all(math.isfinite(v) for v in (xmin, ymin, xmax, ymax)):
+            raise GridError(
+                f"The grid's extent ({xmin:g}, {ymin:g}) .. ({xmax:g}, {ymax:g}) m is not finite; "
+                "give a finite --extent or check the poses."
+            )
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise GridError(
+                f"A grid's resolution must be a finite number of metres above 0, got "
+                f"{resolution!r}."
+            )
+        width, height = xmax - xmin, ymax - ymin
+        check_grid_cells(
+            max(1.0, width / resolution),
+            max(1.0, height / resolution),
+            f"The grid over {width:g} x {height:g} m at {resolution:g} m",
+            "coarsen --resolution or narrow --extent",
+        )
+        cols = max(1, math.ceil(width / resolution - 1e-9))
+        rows = max(1, math.ceil(height / resolution - 1e-9))
         return cls(resolution, xmin, ymin, rows, cols)
 
     def xs_of_cols(self, cols: ArrayLike) -> NDArray[np.float64]:

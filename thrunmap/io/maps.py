@@ -8,6 +8,8 @@
 from __future__ import annotations
 
 import json
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -16,8 +18,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from ..errors import ThrunmapError
-from ..geometry import GridSpec
+from ..errors import MapError
+from ..geometry import MIN_MAP_RESOLUTION, GridSpec, check_grid_cells
+from ._text import load_npz
 
 __all__ = [
     "FREE_THRESH",
@@ -25,6 +28,7 @@ __all__ = [
     "GridLike",
     "MapData",
     "MapError",
+    "read_grey_image",
     "read_map",
     "read_map_server",
     "trinary",
@@ -35,10 +39,6 @@ OCCUPIED_THRESH = 0.65
 FREE_THRESH = 0.196
 # map_server pixel values of a trinary map (negate 0): occupied black, free white, unknown grey.
 _PGM_OCCUPIED, _PGM_FREE, _PGM_UNKNOWN = 0, 254, 205
-
-
-class MapError(ThrunmapError):
-    """A map folder or file is missing, malformed, or does not fit."""
 
 
 class GridLike(Protocol):
@@ -177,7 +177,10 @@ class MapData:
 
 
 def read_map(folder: Path) -> MapData:
-    """Read ``map.npz`` from a map folder (or the npz itself).
+    """Read ``map.npz`` from a map folder (or the npz itself), every array checked.
+
+    In a map folder, ``map.yaml`` and ``map.pgm`` (when there) are checked too, and must
+    describe the same grid.
 
     Parameters
     ----------
@@ -193,39 +196,240 @@ def read_map(folder: Path) -> MapData:
     Raises
     ------
     MapError
-        The file is missing, unreadable, or its arrays disagree in shape.
+        The file is missing, unreadable or damaged; a key is missing; an array has the wrong
+        dimensions, dtype or shape for its siblings; a probability is not in [0, 1] or a
+        log-odds not finite; the resolution or origin is not finite or the resolution below
+        :data:`~thrunmap.geometry.MIN_MAP_RESOLUTION`; the grid is larger than
+        :data:`~thrunmap.geometry.MAX_GRID_CELLS`; or ``map.yaml`` / ``map.pgm`` describe
+        another grid.
     """
+    folder = Path(folder)
     path = folder / "map.npz" if folder.is_dir() else folder
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            probs = data["probabilities"]
-            log_odds = data["log_odds"]
-            explored = data["explored"].astype(bool)
-            res = float(data["resolution"])
-            ox, oy = (float(v) for v in data["origin"])
-            meta = json.loads(bytes(data["metadata"]).decode())
-    except FileNotFoundError:
+    yaml_path = path.parent / "map.yaml" if path.name == "map.npz" else None
+    # The map_server files first: a folder whose yaml is damaged is damaged, npz or not.
+    server = _read_yaml(yaml_path) if yaml_path is not None and yaml_path.exists() else None
+    if not path.is_file():
         raise MapError(
             f"Map '{folder}' has no map.npz; give a folder written by 'thrunmap build-grid'."
-        ) from None
-    except (OSError, ValueError, KeyError, json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise MapError(
-            f"Map '{path}' cannot be read ({type(err).__name__}); rebuild it with "
-            "'thrunmap build-grid'."
-        ) from err
-    if probs.shape != explored.shape or probs.shape != log_odds.shape or probs.ndim != 2:
-        raise MapError(f"Map '{path}': its arrays do not have one shape.")
+        )
+
+    def damaged(why: str) -> MapError:
+        return MapError(f"Map '{path}' {why}; rebuild it with 'thrunmap build-grid'.")
+
+    arrays = load_npz(path, damaged)
+    for key in ("probabilities", "log_odds", "explored", "resolution", "origin", "metadata"):
+        if key not in arrays:
+            raise damaged(f"has no '{key}' array")
+    probs, log_odds, explored = arrays["probabilities"], arrays["log_odds"], arrays["explored"]
+    if probs.ndim != 2 or probs.shape[0] < 1 or probs.shape[1] < 1:
+        raise damaged(f"has probabilities of shape {probs.shape}, expected (rows, cols)")
+    for key, a in (("probabilities", probs), ("log_odds", log_odds), ("explored", explored)):
+        if a.shape != probs.shape:
+            raise damaged(f"has '{key}' of shape {a.shape} but probabilities of {probs.shape}")
+        want = "b" if key == "explored" else "f"
+        if a.dtype.kind != want:
+            raise damaged(f"has '{key}' of dtype {a.dtype}, expected {_KIND_NAMES[want]}")
+    bad = int(np.count_nonzero(~((probs >= 0.0) & (probs <= 1.0))))  # NaN fails both
+    if bad:
+        raise damaged(f"has {bad} probabilities that are not in [0, 1] (NaN or out of range)")
+    bad = int(np.count_nonzero(~np.isfinite(log_odds)))
+    if bad:
+        raise damaged(f"has {bad} log-odds that are not finite")
+    res = _number_array(arrays["resolution"], (), "resolution", damaged)[0]
+    ox, oy = _number_array(arrays["origin"], (2,), "origin", damaged)
+    if res < MIN_MAP_RESOLUTION:
+        raise damaged(f"has resolution {res:g} m, not at least {MIN_MAP_RESOLUTION:g} m")
+    meta_bytes = arrays["metadata"]
+    try:
+        if meta_bytes.dtype != np.uint8 or meta_bytes.ndim != 1:
+            raise ValueError(f"dtype {meta_bytes.dtype}")
+        meta = json.loads(meta_bytes.tobytes().decode())
+    except (ValueError, UnicodeDecodeError) as err:
+        raise damaged(f"has metadata that is not JSON text ({err})") from None
+    if not isinstance(meta, dict):
+        raise damaged("has metadata that is not a JSON object")
     spec = GridSpec(res, ox, oy, probs.shape[0], probs.shape[1])
-    return MapData(spec, probs, log_odds, explored, meta)
+    if server is not None and yaml_path is not None:
+        _check_siblings(spec, path, yaml_path, server)
+    return MapData(spec, probs.astype(np.float32), log_odds.astype(np.float32), explored, meta)
+
+
+_KIND_NAMES = {"b": "bool", "f": "floating point", "i": "integer", "u": "unsigned integer"}
+
+
+def _number_array(
+    a: NDArray[Any], shape: tuple[int, ...], key: str, damaged: Callable[[str], MapError]
+) -> list[float]:
+    """Return the finite values of a small numeric array of ``shape`` (a scalar: () or (1,))."""
+    if a.dtype.kind not in "fiu" or (a.shape != shape and not (shape == () and a.shape == (1,))):
+        raise damaged(f"has '{key}' of shape {a.shape} and dtype {a.dtype}, expected {shape}")
+    values = [float(v) for v in a.ravel()]
+    if not all(math.isfinite(v) for v in values):
+        raise damaged(f"has '{key}' {values} that is not finite")
+    return values
+
+
+def _check_siblings(spec: GridSpec, path: Path, yaml_path: Path, server: _ServerYaml) -> None:
+    """Refuse a map.npz whose folder's map.yaml or map.pgm describe another grid."""
+
+    def close(a: float, b: float) -> bool:
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+
+    if not (
+        close(spec.resolution, server.resolution)
+        and close(spec.origin_x, server.origin[0])
+        and close(spec.origin_y, server.origin[1])
+    ):
+        raise MapError(
+            f"Map '{path}' (resolution {spec.resolution:g} m, origin ({spec.origin_x:g}, "
+            f"{spec.origin_y:g})) does not match '{yaml_path}' (resolution "
+            f"{server.resolution:g} m, origin ({server.origin[0]:g}, {server.origin[1]:g})); "
+            "rebuild the map folder with 'thrunmap build-grid'."
+        )
+    image = server.image
+    if not image.is_file():
+        raise MapError(
+            f"Map '{yaml_path}' names the image '{image}', which does not exist; rebuild the "
+            "map folder with 'thrunmap build-grid'."
+        )
+    height, width = _image_shape(image)
+    if (height, width) != spec.shape:
+        raise MapError(
+            f"Map '{path}' has {spec.rows} x {spec.cols} cells but '{image}' is "
+            f"{height} x {width} pixels; rebuild the map folder with 'thrunmap build-grid'."
+        )
+
+
+def _image_shape(path: Path) -> tuple[int, int]:
+    """Return an image's (height, width) from its header, checking a PGM's length too."""
+    with open(path, "rb") as f:
+        head = f.read(65536)
+    if head.startswith(b"P5"):
+        width, height, start = _pgm_header(head, path)
+        size = path.stat().st_size
+        if size < start + width * height:
+            raise MapError(
+                f"Image '{path}' is truncated ({size - start} of {width * height} pixels); "
+                "export the map again."
+            )
+        return height, width
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(path) as img:  # reads the header only
+                width, height = img.size
+    except Image.DecompressionBombError as err:
+        raise MapError(
+            f"Image '{path}' is too large to decode ({err}); crop or downsample it."
+        ) from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, EOFError) as err:
+        raise MapError(
+            f"Image '{path}' is not a readable image ({type(err).__name__}: {err}); give a "
+            "PNG or PGM map image."
+        ) from None
+    return height, width
+
+
+@dataclass(frozen=True)
+class _ServerYaml:
+    """The checked fields of a map_server yaml."""
+
+    image: Path
+    resolution: float
+    origin: tuple[float, float, float]
+    occupied_thresh: float
+    free_thresh: float
+    negate: int
+    mode: str
+
+
+_MODES = ("trinary", "scale")
+
+
+def _read_yaml(yaml_path: Path) -> _ServerYaml:
+    """Read and check a map_server yaml (the image is not opened)."""
+
+    def bad(why: str) -> MapError:
+        return MapError(
+            f"Map '{yaml_path}' is not a valid map_server yaml: {why}; fix it or export the "
+            "map again."
+        )
+
+    try:
+        text = Path(yaml_path).read_text()
+    except FileNotFoundError:
+        raise MapError(f"Map '{yaml_path}' does not exist; check the path.") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise MapError(f"Map '{yaml_path}' cannot be read ({err}).") from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise MapError(
+            f"Map '{yaml_path}' is not a map_server yaml (YAML syntax error{where}); fix it or "
+            "export the map again."
+        ) from None
+    if not isinstance(doc, dict):
+        raise MapError(
+            f"Map '{yaml_path}' is not a map_server yaml (not a mapping of keys); fix it or "
+            "export the map again."
+        )
+    for key in ("image", "resolution", "origin", "occupied_thresh", "free_thresh"):
+        if key not in doc:
+            raise bad(f"it has no '{key}'")
+
+    def number(key: str, value: Any) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad(f"'{key}' is {value!r}, not a number")
+        if not math.isfinite(value):
+            raise bad(f"'{key}' is {value!r}, not finite")
+        return float(value)
+
+    image = doc["image"]
+    if not isinstance(image, str) or not image.strip():
+        raise bad(f"'image' is {image!r}, not a file name")
+    resolution = number("resolution", doc["resolution"])
+    if resolution < MIN_MAP_RESOLUTION:
+        raise bad(
+            f"'resolution' is {resolution:g} m, not at least {MIN_MAP_RESOLUTION:g} m per pixel"
+        )
+    origin = doc["origin"]
+    if not isinstance(origin, list) or len(origin) != 3:
+        raise bad(f"'origin' is {origin!r}, expected [x, y, yaw]")
+    ox, oy, yaw = (number("origin", v) for v in origin)
+    if abs(yaw) > 1e-9:
+        raise bad(f"'origin' has yaw {yaw:g}; only unrotated maps (yaw 0) are read")
+    occ = number("occupied_thresh", doc["occupied_thresh"])
+    free = number("free_thresh", doc["free_thresh"])
+    for key, value in (("occupied_thresh", occ), ("free_thresh", free)):
+        if not 0.0 <= value <= 1.0:
+            raise bad(f"'{key}' is {value:g}, not in [0, 1]")
+    if free > occ:
+        raise bad(f"'free_thresh' {free:g} is above 'occupied_thresh' {occ:g}")
+    negate = doc.get("negate", 0)
+    if negate not in (0, 1) or isinstance(negate, float):
+        raise bad(f"'negate' is {negate!r}, expected 0 or 1")
+    mode = doc.get("mode", "trinary")
+    if mode not in _MODES:
+        raise bad(f"'mode' is {mode!r}, expected one of {', '.join(_MODES)}")
+    return _ServerYaml(
+        Path(yaml_path).parent / image, resolution, (ox, oy, yaw), occ, free, int(negate), mode
+    )
 
 
 def read_map_server(yaml_path: Path) -> tuple[GridSpec, NDArray[np.int8]]:
-    """Load a map_server map (yaml + P5 pgm) by map_server's rule.
+    """Load a map_server map (yaml + image) by map_server's rule.
 
     Parameters
     ----------
     yaml_path : Path
-        The map's yaml (``image``, ``resolution``, ``origin``, thresholds, ``negate``).
+        The map's yaml (``image``, ``resolution``, ``origin``, thresholds, ``negate``,
+        ``mode`` trinary or scale).
 
     Returns
     -------
@@ -237,33 +441,35 @@ def read_map_server(yaml_path: Path) -> tuple[GridSpec, NDArray[np.int8]]:
     Raises
     ------
     MapError
-        The yaml or its image is missing or malformed.
+        The yaml or its image is missing or malformed: a key missing, the resolution not
+        finite or below :data:`~thrunmap.geometry.MIN_MAP_RESOLUTION`, the origin not three
+        finite numbers with yaw 0, a threshold outside [0, 1], ``negate`` not 0 or 1; the
+        image unreadable, truncated, empty, or larger than
+        :data:`~thrunmap.geometry.MAX_GRID_CELLS` pixels.
     """
+    doc = _read_yaml(Path(yaml_path))
+    image = doc.image
     try:
-        doc = yaml.safe_load(Path(yaml_path).read_text())
-        image = Path(yaml_path).parent / doc["image"]
         raw = image.read_bytes()
-        res = float(doc["resolution"])
-        ox, oy = float(doc["origin"][0]), float(doc["origin"][1])
-        occ_t, free_t = float(doc["occupied_thresh"]), float(doc["free_thresh"])
-        negate = int(doc.get("negate", 0))
-    except FileNotFoundError as err:
-        raise MapError(f"Map '{yaml_path}': {err.filename} does not exist.") from None
-    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError) as err:
+    except FileNotFoundError:
         raise MapError(
-            f"Map '{yaml_path}' is not a map_server yaml ({type(err).__name__})."
-        ) from err
-    pix = _read_pgm(raw, image)
-    p = pix.astype(np.float64) / 255.0 if negate else (255.0 - pix) / 255.0
+            f"Map '{yaml_path}': its image '{image}' does not exist; put it beside the yaml."
+        ) from None
+    except OSError as err:
+        raise MapError(f"Map '{yaml_path}': its image '{image}' cannot be read ({err}).") from None
+    pix = _read_pgm(raw, image) if raw.startswith(b"P5") else read_grey_image(image)
+    p = pix.astype(np.float64) / 255.0 if doc.negate else (255.0 - pix) / 255.0
     out = np.full(pix.shape, -1, dtype=np.int8)
-    out[p > occ_t] = 100
-    out[p < free_t] = 0
+    out[p > doc.occupied_thresh] = 100
+    out[p < doc.free_thresh] = 0
     grid = out[::-1]
-    return GridSpec(res, ox, oy, grid.shape[0], grid.shape[1]), np.ascontiguousarray(grid)
+    ox, oy, _ = doc.origin
+    spec = GridSpec(doc.resolution, ox, oy, grid.shape[0], grid.shape[1])
+    return spec, np.ascontiguousarray(grid)
 
 
-def _read_pgm(raw: bytes, path: Path) -> NDArray[np.uint8]:
-    """Decode a binary (P5) 8-bit PGM; comments allowed in the header."""
+def _pgm_header(raw: bytes, path: Path) -> tuple[int, int, int]:
+    """Parse a binary (P5) 8-bit PGM header: width, height and where the pixels start."""
     tokens: list[bytes] = []
     i = 0
     while len(tokens) < 4 and i < len(raw):
@@ -279,9 +485,80 @@ def _read_pgm(raw: bytes, path: Path) -> NDArray[np.uint8]:
             tokens.append(raw[i:j])
             i = j
     if len(tokens) < 4 or tokens[0] != b"P5" or tokens[3] != b"255":
-        raise MapError(f"Image '{path}' is not an 8-bit binary PGM (P5).")
+        raise MapError(
+            f"Image '{path}' is not an 8-bit binary PGM (P5, maxval 255); save it as an 8-bit "
+            "PGM or PNG."
+        )
+    if not (tokens[1].isdigit() and tokens[2].isdigit()):
+        raise MapError(
+            f"Image '{path}' has a damaged PGM header (size {tokens[1]!r} x {tokens[2]!r}); "
+            "export the map again."
+        )
     w, h = int(tokens[1]), int(tokens[2])
-    data = raw[i + 1 : i + 1 + w * h]
+    if w < 1 or h < 1:
+        raise MapError(f"Image '{path}' is {w} x {h} pixels: it holds no map.")
+    check_grid_cells(h, w, f"Image '{path}' of {w} x {h} pixels", "crop or downsample it", MapError)
+    return w, h, i + 1
+
+
+def _read_pgm(raw: bytes, path: Path) -> NDArray[np.uint8]:
+    """Decode a binary (P5) 8-bit PGM; comments allowed in the header."""
+    w, h, start = _pgm_header(raw, path)
+    data = raw[start : start + w * h]
     if len(data) != w * h:
-        raise MapError(f"Image '{path}' is truncated.")
+        raise MapError(
+            f"Image '{path}' is truncated ({len(data)} of {w * h} pixels); export the map again."
+        )
     return np.frombuffer(data, dtype=np.uint8).reshape(h, w)
+
+
+def read_grey_image(path: Path) -> NDArray[np.uint8]:
+    """Read an image file (PNG, PGM, ...) as grey values, its size checked before decoding.
+
+    Parameters
+    ----------
+    path : Path
+        The image.
+
+    Returns
+    -------
+    (height, width) ndarray of uint8
+        Grey values, image rows from the top.
+
+    Raises
+    ------
+    MapError
+        The file is no readable image, is truncated, has no pixels, or has more than
+        :data:`~thrunmap.geometry.MAX_GRID_CELLS` of them.
+    """
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # checked below
+            with Image.open(path) as img:
+                w, h = img.size
+                if w < 1 or h < 1:
+                    raise MapError(f"Image '{path}' is {w} x {h} pixels: it holds no map.")
+                check_grid_cells(
+                    h, w, f"Image '{path}' of {w} x {h} pixels", "crop or downsample it", MapError
+                )
+                grey = np.asarray(img.convert("L"), dtype=np.uint8)
+    except MapError:
+        raise
+    except FileNotFoundError:
+        raise MapError(f"Image '{path}' does not exist; check the path.") from None
+    except Image.DecompressionBombError as err:
+        raise MapError(
+            f"Image '{path}' is too large to decode ({err}); crop or downsample it."
+        ) from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, EOFError) as err:
+        raise MapError(
+            f"Image '{path}' is not a readable image ({type(err).__name__}: {err}); give a "
+            "PNG or PGM map image."
+        ) from None
+    if grey.ndim != 2 or grey.size == 0:
+        raise MapError(f"Image '{path}' has no pixels: it holds no map.")
+    return grey

@@ -63,9 +63,9 @@ def read_relations(path: Path) -> list[Relation]:
     rows = numeric_rows(
         text,
         count=8,
-        bad_line=lambda number: ThrunmapError(
+        bad_line=lambda number, why: ThrunmapError(
             f"Relations file '{path}' line {number}: expected 8 numbers "
-            "(t1 t2 x y z roll pitch yaw)."
+            f"(t1 t2 x y z roll pitch yaw), {why}."
         ),
     )
     for _, values in rows:

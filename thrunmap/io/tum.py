@@ -5,6 +5,7 @@ One pose per line, ``t x y z qx qy qz qw``, as evo reads them.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -52,8 +53,9 @@ def read_tum(path: Path) -> Trajectory:
     Raises
     ------
     TrajectoryError
-        When the file is missing or unreadable, a line is not 8 finite numbers, times do not
-        increase, or it holds no poses.
+        When the file is missing or unreadable, a line is not 8 finite numbers (the message
+        names the line and what is wrong), its quaternion has norm 0, times do not increase,
+        or it holds no poses.
     """
     try:
         text = Path(path).read_text()
@@ -66,13 +68,21 @@ def read_tum(path: Path) -> Trajectory:
     rows = numeric_rows(
         text,
         count=8,
-        bad_line=lambda number: TrajectoryError(
+        bad_line=lambda number, why: TrajectoryError(
             f"Trajectory file '{path}' line {number}: expected 8 numbers "
-            "'t x y z qx qy qz qw' (TUM format)."
+            f"'t x y z qx qy qz qw' (TUM format), {why}."
         ),
     )
     for number, values in rows:
         t, x, y, _, qx, qy, qz, qw = values
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        if norm < 1e-9:
+            raise TrajectoryError(
+                f"Trajectory file '{path}' line {number}: the quaternion qx qy qz qw has "
+                "norm 0; give a unit quaternion (0 0 0 1 for heading 0)."
+            )
+        if abs(norm - 1.0) > 1e-6:  # normalised; unit ones are read exactly as written
+            qx, qy, qz, qw = qx / norm, qy / norm, qz / norm, qw / norm
         if times and t <= times[-1]:
             raise TrajectoryError(
                 f"Trajectory file '{path}' line {number}: time {t} does not "

@@ -16,8 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from ..errors import GridError, MapError
 from ..geometry import GridSpec, Pose
-from ..io.maps import MapError
 
 __all__ = ["OccupancyGrid"]
 
@@ -53,7 +53,10 @@ class OccupancyGrid:
     Raises
     ------
     MapError
-        When ``gamma`` is not in (0, 1].
+        When ``gamma`` is not in (0, 1], ``p_clip`` not in (0, 0.5) or ``update_margin`` not
+        in [0, 0.5).
+    GridError
+        When the grid does not fit in memory.
     """
 
     spec: GridSpec
@@ -66,11 +69,22 @@ class OccupancyGrid:
     scans: int = field(init=False, default=0)
 
     def __post_init__(self) -> None:
-        """Check ``gamma`` and start from an empty map (log-odds 0, nothing explored)."""
+        """Check the parameters and start from an empty map (log-odds 0, nothing explored)."""
         if not 0.0 < self.gamma <= 1.0:
             raise MapError(f"gamma must be in (0, 1], got {self.gamma}.")
-        self.values = np.zeros(self.spec.shape, dtype=np.float64)
-        self.explored = np.zeros(self.spec.shape, dtype=bool)
+        if not 0.0 < self.p_clip < 0.5:
+            raise MapError(f"p_clip must be in (0, 0.5), got {self.p_clip}.")
+        if not 0.0 <= self.update_margin < 0.5:
+            raise MapError(f"update_margin must be in [0, 0.5), got {self.update_margin}.")
+        try:
+            self.values = np.zeros(self.spec.shape, dtype=np.float64)
+            self.explored = np.zeros(self.spec.shape, dtype=bool)
+        except MemoryError:
+            rows, cols = self.spec.shape
+            raise GridError(
+                f"A grid of {rows} x {cols} cells at {self.spec.resolution:g} m does not fit in "
+                "memory; coarsen --resolution or narrow --extent."
+            ) from None
 
     # Strategy: the decay multiplies every cell by gamma on every scan. Instead of touching all
     # cells, keep log-odds = scale * values: a scan multiplies `scale` by gamma and adds its
@@ -102,10 +116,15 @@ class OccupancyGrid:
         Raises
         ------
         MapError
-            When either array's shape is not the grid's.
+            When either array's shape is not the grid's, or a log-odds is not finite.
         """
         if log_odds.shape != self.spec.shape or explored.shape != self.spec.shape:
-            raise MapError("initial map has the wrong shape.")
+            raise MapError(
+                f"The initial map has {log_odds.shape} log-odds and {explored.shape} explored "
+                f"cells but the grid has {self.spec.shape}; give a map of the grid's shape."
+            )
+        if not np.isfinite(log_odds).all():
+            raise MapError("The initial map has log-odds that are not finite; rebuild the map.")
         self.values = np.asarray(log_odds, dtype=np.float64).copy()
         self.explored = np.asarray(explored, dtype=bool).copy()
         self.scale = 1.0

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import ThrunmapError
 from ..geometry import GridSpec
-from ..io.topology import read_plan_tables, read_topology
+from ..io.topology import read_topology
 from ..planning.hierarchy import PlanSummary, plan_query
 from ..planning.loss import LossReport
 from ._files import check_outputs
@@ -136,7 +136,7 @@ def plan_files(
     # The hop-count plans were tabulated by extract-topology; metric ones are planned here,
     # and driven by the same triplet and final-goal planners (computed, not looked up).
     graph = LineGraph(labels, lines_from_topology(topo)) if metric else None
-    tables = None if metric else read_plan_tables(topology, pruned=pruned)
+    tables = None if metric else topo.tables
     plan = plan_query(labels, topo.neighbours, start, goal, graph, tables)
 
     def world(cells: list[tuple[int, int]]) -> list[list[float]]:
@@ -381,7 +381,7 @@ def evaluate_loss_files(
         bin_width=bin_width,
         jobs=jobs,
         metric=LineGraph(topo.labels, lines_from_topology(topo)) if metric else None,
-        tables=None if metric else read_plan_tables(topology, pruned=pruned),
+        tables=None if metric else topo.tables,
         progress=progress,
     )
     result = LossExperiment(str(topology), pruned, paper, metric, report)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -11,8 +12,8 @@ from numpy.typing import NDArray
 
 from .. import __version__
 from ..errors import ThrunmapError
-from ..geometry import GridSpec
-from ..io.maps import read_map, read_map_server
+from ..geometry import MIN_MAP_RESOLUTION, GridSpec
+from ..io.maps import read_grey_image, read_map, read_map_server
 from ..io.topology import TopologyStatistics, node_link_data, write_topology
 from ..mapping.occupancy import OccupancyGrid
 from ..sim.world import World
@@ -81,9 +82,10 @@ def load_free_space(
 ) -> FreeSpace:
     """Read the free space of a map folder, a map_server yaml or an image.
 
-    In a map folder, the explored cells with P(occupied) below ``threshold`` are free; in a
-    map_server yaml, its free cells (unknown counts as occupied); in an image, grey values of
-    at least ``free_level`` (``resolution`` m per pixel must be given).
+    In a map folder, the explored cells with P(occupied) below ``threshold`` are free (a folder
+    with only ``map.yaml`` and its image is read as map_server files); in a map_server yaml,
+    its free cells (unknown counts as occupied); in an image, grey values of at least
+    ``free_level`` (``resolution`` m per pixel must be given).
 
     Parameters
     ----------
@@ -100,27 +102,38 @@ def load_free_space(
     -------
     FreeSpace
         The mask (row 0 at the lowest y), its grid geometry and the path it came from.
-    """
-    from PIL import Image, UnidentifiedImageError
 
+    Raises
+    ------
+    ThrunmapError
+        The path does not exist; the map folder or yaml is damaged (see
+        :func:`~thrunmap.io.maps.read_map`, :func:`~thrunmap.io.maps.read_map_server`); an
+        image has no ``resolution``, one finer than
+        :data:`~thrunmap.geometry.MIN_MAP_RESOLUTION`, or is unreadable, empty or larger than
+        :data:`~thrunmap.geometry.MAX_GRID_CELLS` pixels.
+    """
     if not path.exists():
         raise ThrunmapError(
             f"Map '{path}' does not exist; give a map folder, a map_server yaml or an image."
         )
     if path.is_dir():
+        if not (path / "map.npz").exists() and (path / "map.yaml").exists():
+            spec, tri = read_map_server(path / "map.yaml")  # a map_server folder (map_saver)
+            return FreeSpace(tri == 0, spec, str(path))
         data = read_map(path)
         free = data.explored & (data.probabilities < threshold)
         return FreeSpace(free, data.spec, str(path))
-    if path.suffix in (".yaml", ".yml"):
+    if path.suffix.lower() in (".yaml", ".yml"):
         spec, tri = read_map_server(path)
         return FreeSpace(tri == 0, spec, str(path))
     if resolution is None:
         raise ThrunmapError(f"Map '{path}' is an image: pass --resolution (metres per pixel).")
-    try:
-        with Image.open(path) as img:
-            grey = np.asarray(img.convert("L"))
-    except (UnidentifiedImageError, OSError) as err:
-        raise ThrunmapError(f"Map '{path}' is not a readable image or map ({err}).") from err
+    if not (math.isfinite(resolution) and resolution >= MIN_MAP_RESOLUTION):
+        raise ThrunmapError(
+            f"Map '{path}': --resolution {resolution:g} m per pixel is finer than "
+            f"{MIN_MAP_RESOLUTION:g} m; give the image's metres per pixel (e.g. 0.05)."
+        )
+    grey = read_grey_image(path)
     free = np.ascontiguousarray(grey[::-1] >= free_level)
     return FreeSpace(free, GridSpec(resolution, 0.0, 0.0, *free.shape), str(path))
 

@@ -12,10 +12,8 @@ from __future__ import annotations
 import json
 import math
 import os
-import zipfile
 from dataclasses import dataclass, field
 from importlib import resources
-from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ModelError
+from ..io._text import load_npz
 from .local_grid import LocalGrid, check_ranges
 
 __all__ = [
@@ -34,6 +33,14 @@ __all__ = [
 
 MODEL_FORMAT = "thrunmap-sonar-net/1"
 N_INPUTS = 6  # angle within the sensor pair, distance, four readings
+MAX_LAYERS = 16
+"""The most layers a model file may have (train-net makes at most 5)."""
+MAX_WIDTH = 4096
+"""The most units a layer may have (train-net makes at most 512)."""
+MIN_COUNT = 4
+"""The fewest sonars in a ring: each cell reads the four nearest in direction."""
+MAX_RANGE = 50.0
+"""The longest sonar range a model may declare, metres (the local grid grows with its square)."""
 
 
 def sonar_features(
@@ -243,7 +250,7 @@ class SonarNetwork:
     def load(
         cls, path: Path | str | None = None, *, resolution: float = 0.15, count: int | None = None
     ) -> SonarNetwork:
-        """Read a model file.
+        """Read a model file, every array and the sonar layout checked.
 
         Parameters
         ----------
@@ -262,52 +269,102 @@ class SonarNetwork:
         Raises
         ------
         ModelError
-            The file does not exist, cannot be read, has another format or input count,
-            has layers that do not fit together, or is for another ring than ``count``.
+            The file does not exist, is empty, truncated or damaged, has another format, lacks
+            an array, has layers whose shapes do not chain from 6 inputs to 1 output (or more
+            than :data:`MAX_LAYERS` layers, :data:`MAX_WIDTH` units), weights or a
+            normalisation that are not finite (or a standard deviation not above 0), a ring of
+            fewer than :data:`MIN_COUNT` sonars or a range not in (0, :data:`MAX_RANGE`] m,
+            or is for another ring than ``count``.
         """
         path = default_model_path(count or 24) if path is None else Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                meta = json.loads(bytes(data["metadata"]).decode())
-                if meta.get("format") != MODEL_FORMAT:
-                    raise ModelError(
-                        f"Model '{path}' has format {meta.get('format')!r}, expected "
-                        f"'{MODEL_FORMAT}'; retrain it with 'thrunmap train-net'."
-                    )
-                layers = int(meta["layers"])
-                weights = [data[f"w{i}"].astype(np.float32) for i in range(layers)]
-                biases = [data[f"b{i}"].astype(np.float32) for i in range(layers)]
-                mean, std = data["mean"].astype(np.float32), data["std"].astype(np.float32)
-        except FileNotFoundError:
+        fix = "retrain it with 'thrunmap train-net' or leave --model out for the shipped model"
+
+        def bad(why: str) -> ModelError:
+            return ModelError(f"Model file '{path}' {why}; {fix}.")
+
+        if path.is_dir():
+            raise ModelError(
+                f"Model file '{path}' is a folder; give a file written by 'thrunmap train-net'."
+            )
+        if not path.is_file():
             raise ModelError(
                 f"Model file '{path}' does not exist; give a file written by "
                 "'thrunmap train-net' or leave --model out for the default."
-            ) from None
-        except ModelError:
-            raise
-        except (
-            OSError,
-            ValueError,
-            KeyError,
-            zipfile.BadZipFile,
-            json.JSONDecodeError,
-            UnicodeDecodeError,
-        ) as err:
-            raise ModelError(
-                f"Model file '{path}' is not a readable thrunmap model "
-                f"({type(err).__name__}); retrain it with 'thrunmap train-net'."
-            ) from err
-        if mean.shape != (N_INPUTS,) or std.shape != (N_INPUTS,) or weights[0].shape[1] != N_INPUTS:
-            raise ModelError(
-                f"Model '{path}' takes {weights[0].shape[1]} inputs, this version "
-                f"uses {N_INPUTS}; retrain it with 'thrunmap train-net'."
             )
-        for a, b in pairwise(weights):
-            if b.shape[1] != a.shape[0]:
-                raise ModelError(f"Model '{path}' has layers that do not fit together.")
-        if count is not None and int(meta["count"]) != count:
+        arrays = load_npz(
+            path,
+            lambda why: bad(f"is not a readable thrunmap model: the file {why}"),
+            max_elements=MAX_WIDTH * MAX_WIDTH,
+        )
+        if "metadata" not in arrays:
+            raise bad("has no 'metadata' (it is no thrunmap sonar model)")
+        raw = arrays["metadata"]
+        try:
+            if raw.dtype != np.uint8 or raw.ndim != 1:
+                raise ValueError(f"dtype {raw.dtype}")
+            meta = json.loads(raw.tobytes().decode())
+        except (ValueError, UnicodeDecodeError) as err:
+            raise bad(f"has metadata that is not JSON text ({err})") from None
+        if not isinstance(meta, dict):
+            raise bad("has metadata that is not a JSON object")
+        if meta.get("format") != MODEL_FORMAT:
             raise ModelError(
-                f"Model '{path}' is for a {meta['count']}-sonar ring but the scans "
+                f"Model '{path}' has format {meta.get('format')!r}, expected "
+                f"'{MODEL_FORMAT}'; retrain it with 'thrunmap train-net'."
+            )
+        layers = meta.get("layers")
+        if isinstance(layers, bool) or not isinstance(layers, int) or not 1 <= layers <= MAX_LAYERS:
+            raise bad(f"has {layers!r} layers in its metadata, expected 1 to {MAX_LAYERS}")
+        ring = meta.get("count")
+        if isinstance(ring, bool) or not isinstance(ring, int) or ring < MIN_COUNT:
+            raise bad(
+                f"is for a ring of {ring!r} sonars, expected an integer of at least {MIN_COUNT}"
+            )
+        max_range = meta.get("max_range")
+        if (
+            isinstance(max_range, bool)
+            or not isinstance(max_range, int | float)
+            or not 0.0 < max_range <= MAX_RANGE  # NaN fails too
+        ):
+            raise bad(f"has sonar range {max_range!r} m, expected a number in (0, {MAX_RANGE:g}]")
+
+        def floats(key: str, shape: tuple[int, ...]) -> NDArray[np.float32]:
+            if key not in arrays:
+                raise bad(f"has no '{key}' array")
+            a = arrays[key]
+            if a.dtype.kind != "f":
+                raise bad(f"has '{key}' of dtype {a.dtype}, expected floating point")
+            if a.shape != shape:
+                raise bad(f"has '{key}' of shape {a.shape}, expected {shape}")
+            bad_values = int(np.count_nonzero(~np.isfinite(a)))
+            if bad_values:
+                raise bad(f"has {bad_values} values in '{key}' that are not finite")
+            return a.astype(np.float32)
+
+        weights: list[NDArray[np.float32]] = []
+        biases: list[NDArray[np.float32]] = []
+        inputs = N_INPUTS
+        for i in range(layers):
+            w = arrays.get(f"w{i}")
+            if w is None:
+                raise bad(f"has no 'w{i}' array (its metadata says {layers} layers)")
+            if w.ndim != 2 or w.shape[1] != inputs:
+                raise bad(
+                    f"has 'w{i}' of shape {w.shape}, expected (units, {inputs}) to take the "
+                    f"{'inputs' if i == 0 else f'{inputs} units of layer {i - 1}'}"
+                )
+            units = 1 if i == layers - 1 else w.shape[0]
+            if not 1 <= units <= MAX_WIDTH:
+                raise bad(f"has 'w{i}' of {w.shape[0]} units, expected 1 to {MAX_WIDTH}")
+            weights.append(floats(f"w{i}", (units, inputs)))
+            biases.append(floats(f"b{i}", (units,)))
+            inputs = units
+        mean, std = floats("mean", (N_INPUTS,)), floats("std", (N_INPUTS,))
+        if not (std > 0.0).all():
+            raise bad(f"has input standard deviations {std.tolist()}, not all above 0")
+        if count is not None and ring != count:
+            raise ModelError(
+                f"Model '{path}' is for a {ring}-sonar ring but the scans "
                 f"have {count} beams; train one with 'thrunmap train-net --sonars "
                 f"{count}' or pass a matching --model."
             )
