@@ -1,19 +1,47 @@
 # One entry point per task. `make test` and `make demo` work from a fresh clone: they create
-# .venv and install everything first (torch through constraints.txt, the CPU build).
+# .venv and install everything first, every package at the version constraints.txt pins
+# (torch's CPU build among them; `make lock` regenerates the pins).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 SAMPLE_SEED := 7
 
-.PHONY: install test test-fast lint demo bench bench-rooms sample-logs model map-scores topology topology-truth topology-figures tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
+# The data from outside the repository (real_logs/intel_lab for `make intel` and
+# bench/bench_import.py, room_segmentation/ for `make bench-rooms`): one setting, exported to
+# the benchmarks and tools. A relative path is taken from the repository root.
+THRUNMAP_DATA ?= ../shared/data
+export THRUNMAP_DATA
 
+.PHONY: install lock test test-fast lint demo demo-figures bench bench-rooms sample-logs model map-scores topology topology-truth topology-figures tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
+
+# The package in editable mode with the extras dev (test and lint tools) and train (torch, for
+# train-net), every dependency at its pinned version.
 install: $(STAMP)
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev,train]'
 	touch $(STAMP)
+
+# constraints.txt, the pins of `make install` (CI, the golden figures): pip-compile resolves
+# pyproject.toml with the extras dev and train under constraints.in (torch 2.13.0, the CPU
+# build), in a venv of its own under build/. Existing pins are kept where they still fit;
+# `make lock LOCK_ARGS=--upgrade` moves every package to its newest release. Resolved with
+# CPython 3.11 on Linux x86-64, the reference machines.
+LOCK_VENV ?= build/lock-venv
+LOCK_TOOLS := pip==26.3.1 pip-tools==7.7.0
+LOCK_ARGS ?=
+lock:
+	$(PYTHON) -m venv $(LOCK_VENV)
+	$(LOCK_VENV)/bin/python -m pip install --quiet --disable-pip-version-check $(LOCK_TOOLS)
+	CUSTOM_COMPILE_COMMAND='make lock' $(LOCK_VENV)/bin/pip-compile --quiet $(LOCK_ARGS) \
+		--extra dev --extra train --constraint constraints.in --strip-extras --allow-unsafe \
+		--no-emit-index-url --no-emit-find-links --no-emit-trusted-host \
+		--output-file constraints.txt pyproject.toml
+	@if grep -Eqi '^(nvidia-|cuda-|triton)' constraints.txt; then \
+		echo "constraints.txt pins CUDA packages (nvidia-*, cuda-*, triton): torch's CPU build was not used" >&2; \
+		exit 1; fi
 
 test: install
 	$(BIN)/python -m pytest -q
@@ -27,15 +55,40 @@ lint: install
 	$(BIN)/ruff format --check cli thrunmap tests bench tools
 	$(BIN)/mypy
 
-# The main job on the bundled default world: a 5-minute mapping run in map1, its summary, a
-# picture of the run, the sonar interpretations of two scans (Fig. 3), and the map built while
-# tracking the pose (Fig. 5: dead reckoning beside localization). Later stages extend this target.
+# The main job end to end on the bundled default world, in under a minute once installed: a
+# 4-minute mapping run in map1 and a picture of it, the sonar interpretations of two scans
+# (Fig. 3), the map built while tracking the pose (Fig. 5: dead reckoning beside
+# localization), its topology (Fig. 13-14), one route planned with it (the hierarchical path
+# beside the grid-optimal one) and the loss over start/goal pairs 8 cells apart (Fig. 18).
+# One line per stage; each command's JSON result is kept as out/demo/STAGE.json. The route's
+# points are in the localized map's frame, whose origin is the robot's start, (16.5, 10.5) in
+# map1: from the west end of the hall to the east room.
+DEMO := out/demo
+DEMO_DURATION := 240
+DEMO_FROM := -14.5,-8.5
+DEMO_TO := 12.5,-8
+DEMO_SPACING := 8
+# $(call demo_stage,STAGE,ARGUMENTS): thrunmap ARGUMENTS --json, its result kept and summarised.
+demo_stage = $(BIN)/thrunmap $(2) --json > $(DEMO)/$(1).json && \
+	$(BIN)/python tools/demo_summary.py $(1) $(DEMO)/$(1).json
 demo: install
-	mkdir -p out/demo
-	$(BIN)/thrunmap simulate --world map1 --duration 300 --seed 1 --out out/demo/map1.mcap
-	$(BIN)/thrunmap info out/demo/map1.mcap --png out/demo/map1_run.png
-	$(BIN)/thrunmap interpret out/demo/map1.mcap --scan 100 --scan 600 --out out/demo/fig3.png
-	$(BIN)/thrunmap localize out/demo/map1.mcap --out out/demo/localized --force
+	rm -rf $(DEMO) && mkdir -p $(DEMO)
+	@$(call demo_stage,simulate,simulate -q --world map1 --duration $(DEMO_DURATION) --seed 1 --out $(DEMO)/map1.mcap)
+	@$(call demo_stage,info,info $(DEMO)/map1.mcap --png $(DEMO)/map1_run.png)
+	@$(call demo_stage,interpret,interpret $(DEMO)/map1.mcap --scan 100 --scan 600 --out $(DEMO)/fig3.png)
+	@$(call demo_stage,localize,localize -q $(DEMO)/map1.mcap --out $(DEMO)/localized)
+	@$(call demo_stage,topology,extract-topology -q $(DEMO)/localized --prune --out $(DEMO)/topology)
+	@$(call demo_stage,plan,plan -q $(DEMO)/topology --from $(DEMO_FROM) --to $(DEMO_TO) --png $(DEMO)/plan.png)
+	@$(call demo_stage,loss,evaluate-loss -q $(DEMO)/topology --spacing $(DEMO_SPACING) --out $(DEMO)/loss)
+	@echo "pictures:  $(DEMO)/map1_run.png $(DEMO)/fig3.png $(DEMO)/localized/localize.png"
+	@echo "           $(DEMO)/topology/topology.png $(DEMO)/plan.png $(DEMO)/loss/loss.png"
+
+# The demo's pictures that README.md shows, regenerated: docs/img/demo_*.png.
+demo-figures: demo
+	cp $(DEMO)/localized/localize.png docs/img/demo_localize.png
+	cp $(DEMO)/topology/topology.png docs/img/demo_topology.png
+	cp $(DEMO)/plan.png docs/img/demo_plan.png
+	cp $(DEMO)/loss/loss.png docs/img/demo_loss.png
 
 bench: install
 	$(BIN)/python bench/bench_logs.py
@@ -52,15 +105,15 @@ bench: install
 MODELS := thrunmap/models
 model: install
 	mkdir -p $(MODELS)
-	$(BIN)/thrunmap train-net --sonars 24 --seed 0 --out $(MODELS)/sonar24.npz
-	$(BIN)/thrunmap train-net --sonars 16 --seed 0 --out $(MODELS)/sonar16.npz
+	$(BIN)/thrunmap train-net --sonars 24 --seed 0 --out $(MODELS)/sonar24.npz --force
+	$(BIN)/thrunmap train-net --sonars 16 --seed 0 --out $(MODELS)/sonar16.npz --force
 
 # The committed logs in sample_logs/ (see sample_logs/README.md); fixed seeds, so a rerun
 # reproduces them byte for byte.
 sample-logs: install
-	$(BIN)/thrunmap simulate -q --world map1 --duration 120 --seed $(SAMPLE_SEED) --out sample_logs/map1_sonar.mcap
-	$(BIN)/thrunmap simulate -q --world loop --duration 120 --seed $(SAMPLE_SEED) --laser 180 --out sample_logs/loop_sonar_laser.mcap
-	$(BIN)/thrunmap simulate -q --world door --duration 150 --seed $(SAMPLE_SEED) --sonars 16 --out sample_logs/door_sonar16.mcap
+	$(BIN)/thrunmap simulate -q --world map1 --duration 120 --seed $(SAMPLE_SEED) --out sample_logs/map1_sonar.mcap --force
+	$(BIN)/thrunmap simulate -q --world loop --duration 120 --seed $(SAMPLE_SEED) --laser 180 --out sample_logs/loop_sonar_laser.mcap --force
+	$(BIN)/thrunmap simulate -q --world door --duration 150 --seed $(SAMPLE_SEED) --sonars 16 --out sample_logs/door_sonar16.mcap --force
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache
@@ -73,7 +126,7 @@ RES_map2 := 0.10
 RES_map3 := 0.15
 $(RUNS)/%.mcap: | install
 	mkdir -p $(RUNS)
-	$(BIN)/thrunmap simulate -q --world $* --seed 1 --out $@
+	$(BIN)/thrunmap simulate -q --world $* --seed 1 --out $@ --force
 $(RUNS)/%_network/map.npz: $(RUNS)/%.mcap
 	$(BIN)/thrunmap build-grid $< -q --poses truth --sensor network --resolution $(RES_$*) --out $(@D) --force
 $(RUNS)/%_classic/map.npz: $(RUNS)/%.mcap
@@ -135,12 +188,14 @@ explore: results/explore.md
 results/explore.md: tools/explore_experiments.py | install
 	$(BIN)/python tools/explore_experiments.py --out results
 
-# The Intel Research Lab (a real laser log, ../shared/data/real_logs/intel_lab): import with
+# The Intel Research Lab (a real laser log, $(THRUNMAP_DATA)/real_logs/intel_lab): import with
 # drifted odometry, localize with the laser, extract the topology, score the relation metric.
-INTEL_DATA := ../shared/data/real_logs/intel_lab
+INTEL_DATA := $(THRUNMAP_DATA)/real_logs/intel_lab
 INTEL := results/intel
 INTEL_OFFSET := -976052857.337
 $(INTEL)/intel.mcap: | install
+	@test -f $(INTEL_DATA)/intel-corrected.log.gz || { echo "make intel: \
+	intel-corrected.log.gz not found under $(INTEL_DATA); set THRUNMAP_DATA" >&2; exit 1; }
 	mkdir -p $(INTEL)
 	$(BIN)/thrunmap import carmen $(INTEL_DATA)/intel-corrected.log.gz --odometry-from laser \
 		--drift 1 --seed 1 --truth-from-scans --tum $(INTEL)/reference.tum --out $@ --force
@@ -174,7 +229,7 @@ MAPPED_WHAT := localized sonar maps of one tour, seed 1
 endif
 $(EXPLORED)/%.mcap: | install
 	mkdir -p $(@D)
-	$(BIN)/thrunmap explore -q --world $* --seed 1 --duration 1800 --png $(EXPLORED)/$*_fig12.png --out $@
+	$(BIN)/thrunmap explore -q --world $* --seed 1 --duration 1800 --png $(EXPLORED)/$*_fig12.png --out $@ --force
 $(MAPPED)/%_loc/map.npz: $(MAPPING_LOGS)/%.mcap
 	mkdir -p $(MAPPED)
 	$(BIN)/thrunmap localize $< -q --resolution $(RES_$*) --out $(@D) --force
@@ -205,12 +260,12 @@ results/people.md: tools/people_experiment.py | install
 FIG := $(TABLES)/figures
 $(MAPPED)/loop.mcap: | install
 	mkdir -p $(MAPPED)
-	$(BIN)/thrunmap simulate -q --world loop --laser 180 --seed 2 --out $@
+	$(BIN)/thrunmap simulate -q --world loop --laser 180 --seed 2 --out $@ --force
 $(MAPPED)/loop_loc/localize.png: $(MAPPED)/loop.mcap
 	$(BIN)/thrunmap localize $< -q --sensor laser --out $(@D) --force
 $(FIG)/fig3_interpretations.png: $(RUNS)/map1.mcap
 	mkdir -p $(FIG)
-	$(BIN)/thrunmap interpret $< --scan 40 --scan 300 --scan 500 --out $@
+	$(BIN)/thrunmap interpret $< --scan 40 --scan 300 --scan 500 --out $@ --force
 $(FIG)/fig4_map1_relief.png: $(MAPPED)/map1_loc/map.npz
 	mkdir -p $(FIG) && cp $(<D)/map_relief.png $@
 $(FIG)/fig5_map1_localization.png: $(MAPPED)/map1_loc/map.npz

@@ -1,7 +1,8 @@
-"""import carmen throughput on the Intel Research Lab log (../shared/data/real_logs).
+"""import carmen throughput on the Intel Research Lab log ($THRUNMAP_DATA/real_logs/intel_lab).
 
 End to end (read the gzip, parse, write the MCAP log) against reading and splitting the lines
-alone in the same process (the floor any parser stands on). Skipped when the data is absent.
+alone in the same process (the floor any parser stands on). Skipped when the data is absent
+(THRUNMAP_DATA, default ../shared/data: bench/_data.py).
 """
 
 from __future__ import annotations
@@ -12,31 +13,29 @@ import tempfile
 import time
 from pathlib import Path
 
+from _data import data_dir, skipped
+
 from thrunmap.pipeline import CarmenImport, import_carmen
 from thrunmap.pipeline.importers import CarmenSummary
 
-LOG = (
-    Path(__file__).resolve().parents[1]
-    / ".."
-    / "shared/data/real_logs/intel_lab/intel-corrected.log.gz"
-)
+LOG = "real_logs/intel_lab/intel-corrected.log.gz"
 
 
 def main() -> int:
-    if not LOG.exists():
-        print(f"skipped: {LOG} not found")
-        return 0
+    log = data_dir() / LOG
+    if not log.exists():
+        return skipped(LOG)
     out = Path(tempfile.mkdtemp()) / "intel.mcap"
     best = float("inf")
     summary: CarmenSummary | None = None
     for _ in range(3):
         t0 = time.perf_counter()
         summary = import_carmen(
-            LOG, out, CarmenImport(drift=1.0, odometry_from="laser", force=True)
+            log, out, CarmenImport(drift=1.0, odometry_from="laser", force=True)
         )
         best = min(best, time.perf_counter() - t0)
     t0 = time.perf_counter()
-    with gzip.open(LOG, "rt") as f:
+    with gzip.open(log, "rt") as f:
         n = sum(1 for line in f if line.split())
     t_split = time.perf_counter() - t0
     assert summary is not None

@@ -1,6 +1,7 @@
 """extract-topology on the 20 room-segmentation benchmark maps of Bormann et al. (ICRA 2016).
 
-Data: ../shared/data/room_segmentation/ (academic and non-commercial use; see its README).
+Data: $THRUNMAP_DATA/room_segmentation/ (THRUNMAP_DATA defaults to ../shared/data, see
+bench/_data.py; academic and non-commercial use, see its README). Skipped when absent.
 Each map is segmented without and with furniture, at 0.05 m per pixel, free = grey >= 250.
 Recall and precision exactly as the README defines them (the benchmark's own evaluation):
 GT rooms are the 8-connected components of GT pixels with grey > 250, segments and rooms of
@@ -18,12 +19,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _data import data_dir, skipped
 from PIL import Image
 from scipy import ndimage
 
 from thrunmap.topology import extract_topology
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "room_segmentation"
 RESOLUTION = 0.05
 MIN_PX = 100  # segments and rooms of at most this many pixels are ignored
 
@@ -65,10 +66,10 @@ def score(segments: np.ndarray, rooms: np.ndarray) -> tuple[float, float]:
 
 
 def main() -> int:
-    if not DATA.exists():
-        print(f"benchmark data not found at {DATA}")
-        return 1
-    with open(DATA / "maps.csv", newline="") as f:
+    data = data_dir() / "room_segmentation"
+    if not (data / "maps.csv").exists():
+        return skipped("room_segmentation/maps.csv")
+    with open(data / "maps.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     results = []
     print(
@@ -76,11 +77,11 @@ def main() -> int:
         f"furnished: {'segs':>4s} {'recall':>7s} {'prec.':>7s} {'s':>5s}"
     )
     for row in rows:
-        rooms = ground_truth(DATA / row["gt_file"])
+        rooms = ground_truth(data / row["gt_file"])
         line = [row["map"], row["gt_rooms"]]
         per_map = []
         for key in ("map_file", "furnished_file"):
-            free = grey(DATA / row[key])[::-1] >= 250
+            free = grey(data / row[key])[::-1] >= 250
             t0 = time.perf_counter()
             topo = extract_topology(free, RESOLUTION)
             seconds = time.perf_counter() - t0

@@ -15,6 +15,7 @@ from .options import (
     force_option,
     json_option,
     optional_resolution_option,
+    progress_bar,
     quiet_option,
 )
 
@@ -168,9 +169,16 @@ def extract_topology(
     space = load_free_space(
         map_path, threshold=threshold, resolution=resolution, free_level=free_level
     )
-    result = extract_topology_files(
-        space, out, options, prune_graph=prune_graph, force=force, largest_only=not all_components
-    )
+    with progress_bar(1.0, "extracting the topology", quiet=quiet) as tick:
+        result = extract_topology_files(
+            space,
+            out,
+            options,
+            prune_graph=prune_graph,
+            force=force,
+            largest_only=not all_components,
+            progress=tick,
+        )
     if as_json:
         emit_json(result.as_dict())
         return

@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING, Any
 import pytest
 from click.testing import CliRunner
 
-from cli.main import main
 from tests.conftest import DATA
+from thrunmap_cli.main import main
 
 if TYPE_CHECKING:
     from thrunmap.io.records import Record

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner, Result
 
-from cli.main import main
 from tests.conftest import DOOR, ROOMS
+from thrunmap_cli.main import main
 
 
 def _invoke(args: list[str]) -> Result:

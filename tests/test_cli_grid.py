@@ -6,12 +6,12 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner, Result
 
-from cli.main import main
 from thrunmap.io.logs import LogReader, LogWriter
 from thrunmap.io.maps import read_map, read_map_server, trinary
 from thrunmap.io.records import OdomRecord
 from thrunmap.io.tum import write_tum
 from thrunmap.trajectory import Trajectory
+from thrunmap_cli.main import main
 
 
 def run(*args: object) -> Result:

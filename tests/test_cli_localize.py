@@ -6,11 +6,11 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner, Result
 
-from cli.main import main
 from thrunmap.io.logs import LogReader, LogWriter
 from thrunmap.io.maps import read_map
 from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.io.tum import read_tum
+from thrunmap_cli.main import main
 
 
 def run(*args: object) -> Result:

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from cli.main import main
 from thrunmap.sensing.network import default_model_path
+from thrunmap_cli.main import main
 
 TINY = [
     "--train-worlds",

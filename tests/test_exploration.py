@@ -10,7 +10,6 @@ import pytest
 from click.testing import CliRunner
 from scipy import ndimage
 
-from cli.main import main
 from tests.conftest import DOOR, ROOMS
 from thrunmap.errors import ThrunmapError
 from thrunmap.exploration import ExploreDriver, GoalDriver, MappingDriver
@@ -24,6 +23,7 @@ from thrunmap.pipeline.explore import (
 from thrunmap.planning.grid import ValueIteration, descend_path
 from thrunmap.sim.simulator import SimConfig, SimSummary, run_simulation
 from thrunmap.sim.world import World, world_from_text, world_variant
+from thrunmap_cli.main import main
 
 
 def _run(
@@ -203,7 +203,7 @@ def test_bad_goals_and_starts_are_clear_errors() -> None:
     with pytest.raises(ThrunmapError, match="cannot be reached from the start"):
         make_driver(boxed, config, DriveOptions(mode="goal", goal=(8.0, 6.2)))
     # A start inside a wall is refused when the world is read, before any driver is made.
-    with pytest.raises(ThrunmapError, match="stuck.yaml: robot: the start .* free space"):
+    with pytest.raises(ThrunmapError, match=r"stuck\.yaml: robot: the start .* free space"):
         world_from_text(DOOR.replace("{x: 2.0, y: 1.5", "{x: 5.0, y: 4.0"), origin="stuck.yaml")
 
 

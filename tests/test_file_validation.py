@@ -23,7 +23,6 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from cli.main import main
 from thrunmap.errors import GridError, MapError, ModelError, ThrunmapError
 from thrunmap.geometry import MAX_GRID_CELLS, GridSpec
 from thrunmap.io.maps import read_map, read_map_server
@@ -33,6 +32,7 @@ from thrunmap.io.tum import read_tum
 from thrunmap.pipeline.topo import load_free_space
 from thrunmap.sensing.network import SonarNetwork, default_model_path
 from thrunmap.trajectory import TrajectoryError
+from thrunmap_cli.main import main
 
 Arrays = dict[str, np.ndarray]
 

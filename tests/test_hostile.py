@@ -36,8 +36,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner, Result
 
-from cli.main import main
 from tests.conftest import DATA
+from thrunmap_cli.main import main
 
 WORLD = str(DATA / "two_rooms.yaml")
 A, B = "1.5,1.5", "8.5,6.5"  # free points of the two-room world, one in each room
@@ -352,7 +352,7 @@ def test_signals_leave_nothing(
     inputs: Inputs, tmp_path: Path, command: str, output: str, args: list[str], signum: int
 ) -> None:
     args = [str(inputs.log) if a == "LOG" else a for a in args]
-    code = "import sys; from cli.main import main; sys.exit(main())"
+    code = "import sys; from thrunmap_cli.main import main; sys.exit(main())"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
     proc = subprocess.Popen(
         [sys.executable, "-c", code, *args],

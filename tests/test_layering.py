@@ -133,4 +133,23 @@ def test_torch_only_in_training() -> None:
 
 def test_library_never_imports_the_cli() -> None:
     for path in PACKAGE.rglob("*.py"):
-        assert "import cli" not in path.read_text() and "from cli" not in path.read_text(), path
+        text = path.read_text()
+        for name in ("cli", "thrunmap_cli"):
+            assert f"import {name}" not in text and f"from {name}" not in text, path
+
+
+def test_every_subpackage_is_installed() -> None:
+    """pyproject.toml lists the packages by hand (cli/ installs as thrunmap_cli): a subpackage
+    left off the list would be missing from a regular install, which the editable one of the
+    tests does not show."""
+    import pytest
+
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+
+    config = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {
+        ".".join(init.parent.relative_to(PACKAGE.parent).parts)
+        for init in PACKAGE.rglob("__init__.py")
+    }
+    assert set(config["packages"]) == found | {"thrunmap_cli"}
+    assert config["package-dir"] == {"thrunmap_cli": "cli"}

@@ -110,7 +110,7 @@ def test_metric_plans_on_the_ground_truth(
 def test_evaluate_loss_command_writes_the_tables(tmp_path: Path) -> None:
     from click.testing import CliRunner
 
-    from cli.main import main
+    from thrunmap_cli.main import main
 
     world = load_world("map3")
     gt = export_ground_truth_map(world, tmp_path / "gt", resolution=0.15, force=True)

@@ -169,7 +169,7 @@ def test_plan_and_evaluate_loss_use_the_same_plans(tmp_path: Path, metric: bool)
 def test_plan_command_with_metric(tmp_path: Path) -> None:
     from click.testing import CliRunner
 
-    from cli.main import main
+    from thrunmap_cli.main import main
 
     spec = _write_ring(tmp_path / "ring")
     points = [f"{x},{y}" for x, y in (spec.point_from_cell(*START), spec.point_from_cell(*GOAL))]

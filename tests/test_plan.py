@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from click.testing import CliRunner, Result
 
-from cli.main import main
 from thrunmap.geometry import GridSpec
 from thrunmap.io.topology import read_plan_tables, read_topology
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
@@ -18,6 +17,7 @@ from thrunmap.planning.grid import shortest_costs
 from thrunmap.planning.hierarchy import hop_plan, path_length, plan_query
 from thrunmap.sim.worlds import load_world
 from thrunmap.topology import TopologyOptions
+from thrunmap_cli.main import main
 
 
 def run(*args: object) -> Result:

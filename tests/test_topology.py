@@ -9,7 +9,6 @@ import pytest
 from click.testing import CliRunner
 from PIL import Image
 
-from cli.main import main
 from thrunmap.geometry import GridSpec
 from thrunmap.sim.generator import office_world
 from thrunmap.sim.raster import reachable_free, world_grid_spec
@@ -21,6 +20,7 @@ from thrunmap.topology import (
     prune,
     statistics,
 )
+from thrunmap_cli.main import main
 
 
 def two_rooms_with_a_door() -> np.ndarray:

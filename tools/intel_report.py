@@ -4,7 +4,9 @@ started from, and the log's own corrected poses, beside the published figures fo
     python tools/intel_report.py RUN_FOLDER RELATIONS TIME_OFFSET [LOG SEED ...]
 
 With the source log and more seeds, the import with drift and the localization are repeated
-for each of those seeds (into RUN_FOLDER/seed_N) and a second table gives the spread.
+for each of those seeds (into RUN_FOLDER/seed_N) and a second table gives the spread. RELATIONS
+and LOG lie in the data folder, $THRUNMAP_DATA/real_logs/intel_lab (THRUNMAP_DATA defaults to
+../shared/data; `make intel` passes them).
 """
 
 from __future__ import annotations
@@ -64,7 +66,17 @@ def _seeds(
 
 
 def main() -> int:
+    if len(sys.argv) < 4:
+        print(__doc__, file=sys.stderr)
+        return 2
     run, relations_path, offset = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3])
+    for path in [relations_path, *(Path(a) for a in sys.argv[4:5])]:
+        if not path.exists():
+            print(
+                f"Error: {path} not found (the Intel Research Lab data; set THRUNMAP_DATA)",
+                file=sys.stderr,
+            )
+            return 1
     relations = read_relations(relations_path)
     rows: dict[str, RelationScore] = {}
     for name, path in (

@@ -167,7 +167,7 @@ def crowd_world_text(base: World) -> str:
 
 def _cli(*args: str) -> dict[str, Any]:
     """One thrunmap command with --json; its result."""
-    cmd = [sys.executable, "-m", "cli.main", *args, "-q", "--json"]
+    cmd = [sys.executable, "-m", "thrunmap_cli.main", *args, "-q", "--json"]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{done.stderr}")

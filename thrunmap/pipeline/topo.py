@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -18,7 +19,7 @@ from ..io.topology import TopologyStatistics, node_link_data, write_topology
 from ..mapping.occupancy import OccupancyGrid
 from ..sim.world import World
 from ..topology import TopologyOptions, TopoMap, extract_topology, prune, statistics
-from ._files import output_folder, write_map_folder
+from ._files import check_outputs, output_folder, write_map_folder
 
 
 @dataclass(frozen=True)
@@ -146,6 +147,7 @@ def extract_topology_files(
     prune_graph: bool,
     force: bool,
     largest_only: bool = True,
+    progress: Callable[[float], None] | None = None,
 ) -> TopologyReport:
     """Extract the topology of ``space`` and write the topology folder ``out``.
 
@@ -168,6 +170,9 @@ def extract_topology_files(
     largest_only : bool
         Keep only the largest connected part of free space (a built map's specks of free
         space beyond its walls are no places to plan through).
+    progress : callable, optional
+        Called with the fraction done (0 to 1) after each step: the extraction, the
+        pruning, the plan tables and pictures.
 
     Returns
     -------
@@ -176,8 +181,15 @@ def extract_topology_files(
     from ..planning.hierarchy import build_tables
     from ..render import render_topology_panels
 
+    def tick(done: float) -> None:
+        if progress is not None:
+            progress(done)
+
+    check_outputs(out, force=force)
     topo = extract_topology(space.free, space.spec, options=options, largest_only=largest_only)
+    tick(0.6)
     pruned = prune(topo, room_area=options.room_area) if prune_graph else None
+    tick(0.7)
     option_values = asdict(options)
 
     def write(folder: Path, t: TopoMap, stats: TopologyStatistics, *, is_pruned: bool) -> None:
@@ -192,8 +204,10 @@ def extract_topology_files(
     with output_folder(out, force=force) as part:
         write(part, topo, stats, is_pruned=False)
         render_topology_panels(topo, pruned=pruned).save(part / "topology.png", format="PNG")
+        tick(0.9)
         if pruned is not None and pruned_stats is not None:
             write(part, pruned, pruned_stats, is_pruned=True)
+        tick(1.0)
     return TopologyReport(str(out), stats, pruned_stats)
 
 
