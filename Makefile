@@ -28,7 +28,7 @@ $(STAMP): pyproject.toml constraints.txt
 # pyproject.toml with the extras dev and train under constraints.in (torch 2.13.0, the CPU
 # build), in a venv of its own under build/. Existing pins are kept where they still fit;
 # `make lock LOCK_ARGS=--upgrade` moves every package to its newest release. Resolved with
-# CPython 3.11 on Linux x86-64, the reference machines.
+# CPython 3.11 on Linux x86-64 (docs/install.md).
 LOCK_VENV ?= build/lock-venv
 LOCK_TOOLS := pip==26.3.1 pip-tools==7.7.0
 LOCK_ARGS ?=
