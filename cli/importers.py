@@ -118,6 +118,9 @@ def carmen(
         f"(from {result.odometry_from}) over {result.duration:.0f} s, "
         f"{result.lines:,} lines at {result.lines_per_second:,.0f} lines/s"
     )
+    if result.readings:
+        kinds = ", ".join(f"{v:,} {k}" for k, v in result.readings.items())
+        console.print(f"laser readings that are not distances: {kinds}")
     if result.malformed:
         bad = ", ".join(f"{k} {v}" for k, v in result.malformed.items())
         console.print(f"skipped as malformed or out of order: {bad}")

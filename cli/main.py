@@ -6,6 +6,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
@@ -54,13 +55,32 @@ def _sigterm_unwinds() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+@contextmanager
+def _warnings_as_lines() -> Iterator[None]:
+    """Print the library's warnings (ThrunmapWarning: usable but unusual input) as one
+    ``Warning: ...`` line on stderr each."""
+    from thrunmap.errors import ThrunmapWarning
+
+    def show(message: Any, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+        if issubclass(category, ThrunmapWarning):
+            click.echo(f"Warning: {message}", err=True)
+        else:
+            shown(message, category, *args, **kwargs)
+
+    shown = warnings.showwarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", ThrunmapWarning)
+        warnings.showwarning = show
+        yield
+
+
 class _Group(click.Group):
     """Turns the library's expected failures into one-line errors with exit code 1, and
     SIGINT and SIGTERM into a clean stop (exit codes 130 and 143, nothing half-written left)."""
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
-            with _sigterm_unwinds():
+            with _sigterm_unwinds(), _warnings_as_lines():
                 return super().invoke(ctx)
         except _Terminated:
             click.echo("Error: stopped by SIGTERM; no output was written.", err=True)

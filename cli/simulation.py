@@ -223,8 +223,13 @@ def info(
     console.print(table)
     if result.distance is not None:
         console.print(f"distance driven: {result.distance:.1f} m")
-    for topic, n in result.invalid_ranges.items():
-        console.print(f"[yellow]skipped {n} NaN, infinite or negative ranges on {topic}[/]")
+    for note in result.range_notes():
+        console.print(f"[yellow]ranges on {note}[/]")
+    for topic, n in result.log_time_backwards.items():
+        console.print(
+            f"[yellow]{topic}: {n} messages logged before the one ahead of them (the "
+            "recorder's clock stepped back; header stamps are used)[/]"
+        )
     dr = result.dead_reckoning
     if dr:
         console.print(

@@ -116,6 +116,31 @@ def test_import_carmen_writes_an_mcap_log_every_stage_reads(tmp_path: Path) -> N
     assert again.exit_code == 1 and "--force" in again.output
 
 
+def test_bad_readings_keep_their_line_and_are_counted(tmp_path: Path) -> None:
+    """nan, inf and -inf readings (and a negative one) used to make the whole line malformed;
+    now the line is kept: inf as no return within range, the others as invalid, each counted,
+    and the import reports them and writes them as REP 117 has it."""
+    ranges = [2.0] * 180
+    ranges[3], ranges[4], ranges[5], ranges[6] = math.nan, math.inf, math.inf, -math.inf
+    ranges[7], ranges[8] = -1.0, 90.0  # negative; beyond the 81.83 m maximum range
+    lines = [odom(0.0, 0, 0, 0), flaser(0.5, ranges, (0, 0, 0)), odom(1.0, 0.1, 0, 0)]
+    src = write_log(tmp_path / "bad.clf", lines)
+    log = read_carmen(src)
+    assert len(log.scans) == 1 and not log.malformed
+    assert log.readings == {"invalid": 2, "no return": 2, "too close": 1}
+    r = log.scans[0].ranges
+    assert np.isnan(r[[3, 6, 7]]).all() and np.isposinf(r[[4, 5]]).all()
+    assert r[8] == np.float32(81.83) and (r[9:] == 2.0).all()
+    out = tmp_path / "bad.mcap"
+    result = run("import", "carmen", src, "--out", out, "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["readings"] == {"invalid": 2, "no return": 2, "too close": 1}
+    reader = LogReader(out)
+    (scan,) = [s for s in reader.records(include=("laser",)) if isinstance(s, ScanRecord)]
+    np.testing.assert_array_equal(scan.ranges, r)
+    assert reader.no_return_ranges == {"/scan": 2} and reader.invalid_ranges == {"/scan": 3}
+
+
 def _square_path(n: int = 200) -> list[Pose]:
     poses = []
     x = y = th = 0.0

@@ -182,6 +182,35 @@ def test_info_reports_skipped_ranges(runner: CliRunner, tmp_path: Path) -> None:
     log = _write(tmp_path / "nan.mcap", [ScanRecord(0.0, "sonar", ranges, 0.0, 0.26, 0.3, 6.5)])
     result = runner.invoke(main, ["info", str(log)])
     assert result.exit_code == 0, result.output
-    assert "skipped 3 NaN, infinite or negative ranges on /sonar" in result.output
+    assert (
+        "ranges on /sonar: 1 no return (+Inf, kept), 1 invalid (NaN, skipped), 1 outside "
+        "range_min..range_max (skipped)"
+    ) in " ".join(result.output.split())
     data = json.loads(runner.invoke(main, ["info", str(log), "--json"]).output)
-    assert data["invalid_ranges"] == {"/sonar": 3}
+    assert data["invalid_ranges"] == {"/sonar": 1}
+    assert data["no_return_ranges"] == {"/sonar": 1}
+    assert data["out_of_range_ranges"] == {"/sonar": 1}
+
+
+def test_unusual_logs_give_one_warning_line(runner: CliRunner, tmp_path: Path) -> None:
+    """A log whose recorder clock stepped back reads (header stamps are the clock), and the CLI
+    says so once, as one ``Warning:`` line, however many passes the command makes."""
+    import numpy as np
+
+    from tests.test_logs import laser_scan_cdr, odometry_cdr, raw_mcap
+
+    odom = [
+        ("/odom", "nav_msgs/msg/Odometry", log * 10**9, odometry_cdr(stamp))
+        for log, stamp in [(5, 1), (6, 2), (3, 3), (4, 4), (2, 5)]
+    ]
+    scans = [
+        ("/sonar", "sensor_msgs/msg/LaserScan", s * 10**9, laser_scan_cdr(s, np.ones(24)))
+        for s in (1, 2, 3, 4, 5)
+    ]
+    log = raw_mcap(tmp_path / "clock.mcap", odom + scans)
+    grid = ["build-grid", str(log), "-o", str(tmp_path / "map"), "--sensor", "laser"]
+    for args in (["info", str(log)], [*grid, "--laser-topic", "/sonar"]):
+        result = runner.invoke(main, args)
+        assert result.exit_code == 0, result.output
+        warned = [ln for ln in result.output.splitlines() if ln.startswith("Warning:")]
+        assert len(warned) == 1 and "log times run backwards on '/odom'" in warned[0], warned

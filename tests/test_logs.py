@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from thrunmap.errors import LogError, LogFormatError
 from thrunmap.geometry import Pose
-from thrunmap.io.logs import LogReader, LogWriter
+from thrunmap.io.logs import LogReader, LogWarning, LogWriter
 from thrunmap.io.records import OdomRecord, PeopleRecord, Record, ScanRecord, TopicNames
 
 if TYPE_CHECKING:
@@ -29,7 +29,7 @@ def _header(sec: int) -> MsgType:
     )
 
 
-def laser_scan_cdr(sec: int, ranges: np.ndarray) -> bytes:
+def _scan_cdr(sec: int, ranges: Any, range_min: float, range_max: float) -> bytes:
     msg = T["sensor_msgs/msg/LaserScan"](
         header=_header(sec),
         angle_min=0.0,
@@ -37,12 +37,16 @@ def laser_scan_cdr(sec: int, ranges: np.ndarray) -> bytes:
         angle_increment=0.26,
         time_increment=0.0,
         scan_time=0.0,
-        range_min=0.1,
-        range_max=6.5,
+        range_min=range_min,
+        range_max=range_max,
         ranges=np.asarray(ranges, np.float32),
         intensities=np.zeros(0, np.float32),
     )
     return bytes(STORE.serialize_cdr(msg, "sensor_msgs/msg/LaserScan"))
+
+
+def laser_scan_cdr(sec: int, ranges: np.ndarray) -> bytes:
+    return _scan_cdr(sec, ranges, 0.1, 6.5)
 
 
 def odometry_cdr(sec: int) -> bytes:
@@ -88,36 +92,33 @@ def raw_mcap(
 
 
 def _records() -> list[Record]:
+    """Records of every kind; scans with no echo (sonar at range_max, laser +inf and, as older
+    logs hold it, range_max), odometry with variances."""
     rng = np.random.default_rng(0)
     out: list[Record] = []
     for i in range(20):
         t = i * 0.1
         out.append(OdomRecord(t, "truth", Pose(i * 0.1, -i * 0.05, 0.1 * i - 1.0), 0.5, 0.1))
-        out.append(OdomRecord(t, "odom", Pose(i * 0.1, 0.0, -0.05 * i), 0.5, 0.1))
+        out.append(
+            OdomRecord(
+                t,
+                "odom",
+                Pose(i * 0.1, 0.0, -0.05 * i),
+                0.5,
+                0.1,
+                (1e-4 * i, 2e-4 * i, 3e-5 * i),
+                (1e-3, 2e-3),
+            )
+        )
         out.append(PeopleRecord(t, rng.random((2, 2))))
         if i % 2 == 0:
-            out.append(
-                ScanRecord(
-                    t,
-                    "sonar",
-                    rng.random(24).astype(np.float32) * 6,
-                    0.0,
-                    2 * math.pi / 24,
-                    0.3,
-                    6.5,
-                )
-            )
-            out.append(
-                ScanRecord(
-                    t,
-                    "laser",
-                    rng.random(180).astype(np.float32) * 30,
-                    -math.pi / 2,
-                    math.pi / 179,
-                    0.05,
-                    30.0,
-                )
-            )
+            sonar = (0.3 + rng.random(24) * 6.2).astype(np.float32)
+            sonar[[3, 11]] = 6.5
+            laser = (0.05 + rng.random(180) * 29.95).astype(np.float32)
+            laser[40:50] = np.inf
+            laser[60] = 30.0
+            out.append(ScanRecord(t, "sonar", sonar, 0.0, 2 * math.pi / 24, 0.3, 6.5, 0.2))
+            out.append(ScanRecord(t, "laser", laser, -math.pi / 2, math.pi / 179, 0.05, 30.0, 0.2))
     return out
 
 
@@ -150,6 +151,7 @@ def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
             np.testing.assert_array_equal(a.ranges, b.ranges)
             assert a.kind == b.kind and a.range_max == pytest.approx(b.range_max)
             assert a.angle_increment == pytest.approx(b.angle_increment, rel=1e-6)
+            assert a.scan_time == pytest.approx(b.scan_time)
         elif isinstance(a, OdomRecord):
             assert isinstance(b, OdomRecord)
             assert a.source == b.source
@@ -157,6 +159,7 @@ def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
                 (b.pose.x, b.pose.y, b.pose.theta)
             )
             assert (a.v, a.omega) == pytest.approx((b.v, b.omega))
+            assert a.pose_variance == b.pose_variance and a.twist_variance == b.twist_variance
         else:
             assert isinstance(b, PeopleRecord)
             np.testing.assert_allclose(a.xy, b.xy)
@@ -166,6 +169,63 @@ def test_round_trip_gives_the_same_records(tmp_path: Path) -> None:
     assert times == sorted(times)
     assert reader.topic_info["/sonar"].count == 10
     assert not (tmp_path / "a.mcap.part").exists()
+    # Nothing was out of the ordinary: no echo counts as no return, nothing as invalid.
+    assert reader.no_return_ranges == {"/sonar": 20, "/scan": 100}
+    assert reader.invalid_ranges == reader.out_of_range_ranges == reader.too_close_ranges == {}
+
+
+def test_written_messages_follow_rep117_and_ros_conventions(tmp_path: Path) -> None:
+    """What other tools see: no echo as +Inf (the laser's older range_max reading kept),
+    scan_time, time_increment 0, diagonal covariances with 1e6 for what planar odometry does
+    not measure, and rosbag2's channel metadata, which rosbags parses."""
+    from rosbags.interfaces import (
+        ConnectionExtRosbag2,
+        QosDurability,
+        QosHistory,
+        QosReliability,
+    )
+    from rosbags.rosbag2 import Reader
+
+    recs = _records()
+    path = write(tmp_path / "a.mcap", recs)
+    odom = {round(r.t * 1e9): r for r in recs if isinstance(r, OdomRecord) and r.source == "odom"}
+    seen: set[str] = set()
+    with Reader(path) as reader:
+        for conn in reader.connections:
+            assert isinstance(conn.ext, ConnectionExtRosbag2)
+            (qos,) = conn.ext.offered_qos_profiles
+            assert qos.history == QosHistory.KEEP_LAST and qos.depth == 10
+            assert qos.reliability == QosReliability.RELIABLE
+            assert qos.durability == QosDurability.VOLATILE
+        for conn, stamp, raw in reader.messages():
+            msg: Any = STORE.deserialize_cdr(raw, conn.msgtype)
+            if conn.topic == "/odom":  # rosbags reads the variances that were written
+                rec = odom[stamp]
+                diag = np.diag(np.asarray(msg.pose.covariance).reshape(6, 6))
+                assert (diag[0], diag[1], diag[5]) == rec.pose_variance
+                twist = np.diag(np.asarray(msg.twist.covariance).reshape(6, 6))
+                assert (twist[0], twist[5]) == rec.twist_variance
+            if conn.topic in seen:
+                continue
+            seen.add(conn.topic)
+            if conn.topic == "/sonar":
+                assert np.isposinf(msg.ranges[[3, 11]]).all() and np.isfinite(msg.ranges[:3]).all()
+                assert msg.scan_time == pytest.approx(0.2) and msg.time_increment == 0.0
+            elif conn.topic == "/scan":
+                assert np.isposinf(msg.ranges[40:50]).all() and msg.ranges[60] == 30.0
+            elif conn.topic in ("/odom", "/ground_truth"):
+                pose = np.asarray(msg.pose.covariance).reshape(6, 6)
+                twist = np.asarray(msg.twist.covariance).reshape(6, 6)
+                assert (pose == np.diag(np.diag(pose))).all()
+                unmeasured = 1e6 if conn.topic == "/odom" else 0.0
+                assert (np.diag(pose)[2:5] == unmeasured).all()
+                assert (np.diag(twist)[2:5] == unmeasured).all()
+    assert {"/sonar", "/scan", "/odom", "/ground_truth"} <= seen
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    for channel in summary.channels.values():
+        assert channel.metadata["topic_type_hash"].startswith("RIHS01_")
 
 
 def test_read_gathers_scans_and_trajectories_in_one_pass(tmp_path: Path) -> None:
@@ -200,18 +260,38 @@ def test_read_without_the_streams_gives_none(tmp_path: Path) -> None:
 
 
 def test_info_json_gives_the_metadata_as_json_values(tmp_path: Path) -> None:
+    """Every metadata value that is JSON text comes out as JSON values, also JSON text inside
+    a decoded value (an object stored as a string within an object, or encoded twice); text
+    that is not strict JSON (NaN) stays a string, so the output is valid JSON."""
+    import json
+
     from thrunmap.evaluation.info import log_info
 
-    metadata = {"world": "x", "seed": "3", "sonar": '{"count": 24}', "laser": "null"}
+    metadata = {
+        "world": "x",
+        "seed": "3",
+        "sonar": '{"count": 24}',
+        "laser": "null",
+        "nested": json.dumps({"rates": json.dumps({"scan": 5.0}), "name": "7"}),
+        "twice": json.dumps(json.dumps([1, 2])),
+        "odd": "NaN",
+    }
     path = write(tmp_path / "m.mcap", _records(), metadata=metadata)
     info = log_info(path, sonar_stats=False)
     assert info.metadata == metadata  # the record as the log holds it
-    assert info.as_dict()["metadata"] == {
+    out = info.as_dict()
+    assert out["metadata"] == {
         "world": "x",
         "seed": 3,
         "sonar": {"count": 24},
         "laser": None,
+        "nested": {"rates": {"scan": 5.0}, "name": "7"},
+        "twice": [1, 2],
+        "odd": "NaN",
     }
+    json.dumps(out, allow_nan=False)
+    assert out["no_return_ranges"] == {"/sonar": 20, "/scan": 100}
+    assert out["invalid_ranges"] == out["log_time_backwards"] == {}
 
 
 def test_logs_decode_with_rosbags_and_mcap_ros2(small_log: Path) -> None:
@@ -279,18 +359,42 @@ def test_missing_topic_and_wrong_type(tmp_path: Path) -> None:
         list(LogReader(path).records())
 
 
-def test_invalid_ranges_are_skipped_and_counted(tmp_path: Path) -> None:
+def test_rep117_ranges_are_read_and_counted_by_kind(tmp_path: Path) -> None:
+    """NaN invalid, -Inf too close, finite readings outside [range_min, range_max] (negative
+    ones too): NaN in the record, each counted; +Inf (no return) is the sonar's no echo,
+    range_max, and stays +inf for a laser; the limits themselves are readings."""
     r = np.full(24, 2.0, dtype=np.float32)
     r[[1, 5]] = np.nan
     r[7] = -1.0
+    r[8] = 0.1  # below range_min 0.3
     r[9] = np.inf
-    path = write(tmp_path / "nan.mcap", [ScanRecord(0.0, "sonar", r, 0.0, 0.26, 0.3, 6.5)])
-    reader = LogReader(path)
-    (scan,) = list(reader.records())
-    assert isinstance(scan, ScanRecord)
-    assert np.isnan(scan.ranges[[1, 5, 7, 9]]).all()
-    assert np.isfinite(np.delete(scan.ranges, [1, 5, 7, 9])).all()
-    assert reader.invalid_ranges == {"/sonar": 4}
+    r[10] = -np.inf
+    r[12], r[13] = 0.3, 6.5
+    messages = [
+        ("/sonar", "sensor_msgs/msg/LaserScan", 0, _scan_cdr(0, r, 0.3, 6.5)),
+        ("/scan", "sensor_msgs/msg/LaserScan", 0, _scan_cdr(0, r, 0.3, 6.5)),
+        ("/sonar", "sensor_msgs/msg/LaserScan", 10**9, _scan_cdr(1, [7.0, 2.0], 0.3, 6.5)),
+    ]
+    reader = LogReader(raw_mcap(tmp_path / "rep117.mcap", messages))
+    sonar, laser, above = cast(list[ScanRecord], list(reader.records()))
+    for scan in (sonar, laser):
+        assert np.isnan(scan.ranges[[1, 5, 7, 8, 10]]).all()
+        assert (scan.ranges[[12, 13]] == np.array([0.3, 6.5], dtype=np.float32)).all()
+    assert sonar.ranges[9] == np.float32(6.5) and np.isposinf(laser.ranges[9])
+    assert np.isnan(above.ranges[0]) and above.ranges[1] == 2.0
+    assert reader.invalid_ranges == {"/sonar": 2, "/scan": 2}
+    assert reader.no_return_ranges == {"/sonar": 1, "/scan": 1}
+    assert reader.too_close_ranges == {"/sonar": 1, "/scan": 1}
+    assert reader.out_of_range_ranges == {"/sonar": 3, "/scan": 2}
+
+
+def test_older_logs_with_range_max_for_no_echo_read_as_before(tmp_path: Path) -> None:
+    r = np.array([6.5, 2.0, 6.5, 0.3], dtype=np.float32)
+    messages = [("/scan", "sensor_msgs/msg/LaserScan", 0, _scan_cdr(0, r, 0.3, 6.5))]
+    reader = LogReader(raw_mcap(tmp_path / "old.mcap", messages))
+    (scan,) = cast(list[ScanRecord], list(reader.records()))
+    np.testing.assert_array_equal(scan.ranges, r)
+    assert reader.no_return_ranges == reader.out_of_range_ranges == {}
 
 
 def test_time_going_backwards_is_an_error(tmp_path: Path) -> None:
@@ -303,6 +407,44 @@ def test_time_going_backwards_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(
         LogFormatError, match=r"time goes backwards on '/odom' \(3.000 s after 6.000 s\)"
     ):
+        list(LogReader(path).records())
+
+
+@pytest.mark.parametrize("chunk_size", [None, 300])
+def test_log_times_running_backwards_are_warned_about_once(
+    tmp_path: Path, chunk_size: int | None
+) -> None:
+    """The recorder's clock steps back twice on /odom (log times 5, 6, 3, 4, 2) while the header
+    stamps run on: each topic is read in the order the file holds it, with its header stamps,
+    whether the chunks follow each other in time (one chunk) or not (small chunks)."""
+    odom = [
+        ("/odom", "nav_msgs/msg/Odometry", log * 10**9, odometry_cdr(stamp))
+        for log, stamp in [(5, 1), (6, 2), (3, 3), (4, 4), (2, 5)]
+    ]
+    scans = [
+        ("/sonar", "sensor_msgs/msg/LaserScan", s * 10**9, laser_scan_cdr(s, np.ones(11)))
+        for s in (1, 2, 3, 4, 5)
+    ]
+    options = {} if chunk_size is None else {"chunk_size": chunk_size}
+    path = raw_mcap(tmp_path / "clock.mcap", odom + scans, **options)
+    reader = LogReader(path)
+    with pytest.warns(LogWarning, match=r"log times run backwards on '/odom' \(3.000 s after 6"):
+        recs = list(reader.records())
+    assert [r.t for r in recs if isinstance(r, OdomRecord)] == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert [r.t for r in recs if isinstance(r, ScanRecord)] == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert reader.log_time_backwards == {"/odom": 2}
+    # read(), and so every stage, sees the same, and the warning is given once per pass.
+    with pytest.warns(LogWarning) as caught:
+        data = reader.read("sonar", odometry=True)
+    assert len(caught) == 1
+    assert data.odometry is not None and data.odometry.times == (1.0, 2.0, 3.0, 4.0, 5.0)
+
+
+def test_header_stamps_running_backwards_with_log_times_are_an_error(tmp_path: Path) -> None:
+    # Both clocks step back together (a restarted simulation): the records cannot be ordered.
+    messages = [("/odom", "nav_msgs/msg/Odometry", s * 10**9, odometry_cdr(s)) for s in (5, 6, 3)]
+    path = raw_mcap(tmp_path / "both.mcap", messages)
+    with pytest.raises(LogFormatError, match=r"time goes backwards on '/odom' \(3.000 s after"):
         list(LogReader(path).records())
 
 

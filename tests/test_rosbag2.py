@@ -125,3 +125,40 @@ def test_folders_that_are_not_mcap_bags_are_clear_errors(tmp_path: Path) -> None
     (tmp_path / "metadata.yaml").write_text("rosbag2_bagfile_information: [not, a, mapping]\n")
     with pytest.raises(LogError, match=r"metadata\.yaml cannot be read"):
         LogReader(tmp_path)
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_a_bag_whose_recorder_clock_stepped_back_reads_as_recorded(
+    tmp_path: Path, storage: str
+) -> None:
+    """Log times 5, 6, 3, 4 s on /base_scan (the recorder's clock stepped back) with header
+    stamps 1 to 4 s: both storages read the scans in the order they were recorded, by their
+    header stamps, with one warning; rosbags alone would sort the sqlite3 bag by log time."""
+    from thrunmap.io.logs import LogWarning
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    path = tmp_path / "stepped"
+    with Writer(path, version=9, storage_plugin=plugin) as w:
+        conn = w.add_connection("/base_scan", LASER, typestore=ts)
+        for log_s, stamp in [(5, 1.0), (6, 2.0), (3, 3.0), (4, 4.0)]:
+            msg = T[LASER](
+                header=T["std_msgs/msg/Header"](stamp=_stamp(T, stamp), frame_id="laser"),
+                angle_min=0.0,
+                angle_max=0.1,
+                angle_increment=0.1,
+                time_increment=0.0,
+                scan_time=0.0,
+                range_min=0.1,
+                range_max=10.0,
+                ranges=np.full(2, stamp, dtype=np.float32),
+                intensities=np.zeros(0, dtype=np.float32),
+            )
+            w.write(conn, log_s * 10**9, ts.serialize_cdr(msg, LASER))
+    reader = LogReader(path, TopicNames(laser="/base_scan"))
+    with pytest.warns(LogWarning, match="log times run backwards on '/base_scan'"):
+        scans = [r for r in reader.records(include=("laser",)) if isinstance(r, ScanRecord)]
+    assert [s.t for s in scans] == [1.0, 2.0, 3.0, 4.0]
+    assert [float(s.ranges[0]) for s in scans] == [1.0, 2.0, 3.0, 4.0]
+    assert reader.log_time_backwards == {"/base_scan": 1}

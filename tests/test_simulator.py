@@ -116,3 +116,60 @@ def test_a_custom_driver_plugs_into_the_loop(two_rooms: World) -> None:
     assert np.hypot(final.pose.x - 3.5, final.pose.y - 6.0) < 0.3
     assert driver.seen["ScanRecord"] == sum(isinstance(r, ScanRecord) for r in records)
     assert driver.seen["OdomRecord"] == sum(isinstance(r, OdomRecord) for r in records)
+
+
+def test_scans_say_their_period_and_the_laser_no_return_is_inf(two_rooms: World) -> None:
+    """scan_time is the scan period; a laser beam that returns nothing (here half of them
+    drop out) is +inf, REP 117's no return, never max_range; the sonar's no echo stays at
+    max_range, the sonar models' reading (the log writer writes it as +Inf)."""
+    from thrunmap.sim.sonar import LaserModel
+
+    laser = LaserModel(beams=90, p_dropout=0.5)
+    records, _ = run(two_rooms, SimConfig(seed=1, duration=5.0, scan_rate=4.0, laser=laser))
+    scans = [r for r in records if isinstance(r, ScanRecord)]
+    assert {s.scan_time for s in scans} == {0.25}
+    lasers = np.stack([s.ranges for s in scans if s.kind == "laser"])
+    assert np.isposinf(lasers).mean() == pytest.approx(0.5, abs=0.05)
+    assert not (lasers == np.float32(laser.max_range)).any()
+    sonars = np.stack([s.ranges for s in scans if s.kind == "sonar"])
+    assert np.isfinite(sonars).all() and (sonars == np.float32(6.5)).any()
+
+
+def _heading_spread(two_rooms: World, model: OdometryModel) -> tuple[float, float]:
+    """Spread of the final dead-reckoning heading error over seeds, and the variance the
+    odometry reports for it."""
+    errors, variances = [], []
+    for seed in range(12):
+        records, _ = run(two_rooms, SimConfig(seed=seed, duration=20.0, sonar=None, odometry=model))
+        odom = [r for r in records if isinstance(r, OdomRecord) and r.source == "odom"]
+        truth = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"]
+        start, end = truth[0].pose, truth[-1].pose
+        est = start.compose(odom[-1].pose)
+        errors.append(float(np.angle(np.exp(1j * (est.theta - end.theta)))))
+        variances.append(odom[-1].pose_variance[2])
+    return float(np.std(errors)), float(np.sqrt(np.mean(variances)))
+
+
+def test_odometry_variances_grow_and_match_the_noise_model(two_rooms: World) -> None:
+    """The odometry's variances come from the encoder noise model: zero at the start and with
+    perfect encoders, growing with travel, and the heading's standard deviation is what the
+    random error (here alone, without the systematic errors) actually spreads it by."""
+    records, _ = run(two_rooms, SimConfig(seed=0, duration=20.0, sonar=None))
+    odom = [r for r in records if isinstance(r, OdomRecord) and r.source == "odom"]
+    truth = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"]
+    assert odom[0].pose_variance == (0.0, 0.0, 0.0)
+    heading = [r.pose_variance[2] for r in odom]
+    assert np.all(np.diff(heading) >= 0) and heading[-1] > 0
+    assert odom[-1].pose_variance[0] + odom[-1].pose_variance[1] > 0
+    assert any(r.twist_variance[0] > 0 for r in odom)
+    assert all(r.pose_variance == (0.0, 0.0, 0.0) for r in truth)
+    perfect, _ = run(
+        two_rooms, SimConfig(seed=0, duration=5.0, sonar=None, odometry=OdometryModel().scaled(0))
+    )
+    assert all(
+        r.pose_variance == (0.0, 0.0, 0.0) and r.twist_variance == (0.0, 0.0)
+        for r in perfect
+        if isinstance(r, OdomRecord)
+    )
+    spread, reported = _heading_spread(two_rooms, OdometryModel(0.0, 0.0, 0.0, sigma=0.02))
+    assert 0.5 < spread / reported < 2.0

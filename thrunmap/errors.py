@@ -14,6 +14,7 @@ __all__ = [
     "MapError",
     "ModelError",
     "ThrunmapError",
+    "ThrunmapWarning",
     "WorldError",
 ]
 
@@ -44,3 +45,10 @@ class GridError(ThrunmapError):
 
 class MapError(ThrunmapError):
     """A map folder or file is missing, malformed, or does not fit."""
+
+
+class ThrunmapWarning(UserWarning):
+    """Base class of the warnings: the input is usable but unusual.
+
+    The CLI prints each as one ``Warning: ...`` line on stderr.
+    """

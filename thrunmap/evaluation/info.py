@@ -95,7 +95,16 @@ class LogInfo:
     scans : dict of str to int
         Scan kind -> number of scans.
     invalid_ranges : dict of str to int
-        Topic -> NaN, infinite or negative ranges met.
+        Topic -> NaN ranges met (invalid readings, skipped).
+    no_return_ranges : dict of str to int
+        Topic -> +Inf ranges met (no return within range, REP 117; kept).
+    too_close_ranges : dict of str to int
+        Topic -> -Inf ranges met (too close to measure, skipped).
+    out_of_range_ranges : dict of str to int
+        Topic -> finite ranges below range_min or above range_max (skipped).
+    log_time_backwards : dict of str to int
+        Topic -> messages whose log time is before the previous one's (the recorder's clock
+        stepped back; the records keep their header stamps).
     distance : float or None
         Distance driven (by the truth, else by odometry), metres; None with under 2 poses.
     dead_reckoning : dict of str to float or None
@@ -121,6 +130,10 @@ class LogInfo:
     has_world: bool
     scans: dict[str, int] = field(default_factory=dict)
     invalid_ranges: dict[str, int] = field(default_factory=dict)
+    no_return_ranges: dict[str, int] = field(default_factory=dict)
+    too_close_ranges: dict[str, int] = field(default_factory=dict)
+    out_of_range_ranges: dict[str, int] = field(default_factory=dict)
+    log_time_backwards: dict[str, int] = field(default_factory=dict)
     distance: float | None = None
     dead_reckoning: dict[str, float] | None = None
     sonar: SonarStats | None = None
@@ -143,10 +156,12 @@ class LogInfo:
         -------
         dict
             Path, size (bytes), topics, start, end and duration (seconds), the metadata
-            record (each value that is JSON text decoded, as the simulator stores structured
-            values; other values as strings), whether a world is attached, scan and invalid
-            range counts, distance driven (metres), dead-reckoning errors and, when computed,
-            the sonar statistics.
+            record (each value that is JSON text decoded into JSON values, also where such
+            text sits inside a decoded value, as the simulator stores structured values;
+            other values as strings), whether a world is attached, scan counts, the range
+            counts per topic (invalid, no return, too close, out of range), log times running
+            backwards per topic, distance driven (metres), dead-reckoning errors and, when
+            computed, the sonar statistics.
         """
         out = {
             "path": self.path,
@@ -159,6 +174,10 @@ class LogInfo:
             "has_world": self.has_world,
             "scans": self.scans,
             "invalid_ranges": self.invalid_ranges,
+            "no_return_ranges": self.no_return_ranges,
+            "too_close_ranges": self.too_close_ranges,
+            "out_of_range_ranges": self.out_of_range_ranges,
+            "log_time_backwards": self.log_time_backwards,
             "distance": self.distance,
             "dead_reckoning": self.dead_reckoning,
         }
@@ -171,11 +190,64 @@ class LogInfo:
             }
         return out
 
+    def range_notes(self) -> list[str]:
+        """Return one line per topic on its special ranges (REP 117), for people.
 
-def _json_value(text: str) -> Any:
-    """``text`` decoded when it is JSON (``'3'``, ``'{"count": 24}'``), else ``text``."""
+        Returns
+        -------
+        list of str
+            E.g. ``"/scan: 12 no return (+Inf, kept), 1 invalid (NaN, skipped)"``;
+            empty when every range was an ordinary reading.
+        """
+        kinds = (
+            (self.no_return_ranges, "no return (+Inf, kept)"),
+            (self.too_close_ranges, "too close (-Inf, skipped)"),
+            (self.invalid_ranges, "invalid (NaN, skipped)"),
+            (self.out_of_range_ranges, "outside range_min..range_max (skipped)"),
+        )
+        topics = sorted({t for counts, _ in kinds for t in counts})
+        return [
+            f"{topic}: " + ", ".join(f"{c[topic]} {what}" for c, what in kinds if topic in c)
+            for topic in topics
+        ]
+
+
+def _json_value(value: Any) -> Any:
+    """Decode the JSON text in a metadata value (``'3'`` -> 3, ``'{"count": 24}'`` -> a dict).
+
+    The record holds only strings, so a string that is JSON text is decoded, whatever it
+    holds; inside what it decodes to, strings that hold a JSON object, array or string
+    (structured values stored as text within text) are decoded too, while other strings
+    (``"7"`` inside an object) stay strings. NaN and infinities are not JSON: text that needs
+    them stays a string.
+    """
+    if isinstance(value, str):
+        decoded = _decode(value)
+        return value if decoded is value else _nested(decoded)
+    return _nested(value)
+
+
+def _nested(value: Any) -> Any:
+    """Decode the JSON text held in the strings of a decoded value (see :func:`_json_value`)."""
+    if isinstance(value, dict):
+        return {k: _nested(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_nested(v) for v in value]
+    if isinstance(value, str):
+        decoded = _decode(value)
+        if decoded is not value and isinstance(decoded, (dict, list, str)):
+            return _nested(decoded)
+    return value
+
+
+def _decode(text: str) -> Any:
+    """``text`` as a JSON value, or ``text`` itself when it is not strict JSON."""
+
+    def refuse(name: str) -> Any:
+        raise ValueError(name)
+
     try:
-        return json.loads(text)
+        return json.loads(text, parse_constant=refuse)
     except ValueError:
         return text
 
@@ -253,6 +325,10 @@ def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool 
         else:
             people.append(rec)
     info.invalid_ranges = dict(reader.invalid_ranges)
+    info.no_return_ranges = dict(reader.no_return_ranges)
+    info.too_close_ranges = dict(reader.too_close_ranges)
+    info.out_of_range_ranges = dict(reader.out_of_range_ranges)
+    info.log_time_backwards = dict(reader.log_time_backwards)
 
     track = truth_p if truth_p else odom_p
     if len(track) > 1:
@@ -341,7 +417,7 @@ def _sonar_stats(
             k = min(max(bisect_left(people_t, scan.t), 0), len(people) - 1)
             xy = people[k].xy
         true = sonar_true_ranges(model, world.obstacles(scan.t, people_xy=xy), pose)
-        r = scan.ranges.astype(np.float64)
+        r = np.minimum(scan.ranges.astype(np.float64), model.max_range)  # +inf: no echo
         ok = np.isfinite(r)
         seen = ok & (true < model.max_range - 1e-6)
         stats.out_of_range += int((ok & ~seen).sum())

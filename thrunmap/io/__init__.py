@@ -10,7 +10,7 @@ the records it defines itself.
 from __future__ import annotations
 
 from .carmen import CarmenError, CarmenLog, CarmenOdom, CarmenScan, read_carmen
-from .logs import METADATA_NAME, WORLD_ATTACHMENT, LogReader, LogWriter
+from .logs import METADATA_NAME, WORLD_ATTACHMENT, LogReader, LogWarning, LogWriter
 from .maps import (
     FREE_THRESH,
     OCCUPIED_THRESH,
@@ -60,6 +60,7 @@ __all__ = [
     "LinkRecord",
     "LogData",
     "LogReader",
+    "LogWarning",
     "LogWriter",
     "MapData",
     "MapError",

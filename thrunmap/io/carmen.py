@@ -11,6 +11,12 @@ takes as the message time. Understood:
   m e_1 .. e_m laser_x laser_y laser_theta robot_x robot_y robot_theta tv rv forward_safety
   side_safety turn_axis timestamp host logger_timestamp``
 
+A reading that is not a distance is kept as REP 117 has it, and counted per kind
+(:attr:`CarmenLog.readings`), so one bad reading does not lose its line: ``inf`` is no return
+within range (+inf, as a laser log's +Inf), ``-inf`` too close to measure and ``nan`` or a
+negative number invalid (both NaN, saying nothing). A reading beyond the maximum range is a no
+return at the maximum range (the SICK code), as readings at it are.
+
 ``PARAM``, ``SYNC``, ``NEFF``, ``TRUEPOS`` and other messages, comment lines (``#``) and blank
 lines are skipped; a line of a known kind that does not parse is counted per kind, never
 raised, so one damaged line does not lose a 40-minute log. So is a message whose time is not
@@ -53,7 +59,8 @@ class CarmenScan:
     t : float
         The logger's timestamp, seconds.
     ranges : (n,) ndarray of float32
-        The readings, metres.
+        The readings, metres; ``max_range`` for no return (the log's code), +inf for no return
+        within range, NaN for a reading too close to measure or invalid.
     angle_min : float
         Direction of the first beam, radians, robot frame.
     angle_increment : float
@@ -109,6 +116,9 @@ class CarmenLog:
         (``"ODOM out of order"`` for the latter).
     skipped : Counter of str
         Lines of other kinds, per kind.
+    readings : Counter of str
+        Laser readings of the scans kept that are not distances, per kind: ``"no return"``
+        (inf), ``"too close"`` (-inf), ``"invalid"`` (nan or negative).
     lines : int
         Lines read, comments and blank lines included.
     """
@@ -117,6 +127,7 @@ class CarmenLog:
     odometry: list[CarmenOdom] = field(default_factory=list)
     malformed: Counter[str] = field(default_factory=Counter)
     skipped: Counter[str] = field(default_factory=Counter)
+    readings: Counter[str] = field(default_factory=Counter)
     lines: int = 0
 
 
@@ -141,12 +152,40 @@ def _floats(fields: list[str]) -> list[float]:
     return values
 
 
+def _readings(fields: list[str], max_range: float) -> NDArray[np.float32]:
+    """Parse laser readings (ValueError if one is not a number), as the module docstring says.
+
+    ``inf`` stays +inf, ``-inf`` and negative numbers become NaN, readings beyond
+    ``max_range`` become ``max_range``.
+    """
+    ranges = np.array([float(v) for v in fields], dtype=np.float32)
+    top = np.float32(max_range)
+    ranges[np.isneginf(ranges) | (ranges < 0)] = np.nan
+    ranges[np.isfinite(ranges) & (ranges > top)] = top
+    return ranges
+
+
+def _count_readings(counts: Counter[str], fields: list[str], ranges: NDArray[np.float32]) -> None:
+    """Count the readings of a kept scan that are not distances, per kind."""
+    if np.isfinite(ranges).all():
+        return
+    raw = np.array([float(v) for v in fields])
+    for kind, mask in (
+        ("no return", np.isposinf(raw)),
+        ("too close", np.isneginf(raw)),
+        ("invalid", np.isnan(raw) | (np.isfinite(raw) & (raw < 0))),
+    ):
+        n = int(mask.sum())
+        if n:
+            counts[kind] += n
+
+
 def _flaser(f: list[str], default_max: float) -> CarmenScan:
     """Parse the fields of an FLASER or RLASER line (ValueError or IndexError if malformed)."""
     n = int(f[1])
     if n <= 0 or len(f) < 2 + n + 9:
         raise ValueError("short")
-    ranges = np.array(_floats(f[2 : 2 + n]), dtype=np.float32)
+    ranges = _readings(f[2 : 2 + n], default_max)
     x, y, th = _floats(f[2 + n : 5 + n])
     t = float(f[-1])
     inc = math.pi / n
@@ -159,7 +198,7 @@ def _robotlaser(f: list[str]) -> CarmenScan:
     n = int(f[8])
     if n <= 0 or res <= 0 or max_range <= 0:
         raise ValueError("bad header")
-    ranges = np.array(_floats(f[9 : 9 + n]), dtype=np.float32)
+    ranges = _readings(f[9 : 9 + n], max_range)
     m = int(f[9 + n])
     rest = f[10 + n + m :]
     if m < 0 or len(rest) < 14:
@@ -219,6 +258,8 @@ def read_carmen(path: Path, *, max_range: float = 81.83, rear: bool = False) -> 
                     continue
                 last["laser"] = scan.t
                 log.scans.append(scan)
+                first = 2 if kind == laser_kind else 9
+                _count_readings(log.readings, f[first : first + len(scan.ranges)], scan.ranges)
             elif kind == "ODOM":
                 odom = _odom(f)
                 if odom.t <= last["odom"]:

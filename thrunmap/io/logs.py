@@ -6,19 +6,50 @@ with standard message types only (schema text and CDR from the rosbags typestore
 ``/sonar`` and ``/scan`` (sensor_msgs/msg/LaserScan), ``/odom`` and ``/ground_truth``
 (nav_msgs/msg/Odometry), ``/tf`` (tf2_msgs/msg/TFMessage), ``/people``
 (geometry_msgs/msg/PoseArray). A metadata record ``thrunmap`` and a ``world.yaml`` attachment
-make simulated logs self-describing.
+make simulated logs self-describing. Every channel carries the ``offered_qos_profiles`` (and
+``topic_type_hash``) metadata that rosbag2's MCAP storage writes: one reliable, volatile,
+keep-last (depth 10) profile, as a publisher of sensor streams offers it.
 
-Readers yield time-ordered records. Malformed bytes of any kind end in :class:`LogFormatError`
-naming the file; NaN, infinite or negative ranges inside a good log become NaN in the record and
-are counted (:attr:`LogReader.invalid_ranges`), never passed on as numbers.
+The log's clock is the header stamp: the time a scan or pose was measured. Records carry it,
+and it must not run backwards within a topic (:class:`LogFormatError` naming the topic and the
+times). The MCAP log time is the recorder's clock at receipt; it only interleaves the topics.
+rosbag2 stamps it with the recording node's clock, which a system clock step or a restarted
+``/clock`` can move backwards while the sensors' header stamps run on, so log times running
+backwards within a topic are not an error: the reader keeps each topic in the order the file
+holds it and warns once per pass (:class:`LogWarning`, counted in
+:attr:`LogReader.log_time_backwards`).
+
+Ranges follow REP 117 (informational distance measurements) in sensor_msgs/LaserScan:
+
+- +Inf is no return within range. On a sonar topic it becomes a reading at ``range_max``, the
+  sonar models' no echo (a sonar hears nothing from smooth walls met at a shallow angle as
+  well as from open space); on a laser topic it stays +inf, which the laser beam model takes
+  as free space along runs of such beams. Older logs that hold ``range_max`` for no echo read
+  exactly as before.
+- -Inf is an object too close to measure: NaN in the record. It says something is nearer than
+  ``range_min`` but not where, and no sensor model has a reading for that (an obstacle at
+  ``range_min`` would lie inside the robot), so it is treated as invalid.
+- NaN is an invalid reading: NaN in the record.
+- A finite reading below ``range_min`` or above ``range_max`` (negative ones included) is out
+  of the sensor's limits, which the message says to discard: NaN in the record.
+
+Each kind is counted per topic (:attr:`LogReader.no_return_ranges`, ``too_close_ranges``,
+``invalid_ranges``, ``out_of_range_ranges``). The writer writes the same way: no echo as +Inf,
+NaN as NaN, ``scan_time`` the scan period and ``time_increment`` 0 (every beam of a scan is
+taken at one instant: the sonar ring fires at once, the simulated laser casts all its beams
+from one pose), and odometry with its variances on the diagonals of the covariances.
+
+Malformed bytes of any kind end in :class:`LogFormatError` naming the file.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 import os
+import warnings
 from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
 from itertools import pairwise
@@ -32,7 +63,7 @@ from mcap.writer import CompressionType, Writer
 from numpy.typing import NDArray
 from rosbags.typesys import Stores, get_typestore
 
-from ..errors import LogError, LogFormatError
+from ..errors import LogError, LogFormatError, ThrunmapWarning
 from ..geometry import GridSpec, Pose, quaternion_from_yaw, yaw_from_quaternion
 from ..trajectory import Trajectory
 from .records import (
@@ -47,8 +78,10 @@ from .records import (
 
 __all__ = [
     "METADATA_NAME",
+    "OFFERED_QOS_PROFILES",
     "WORLD_ATTACHMENT",
     "LogReader",
+    "LogWarning",
     "LogWriter",
 ]
 
@@ -60,6 +93,29 @@ ODOMETRY = "nav_msgs/msg/Odometry"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 POSE_ARRAY = "geometry_msgs/msg/PoseArray"
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
+
+# The channel metadata rosbag2's MCAP storage writes (rosbag2_storage's YAML encoding of the
+# offered profiles, format version 9: policies by name; durations as DDS reports "infinite"):
+# one profile, reliable and volatile with keep-last history, as sensor publishers offer.
+_INFINITE = "\n    sec: 9223372036\n    nsec: 854775807"
+OFFERED_QOS_PROFILES = (
+    "- history: keep_last\n"
+    "  depth: 10\n"
+    "  reliability: reliable\n"
+    "  durability: volatile\n"
+    f"  deadline:{_INFINITE}\n"
+    f"  lifespan:{_INFINITE}\n"
+    "  liveliness: automatic\n"
+    f"  liveliness_lease_duration:{_INFINITE}\n"
+    "  avoid_ros_namespace_conventions: false"
+)
+# Variance written for what planar odometry does not measure (z, roll, pitch): ROS's
+# convention for "unknown" is a large variance, not 0 (which claims certainty).
+UNMEASURED_VARIANCE = 1e6
+
+
+class LogWarning(ThrunmapWarning):
+    """A log reads, but holds something unusual (log times running backwards)."""
 
 
 @lru_cache(maxsize=1)
@@ -118,8 +174,12 @@ class LogWriter:
         t = ts.types
         self._T = t
         self._ser = ts.serialize_cdr
-        self._cov = np.zeros(36, dtype=np.float64)
         self._no_intensities = np.zeros(0, dtype=np.float32)
+        # Covariances before the record's variances go in: z, roll, pitch (and their rates)
+        # unknown for odometry, exact for truth.
+        unmeasured = np.zeros((6, 6))
+        unmeasured[[2, 3, 4], [2, 3, 4]] = UNMEASURED_VARIANCE
+        self._covariance = {"odom": unmeasured.ravel(), "truth": np.zeros(36)}
 
     def __enter__(self) -> LogWriter:
         """Open ``path.part`` and start the MCAP file."""
@@ -165,7 +225,13 @@ class LogWriter:
                 name=msgtype, encoding="ros2msg", data=text.encode()
             )
         cid = self._writer.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype]
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=self._schemas[msgtype],
+            metadata={
+                "offered_qos_profiles": OFFERED_QOS_PROFILES,
+                "topic_type_hash": _typestore().hash_rihs01(msgtype),
+            },
         )
         self._channels[topic] = cid
         return cid
@@ -188,8 +254,17 @@ class LogWriter:
             stamp=self._T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec), frame_id=frame
         )
 
-    def scan(self, rec: ScanRecord, *, frame: str = "base_link", scan_time: float = 0.0) -> None:
-        """Write a sonar or laser scan as sensor_msgs/msg/LaserScan.
+    def scan(
+        self, rec: ScanRecord, *, frame: str = "base_link", scan_time: float | None = None
+    ) -> None:
+        """Write a sonar or laser scan as sensor_msgs/msg/LaserScan, ranges as REP 117 says.
+
+        +inf is written as +Inf (no return within range) and NaN as NaN; a finite reading
+        beyond ``range_max`` as ``range_max``. A sonar reading at ``range_max`` (the ring's no
+        echo) is written as +Inf; a laser reading at ``range_max`` stays there (older logs' no
+        echo, which the laser beam model does not take for free space), so that every record
+        reads back as it was written. ``time_increment`` is 0: the beams of a scan are taken
+        at one instant.
 
         Parameters
         ----------
@@ -197,20 +272,27 @@ class LogWriter:
             The scan; sonar goes to ``topics.sonar``, laser to ``topics.laser``.
         frame : str
             The header's frame id.
-        scan_time : float
-            Time between scans, seconds, as the message's ``scan_time``.
+        scan_time : float, optional
+            Time between scans, seconds, as the message's ``scan_time`` (default the
+            record's).
         """
         n = len(rec.ranges)
+        ranges = np.array(rec.ranges, dtype=np.float32)
+        top = np.float32(rec.range_max)
+        if rec.kind == "sonar":
+            ranges[ranges >= top - np.float32(1e-6)] = np.inf  # no echo
+        else:
+            ranges[(ranges > top) & np.isfinite(ranges)] = top
         msg = self._T[LASER_SCAN](
             header=self._header(rec.t, frame),
             angle_min=rec.angle_min,
             angle_max=rec.angle_min + (n - 1) * rec.angle_increment,
             angle_increment=rec.angle_increment,
             time_increment=0.0,
-            scan_time=scan_time,
+            scan_time=rec.scan_time if scan_time is None else scan_time,
             range_min=rec.range_min,
             range_max=rec.range_max,
-            ranges=np.asarray(rec.ranges, dtype=np.float32),
+            ranges=ranges,
             intensities=self._no_intensities,
         )
         topic = self.topics.sonar if rec.kind == "sonar" else self.topics.laser
@@ -226,6 +308,12 @@ class LogWriter:
     def odometry(self, rec: OdomRecord) -> None:
         """Write odometry (frame odom, plus its /tf) or truth (frame map) as nav_msgs/Odometry.
 
+        The covariances are diagonal: the record's variances of x, y and heading (pose) and of
+        the forward speed and turn rate (twist); the sideways speed of a differential drive is
+        0 with variance 0. For odometry, what planar dead reckoning does not measure (z, roll,
+        pitch and their rates) gets a variance of 1e6, ROS's way of saying unknown; truth is
+        exact there (0).
+
         Parameters
         ----------
         rec : OdomRecord
@@ -234,17 +322,24 @@ class LogWriter:
         T = self._T
         frame = "odom" if rec.source == "odom" else "map"
         vec = T["geometry_msgs/msg/Vector3"]
+        pose_cov = twist_cov = self._covariance[rec.source]  # row-major 6 x 6, diagonal
+        if any(rec.pose_variance):
+            pose_cov = pose_cov.copy()
+            pose_cov[0], pose_cov[7], pose_cov[35] = rec.pose_variance
+        if any(rec.twist_variance):
+            twist_cov = twist_cov.copy()
+            twist_cov[0], twist_cov[35] = rec.twist_variance
         msg = T[ODOMETRY](
             header=self._header(rec.t, frame),
             child_frame_id="base_link",
             pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                pose=self._pose_msg(rec.pose), covariance=self._cov
+                pose=self._pose_msg(rec.pose), covariance=pose_cov
             ),
             twist=T["geometry_msgs/msg/TwistWithCovariance"](
                 twist=T["geometry_msgs/msg/Twist"](
                     linear=vec(x=rec.v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=rec.omega)
                 ),
-                covariance=self._cov,
+                covariance=twist_cov,
             ),
         )
         topic = self.topics.odom if rec.source == "odom" else self.topics.truth
@@ -351,7 +446,9 @@ class LogReader:
     message types (topic names from ``topics``).
 
     Opening checks that the file exists and is an MCAP with a readable summary; iteration checks
-    every message. Every failure is a :class:`LogError` naming the file.
+    every message. Every failure is a :class:`LogError` naming the file. The counts below are
+    those of the last pass of :meth:`records` (or :meth:`read`), per topic, topics without any
+    left out; ranges follow REP 117 (see the module docstring).
 
     Attributes
     ----------
@@ -360,12 +457,24 @@ class LogReader:
     topics : TopicNames
         Topic names to read from.
     invalid_ranges : dict of str to int
-        Topic -> number of NaN, infinite or negative ranges met by the last :meth:`records`.
+        Topic -> NaN ranges (invalid readings), NaN in the records.
+    no_return_ranges : dict of str to int
+        Topic -> +Inf ranges (no return within range): range_max on sonar topics, +inf on laser.
+    too_close_ranges : dict of str to int
+        Topic -> -Inf ranges (too close to measure), NaN in the records.
+    out_of_range_ranges : dict of str to int
+        Topic -> finite ranges below ``range_min`` or above ``range_max``, NaN in the records.
+    log_time_backwards : dict of str to int
+        Topic -> messages whose log time is before the previous one's on that topic.
     """
 
     path: Path
     topics: TopicNames = field(default_factory=TopicNames)
     invalid_ranges: dict[str, int] = field(default_factory=dict)
+    no_return_ranges: dict[str, int] = field(default_factory=dict)
+    too_close_ranges: dict[str, int] = field(default_factory=dict)
+    out_of_range_ranges: dict[str, int] = field(default_factory=dict)
+    log_time_backwards: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         """Check the file and read its summary (topics, types, counts, time span)."""
@@ -454,12 +563,12 @@ class LogReader:
 
     @property
     def start_time(self) -> float:
-        """Time of the first message, seconds (the log's clock)."""
+        """Log time of the first message, seconds (the recorder's clock, as ros2 bag info)."""
         return self._start / 1e9
 
     @property
     def end_time(self) -> float:
-        """Time of the last message, seconds (the log's clock)."""
+        """Log time of the last message, seconds (the recorder's clock, as ros2 bag info)."""
         return self._end / 1e9
 
     def has(self, topic: str) -> bool:
@@ -543,10 +652,12 @@ class LogReader:
     def records(
         self, *, include: tuple[str, ...] = ("sonar", "laser", "odom", "truth", "people")
     ) -> Iterator[Record]:
-        """Yield time-ordered records of the selected streams present in the log.
+        """Yield the records of the selected streams present in the log, in time order.
 
-        Raises :class:`LogFormatError` for damaged bytes, wrong message types, non-finite poses,
-        or time going backwards within a topic.
+        Each topic's records come in the order the file holds them, and their header stamps
+        (the records' times) must not run backwards; the topics are interleaved by log time.
+        Log times running backwards within a topic are warned about once per pass
+        (:class:`LogWarning`) and counted in :attr:`log_time_backwards`.
 
         Parameters
         ----------
@@ -564,7 +675,8 @@ class LogReader:
         LogError
             When a selected topic has the wrong message type.
         LogFormatError
-            For damaged bytes, non-finite values, or time going backwards within a topic.
+            For damaged bytes, non-finite values, or header stamps going backwards within a
+            topic.
         """
         wanted: dict[str, tuple[str, str]] = {}
         names = {
@@ -583,16 +695,14 @@ class LogReader:
                 wanted[topic] = (key, msgtype)
         if not wanted:
             return
-        self.invalid_ranges = {}
+        self.invalid_ranges, self.no_return_ranges = {}, {}
+        self.too_close_ranges, self.out_of_range_ranges = {}, {}
+        self.log_time_backwards = {}
         deserialize = _typestore().deserialize_cdr
         last: dict[str, float] = {}
-        with self._open() as reader:
-            # Merging chunks by log time costs a heap operation per message; when the chunks
-            # follow each other in time (as every sequential recorder writes them), file order
-            # already is time order.
-            it = self._guard(
-                reader.iter_messages, topics=list(wanted), log_time_order=not self._sequential
-            )
+        last_log: dict[str, int] = {}
+        warned = False
+        with self._messages(list(wanted)) as it:
             while True:
                 # One guard around the decoding of a message (not around the yield).
                 try:
@@ -613,14 +723,54 @@ class LogReader:
                     raise
                 except Exception as err:
                     raise self._format_error(_describe(err)) from err
-                if rec.t < last.get(channel.topic, -math.inf):
+                topic = channel.topic
+                if rec.t < last.get(topic, -math.inf):
                     raise LogFormatError(
-                        f"Log '{self.path}': time goes backwards on '{channel.topic}' "
-                        f"({rec.t:.3f} s after {last[channel.topic]:.3f} s); the log must be "
-                        "in time order."
+                        f"Log '{self.path}': time goes backwards on '{topic}' "
+                        f"({rec.t:.3f} s after {last[topic]:.3f} s); the log must be in time "
+                        "order (header stamps, within each topic)."
                     )
-                last[channel.topic] = rec.t
+                last[topic] = rec.t
+                before = last_log.get(topic)
+                if before is not None and message.log_time < before:
+                    self.log_time_backwards[topic] = self.log_time_backwards.get(topic, 0) + 1
+                    if not warned:
+                        warned = True
+                        warnings.warn(
+                            f"Log '{self.path}': log times run backwards on '{topic}' "
+                            f"({message.log_time / 1e9:.3f} s after {before / 1e9:.3f} s, at "
+                            f"header stamp {rec.t:.3f} s; the recorder's clock stepped back); "
+                            "records keep their header stamps, so the log reads as recorded.",
+                            LogWarning,
+                            stacklevel=2,
+                        )
+                last_log[topic] = message.log_time
                 yield rec
+
+    @contextmanager
+    def _messages(self, topics: list[str]) -> Iterator[Iterator[Any]]:
+        """Messages of ``topics`` as (schema, channel, message), each topic in file order.
+
+        When the chunks follow each other in time (as every sequential recorder writes
+        them), file order already interleaves the topics in time. Otherwise each topic is
+        read on its own, in file order, and the topics are merged by log time: a topic whose
+        log times run backwards is never reordered, so its header stamps are checked in the
+        order it was recorded.
+        """
+        if self._sequential or len(topics) == 1:
+            with self._open() as reader:
+                yield self._guard(reader.iter_messages, topics=topics, log_time_order=False)
+            return
+        with ExitStack() as stack:
+            streams = [
+                self._guard(
+                    stack.enter_context(self._open()).iter_messages,
+                    topics=[topic],
+                    log_time_order=False,
+                )
+                for topic in topics
+            ]
+            yield heapq.merge(*streams, key=lambda item: item[2].log_time)
 
     def read(
         self, scans: ScanKind | None = None, *, odometry: bool = False, truth: bool = False
@@ -702,19 +852,20 @@ class LogReader:
     def _convert(self, key: str, msg: Any, topic: str) -> Record:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if key in ("sonar", "laser"):
-            ranges = np.array(msg.ranges, dtype=np.float32)
-            bad = ~np.isfinite(ranges) | (ranges < 0)
-            nbad = int(bad.sum())
-            if nbad:
-                ranges[bad] = np.nan
-                self.invalid_ranges[topic] = self.invalid_ranges.get(topic, 0) + nbad
             geometry = (msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
             if not all(math.isfinite(v) for v in geometry) or msg.range_max <= 0:
                 raise LogFormatError(
                     f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has "
                     "non-finite angles or range limits; the log is damaged."
                 )
+            if msg.range_min > msg.range_max:
+                raise LogFormatError(
+                    f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has range_min "
+                    f"{msg.range_min:g} m above range_max {msg.range_max:g} m; the log is "
+                    "damaged."
+                )
             kind: ScanKind = "sonar" if key == "sonar" else "laser"
+            ranges = self._ranges(np.array(msg.ranges, dtype=np.float32), msg, kind, topic)
             return ScanRecord(
                 t,
                 kind,
@@ -723,6 +874,7 @@ class LogReader:
                 float(msg.angle_increment),
                 float(msg.range_min),
                 float(msg.range_max),
+                float(msg.scan_time),
             )
         if key == "people":
             xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(
@@ -737,13 +889,58 @@ class LogReader:
                 f"{t:.3f} s has a non-finite pose or velocity; the log is damaged."
             )
         source: Literal["odom", "truth"] = "odom" if key == "odom" else "truth"
+        pc, tc = msg.pose.covariance, msg.twist.covariance
         return OdomRecord(
             t,
             source,
             Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)),
             float(msg.twist.twist.linear.x),
             float(msg.twist.twist.angular.z),
+            (pc.item(0), pc.item(7), pc.item(35)),
+            (tc.item(0), tc.item(35)),
         )
+
+    def _ranges(
+        self, ranges: NDArray[np.float32], msg: Any, kind: ScanKind, topic: str
+    ) -> NDArray[np.float32]:
+        """Turn a scan's REP 117 ranges into the record's (see the module docstring); count."""
+        top = np.float32(msg.range_max)
+        # The limits as float32 holds them, with a relative margin of a few float32 steps.
+        low = np.float32(max(msg.range_min, 0.0)) * np.float32(1 - 1e-6)
+        high = top * np.float32(1 + 1e-6)
+        ok = (ranges >= low) & (ranges <= high)  # NaN and +-Inf are not
+        if ok.all():
+            return ranges
+        # The few readings that are not distances, one by one.
+        invalid = no_return = too_close = outside = 0
+        to_nan: list[int] = []
+        to_top: list[int] = []
+        bad = np.flatnonzero(~ok)
+        for i, v in zip(bad.tolist(), ranges[bad].tolist(), strict=True):
+            if v != v:  # NaN
+                invalid += 1
+            elif v == math.inf:
+                no_return += 1
+                to_top.append(i)
+            elif v == -math.inf:
+                too_close += 1
+                to_nan.append(i)
+            else:
+                outside += 1
+                to_nan.append(i)
+        for counts, n in (
+            (self.invalid_ranges, invalid),
+            (self.no_return_ranges, no_return),
+            (self.too_close_ranges, too_close),
+            (self.out_of_range_ranges, outside),
+        ):
+            if n:
+                counts[topic] = counts.get(topic, 0) + n
+        if to_nan:
+            ranges[to_nan] = np.nan
+        if to_top and kind == "sonar":
+            ranges[to_top] = top
+        return ranges
 
 
 def _normalise_type(name: str) -> str:

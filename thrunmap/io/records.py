@@ -62,24 +62,30 @@ class TopicNames:
 class ScanRecord:
     """One range scan.
 
-    ``ranges`` (N,) float32 metres from the sensor centre, NaN where the
-    log held an invalid value; ``range_max`` means no echo. Beam i points at
-    ``angle_min + i * angle_increment`` radians from the robot heading.
+    ``ranges`` (N,) float32 metres from the sensor centre. A reading at ``range_max`` means
+    no echo (nothing came back: for a sonar most often a smooth surface met at a shallow angle,
+    for a laser a dropout or nothing in range; the older logs' convention). A laser reading of
+    +inf means no return within range (REP 117's +Inf: likely nothing within ``range_max``).
+    NaN marks a reading the log held as invalid, too close to measure or out of the sensor's
+    limits. Beam i points at ``angle_min + i * angle_increment`` radians from the robot heading.
 
     Attributes
     ----------
     t : float
-        Time of the scan, seconds (the log's clock).
+        Time of the scan, seconds: the header stamp, when the scan was measured.
     kind : {"sonar", "laser"}
         The sensor that took it.
     ranges : (N,) ndarray of float32
-        One range per beam, metres from the sensor centre; NaN where invalid.
+        One range per beam, metres from the sensor centre; ``range_max`` for no echo, +inf
+        (laser) for no return within range, NaN where invalid.
     angle_min : float
         Direction of beam 0, radians from the robot heading (robot frame).
     angle_increment : float
         Angle between neighbouring beams, radians.
     range_min, range_max : float
         The sensor's range limits, metres; ``range_max`` means no echo.
+    scan_time : float
+        Time from one scan to the next, seconds (the message's ``scan_time``; 0 when unknown).
     """
 
     t: float
@@ -89,6 +95,7 @@ class ScanRecord:
     angle_increment: float
     range_min: float
     range_max: float
+    scan_time: float = 0.0
 
     @property
     def angles(self) -> NDArray[np.float64]:
@@ -98,7 +105,7 @@ class ScanRecord:
 
 @dataclass(frozen=True)
 class OdomRecord:
-    """A pose with velocities.
+    """A pose with velocities, and how uncertain they are.
 
     Wheel odometry (``source='odom'``, frame odom) or simulator
     truth (``source='truth'``, frame map). ``v`` m/s forward, ``omega`` rad/s.
@@ -106,7 +113,7 @@ class OdomRecord:
     Attributes
     ----------
     t : float
-        Time, seconds (the log's clock).
+        Time, seconds: the header stamp, when the pose was measured.
     source : {"odom", "truth"}
         Wheel odometry or the simulator's true pose.
     pose : Pose
@@ -115,6 +122,12 @@ class OdomRecord:
         Forward speed, m/s.
     omega : float
         Turn rate, rad/s counter-clockwise.
+    pose_variance : tuple of 3 float
+        Variances of x, y (m^2) and heading (rad^2), the diagonal of the message's pose
+        covariance; zeros when exact (truth) or not known.
+    twist_variance : tuple of 2 float
+        Variances of ``v`` (m^2/s^2) and ``omega`` (rad^2/s^2), from the twist covariance;
+        zeros when exact or not known.
     """
 
     t: float
@@ -122,6 +135,8 @@ class OdomRecord:
     pose: Pose
     v: float = 0.0
     omega: float = 0.0
+    pose_variance: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    twist_variance: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -131,7 +146,7 @@ class PeopleRecord:
     Attributes
     ----------
     t : float
-        Time, seconds (the log's clock).
+        Time, seconds: the header stamp.
     xy : (P, 2) ndarray of float64
         One (x, y) per person, map frame, metres.
     """

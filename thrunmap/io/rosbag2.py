@@ -1,12 +1,16 @@
 """rosbag2 folders as one MCAP file each, so that one log reader serves them.
 
 The one MCAP file a folder's metadata.yaml names, or, for sqlite3 storage, a temporary MCAP
-copy, so that :class:`thrunmap.io.logs.LogReader` reads both.
+copy, so that :class:`thrunmap.io.logs.LogReader` reads both. The copy keeps the messages in
+the order they were recorded (as the MCAP file of an MCAP bag holds them), not re-sorted by
+their log time, so that both storages read the same when the recorder's clock stepped back.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from ..errors import LogError
 
@@ -48,7 +52,7 @@ def bag_file(folder: Path) -> Path:
     except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
         raise LogError(f"Bag '{folder}': metadata.yaml cannot be read ({err}).") from err
     if storage == "sqlite3":
-        return _mcap_copy(folder)
+        return _mcap_copy(folder, files)
     if storage != "mcap":
         raise LogError(
             f"Bag '{folder}' stores its messages in '{storage}', which is not read; convert "
@@ -62,7 +66,30 @@ def bag_file(folder: Path) -> Path:
     return folder / files[0]
 
 
-def _mcap_copy(folder: Path) -> Path:
+def _recorded(folder: Path, files: list[str], src: Any) -> Iterator[tuple[Any, int, bytes]]:
+    """Yield (connection, log time ns, data) of a sqlite3 bag in the order they were recorded.
+
+    rosbags reads a bag in log-time order; the messages table keeps the recording order in its
+    ids. Compressed bags are read through rosbags.
+    """
+    import sqlite3
+
+    if src.compression_mode or not all(name.endswith(".db3") for name in files):
+        yield from src.messages()
+        return
+    by_name = {c.topic: c for c in src.connections}
+    for name in files:
+        db = sqlite3.connect(f"file:{folder / Path(name).name}?mode=ro", uri=True)
+        try:
+            topics = dict(db.execute("SELECT id, name FROM topics"))
+            rows = db.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY id")
+            for topic_id, stamp, data in rows:
+                yield by_name[topics[topic_id]], int(stamp), bytes(data)
+        finally:
+            db.close()
+
+
+def _mcap_copy(folder: Path, files: list[str]) -> Path:
     """Copy a sqlite3 rosbag2 bag, message by message, into a temporary MCAP bag; its file."""
     import atexit
     import shutil
@@ -87,7 +114,7 @@ def _mcap_copy(folder: Path) -> Path:
                 )
                 for c in src.connections
             }
-            for conn, stamp, data in src.messages():
+            for conn, stamp, data in _recorded(folder, files, src):
                 dst.write(out[conn.id], stamp, data)
     except Exception as err:  # a damaged bag fails somewhere in rosbags or sqlite
         raise LogError(f"Bag '{folder}' cannot be read: {type(err).__name__}: {err}.") from err

@@ -57,11 +57,12 @@ def scan_lines(
     Parameters
     ----------
     ranges : (B,) ndarray of float32
-        One scan, metres; NaN for an invalid reading.
+        One scan, metres; NaN for an invalid reading, ``max_range`` or +inf (REP 117's no
+        return) for no echo: neither ends a line.
     angles : (B,) ndarray of float64
         Direction of each beam, radians, robot frame, in scan order.
     max_range : float
-        The sensor's maximum range, metres; readings there or beyond are no echo.
+        The sensor's maximum range, metres; readings there or beyond (+inf too) are no echo.
     window : int
         Adjacent readings per line.
     max_rms : float

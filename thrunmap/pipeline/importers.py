@@ -18,6 +18,7 @@ from ..geometry import Pose, wrap_angle
 from ..io.carmen import read_carmen
 from ..io.logs import LogWriter
 from ..io.records import OdomRecord, Record, ScanRecord
+from ._files import check_outputs
 
 __all__ = ["CarmenImport", "CarmenSummary", "drifted", "import_carmen"]
 
@@ -56,6 +57,10 @@ class CarmenSummary:
         Lines skipped, per kind (sorted by kind), as malformed or out of order.
     skipped : dict of str to int
         Lines of kinds the importer does not read, per kind (sorted by kind).
+    readings : dict of str to int
+        Laser readings that are not distances, per kind (sorted by kind): ``"no return"``
+        (inf in the log, written as +Inf), ``"too close"`` (-inf) and ``"invalid"`` (nan or
+        negative), both written as NaN; their lines are kept.
     messages : int
         Messages written to the log.
     duration : float
@@ -73,6 +78,7 @@ class CarmenSummary:
     odometry_from: str
     malformed: dict[str, int]
     skipped: dict[str, int]
+    readings: dict[str, int]
     messages: int
     duration: float
     seconds: float
@@ -88,6 +94,7 @@ class CarmenSummary:
             "odometry_from": self.odometry_from,
             "malformed": dict(self.malformed),
             "skipped": dict(self.skipped),
+            "readings": dict(self.readings),
             "messages": self.messages,
             "duration": self.duration,
             "seconds": self.seconds,
@@ -165,10 +172,10 @@ def import_carmen(src: Path, out: Path, options: CarmenImport) -> CarmenSummary:
     Raises
     ------
     ThrunmapError
-        ``out`` exists without ``force``; ODOM lines asked for and none usable.
+        ``out`` or ``options.tum`` exists without ``force`` or lies under a file; ODOM lines
+        asked for and none usable. A failed import leaves neither file behind.
     """
-    if out.exists() and not options.force:
-        raise ThrunmapError(f"Output log '{out}' exists; pass --force to replace it.")
+    check_outputs(out, options.tum, force=options.force)
     t0 = time.perf_counter()
     log = read_carmen(src, max_range=options.max_range, rear=options.rear)
     if options.odometry_from == "odom" and not log.odometry:
@@ -205,14 +212,25 @@ def import_carmen(src: Path, out: Path, options: CarmenImport) -> CarmenSummary:
         "odometry_drift": json.dumps({"factor": options.drift, "seed": options.seed}),
         "truth": "laser-line poses of the source log" if options.truth_from_scans else "none",
     }
-    with LogWriter(out, metadata=metadata) as writer:
-        for _, _, message in records:
-            writer.write(message)
-    if options.tum is not None:
-        from ..io.tum import write_tum
-        from ..trajectory import Trajectory
+    tum_written = False
+    try:
+        with LogWriter(out, metadata=metadata) as writer:
+            for _, _, message in records:
+                writer.write(message)
+            if options.tum is not None:  # inside: a TUM that cannot be written drops the log
+                from ..io.tum import write_tum
+                from ..trajectory import Trajectory
 
-        write_tum(options.tum, Trajectory.of([s.t for s in log.scans], [s.pose for s in log.scans]))
+                poses = Trajectory.of([s.t for s in log.scans], [s.pose for s in log.scans])
+                write_tum(options.tum, poses)
+                tum_written = True
+    except BaseException as err:
+        if tum_written and options.tum is not None:
+            options.tum.unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            where = err.filename or out
+            raise ThrunmapError(f"Cannot write '{where}': {err.strerror}.") from err
+        raise
     seconds = time.perf_counter() - t0
     return CarmenSummary(
         out=str(out),
@@ -222,6 +240,7 @@ def import_carmen(src: Path, out: Path, options: CarmenImport) -> CarmenSummary:
         odometry_from=odom_source,
         malformed=dict(sorted(log.malformed.items())),
         skipped=dict(sorted(log.skipped.items())),
+        readings=dict(sorted(log.readings.items())),
         messages=writer.count,
         duration=log.scans[-1].t - log.scans[0].t,
         seconds=seconds,

@@ -57,8 +57,9 @@ def render_scan_panel(
     centre = size * scale / 2.0
     ppm = scale / resolution
     for r, a in zip(ranges.tolist(), angles.tolist(), strict=True):
-        if not np.isfinite(r):
-            continue
+        if np.isnan(r) or r < 0:
+            continue  # invalid (NaN) readings draw nothing
+        r = min(r, max_range)  # +inf: no return within range (REP 117), drawn to the range
         end = (centre + r * ppm * np.cos(a), centre - r * ppm * np.sin(a))
         if r >= max_range - 1e-6:
             draw.line([(centre, centre), end], fill=(150, 170, 230), width=1)

@@ -25,8 +25,10 @@ class ClassicSonarModel:
     Inside a reading's cone (``cone_deg`` wide about the transducer axis): cells nearer than
     the reading minus the robot ``radius`` are free (``p_free``), cells within ``radius`` of
     the reading are occupied (``p_occ``, the echoing surface grown to configuration space),
-    cells beyond are unknown (0.5). A reading at ``max_range`` (no echo) says nothing
-    (``no_echo_free`` metres of free space in front of it instead, if positive). Where cones
+    cells beyond are unknown (0.5). A reading at ``max_range`` or beyond (no echo; +inf, REP
+    117's no return, is the same to a sonar, which often hears nothing from a smooth wall met
+    at a shallow angle) says nothing (``no_echo_free`` metres of free space in front of it
+    instead, if positive); NaN says nothing. Where cones
     overlap, the readings' log-odds add. The baseline the network of [Thr98] section 2.1 is
     compared with.
 
@@ -75,7 +77,8 @@ class ClassicSonarModel:
         Parameters
         ----------
         ranges : (B, count) or (count,) ndarray of float32
-            Sonar scans, metres; NaN for an invalid reading (it says nothing).
+            Sonar scans, metres; ``max_range`` (or +inf) for no echo, NaN for an invalid
+            reading (it says nothing).
 
         Returns
         -------
@@ -90,8 +93,8 @@ class ClassicSonarModel:
         r = check_ranges(ranges, self.count, "The classic sonar model")
         d = self.grid.distance[self._cell]
         reading = r[:, self._sensor].astype(np.float64)  # (B, pairs)
-        valid = np.isfinite(reading)
-        no_echo = reading >= self.max_range - 1e-6
+        valid = np.isfinite(reading) | np.isposinf(reading)
+        no_echo = valid & (reading >= self.max_range - 1e-6)
         free_to = np.where(no_echo, self.no_echo_free, reading - self.radius)
         lf, lo = _logit(self.p_free), _logit(self.p_occ)
         contrib = np.where(d < free_to, lf, 0.0)

@@ -25,9 +25,13 @@ class LaserBeamModel:
     A cell is occupied (``p_occ``) when one of the scan's hit points lies within the robot
     ``radius`` of it (the obstacle grown to C-space), free (``p_free``) when the robot's disc
     around it lies in the scan's free space (every beam through the disc reaches beyond it),
-    and unknown (0.5) otherwise. A beam with no return is free up to ``no_return_free`` metres
-    (default 0: it says nothing, since a dropout looks the same). Beams are indexed in the
-    direction of ``angle_increment`` and wrap around for a full-circle scanner.
+    and unknown (0.5) otherwise. A reading at ``max_range`` (no echo, the older logs' way of
+    saying so) is free up to ``no_return_free`` metres (default 0: it says nothing, since a
+    dropout looks the same). A reading of +inf is REP 117's "no return within range": in a
+    run of at least ``no_return_run`` adjacent +inf beams it is free up to ``max_range`` (open
+    space across a span of beams), while a lone one, which a dropout among hits also gives, is
+    taken as a reading at ``max_range``. NaN says nothing. Beams are indexed in the direction of
+    ``angle_increment`` and wrap around for a full-circle scanner.
 
     Attributes
     ----------
@@ -38,7 +42,8 @@ class LaserBeamModel:
     beams : int
         Beams per scan.
     max_range : float
-        The scanner's maximum range, metres; a reading there or beyond is no return.
+        The scanner's maximum range, metres; a reading there or beyond is no echo, and +inf is
+        no return within it.
     resolution : float
         Cell size of the local grid, metres.
     local_range : float
@@ -48,7 +53,10 @@ class LaserBeamModel:
     p_free, p_occ : float
         P(occupied) of a free and of an occupied cell.
     no_return_free : float
-        Free space along a beam with no return, metres (0: none).
+        Free space along a beam with no echo (a reading at ``max_range``, or a lone +inf),
+        metres (0: none).
+    no_return_run : int
+        Adjacent +inf beams from which each of them is free up to ``max_range`` (0: never).
     grid : LocalGrid
         The local grid, set from ``resolution``, ``local_range`` and ``max_range``.
     """
@@ -63,6 +71,7 @@ class LaserBeamModel:
     p_free: float = 0.2
     p_occ: float = 0.85
     no_return_free: float = 0.0
+    no_return_run: int = 3
     grid: LocalGrid = field(init=False)
 
     def __post_init__(self) -> None:
@@ -136,7 +145,8 @@ class LaserBeamModel:
         Parameters
         ----------
         ranges : (B, beams) or (beams,) ndarray of float32
-            Laser scans, metres; NaN for an invalid reading (it says nothing).
+            Laser scans, metres; ``max_range`` for no echo, +inf for no return within range,
+            NaN for an invalid reading (it says nothing).
 
         Returns
         -------
@@ -158,8 +168,13 @@ class LaserBeamModel:
         r = check_ranges(ranges, self.beams, "The laser beam model")
         d = self.grid.distance
         valid = np.isfinite(r) & (r < self.max_range - 1e-6)
-        no_return = np.isfinite(r) & ~valid
-        free_to = np.where(valid, r, np.where(no_return, self.no_return_free, 0.0))
+        # +inf in a run of them: nothing within range along those beams; a lone +inf, or a
+        # reading at max_range, is no echo (a dropout looks the same).
+        clear = _in_runs(np.isposinf(r), self.no_return_run, wrap=self._full_circle)
+        no_echo = (np.isfinite(r) | np.isposinf(r)) & ~valid & ~clear
+        free_to = np.where(
+            valid, r, np.where(clear, self.max_range, np.where(no_echo, self.no_return_free, 0.0))
+        )
         cell, beam, need = self._pairs
         short = free_to[:, beam] < need  # (B, pairs): a beam ends inside the cell's disc
         blocked = np.zeros((r.shape[0], len(d)), dtype=np.int64)
@@ -181,3 +196,23 @@ class LaserBeamModel:
             p = np.where(near <= self.radius, self.p_occ, p)
             out[i] = np.where(self._covered, p, 0.5)
         return self.grid.unflatten(out)
+
+
+def _in_runs(mask: NDArray[np.bool_], n: int, *, wrap: bool) -> NDArray[np.bool_]:
+    """Return where ``mask`` (B, beams) lies in a run of at least ``n`` adjacent True beams.
+
+    Runs wrap around from the last beam to the first when ``wrap`` (a full-circle scanner).
+    """
+    if n <= 0:
+        return np.zeros_like(mask)
+    beams = mask.shape[1]
+    n = min(n, beams)
+    if n == 1:
+        return mask.copy()
+    if wrap:
+        ext = np.concatenate([mask[:, beams - (n - 1) :], mask, mask[:, : n - 1]], axis=1)
+    else:
+        ext = np.pad(mask, ((0, 0), (n - 1, n - 1)))
+    view = np.lib.stride_tricks.sliding_window_view
+    windows = view(ext, n, axis=1).all(axis=2)  # (B, beams + n - 1): n True beams from there
+    return np.asarray(view(windows, n, axis=1).any(axis=2) & mask)

@@ -432,6 +432,7 @@ class _Run:
         self.crowd = _Crowd(world.people)
         self.radii = np.array([p.radius for p in world.people], dtype=float)
         self.odo = Odometer(config.odometry, config.limits, odom_rng)
+        self.odo_cov = _OdometryCovariance(config.odometry, config.limits.wheel_base)
         self.pose = world.start
         self.v = self.omega = 0.0
         self.summary = SimSummary()
@@ -472,25 +473,49 @@ class _Run:
 
     def record_motion(self, t: float) -> None:
         self.emit(OdomRecord(t, "truth", self.pose, self.v, self.omega))
-        self.emit(OdomRecord(t, "odom", self.odo.pose, self.v, self.omega))
+        self.emit(
+            OdomRecord(
+                t,
+                "odom",
+                self.odo.pose,
+                self.v,
+                self.omega,
+                self.odo_cov.pose_variance(),
+                self.odo_cov.twist_variance(self.v, self.omega, 1.0 / self.config.odom_rate),
+            )
+        )
         if self.world.people:
             self.emit(PeopleRecord(t, self.crowd.xy.copy()))
 
     def record_scans(self, t: float) -> None:
+        # A scan holds what the sensor reports, as REP 117 has it: the sonar's no echo is a
+        # reading at max_range (the sonar models' input; the log writer writes it as +Inf), the
+        # laser's no return (nothing in range, or a dropout) is +inf.
         obstacles = self.obstacles_at(t, people=True)
         sonar, laser = self.config.sonar, self.config.laser
+        period = 1.0 / self.config.scan_rate
         if sonar is not None:
             ranges = simulate_sonar(sonar, obstacles, self.pose, self.sensor_rng)
             inc = 2 * math.pi / sonar.count
-            self.emit(ScanRecord(t, "sonar", ranges, 0.0, inc, sonar.min_range, sonar.max_range))
+            self.emit(
+                ScanRecord(t, "sonar", ranges, 0.0, inc, sonar.min_range, sonar.max_range, period)
+            )
             self.summary.scans += 1
         if laser is not None:
             ranges = simulate_laser(laser, obstacles, self.pose, self.sensor_rng)
+            ranges[ranges >= np.float32(laser.max_range)] = np.inf
             angles = laser.angles
             inc = float(angles[1] - angles[0]) if laser.beams > 1 else 0.0
             self.emit(
                 ScanRecord(
-                    t, "laser", ranges, float(angles[0]), inc, laser.min_range, laser.max_range
+                    t,
+                    "laser",
+                    ranges,
+                    float(angles[0]),
+                    inc,
+                    laser.min_range,
+                    laser.max_range,
+                    period,
                 )
             )
         if self.progress is not None:
@@ -602,9 +627,10 @@ class _Run:
             gaps = np.hypot(self.crowd.xy[:, 0] - nxt.x, self.crowd.xy[:, 1] - nxt.y) - self.radii
             summary.min_person_gap = min(summary.min_person_gap, float(gaps.min()))
         ds = v * cfg.dt
-        self.odo.step(
-            ds, float(wrap_angle(nxt.theta - pose.theta)), self.world.slip_at(pose.x, pose.y)
-        )
+        dtheta = float(wrap_angle(nxt.theta - pose.theta))
+        slip = self.world.slip_at(pose.x, pose.y)
+        self.odo_cov.step(self.odo.pose.theta, ds, dtheta, slip)
+        self.odo.step(ds, dtheta, slip)
         summary.distance += abs(ds)
         self.pose, self.v, self.omega = nxt, v, omega
         self.leg_time += cfg.dt
@@ -622,3 +648,48 @@ class _Run:
                 "simulator bug, please report it."
             )
         return summary
+
+
+class _OdometryCovariance:
+    """The covariance of dead reckoning's random error, propagated step by step.
+
+    The :class:`~thrunmap.sim.robot.Odometer`'s noise model: each wheel's measured travel is off
+    by ``sigma * slip * sqrt(|travel|)`` (independent per wheel and step), so a step's forward
+    travel and turn have variances ``(vl + vr) / 4`` and ``(vl + vr) / b^2`` and covariance
+    ``(vr - vl) / (2 b)``; the pose covariance (x, y, heading, odom frame) is carried through
+    the unicycle model to first order. The systematic errors (encoder scales, wheel base) are a
+    bias of the run, not noise, and are not in it. Starts at 0: the odom frame starts where the
+    robot is.
+    """
+
+    def __init__(self, model: OdometryModel, wheel_base: float) -> None:
+        self.sigma = model.sigma
+        self.base = wheel_base * (1 + model.base_error)  # the base the odometer divides by
+        self.half = wheel_base / 2
+        self.p = np.zeros((3, 3))
+
+    def step(self, heading: float, ds: float, dtheta: float, slip: float) -> None:
+        """Add one step of true travel ``ds`` and turn ``dtheta`` from ``heading`` (odom frame)."""
+        if ds == 0.0 and dtheta == 0.0:
+            return
+        s2 = (self.sigma * slip) ** 2
+        vl, vr = s2 * abs(ds - dtheta * self.half), s2 * abs(ds + dtheta * self.half)
+        b = self.base
+        q = np.array(
+            [[(vl + vr) / 4, (vr - vl) / (2 * b)], [(vr - vl) / (2 * b), (vl + vr) / b**2]]
+        )
+        mid = heading + dtheta / 2
+        c, s = math.cos(mid), math.sin(mid)
+        f = np.array([[1.0, 0.0, -ds * s], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
+        g = np.array([[c, -ds * s / 2], [s, ds * c / 2], [0.0, 1.0]])
+        self.p = f @ self.p @ f.T + g @ q @ g.T
+
+    def pose_variance(self) -> tuple[float, float, float]:
+        """Variances of x, y (m^2) and heading (rad^2) of the dead-reckoned pose."""
+        return float(self.p[0, 0]), float(self.p[1, 1]), float(self.p[2, 2])
+
+    def twist_variance(self, v: float, omega: float, period: float) -> tuple[float, float]:
+        """Variances of speed and turn rate as the encoders measure them over ``period`` s."""
+        s2 = self.sigma**2
+        travel = abs(v - omega * self.half) * period + abs(v + omega * self.half) * period
+        return s2 * travel / (4 * period**2), s2 * travel / (self.base**2 * period**2)

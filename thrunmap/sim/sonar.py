@@ -257,6 +257,9 @@ def simulate_laser(
 ) -> NDArray[np.float32]:
     """Simulate one laser scan at ``pose``: (beams,) float32 ranges, ``max_range`` for no return.
 
+    The simulator puts +inf in the scans it records where this gives ``max_range`` (REP 117's
+    no return, whether nothing is in range or the beam dropped out).
+
     Parameters
     ----------
     model : LaserModel
