@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
+from thrunmap.pipeline.grid import GridOptions
+
 from .options import (
     FiniteFloatRange,
     emit_json,
@@ -95,7 +97,7 @@ def _print_score(console: Any, score: MapScore) -> None:
 @click.option(
     "--update-margin",
     type=FiniteFloatRange(0, 0.5, max_open=True),
-    default=0.15,
+    default=GridOptions().update_margin,
     show_default=True,
     help="A scan updates a cell only where its local P(occupied) "
     "differs from 0.5 by more than this (weak evidence is left out).",

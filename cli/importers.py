@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from thrunmap.pipeline.importers import CarmenImport
+
 from .options import (
     FiniteFloatRange,
     emit_json,
@@ -14,6 +16,8 @@ from .options import (
     quiet_option,
     seed_option,
 )
+
+_CARMEN = CarmenImport()  # the defaults, where the library defines them
 
 
 @click.group("import")
@@ -48,7 +52,7 @@ def import_group() -> None:
 @click.option(
     "--drift",
     type=FiniteFloatRange(0, 100),
-    default=0.0,
+    default=_CARMEN.drift,
     show_default=True,
     help="Add wheel-encoder drift to the odometry: the simulator's error model scaled by "
     "this factor (0: the odometry as recorded; 1: about 5 m in 500 m).",
@@ -69,7 +73,7 @@ def import_group() -> None:
 @click.option(
     "--max-range",
     type=FiniteFloatRange(0, None, min_open=True),
-    default=81.83,
+    default=_CARMEN.max_range,
     show_default=True,
     help="FLASER readings at or beyond this are no returns (ROBOTLASER1 lines carry their own).",
 )

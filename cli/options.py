@@ -258,7 +258,11 @@ def duration_option(help_text: str) -> Callable[[F], F]:
 def robot_options(*, no_sonar: bool) -> Callable[[F], F]:
     """The simulated robot and world variant: --sonars, --laser, --laser-fov, (--no-sonar),
     --odom-noise, --max-speed, --scan-rate, --odom-rate, --robot-radius, --no-people, --doors.
-    Their values go to :func:`sim_setup` as they are."""
+    Their values go to :func:`sim_setup` as they are; the defaults are the simulator's."""
+    from thrunmap.sim.robot import DriveLimits
+    from thrunmap.sim.simulator import SimConfig
+
+    limits, sim = DriveLimits(), SimConfig()
     stack: list[Callable[[F], F]] = [
         sonars_option,
         click.option(
@@ -292,21 +296,21 @@ def robot_options(*, no_sonar: bool) -> Callable[[F], F]:
         click.option(
             "--max-speed",
             type=FiniteFloatRange(min=0.05, max=2.0),
-            default=0.9,
+            default=limits.max_speed,
             show_default=True,
             help="Top speed, m/s.",
         ),
         click.option(
             "--scan-rate",
             type=FiniteFloatRange(min=0.5, max=50),
-            default=5.0,
+            default=sim.scan_rate,
             show_default=True,
             help="Scans per second.",
         ),
         click.option(
             "--odom-rate",
             type=FiniteFloatRange(min=1, max=100),
-            default=10.0,
+            default=sim.odom_rate,
             show_default=True,
             help="Odometry, /tf and ground-truth messages per second.",
         ),
