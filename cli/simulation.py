@@ -20,6 +20,7 @@ from .options import (
     out_console,
     out_option,
     parse_point,
+    progress_bar,
     quiet_option,
     robot_options,
     seed_option,
@@ -191,7 +192,8 @@ def info(
 
     check_outputs(png, force=force)
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
-    result = log_info(log, topics=topics, sonar_stats=not no_sonar_stats)
+    with progress_bar(1.0, "reading the log", quiet=False) as tick:
+        result = log_info(log, topics=topics, sonar_stats=not no_sonar_stats, progress=tick)
     if png is not None:
         from thrunmap.pipeline.pictures import world_picture
         from thrunmap.render import atomic_save_image, render_run

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 from bisect import bisect_left
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -252,7 +253,13 @@ def _decode(text: str) -> Any:
         return text
 
 
-def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool = True) -> LogInfo:
+def log_info(
+    path: Path,
+    *,
+    topics: TopicNames | None = None,
+    sonar_stats: bool = True,
+    progress: Callable[[float], None] | None = None,
+) -> LogInfo:
     """Read the whole log and summarise it (see module docstring).
 
     Parameters
@@ -264,6 +271,10 @@ def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool 
     sonar_stats : bool
         Compare the sonar readings with noise-free ranges cast in the attached world at the
         true poses (when the log has both).
+
+    progress : callable, optional
+        Called with the fraction done (0 to 1): the pass over the log, then the sonar
+        statistics.
 
     Returns
     -------
@@ -314,7 +325,11 @@ def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool 
     truth_p: list[Pose] = []
     people: list[PeopleRecord] = []
     sonar_scans: list[ScanRecord] = []
-    for rec in reader.records():
+    span = max(reader.end_time - reader.start_time, 1e-9)
+    share = 0.6 if sonar_stats else 1.0
+    for k, rec in enumerate(reader.records()):
+        if progress is not None and k % 500 == 0:
+            progress(share * min(max((rec.t - reader.start_time) / span, 0.0), 1.0))
         if isinstance(rec, OdomRecord):
             (odom_t if rec.source == "odom" else truth_t).append(rec.t)
             (odom_p if rec.source == "odom" else truth_p).append(rec.pose)
@@ -345,7 +360,14 @@ def log_info(path: Path, *, topics: TopicNames | None = None, sonar_stats: bool 
     elif odom_p:
         info.odom_xy = np.array([[p.x, p.y] for p in odom_p])
     if sonar_stats and world is not None and truth_p and sonar_scans:
-        info.sonar = _sonar_stats(world, info.metadata, sonar_scans, truth, people)
+        info.sonar = _sonar_stats(
+            world,
+            info.metadata,
+            sonar_scans,
+            truth,
+            people,
+            None if progress is None else (lambda done: progress(share + (1 - share) * done)),
+        )
     return info
 
 
@@ -399,6 +421,7 @@ def _sonar_stats(
     scans: list[ScanRecord],
     truth: Trajectory,
     people: list[PeopleRecord],
+    progress: Callable[[float], None] | None = None,
 ) -> SonarStats:
     from ..sim.sonar import SonarModel, sonar_true_ranges  # evaluation reads ground truth as data
 
@@ -408,7 +431,9 @@ def _sonar_stats(
     )
     stats = SonarStats()
     people_t = [p.t for p in people]
-    for scan in scans:
+    for k, scan in enumerate(scans):
+        if progress is not None and k % 50 == 0:
+            progress(k / len(scans))
         pose = truth.at(scan.t)
         if pose is None or len(scan.ranges) != model.count:
             continue
