@@ -38,6 +38,17 @@ def test_train_net_writes_model_and_report(tmp_path: Path) -> None:
     scores = data["scores"]["validation (held-out office worlds)"]
     assert set(scores) == {"network", "classic"}
     assert json.loads((tmp_path / "m.report.json").read_text())["examples"] == data["examples"]
+    # Timings go to --json only: a second identical run writes the same report bytes.
+    assert "seconds" in data and "seconds" not in json.loads(
+        (tmp_path / "m.report.json").read_text()
+    )
+    again = tmp_path / "again" / "m.npz"
+    again.parent.mkdir()
+    result = CliRunner().invoke(main, ["train-net", *TINY, "--out", str(again), "-q"])
+    assert result.exit_code == 0, result.output
+    for suffix in (".report.json", ".report.txt"):
+        first, second = (f.with_name("m" + suffix).read_bytes() for f in (out, again))
+        assert first == second, suffix
 
 
 @pytest.mark.parametrize(
