@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -313,6 +314,19 @@ def _image_shape(path: Path) -> tuple[int, int]:
                 "export the map again."
             )
         return height, width
+    from PIL import Image
+
+    with _image_errors(path), Image.open(path) as img:  # reads the header only
+        width, height = img.size
+    return height, width
+
+
+@contextmanager
+def _image_errors(path: Path) -> Iterator[None]:
+    """Turn PIL's failures on ``path`` into one-line MapErrors.
+
+    Decompression-bomb warnings are silenced: the callers check the size themselves.
+    """
     import warnings
 
     from PIL import Image, UnidentifiedImageError
@@ -320,8 +334,11 @@ def _image_shape(path: Path) -> tuple[int, int]:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            with Image.open(path) as img:  # reads the header only
-                width, height = img.size
+            yield
+    except MapError:
+        raise
+    except FileNotFoundError:
+        raise MapError(f"Image '{path}' does not exist; check the path.") from None
     except Image.DecompressionBombError as err:
         raise MapError(
             f"Image '{path}' is too large to decode ({err}); crop or downsample it."
@@ -331,7 +348,6 @@ def _image_shape(path: Path) -> tuple[int, int]:
             f"Image '{path}' is not a readable image ({type(err).__name__}: {err}); give a "
             "PNG or PGM map image."
         ) from None
-    return height, width
 
 
 @dataclass(frozen=True)
@@ -531,34 +547,16 @@ def read_grey_image(path: Path) -> NDArray[np.uint8]:
         The file is no readable image, is truncated, has no pixels, or has more than
         :data:`~thrunmap.geometry.MAX_GRID_CELLS` of them.
     """
-    import warnings
+    from PIL import Image
 
-    from PIL import Image, UnidentifiedImageError
-
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # checked below
-            with Image.open(path) as img:
-                w, h = img.size
-                if w < 1 or h < 1:
-                    raise MapError(f"Image '{path}' is {w} x {h} pixels: it holds no map.")
-                check_grid_cells(
-                    h, w, f"Image '{path}' of {w} x {h} pixels", "crop or downsample it", MapError
-                )
-                grey = np.asarray(img.convert("L"), dtype=np.uint8)
-    except MapError:
-        raise
-    except FileNotFoundError:
-        raise MapError(f"Image '{path}' does not exist; check the path.") from None
-    except Image.DecompressionBombError as err:
-        raise MapError(
-            f"Image '{path}' is too large to decode ({err}); crop or downsample it."
-        ) from None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, EOFError) as err:
-        raise MapError(
-            f"Image '{path}' is not a readable image ({type(err).__name__}: {err}); give a "
-            "PNG or PGM map image."
-        ) from None
+    with _image_errors(path), Image.open(path) as img:  # bomb warnings: checked below
+        w, h = img.size
+        if w < 1 or h < 1:
+            raise MapError(f"Image '{path}' is {w} x {h} pixels: it holds no map.")
+        check_grid_cells(
+            h, w, f"Image '{path}' of {w} x {h} pixels", "crop or downsample it", MapError
+        )
+        grey = np.asarray(img.convert("L"), dtype=np.uint8)
     if grey.ndim != 2 or grey.size == 0:
         raise MapError(f"Image '{path}' has no pixels: it holds no map.")
     return grey
