@@ -245,11 +245,14 @@ world_option = click.option(
 )
 
 
+MAX_DURATION = 86_400.0  # a day of simulated time: more is a mistake, not an experiment
+
+
 def duration_option(help_text: str) -> Callable[[F], F]:
-    """--duration: simulated seconds (positive), default None."""
+    """--duration: simulated seconds, positive and at most a day; default None."""
     return click.option(
         "--duration",
-        type=FiniteFloatRange(min=0, min_open=True),
+        type=FiniteFloatRange(min=0, max=MAX_DURATION, min_open=True),
         default=None,
         help=help_text,
     )
