@@ -728,3 +728,21 @@ def test_damaged_worlds(tmp_path: Path, reader: str, damage: str) -> None:
     result = invoke(WORLD_READERS[reader](world, out))
     assert_clean_failure(result, 1, "bad_world.yaml")
     assert files_under(out) == set()
+
+
+def test_experiments_beyond_memory_are_refused(
+    inputs: Inputs, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """evaluate-loss estimates its distance rows before the searches and refuses what does not
+    fit (here: a computer of 1 MB), saying what spacing would."""
+    import thrunmap.pipeline.plan as plan_stage
+
+    monkeypatch.setattr(plan_stage, "_physical_memory", lambda: 1e6)
+    out = tmp_path / "out"
+    out.mkdir()
+    result = invoke([*valid_args("evaluate-loss", inputs, out), "--spacing", "1"])
+    assert_clean_failure(result, 1, "GB of distance rows", "raise --spacing to about")
+    assert files_under(out) == set()
+    suggested = float(result.output.split("raise --spacing to about ")[1].split()[0])
+    again = invoke([*valid_args("evaluate-loss", inputs, out), "--spacing", str(suggested)])
+    assert again.exit_code == 0, again.output

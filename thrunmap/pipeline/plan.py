@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
 from ..geometry import GridSpec
@@ -311,6 +313,36 @@ class LossExperiment:
         }
 
 
+def _physical_memory() -> float:
+    """Bytes of physical memory (inf where the system does not say)."""
+    import os
+
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return math.inf
+
+
+def _check_memory(topology: Path, regions: NDArray[np.int32], jobs: int, spacing: float) -> None:
+    """Refuse an experiment whose distance rows cannot fit in memory.
+
+    Each worker holds the grid lengths from one start region's samples to every sample (float64
+    rows), so the peak is about ``jobs x largest region's samples x all samples x 8`` bytes.
+    """
+    counts = np.bincount(regions[regions >= 0])
+    need = 8.0 * jobs * float(counts.max(initial=0)) * len(regions)
+    have = _physical_memory()
+    if need > have:
+        # Both factors shrink with the square of the spacing, the rows with its fourth power.
+        scale = (need / have) ** 0.25 * 1.05
+        raise ThrunmapError(
+            f"Topology '{topology}': {len(regions):,} start/goal samples at --spacing "
+            f"{spacing:g} need about {need / 1e9:,.1f} GB of distance rows with --jobs {jobs}, "
+            f"more than the {have / 1e9:,.1f} GB of this computer; raise --spacing to about "
+            f"{spacing * scale:.3g} or lower --jobs."
+        )
+
+
 def evaluate_loss_files(
     topology: Path,
     out: Path,
@@ -366,7 +398,9 @@ def evaluate_loss_files(
 
     check_outputs(out, force=force)
     topo = read_topology(topology, pruned=pruned)
-    starts = len(sample_cells(topo.labels >= 0, spacing))
+    cells = sample_cells(topo.labels >= 0, spacing)
+    starts = len(cells)
+    _check_memory(topology, topo.labels.ravel()[cells], jobs, spacing)
     if starts < 2:
         raise ThrunmapError(
             f"Topology '{topology}': a grid every {spacing:g} cells holds {starts} free cell"
