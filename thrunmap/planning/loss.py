@@ -422,13 +422,19 @@ def evaluate_loss(
     _CTX = ctx
     if jobs > 1:
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
 
-        # Each start region is independent: the workers inherit the tables by fork.
-        with ProcessPoolExecutor(
-            jobs, mp_context=multiprocessing.get_context("fork"), initializer=_worker_signals
-        ) as pool:
-            parts = _tracked(pool.map(_region_pairs, range(n_regions)), by_region, progress)
+        # Each start region is independent: the workers inherit the tables by fork. On any
+        # exception here (an error, SIGINT, SIGTERM) the workers are stopped at once rather
+        # than waited for.
+        pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_worker_signals)
+        try:
+            parts = _tracked(pool.imap(_region_pairs, range(n_regions)), by_region, progress)
+        except BaseException:
+            pool.terminate()
+            raise
+        finally:
+            pool.close()
+            pool.join()
     else:
         parts = _tracked(map(_region_pairs, range(n_regions)), by_region, progress)
     _CTX = None
