@@ -131,3 +131,42 @@ def test_tabulated_plans_give_the_same_paths(topo: Path) -> None:
         looked = plan_query(labels, nbrs, start, goal, tables=tables)
         assert looked.regions == live.regions
         assert looked.path == live.path
+
+
+@pytest.mark.parametrize("world", ["office:3", "office:11", "map2", "map1"])
+def test_triplet_tables_equal_the_three_region_search(
+    world: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """build_tables searches only each triple's first region, seeded with the costs of the
+    other two (and falls back to the whole search where a path through the first region is a
+    shortcut): every pointer must equal triplet_pointers' over the three regions."""
+    import thrunmap.planning.hierarchy as hierarchy
+    from thrunmap.planning.grid import move_graph
+    from thrunmap.sim.raster import reachable_free, world_grid_spec
+    from thrunmap.topology import extract_topology
+
+    w = load_world(world)
+    spec = world_grid_spec(w, 0.15)
+    topo = extract_topology(reachable_free(w, spec), spec, options=TopologyOptions())
+    labels = topo.labels
+    neighbours = [sorted(s) for s in topo.neighbours()]
+    full = hierarchy.triplet_pointers
+    calls: list[tuple[int, int, int]] = []
+
+    def counted(*args: object, **kwargs: object) -> object:
+        calls.append(args[3])  # type: ignore[arg-type]
+        return full(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(hierarchy, "triplet_pointers", counted)
+    tables = hierarchy.build_tables(labels, neighbours)
+    free = labels >= 0
+    graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
+    triples = hierarchy.plan_triples(hierarchy.region_plans(neighbours))
+    assert set(tables.moves) == triples
+    for triple, (cells, nxt) in tables.moves.items():
+        expected, _ = full(graph, labels, free, triple)
+        np.testing.assert_array_equal(cells, np.flatnonzero(labels.ravel() == triple[0]))
+        np.testing.assert_array_equal(nxt, expected[cells], err_msg=str(triple))
+    assert len(calls) < len(triples)  # most triples took the search over their first region
+    if world == "map1":
+        assert calls  # its hall has shortcuts through regions: the fallback is exercised

@@ -366,12 +366,106 @@ def build_tables(labels: NDArray[np.int32], neighbours: list[list[int]]) -> Plan
     free = labels >= 0
     graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
     flat = labels.ravel()
+    order = np.argsort(flat, kind="stable")
+    bounds = np.searchsorted(flat[order], np.arange(len(neighbours) + 1))
+    cells_of = [order[bounds[r] : bounds[r + 1]] for r in range(len(neighbours))]  # sorted
     moves: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
-    for triple in sorted(plan_triples(plans)):
-        pointer, _ = triplet_pointers(graph, labels, free, triple)
-        cells = np.flatnonzero(flat == triple[0])
-        moves[triple] = (cells, pointer[cells])
+    toward: tuple[tuple[int, int], NDArray[np.int64], NDArray[np.float64]] | None = None
+    # Grouped by (T_i+1, T_i+2): the distances to T_i+2 within those two regions serve every
+    # T_i that comes before them.
+    for a, b, c in sorted(plan_triples(plans), key=lambda t: (t[1], t[2], t[0])):
+        if toward is None or toward[0] != (b, c):
+            toward = ((b, c), *_toward(graph, cells_of, b, c))
+        _, inside, to_c = toward
+        pointer = _banded_pointers(graph, labels, free, cells_of[a], inside, to_c)
+        if pointer is None:  # a shortcut through T_i: the whole search (exact either way)
+            pointer = triplet_pointers(graph, labels, free, (a, b, c))[0][cells_of[a]]
+        moves[(a, b, c)] = (cells_of[a], pointer)
     return PlanTables(plans, moves)
+
+
+def _toward(
+    graph: Any, cells_of: list[NDArray[np.int64]], b: int, c: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Return the cells of regions ``b`` and ``c`` (sorted) and their cost to ``c`` within them."""
+    from scipy.sparse.csgraph import dijkstra
+
+    inside = np.union1d(cells_of[b], cells_of[c])
+    sub = graph[inside][:, inside]
+    to_c = dijkstra(
+        sub.T, directed=True, indices=np.searchsorted(inside, cells_of[c]), min_only=True
+    )
+    return inside, np.asarray(to_c, dtype=np.float64)
+
+
+def _banded_pointers(
+    graph: Any,
+    labels: NDArray[np.int32],
+    free: NDArray[np.bool_],
+    first: NDArray[np.int64],
+    inside: NDArray[np.int64],
+    to_c: NDArray[np.float64],
+) -> NDArray[np.int64] | None:
+    """Steepest-descent pointers of the cells of T_i for a triple, from a search over T_i alone.
+
+    :func:`triplet_pointers` searches all three regions; for a large T_i+1 adjacent to many
+    regions (a corridor) that is most of the map, for every one of its many triples. Here the
+    costs to T_i+2 within T_i+1 and T_i+2 (``to_c``, shared by every T_i) seed a search over
+    T_i and the band of cells next to it. If that search lowers the cost of no band cell, no
+    path through T_i shortens any path outside it, so the costs on T_i are exactly those of
+    the three-region search, and so are the pointers (ties within 1e-9, as
+    :func:`~thrunmap.planning.grid.descent_pointers` breaks them). Otherwise None: the caller
+    runs the full search. No library searches from seeded costs, hence the virtual source.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from .grid import descent_pointers
+
+    rows_a = graph[first]
+    near = np.unique(rows_a.indices)
+    band = near[np.isin(near, inside, assume_unique=True)]
+    band = band[~np.isin(band, first, assume_unique=True)]
+    if len(band) == 0:
+        return None
+    nodes = np.concatenate([first, band])
+    sort = np.argsort(nodes, kind="stable")
+    nodes = nodes[sort]
+    sub = graph[nodes][:, nodes].tocoo()
+    n = len(nodes)
+    seed = to_c[np.searchsorted(inside, band)]
+    where_band = np.searchsorted(nodes, band)
+    # Virtual node n reaches each band cell at its seeded cost (+1, as a stored weight must be
+    # positive; taken off below).
+    g = csr_matrix(
+        (
+            np.concatenate([sub.data, seed + 1.0]),
+            (
+                np.concatenate([sub.row, np.full(len(band), n)]),
+                np.concatenate([sub.col, where_band]),
+            ),
+        ),
+        shape=(n + 1, n + 1),
+    )
+    cost = np.asarray(dijkstra(g, directed=True, indices=n)[:n], dtype=np.float64) - 1.0
+    if np.any(cost[where_band] < seed - 1e-9):
+        return None
+    cost[where_band] = seed
+    # Descent on a window around T_i (its cells' neighbours all lie inside it).
+    height, width = labels.shape
+    r, col = np.divmod(nodes, width)
+    fr, fc = np.divmod(first, width)
+    r0, r1 = max(int(fr.min()) - 1, 0), min(int(fr.max()) + 2, height)
+    c0, c1 = max(int(fc.min()) - 1, 0), min(int(fc.max()) + 2, width)
+    values = np.full((r1 - r0, c1 - c0), np.inf)
+    keep = (r >= r0) & (r < r1) & (col >= c0) & (col < c1)
+    values[r[keep] - r0, col[keep] - c0] = cost[keep]
+    passable = np.zeros(values.shape, dtype=bool)
+    passable[r[keep] - r0, col[keep] - c0] = True
+    nxt, _ = descent_pointers(values, passable, free[r0:r1, c0:c1])
+    local = (fr - r0) * (c1 - c0) + (fc - c0)
+    nr, nc = np.divmod(nxt[local], c1 - c0)
+    return np.asarray((nr + r0) * width + (nc + c0), dtype=np.int64)
 
 
 def check_tables(
