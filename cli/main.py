@@ -89,7 +89,8 @@ class _Group(click.Group):
             click.echo("\nError: interrupted (SIGINT); no output was written.", err=True)
             raise SystemExit(128 + signal.SIGINT) from None
         except ThrunmapError as err:
-            raise click.ClickException(str(err)) from err
+            # One line, whatever the message quotes (a parser's multi-line report).
+            raise click.ClickException(" ".join(str(err).split())) from err
         except OSError as err:  # disk full, permissions: expected outside our control
             raise click.ClickException(
                 f"{err.strerror or err}: {err.filename or ''}".rstrip(": ")

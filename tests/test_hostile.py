@@ -746,3 +746,30 @@ def test_experiments_beyond_memory_are_refused(
     suggested = float(result.output.split("raise --spacing to about ")[1].split()[0])
     again = invoke([*valid_args("evaluate-loss", inputs, out), "--spacing", str(suggested)])
     assert again.exit_code == 0, again.output
+
+
+BAG_DAMAGE = {
+    "metadata not YAML": "rosbag2_bagfile_information: {garbage",
+    "metadata without the bag key": "something_else: 1\n",
+    "storage file missing": (
+        "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
+        "  relative_file_paths: [nothere.mcap]\n"
+    ),
+}
+
+
+@pytest.mark.parametrize("damage", list(BAG_DAMAGE), ids=list(BAG_DAMAGE))
+@pytest.mark.parametrize("reader", ["info", "build-grid", "localize"])
+def test_damaged_bags(inputs: Inputs, tmp_path: Path, reader: str, damage: str) -> None:
+    """A rosbag2 folder whose metadata.yaml is damaged or names no file: one line, exit 1."""
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text(BAG_DAMAGE[damage])
+    out = tmp_path / "out"
+    out.mkdir()
+    args = [str(bag) if a == str(inputs.log) else a for a in valid_args(reader, inputs, out)]
+    result = invoke(args)
+    assert_clean_failure(result, 1, "bag")
+    errors = [line for line in result.output.splitlines() if line.strip()]
+    assert len(errors) == 1, result.output
+    assert files_under(out) == set()

@@ -49,8 +49,18 @@ def bag_file(folder: Path) -> Path:
         info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
         storage = str(info.get("storage_identifier", ""))
         files = [str(f) for f in info.get("relative_file_paths", [])]
-    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
-        raise LogError(f"Bag '{folder}': metadata.yaml cannot be read ({err}).") from err
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise LogError(
+            f"Bag '{folder}': metadata.yaml is not valid YAML (syntax error{where}); give the "
+            "metadata.yaml rosbag2 wrote."
+        ) from err
+    except (OSError, KeyError, TypeError, AttributeError) as err:
+        raise LogError(
+            f"Bag '{folder}': metadata.yaml cannot be read ({type(err).__name__}: {err}); give "
+            "the metadata.yaml rosbag2 wrote."
+        ) from err
     if storage == "sqlite3":
         return _mcap_copy(folder, files)
     if storage != "mcap":
