@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from click.testing import CliRunner, Result
 
-from cli.main import main
 from thrunmap.evaluation.relations import relation_errors
 from thrunmap.geometry import Pose, wrap_angle
 from thrunmap.io.carmen import CarmenError, read_carmen
@@ -18,6 +17,7 @@ from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.io.relations import Relation, read_relations
 from thrunmap.io.tum import read_tum, write_tum
 from thrunmap.trajectory import Trajectory
+from thrunmap_cli.main import main
 
 
 def run(*args: object) -> Result:

@@ -23,10 +23,10 @@ STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types
 
 
-def _header(sec: int) -> MsgType:
-    return T["std_msgs/msg/Header"](
-        stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=0), frame_id="base_link"
-    )
+def _header(t: float, frame: str = "base_link") -> MsgType:
+    sec = int(t)
+    stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=round((t - sec) * 1e9))
+    return T["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
 
 
 def _scan_cdr(sec: int, ranges: Any, range_min: float, range_max: float) -> bytes:
@@ -49,10 +49,11 @@ def laser_scan_cdr(sec: int, ranges: np.ndarray) -> bytes:
     return _scan_cdr(sec, ranges, 0.1, 6.5)
 
 
-def odometry_cdr(sec: int) -> bytes:
+def odometry_cdr(t: float, frame: str = "base_link") -> bytes:
+    """A nav_msgs/Odometry at the origin, stamped ``t`` seconds."""
     vec = T["geometry_msgs/msg/Vector3"]
     msg = T["nav_msgs/msg/Odometry"](
-        header=_header(sec),
+        header=_header(t, frame),
         child_frame_id="base_link",
         pose=T["geometry_msgs/msg/PoseWithCovariance"](
             pose=T["geometry_msgs/msg/Pose"](

@@ -14,11 +14,12 @@ from click.testing import CliRunner, Result
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from cli.main import main
+from tests.test_logs import odometry_cdr
 from thrunmap.io.logs import LogReader
 from thrunmap.io.maps import read_map
 from thrunmap.io.records import ScanRecord
 from thrunmap.sensing.laser import LaserBeamModel
+from thrunmap_cli.main import main
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types
@@ -56,25 +57,7 @@ def _scan(t: float, ranges: np.ndarray) -> bytes:
 
 
 def _odometry(t: float) -> bytes:
-    vec = T["geometry_msgs/msg/Vector3"]
-    msg = T[ODOMETRY](
-        header=_header(t, "odom"),
-        child_frame_id="base_link",
-        pose=T["geometry_msgs/msg/PoseWithCovariance"](
-            pose=T["geometry_msgs/msg/Pose"](
-                position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
-                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
-            ),
-            covariance=np.zeros(36),
-        ),
-        twist=T["geometry_msgs/msg/TwistWithCovariance"](
-            twist=T["geometry_msgs/msg/Twist"](
-                linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)
-            ),
-            covariance=np.zeros(36),
-        ),
-    )
-    return bytes(STORE.serialize_cdr(msg, ODOMETRY))
+    return odometry_cdr(t, "odom")
 
 
 def sectors() -> np.ndarray:

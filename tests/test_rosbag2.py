@@ -13,11 +13,11 @@ from click.testing import CliRunner, Result
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from cli.main import main
 from thrunmap.errors import LogError
 from thrunmap.geometry import Pose, quaternion_from_yaw
 from thrunmap.io.logs import LogReader
 from thrunmap.io.records import OdomRecord, ScanRecord, TopicNames
+from thrunmap_cli.main import main
 
 LASER = "sensor_msgs/msg/LaserScan"
 TF = "tf2_msgs/msg/TFMessage"

@@ -8,6 +8,7 @@ before anything is allocated.
 
 from __future__ import annotations
 
+import json
 import math
 import zipfile
 import zlib
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from ..errors import ThrunmapError
 from ..geometry import MAX_GRID_CELLS
 
-__all__ = ["load_npy", "load_npz", "numeric_rows"]
+__all__ = ["json_object", "load_npy", "load_npz", "numeric_rows"]
 
 # What numpy and zipfile raise on damaged bytes.
 _DAMAGED = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
@@ -209,3 +210,29 @@ def load_npy(
         return np.asarray(np.load(path, allow_pickle=False))
     except _DAMAGED as err:
         raise error(f"has damaged data ({type(err).__name__}: {err})") from None
+
+
+def json_object(array: NDArray[Any], fail: Callable[[str], Exception]) -> dict[str, Any]:
+    """Decode JSON text stored as a uint8 array in an npz (the files' metadata).
+
+    Parameters
+    ----------
+    array : ndarray
+        The stored bytes.
+    fail : callable
+        Makes the exception to raise from a reason ("has metadata that is not JSON text").
+
+    Returns
+    -------
+    dict
+        The decoded JSON object.
+    """
+    try:
+        if array.dtype != np.uint8 or array.ndim != 1:
+            raise ValueError(f"dtype {array.dtype}")
+        meta = json.loads(array.tobytes().decode())
+    except (ValueError, UnicodeDecodeError) as err:
+        raise fail(f"has metadata that is not JSON text ({err})") from None
+    if not isinstance(meta, dict):
+        raise fail("has metadata that is not a JSON object")
+    return meta

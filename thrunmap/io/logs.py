@@ -911,35 +911,22 @@ class LogReader:
         ok = (ranges >= low) & (ranges <= high)  # NaN and +-Inf are not
         if ok.all():
             return ranges
-        # The few readings that are not distances, one by one.
-        invalid = no_return = too_close = outside = 0
-        to_nan: list[int] = []
-        to_top: list[int] = []
-        bad = np.flatnonzero(~ok)
-        for i, v in zip(bad.tolist(), ranges[bad].tolist(), strict=True):
-            if v != v:  # NaN
-                invalid += 1
-            elif v == math.inf:
-                no_return += 1
-                to_top.append(i)
-            elif v == -math.inf:
-                too_close += 1
-                to_nan.append(i)
-            else:
-                outside += 1
-                to_nan.append(i)
-        for counts, n in (
-            (self.invalid_ranges, invalid),
+        nan = np.isnan(ranges)
+        no_return = np.isposinf(ranges)
+        too_close = np.isneginf(ranges)
+        outside = ~(ok | nan | no_return | too_close)
+        for counts, mask in (
+            (self.invalid_ranges, nan),
             (self.no_return_ranges, no_return),
             (self.too_close_ranges, too_close),
             (self.out_of_range_ranges, outside),
         ):
+            n = int(mask.sum())
             if n:
                 counts[topic] = counts.get(topic, 0) + n
-        if to_nan:
-            ranges[to_nan] = np.nan
-        if to_top and kind == "sonar":
-            ranges[to_top] = top
+        ranges[too_close | outside] = np.nan
+        if kind == "sonar":
+            ranges[no_return] = top
         return ranges
 
 

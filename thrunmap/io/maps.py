@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..errors import MapError
 from ..geometry import MIN_MAP_RESOLUTION, GridSpec, check_grid_cells
-from ._text import load_npz
+from ._text import json_object, load_npz
 
 __all__ = [
     "FREE_THRESH",
@@ -240,15 +240,7 @@ def read_map(folder: Path) -> MapData:
     ox, oy = _number_array(arrays["origin"], (2,), "origin", damaged)
     if res < MIN_MAP_RESOLUTION:
         raise damaged(f"has resolution {res:g} m, not at least {MIN_MAP_RESOLUTION:g} m")
-    meta_bytes = arrays["metadata"]
-    try:
-        if meta_bytes.dtype != np.uint8 or meta_bytes.ndim != 1:
-            raise ValueError(f"dtype {meta_bytes.dtype}")
-        meta = json.loads(meta_bytes.tobytes().decode())
-    except (ValueError, UnicodeDecodeError) as err:
-        raise damaged(f"has metadata that is not JSON text ({err})") from None
-    if not isinstance(meta, dict):
-        raise damaged("has metadata that is not a JSON object")
+    meta = json_object(arrays["metadata"], damaged)
     spec = GridSpec(res, ox, oy, probs.shape[0], probs.shape[1])
     if server is not None and yaml_path is not None:
         _check_siblings(spec, path, yaml_path, server)

@@ -134,8 +134,8 @@ def _remove(path: Path) -> None:
 def output_folder(out: Path, *, force: bool) -> Iterator[Path]:
     """Yield a temporary folder ``out.part`` to fill, moved to ``out`` on success.
 
-    On success it replaces ``out`` (which
-    may exist only with ``force``), on failure it is removed and ``out`` is left as it was.
+    The one-output case of :func:`staged_outputs`: on success it replaces ``out`` (which may
+    exist only with ``force``), on failure it is removed and ``out`` is left as it was.
 
     Parameters
     ----------
@@ -152,28 +152,12 @@ def output_folder(out: Path, *, force: bool) -> Iterator[Path]:
     Raises
     ------
     ThrunmapError
-        When ``out`` exists and ``force`` is not given.
+        When ``out`` exists and ``force`` is not given, or its parent is a file.
     """
-    if out.exists() and not force:
-        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
-    part = out.with_name(out.name + ".part")
-    if part.exists():
-        shutil.rmtree(part)
-    part.mkdir(parents=True)
-    try:
+    with staged_outputs(out, force=force) as staged:
+        part = staged.path(out)
+        part.mkdir(parents=True)
         yield part
-        if out.exists():
-            old = out.with_name(out.name + ".old")
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(out, old)
-            os.replace(part, out)
-            shutil.rmtree(old)
-        else:
-            os.replace(part, out)
-    finally:
-        if part.exists():
-            shutil.rmtree(part)
 
 
 def write_map_folder(

@@ -25,7 +25,7 @@ from ..io.tum import write_tum
 from ..mapping.localization import LocalizeOptions, localize
 from ..mapping.occupancy import OccupancyGrid
 from ..trajectory import Trajectory
-from ._files import map_data, output_folder, write_map_files
+from ._files import check_outputs, map_data, output_folder, write_map_files
 from .grid import GAMMA, RESOLUTION, UPDATE_MARGIN, GridOptions, grid_spec_for
 from .sensors import interpreter_for
 
@@ -255,8 +255,7 @@ def localize_log(
     """
     from ..render import render_localization, render_map
 
-    if out.exists() and not job.force:
-        raise ThrunmapError(f"Output folder '{out}' exists; pass --force to replace it.")
+    check_outputs(out, force=job.force)
     reader = LogReader(log, topics or TopicNames())
     kind: ScanKind = "laser" if job.sensor == "laser" else "sonar"
     topic = reader.topics.laser if kind == "laser" else reader.topics.sonar

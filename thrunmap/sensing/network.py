@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ModelError
-from ..io._text import load_npz
+from ..io._text import json_object, load_npz
 from .local_grid import LocalGrid, check_ranges
 
 __all__ = [
@@ -298,15 +298,7 @@ class SonarNetwork:
         )
         if "metadata" not in arrays:
             raise bad("has no 'metadata' (it is no thrunmap sonar model)")
-        raw = arrays["metadata"]
-        try:
-            if raw.dtype != np.uint8 or raw.ndim != 1:
-                raise ValueError(f"dtype {raw.dtype}")
-            meta = json.loads(raw.tobytes().decode())
-        except (ValueError, UnicodeDecodeError) as err:
-            raise bad(f"has metadata that is not JSON text ({err})") from None
-        if not isinstance(meta, dict):
-            raise bad("has metadata that is not a JSON object")
+        meta = json_object(arrays["metadata"], bad)
         if meta.get("format") != MODEL_FORMAT:
             raise ModelError(
                 f"Model '{path}' has format {meta.get('format')!r}, expected "
