@@ -83,6 +83,13 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
     is_flag=True,
     help="Track without odometry (the last motion is repeated as the prediction).",
 )
+@click.option(
+    "--smooth",
+    is_flag=True,
+    help="Re-estimate the poses backwards: a pose graph with loop closures, optimised by "
+    "GTSAM; the trajectory and map are then the smoothed ones (OUT/forward.tum and "
+    "OUT/smooth.png keep the forward pass).",
+)
 @force_option()
 @click.option("--no-score", is_flag=True, help="Do not score the maps against the log's world.")
 @topic_options
@@ -103,6 +110,7 @@ def localize(
     no_map_matching: bool,
     no_walls: bool,
     no_odometry: bool,
+    smooth: bool,
     force: bool,
     no_score: bool,
     sonar_topic: str,
@@ -123,12 +131,16 @@ def localize(
     with ground truth, position error RMSE, maximum and final, and final heading error, for
     localization and dead reckoning, and both maps' scores) and OUT/localize.png (the
     dead-reckoning map beside the localized one, true path green, odometry orange, estimate
-    blue).
+    blue). With --smooth the poses are then re-estimated on a pose graph (sequential edges
+    from the tracking, loop closures by scan matching against older parts of the map,
+    optimised by GTSAM) and the map rebuilt from them; OUT/forward.tum and OUT/smooth.png
+    (the forward map beside the smoothed one, closures red) keep the forward pass.
 
     \b
     Examples:
       thrunmap localize sample_logs/map1_sonar.mcap --out runs/map1_loc
       thrunmap localize sample_logs/loop_sonar_laser.mcap --sensor laser --out runs/loop_laser
+      thrunmap localize intel.mcap --sensor laser --smooth --out runs/intel
       thrunmap localize run.mcap --no-walls --out runs/map_only
       thrunmap localize run.mcap --no-map-matching --a4 1 --out runs/walls_only
     """
@@ -156,6 +168,7 @@ def localize(
         force=force,
         score=not no_score,
         options=options,
+        smooth=smooth,
     )
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     console = err_console(quiet or as_json)
@@ -172,7 +185,17 @@ def localize(
     )
     if report.scans_without_odometry:
         console.print(f"{report.scans_without_odometry} scans without odometry were left out")
-    _print_errors(console, "localized", report.localized)
+    if report.smoothing is not None:
+        sm = report.smoothing
+        rejected = ", ".join(f"{n} {k}" for k, n in sm["closures_rejected"].items()) or "none"
+        console.print(
+            f"smoothed: {sm['keyframes']} keyframes, {sm['candidates']} closure candidates, "
+            f"{sm['closures_accepted']} closures accepted (rejected: {rejected}), "
+            f"{sm['iterations']} iterations in the last of {sm['optimisations']} "
+            f"optimisations, {result.smooth_seconds:.1f} s"
+        )
+        _print_errors(console, "forward", report.forward)
+    _print_errors(console, "smoothed" if report.smoothing else "localized", report.localized)
     _print_errors(console, "dead reckoning", report.dead_reckoning)
     if report.map_score is not None:
         console.print("localized map:", end=" ")
@@ -193,28 +216,33 @@ def localize(
     help="Seconds added to the relations' times to reach the trajectory's clock.",
 )
 @click.option(
-    "--tolerance",
+    "--max-gap",
     type=FiniteFloatRange(0, None),
-    default=0.01,
+    default=0.5,
     show_default=True,
-    help="How far (s) a relation's time may be from the nearest trajectory pose.",
+    metavar="SECONDS",
+    help="How far (s) a relation's time may be from the nearer of the two trajectory poses "
+    "it is interpolated between; raise it for trajectories with sparse poses.",
 )
 @json_option
 def score_relations(
-    trajectory: Path, relations: Path, time_offset: float, tolerance: float, as_json: bool
+    trajectory: Path, relations: Path, time_offset: float, max_gap: float, as_json: bool
 ) -> None:
     """Score a TUM trajectory by the relation metric of Kümmerle et al. (2009).
 
     Each relation (t1 t2 x y z roll pitch yaw: the pose at t2 in the frame of the pose at t1)
-    whose two times both have a trajectory pose within TOLERANCE is scored; prints the mean
-    and standard deviation of the translational (m) and rotational (deg) errors, and how many
-    relations could be scored.
+    is scored on the trajectory interpolated at its two times (linear in position, short arc
+    in heading), when both lie within the trajectory's time span and within MAX_GAP of a
+    trajectory pose; prints how many relations were scored and why the others were not, and
+    the mean and standard deviation of the translational (m) and rotational (deg) errors.
+    Fails (exit 1) when no relation can be scored.
 
     \b
     Examples:
       thrunmap score-relations runs/intel/trajectory.tum intel.relations \\
-          --time-offset -976052857.337
+          --time-offset -976052857.337 --max-gap 1.5
     """
+    from thrunmap.errors import ThrunmapError
     from thrunmap.evaluation.relations import relation_errors
     from thrunmap.io.relations import read_relations
     from thrunmap.io.tum import read_tum
@@ -223,20 +251,25 @@ def score_relations(
         read_tum(trajectory),
         read_relations(relations),
         time_offset=time_offset,
-        tolerance=tolerance,
+        max_gap=max_gap,
     )
+    if not result.scored:
+        raise ThrunmapError(
+            f"none of the {result.relations} relations could be scored on '{trajectory}' "
+            f"({result.skipped_outside} outside the trajectory's time span, "
+            f"{result.skipped_gap} beyond --max-gap {max_gap:g} s); check --time-offset, "
+            "or raise --max-gap"
+        )
     if as_json:
         emit_json(result.as_dict())
         return
     console = out_console()
-    if not result.scored:
-        console.print(
-            f"none of the {result.relations} relations has both times in the trajectory "
-            f"(within {tolerance:g} s); check --time-offset"
-        )
-        return
     console.print(
-        f"{result.scored} of {result.relations} relations scored: translation "
-        f"{result.translation_mean:.3f} +/- {result.translation_std:.3f} m, rotation "
-        f"{result.rotation_mean_deg:.2f} +/- {result.rotation_std_deg:.2f} deg"
+        f"{result.scored} of {result.relations} relations scored "
+        f"({result.skipped_outside} outside the trajectory, "
+        f"{result.skipped_gap} beyond --max-gap)"
+    )
+    console.print(
+        f"translation {result.translation_mean:.3f} +/- {result.translation_std:.3f} m, "
+        f"rotation {result.rotation_mean_deg:.2f} +/- {result.rotation_std_deg:.2f} deg"
     )

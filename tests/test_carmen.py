@@ -3,6 +3,7 @@ from __future__ import annotations
 import gzip
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -183,8 +184,8 @@ def test_relation_metric_is_zero_for_the_reference_and_measures_an_error(
     lines = []
     for i, j in pairs:
         d = poses[j].relative_to(poses[i])
-        # Relation times on another clock (offset 1000 s) and 3 ms off the poses.
-        lines.append(f"{times[i] + 1000.003} {times[j] + 1000.0} {d.x} {d.y} 0 0 0 {d.theta}")
+        # Relation times on another clock (offset 1000 s), on the poses.
+        lines.append(f"{times[i] + 1000.0} {times[j] + 1000.0} {d.x} {d.y} 0 0 0 {d.theta}")
     lines.append("5000 5001 0 0 0 0 0 0")  # outside the trajectory: not scored
     path = tmp_path / "rel.relations"
     path.write_text("\n".join(lines) + "\n")
@@ -207,6 +208,147 @@ def test_relation_metric_is_zero_for_the_reference_and_measures_an_error(
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["rotation_mean_deg"] == pytest.approx(7.0, abs=1e-5)
     assert len(read_tum(tum)) == len(poses)
+
+
+# -- relations on an interpolated trajectory --------------------------------------------------
+
+
+def _motion(t: float) -> Pose:
+    """A known motion: constant velocity in x and y, constant turn rate across the +/-pi wrap."""
+    return Pose(1.0 + 0.4 * t, -2.0 + 0.25 * t, float(wrap_angle(2.8 + 0.35 * t)))
+
+
+def _relations_of(
+    motion: Callable[[float], Pose], pairs: list[tuple[float, float]]
+) -> list[Relation]:
+    return [Relation(a, b, motion(b).relative_to(motion(a))) for a, b in pairs]
+
+
+def test_relations_interpolate_a_known_motion_exactly() -> None:
+    # Poses every 2 s; relation times between them, from the analytic motion.
+    times = [2.0 * k for k in range(11)]
+    track = Trajectory.of(times, [_motion(t) for t in times])
+    assert any(p.theta < 0 for p in track.poses) and track.poses[0].theta > 0  # wraps
+    pairs = [(0.3, 1.7), (1.1, 6.9), (3.5, 4.5), (2.0, 13.3), (7.9, 19.99), (0.0, 20.0)]
+    score = relation_errors(track, _relations_of(_motion, pairs), max_gap=1.0)
+    assert (score.scored, score.skipped_outside, score.skipped_gap) == (len(pairs), 0, 0)
+    assert score.translation_max == pytest.approx(0.0, abs=1e-9)
+    assert score.rotation_mean_deg == pytest.approx(0.0, abs=1e-9)
+    # The nearest pose instead of the interpolated one would be off by decimetres.
+    nearest = [
+        Relation(a, b, _motion(round(b / 2) * 2).relative_to(_motion(round(a / 2) * 2)))
+        for a, b in pairs
+    ]
+    worst = relation_errors(track, nearest, max_gap=1.0).translation_max
+    assert worst is not None and worst > 0.1
+
+
+def test_relation_heading_interpolates_along_the_short_arc_across_the_wrap() -> None:
+    # From just below +pi to just above -pi: a 0.2 rad left turn, not 6.08 rad to the right.
+    track = Trajectory.of([0.0, 1.0], [Pose(0, 0, math.pi - 0.1), Pose(1, 0, -math.pi + 0.1)])
+    mid = Pose(0.5, 0, math.pi).relative_to(track.poses[0])
+    assert float(wrap_angle(mid.theta)) == pytest.approx(0.1)
+    rel = [Relation(0.0, 0.5, mid)]
+    score = relation_errors(track, rel)
+    assert score.scored == 1
+    assert score.rotation_mean_deg == pytest.approx(0.0, abs=1e-9)
+    assert score.translation_mean == pytest.approx(0.0, abs=1e-9)
+
+
+def _holey_track() -> Trajectory:
+    """Poses at 0, 1, 5 and 6 s: a 4 s hole in the middle."""
+    times = [0.0, 1.0, 5.0, 6.0]
+    return Trajectory.of(times, [_motion(t) for t in times])
+
+
+# (t1, t2, expected class at max_gap 0.5): scored, gap (inside, too far) or outside
+HOLE_CASES = [
+    (0.2, 0.8, "scored"),
+    (1.0, 5.0, "scored"),  # on poses: gap 0 however far apart
+    (1.4, 4.5, "scored"),  # 0.4 s and exactly 0.5 s from a pose
+    (0.5, 3.0, "gap"),  # 3.0 is 2 s from the nearer pose
+    (2.0, 5.5, "gap"),
+    (-0.5, 0.5, "outside"),
+    (5.5, 6.01, "outside"),
+    (3.0, 7.0, "outside"),  # outside wins over gap
+    (0.0, 6.0, "scored"),  # the span's ends are inside
+]
+
+
+def test_relations_beyond_max_gap_or_outside_are_skipped_and_counted() -> None:
+    track = _holey_track()
+    relations = _relations_of(_motion, [(a, b) for a, b, _ in HOLE_CASES])
+    score = relation_errors(track, relations)
+    kinds = [k for _, _, k in HOLE_CASES]
+    assert score.relations == len(HOLE_CASES)
+    assert score.scored == kinds.count("scored")
+    assert score.skipped_gap == kinds.count("gap")
+    assert score.skipped_outside == kinds.count("outside")
+    assert score.translation_max == pytest.approx(0.0, abs=1e-9)
+    d = score.as_dict()
+    assert (d["skipped_gap"], d["skipped_outside"]) == (2, 3)
+    # A larger gap scores the relations in the hole (exactly: the motion is linear in time).
+    wide = relation_errors(track, relations, max_gap=2.0)
+    assert (wide.scored, wide.skipped_gap, wide.skipped_outside) == (6, 0, 3)
+    assert wide.rotation_mean_deg == pytest.approx(0.0, abs=1e-9)
+    # The time offset moves the relations onto the trajectory's clock.
+    shifted = [Relation(r.t1 - 100, r.t2 - 100, r.delta) for r in relations]
+    assert relation_errors(track, shifted).skipped_outside == len(relations)
+    back = relation_errors(track, shifted, time_offset=100.0)
+    assert (back.scored, back.skipped_gap, back.skipped_outside) == (4, 2, 3)
+    with pytest.raises(ValueError, match="max_gap"):
+        relation_errors(track, relations, max_gap=-1.0)
+
+
+def _write_hole_inputs(tmp_path: Path) -> tuple[Path, Path]:
+    tum = tmp_path / "t.tum"
+    write_tum(tum, _holey_track())
+    rel = tmp_path / "r.relations"
+    rel.write_text(
+        "".join(
+            f"{a} {b} {d.x!r} {d.y!r} 0 0 0 {d.theta!r}\n"
+            for a, b, d in (
+                (r.t1, r.t2, r.delta)
+                for r in _relations_of(_motion, [(a, b) for a, b, _ in HOLE_CASES])
+            )
+        )
+    )
+    return tum, rel
+
+
+def test_score_relations_cli_reports_the_counts(tmp_path: Path) -> None:
+    tum, rel = _write_hole_inputs(tmp_path)
+    result = run("score-relations", tum, rel, "--json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert (data["relations"], data["scored"]) == (9, 4)
+    assert (data["skipped_outside"], data["skipped_gap"]) == (3, 2)
+    assert data["translation_max"] == pytest.approx(0.0, abs=1e-5)
+    wide = json.loads(run("score-relations", tum, rel, "--json", "--max-gap", "2").output)
+    assert (wide["scored"], wide["skipped_gap"]) == (6, 0)
+    text = run("score-relations", tum, rel)
+    assert text.exit_code == 0, text.output
+    assert "4 of 9 relations scored (3 outside the trajectory, 2 beyond --max-gap)" in text.output
+    assert "translation 0.000 +/- 0.000 m" in text.output
+    assert "--max-gap SECONDS" in run("score-relations", "--help").output
+    assert "--tolerance" not in run("score-relations", "--help").output
+
+
+@pytest.mark.parametrize("extra", [[], ["--json"]], ids=["text", "json"])
+@pytest.mark.parametrize(
+    "why", [["--time-offset", "1000"], ["--max-gap", "0"]], ids=["offset", "gap"]
+)
+def test_score_relations_cli_fails_when_none_is_scored(
+    tmp_path: Path, why: list[str], extra: list[str]
+) -> None:
+    tum, rel = _write_hole_inputs(tmp_path)
+    # Keep only relations that have a time between poses (none lies on poses at both ends).
+    rel.write_text("0.2 0.8 0 0 0 0 0 0\n1.4 4.5 0 0 0 0 0 0\n")
+    result = run("score-relations", tum, rel, *why, *extra)
+    assert result.exit_code == 1, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("Error: none of the 2 relations"), lines
+    assert "--time-offset" in lines[0] and "--max-gap" in lines[0]
 
 
 def test_relations_file_errors(tmp_path: Path) -> None:

@@ -5,39 +5,51 @@ scored by how well it reproduces relative poses between pairs of times, checked 
 sensor data, rather than against a global ground truth nobody has.
 
 A relations file (:mod:`thrunmap.io.relations`) holds lines ``t1 t2 x y z roll pitch yaw``:
-the pose of the robot at t2 in the frame of the robot at t1. For each relation whose two times
-both have a pose in the trajectory (within ``tolerance`` seconds, after adding ``time_offset``
-to the file's times), the error is ``delta_ref^-1 (+) delta_est``; its translation norm and
-rotation angle are averaged over the relations (with standard deviations), as the benchmark's
-tables report.
+the pose of the robot at t2 in the frame of the robot at t1. The trajectory is interpolated at
+both times (after adding ``time_offset`` to the file's times): linearly in x and y, along the
+short arc in heading. A time is usable when it lies within the trajectory's time span and within
+``max_gap`` seconds of the nearer of its two bracketing poses. For each relation whose two times
+are both usable, the error is ``delta_ref^-1 (+) delta_est``; its translation norm and rotation
+angle are averaged over the relations (with standard deviations), as the benchmark's tables
+report.
 """
 
 from __future__ import annotations
 
-import math
-from bisect import bisect_left
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from ..geometry import wrap_angle
 from ..io.relations import Relation
 from ..trajectory import Trajectory
 
-__all__ = ["RelationScore", "relation_errors"]
+__all__ = ["DEFAULT_MAX_GAP", "RelationScore", "relation_errors"]
+
+#: How far (seconds) an interpolated time may be from the nearer of its bracketing poses.
+DEFAULT_MAX_GAP = 0.5
 
 
 @dataclass(frozen=True)
 class RelationScore:
     """The relation errors of a trajectory (``thrunmap score-relations``).
 
-    The error figures are None when no relation could be scored.
+    The error figures are None when no relation could be scored. ``relations`` is
+    ``scored + skipped_outside + skipped_gap``.
 
     Attributes
     ----------
     relations : int
         Relations in the file.
     scored : int
-        Relations whose two times both matched a trajectory pose.
+        Relations whose two times could both be interpolated on the trajectory.
+    skipped_outside : int
+        Relations with a time outside the trajectory's time span.
+    skipped_gap : int
+        Relations with both times inside the span but one farther than ``max_gap`` from the
+        nearer of its bracketing poses.
     translation_mean, translation_std : float or None
         Mean and standard deviation of the translational error, metres.
     rotation_mean_deg, rotation_std_deg : float or None
@@ -52,6 +64,8 @@ class RelationScore:
 
     relations: int
     scored: int
+    skipped_outside: int = 0
+    skipped_gap: int = 0
     translation_mean: float | None = None
     translation_std: float | None = None
     rotation_mean_deg: float | None = None
@@ -65,15 +79,20 @@ class RelationScore:
     def as_dict(self) -> dict[str, Any]:
         """Return the score as JSON values.
 
-        ``relations`` and ``scored``, then (when any relation was scored) the error figures,
-        keys as the field names.
+        ``relations``, ``scored``, ``skipped_outside`` and ``skipped_gap``, then (when any
+        relation was scored) the error figures, keys as the field names.
 
         Returns
         -------
         dict of str to Any
             The counts and figures, metres and degrees.
         """
-        out: dict[str, Any] = {"relations": self.relations, "scored": self.scored}
+        out: dict[str, Any] = {
+            "relations": self.relations,
+            "scored": self.scored,
+            "skipped_outside": self.skipped_outside,
+            "skipped_gap": self.skipped_gap,
+        }
         if self.scored:
             out.update(
                 {
@@ -91,18 +110,39 @@ class RelationScore:
         return out
 
 
-def _nearest(times: tuple[float, ...], t: float, tolerance: float) -> int | None:
-    """Return the index of the time nearest ``t`` (sorted ``times``), None beyond ``tolerance``."""
-    i = bisect_left(times, t)
-    near = [j for j in (i - 1, i) if 0 <= j < len(times) and abs(times[j] - t) <= tolerance]
-    return min(near, key=lambda j: abs(times[j] - t)) if near else None
+def _interpolate(
+    times: NDArray[np.float64], poses: NDArray[np.float64], query: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
+    """Interpolate ``poses`` (N, 3) at sorted ``times`` (N,) for each time of ``query``.
+
+    Returns the (M, 3) poses (meaningless where outside), whether each query time lies within
+    [times[0], times[-1]], and its distance (s) to the nearer of its two bracketing poses.
+    """
+    n = len(times)
+    if n == 0:
+        empty = np.zeros(query.shape, dtype=np.float64)
+        return np.zeros((len(query), 3)), np.zeros(query.shape, dtype=bool), empty
+    inside = (query >= times[0]) & (query <= times[-1])
+    if n == 1:
+        return np.repeat(poses, len(query), axis=0), inside, np.zeros(query.shape)
+    # side="right" puts a time exactly on pose k into the interval [k, k + 1] (gap 0).
+    hi = np.clip(np.searchsorted(times, query, side="right"), 1, n - 1)
+    lo = hi - 1
+    t0, t1 = times[lo], times[hi]
+    span = t1 - t0
+    safe = np.where(span > 0, span, 1.0)
+    a = np.clip(np.where(span > 0, (query - t0) / safe, 0.0), 0.0, 1.0)
+    p0, p1 = poses[lo], poses[hi]
+    out = np.empty((len(query), 3), dtype=np.float64)
+    out[:, :2] = p0[:, :2] + a[:, None] * (p1[:, :2] - p0[:, :2])
+    out[:, 2] = wrap_angle(p0[:, 2] + a * wrap_angle(p1[:, 2] - p0[:, 2]))
+    gap = np.minimum(np.abs(query - t0), np.abs(t1 - query))
+    return out, inside, gap
 
 
-def _stats(values: list[float]) -> tuple[float, float]:
+def _stats(values: NDArray[np.float64]) -> tuple[float, float]:
     """Return the mean and the (population) standard deviation of ``values``."""
-    n = len(values)
-    mean = sum(values) / n
-    return mean, math.sqrt(sum((v - mean) ** 2 for v in values) / n)
+    return float(np.mean(values)), float(np.std(values))
 
 
 def relation_errors(
@@ -110,13 +150,17 @@ def relation_errors(
     relations: list[Relation],
     *,
     time_offset: float = 0.0,
-    tolerance: float = 0.01,
+    max_gap: float = DEFAULT_MAX_GAP,
 ) -> RelationScore:
     """Score ``trajectory`` by its relation errors (Kümmerle et al. 2009).
 
-    Translational (m) and rotational (degrees) errors: mean and standard deviation of the
-    absolute errors and of the squared ones, and how many relations could be scored (both
-    times matched to a trajectory pose).
+    The trajectory is interpolated at each relation's two times (plus ``time_offset``):
+    linearly in x and y, and along the shorter arc in heading (the planar slerp). A time is
+    usable when it lies within the trajectory's time span and the nearer of its two
+    bracketing poses is at most ``max_gap`` seconds away (a time on a pose has gap 0); a
+    relation is scored when both its times are usable. Translational (m) and rotational
+    (degrees) errors: mean and standard deviation of the absolute errors and of the squared
+    ones, and how many relations were scored or skipped (and why).
 
     Parameters
     ----------
@@ -126,35 +170,64 @@ def relation_errors(
         The reference relative poses.
     time_offset : float
         Seconds added to the relations' times to reach the trajectory's clock.
-    tolerance : float
-        How far (seconds) a relation's time may be from the nearest trajectory pose.
+    max_gap : float
+        How far (seconds) a relation's time may be from the nearer of the two trajectory
+        poses it is interpolated between. The default, 0.5 s, keeps every interpolated pose
+        close to an estimated one (a quarter of a metre of travel at 0.5 m/s); a trajectory
+        with sparse poses needs more to score relations between them: half the spacing of its
+        poses scores every relation within its span (the Intel Research Lab's corrected log has
+        a scan about every 3 s, so ``max_gap=1.5``).
 
     Returns
     -------
     RelationScore
         The counts and, when any relation was scored, the error figures.
+
+    Raises
+    ------
+    ValueError
+        ``max_gap`` is negative or not a number.
     """
-    times = trajectory.times
-    trans: list[float] = []
-    rot: list[float] = []
-    for rel in relations:
-        i = _nearest(times, rel.t1 + time_offset, tolerance)
-        j = _nearest(times, rel.t2 + time_offset, tolerance)
-        if i is None or j is None:
-            continue
-        est = trajectory.poses[j].relative_to(trajectory.poses[i])
-        err = est.relative_to(rel.delta)
-        trans.append(math.hypot(err.x, err.y))
-        rot.append(math.degrees(abs(float(wrap_angle(err.theta)))))
-    if not trans:
-        return RelationScore(relations=len(relations), scored=0)
+    if not max_gap >= 0:
+        raise ValueError(f"max_gap must be a non-negative number of seconds, not {max_gap!r}")
+    count = len(relations)
+    if not count:
+        return RelationScore(relations=0, scored=0)
+    times = np.asarray(trajectory.times, dtype=np.float64)
+    query = np.array(
+        [[r.t1 + time_offset, r.t2 + time_offset] for r in relations], dtype=np.float64
+    ).reshape(-1)
+    at, inside, gap = _interpolate(times, trajectory.array(), query)
+    inside2 = inside.reshape(-1, 2).all(axis=1)
+    near2 = (gap <= max_gap).reshape(-1, 2).all(axis=1)
+    use = inside2 & near2
+    skipped_outside = int((~inside2).sum())
+    skipped_gap = int((inside2 & ~near2).sum())
+    if not use.any():
+        return RelationScore(
+            relations=count, scored=0, skipped_outside=skipped_outside, skipped_gap=skipped_gap
+        )
+    p = at.reshape(-1, 2, 3)[use]
+    ref = np.array([[r.delta.x, r.delta.y, r.delta.theta] for r in relations], dtype=np.float64)
+    ref = ref[use]
+    # The estimated relative pose: the pose at t2 in the frame of the pose at t1.
+    dx, dy = p[:, 1, 0] - p[:, 0, 0], p[:, 1, 1] - p[:, 0, 1]
+    c, s = np.cos(p[:, 0, 2]), np.sin(p[:, 0, 2])
+    ex, ey = c * dx + s * dy, -s * dx + c * dy
+    eth = p[:, 1, 2] - p[:, 0, 2]
+    # delta_ref^-1 (+) delta_est: its translation is the difference rotated, whose norm is
+    # that of the difference; its angle is the difference of the angles.
+    trans = np.hypot(ex - ref[:, 0], ey - ref[:, 1])
+    rot = np.degrees(np.abs(wrap_angle(eth - ref[:, 2])))
     t_mean, t_std = _stats(trans)
     r_mean, r_std = _stats(rot)
-    t2_mean, t2_std = _stats([v * v for v in trans])
-    r2_mean, r2_std = _stats([v * v for v in rot])
+    t2_mean, t2_std = _stats(trans * trans)
+    r2_mean, r2_std = _stats(rot * rot)
     return RelationScore(
-        relations=len(relations),
-        scored=len(trans),
+        relations=count,
+        scored=int(use.sum()),
+        skipped_outside=skipped_outside,
+        skipped_gap=skipped_gap,
         translation_mean=t_mean,
         translation_std=t_std,
         rotation_mean_deg=r_mean,
@@ -163,5 +236,5 @@ def relation_errors(
         translation_squared_std=t2_std,
         rotation_squared_mean_deg2=r2_mean,
         rotation_squared_std_deg2=r2_std,
-        translation_max=max(trans),
+        translation_max=float(trans.max()),
     )

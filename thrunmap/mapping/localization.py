@@ -26,6 +26,7 @@ from ..geometry import Pose, wrap_angle
 from ..io.records import ScanRecord
 from ..sensing.local_grid import Interpreter
 from .occupancy import OccupancyGrid
+from .scanmatch import CloudTarget, icp, scan_points, transform
 from .walls import scan_lines, wall_direction, wall_term
 
 __all__ = [
@@ -87,6 +88,16 @@ class LocalizeOptions:
         Scans between re-reads of the map into the match field.
     match_margin : float
         Local cells this close to the local map's edge are left out, metres.
+    matcher : {"grid", "points"}
+        How scans are matched against the map: "grid", the paper's J above (the local map
+        correlated with the global map, by anytime descent); "points", point-to-line ICP of the
+        scan's end points against the end points of the scans before, with the odometry
+        prediction as a Gaussian prior (laser only: a sonar's few wide readings give no
+        usable lines). The gains a1..a4 and ``iterations`` belong to "grid".
+    point_radius : float
+        "points": end points within this distance of the prediction form the target, metres.
+    point_voxel : float
+        "points": the map keeps one end point per square of this size, metres.
     """
 
     a1: float = 200.0
@@ -103,6 +114,9 @@ class LocalizeOptions:
     smoothing: float = 1.5
     field_every: int = 5
     match_margin: float = 2.0
+    matcher: str = "grid"
+    point_radius: float = 15.0
+    point_voxel: float = 0.05
 
     @classmethod
     def tuned(cls, sensor: str) -> LocalizeOptions:
@@ -119,7 +133,13 @@ class LocalizeOptions:
             The tuned a1..a4, every other option at its default.
         """
         gains = TUNED["laser" if sensor == "laser" else "sonar"]
-        return cls(a1=gains["a1"], a2=gains["a2"], a3=gains["a3"], a4=gains["a4"])
+        return cls(
+            a1=gains["a1"],
+            a2=gains["a2"],
+            a3=gains["a3"],
+            a4=gains["a4"],
+            matcher="points" if sensor == "laser" else "grid",
+        )
 
 
 # The best of a grid of gains by mean position error over three 5-minute runs in training
@@ -440,12 +460,69 @@ class Tracker:
         self._init_lines: list[NDArray[np.float64]] = []
         self._match: MatchField | None = None
         self._field_at = 0
-        self.use_walls = options.walls and options.a4 > 0
-        self.use_map = options.map_matching and options.a3 > 0
+        self.points_mode = options.matcher == "points"
+        self.use_walls = options.walls and options.a4 > 0 and not self.points_mode
+        self.use_map = options.map_matching and options.a3 > 0 and not self.points_mode
+        self._cloud = _PointMap(options.point_voxel) if self.points_mode else None
+        self._target: CloudTarget | None = None
+        self._target_at: tuple[int, Pose] | None = None
         # Lines through five or more adjacent readings ([Thr98]); for a laser's dense beams, as
         # many as span 10 degrees, so that a line is long enough to give a direction.
         spacing = abs(float(angles[1] - angles[0])) if len(angles) > 1 else math.pi
         self.window = max(5, math.ceil(math.radians(10.0) / spacing) + 1)
+
+    def _match_points(
+        self, ranges: NDArray[np.float32], prediction: Pose, odom: Pose | None, i: int
+    ) -> Pose:
+        """Match the scan's end points against the point map by ICP; add them at the result."""
+        assert self._cloud is not None
+        options = self.options
+        points = scan_points(ranges, self.angles, self.max_range)
+        pose = prediction
+        if i > 0 and len(points) >= 10:
+            moved = (
+                math.inf
+                if self._target_at is None
+                else math.hypot(
+                    prediction.x - self._target_at[1].x, prediction.y - self._target_at[1].y
+                )
+            )
+            if (
+                self._target_at is None
+                or i - self._target_at[0] >= options.field_every
+                or moved > 1.0
+            ):
+                self._target = self._cloud.near(prediction, options.point_radius)
+                self._target_at = (i, prediction)
+            assert self._target is not None
+            prior_info = None
+            if odom is not None and self._last_odom is not None:
+                # The odometry's uncertainty over this step: 5 cm and 0.02 rad plus a tenth of
+                # the motion (drifting encoders on real floors, not the simulator's model).
+                inc = odom.relative_to(self._last_odom)
+                dist = math.hypot(inc.x, inc.y)
+                sxy = 0.05 + 0.1 * dist
+                sth = 0.02 + 0.1 * abs(inc.theta) + 0.02 * dist
+                prior_info = np.diag([sxy**-2, sxy**-2, sth**-2])
+            found = icp(
+                self._target,
+                points,
+                prediction,
+                prior=prediction if prior_info is not None else None,
+                prior_information=prior_info,
+                gate=(0.5, 0.1),
+            )
+            ok = (
+                found.inliers * len(points) >= 10
+                and math.isfinite(found.pose.x)
+                and not _too_far(found.pose, prediction, options)
+            )
+            if ok:
+                pose = found.pose
+            else:
+                self.result.diverged += 1
+        self._cloud.add(transform(points, pose))
+        return pose
 
     def step(
         self, ranges: NDArray[np.float32], local: NDArray[np.float32], t: float, odom: Pose | None
@@ -492,7 +569,9 @@ class Tracker:
             if i + 1 >= options.wall_init_scans:
                 result.theta_wall = wall_direction(np.concatenate(self._init_lines))
         pose = prediction
-        if i > 0 and (self.use_map or theta_wall is not None):
+        if self._cloud is not None:
+            pose = self._match_points(ranges, prediction, odom, i)
+        elif i > 0 and (self.use_map or theta_wall is not None):
             if self.use_map and (self._match is None or i - self._field_at >= options.field_every):
                 self._match, self._field_at = MatchField(self.grid, options.smoothing), i
             objective = Objective(
@@ -589,6 +668,48 @@ def localize(
     result = tracker.result
     result.seconds = time.perf_counter() - t0
     return result
+
+
+class _PointMap:
+    """End points of the scans tracked so far, world frame, one per square of ``voxel`` m.
+
+    The first point seen in a square keeps it (later scans of the same wall add nothing), so
+    the map grows with the area seen, not with the scans.
+    """
+
+    def __init__(self, voxel: float) -> None:
+        self.voxel = voxel
+        self._seen: set[int] = set()
+        self._chunks: list[NDArray[np.float64]] = []
+        self._all: NDArray[np.float64] | None = None
+
+    def add(self, points: NDArray[np.float64]) -> None:
+        if len(points) == 0:
+            return
+        keys = np.floor(points / self.voxel).astype(np.int64)
+        codes = (keys[:, 0] << 32) ^ (keys[:, 1] & 0xFFFFFFFF)
+        fresh = np.zeros(len(points), dtype=bool)
+        seen = self._seen
+        for k, code in enumerate(codes.tolist()):
+            if code not in seen:
+                seen.add(code)
+                fresh[k] = True
+        if fresh.any():
+            self._chunks.append(points[fresh])
+            self._all = None
+
+    def near(self, pose: Pose, radius: float) -> CloudTarget:
+        """Return the points within ``radius`` of ``pose`` as a target, normals from the map.
+
+        (Normals by PCA over the map's points, not from the single scan that first saw a
+        square: measured on the loop, single-scan normals lost the wall ends and left 0.14 m
+        of position error where the map's give 0.04 m.)
+        """
+        if self._all is None:
+            self._all = np.concatenate(self._chunks) if self._chunks else np.zeros((0, 2))
+        pts = self._all
+        close = (pts[:, 0] - pose.x) ** 2 + (pts[:, 1] - pose.y) ** 2 <= radius**2
+        return CloudTarget(pts[close])
 
 
 def _too_far(pose: Pose, prediction: Pose, options: LocalizeOptions) -> bool:

@@ -24,6 +24,8 @@ from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import write_tum
 from ..mapping.localization import LocalizeOptions, localize
 from ..mapping.occupancy import OccupancyGrid
+from ..mapping.posegraph import SmoothOptions, SmoothResult, smooth
+from ..mapping.scanmatch import scan_points
 from ..trajectory import Trajectory
 from ._files import check_outputs, map_data, output_folder, write_map_files
 from .grid import GAMMA, RESOLUTION, UPDATE_MARGIN, GridOptions, grid_spec_for
@@ -31,6 +33,7 @@ from .sensors import interpreter_for
 
 if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
+    from ..sensing.local_grid import Interpreter
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,11 @@ class LocalizeJob:
         Score the maps against the log's world when it carries one.
     options : LocalizeOptions or None
         Gains of J and the search budget; None: ``LocalizeOptions.tuned(sensor)``.
+    smooth : bool
+        Re-estimate the tracked poses on a pose graph with loop closures
+        (:mod:`thrunmap.mapping.posegraph`) and build the map from those.
+    smooth_options : SmoothOptions or None
+        How; None: ``SmoothOptions.for_sensor(sensor)``.
     """
 
     sensor: str = "network"  # "network", "classic" or "laser"
@@ -68,6 +76,8 @@ class LocalizeJob:
     force: bool = False
     score: bool = True
     options: LocalizeOptions | None = None  # None: LocalizeOptions.tuned(sensor)
+    smooth: bool = False
+    smooth_options: SmoothOptions | None = None  # None: SmoothOptions.for_sensor(sensor)
 
 
 @dataclass(frozen=True)
@@ -102,6 +112,13 @@ class LocalizeReport:
         The localized map against the world (None without world, truth or scoring).
     dead_reckoning_map_score : MapScore or None
         The dead-reckoning map against the world.
+    smoothing : dict or None
+        With ``--smooth``: what the pose graph did (:meth:`SmoothResult.summary`); the
+        trajectory, map and ``localized`` errors are then the smoothed ones.
+    forward : TrajectoryErrors or None
+        With ``--smooth`` and truth: the forward-tracked trajectory against the truth.
+    forward_map_score : MapScore or None
+        With ``--smooth``: the forward-tracked map against the world.
     """
 
     log: str
@@ -117,6 +134,9 @@ class LocalizeReport:
     dead_reckoning: TrajectoryErrors | None
     map_score: MapScore | None
     dead_reckoning_map_score: MapScore | None
+    smoothing: dict[str, Any] | None = None
+    forward: TrajectoryErrors | None = None
+    forward_map_score: MapScore | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """Return the report as JSON values (the field names as keys; nested reports as dicts).
@@ -146,6 +166,11 @@ class LocalizeReport:
                 if self.dead_reckoning_map_score is None
                 else self.dead_reckoning_map_score.as_dict()
             ),
+            "smoothing": self.smoothing,
+            "forward": None if self.forward is None else self.forward.as_dict(),
+            "forward_map_score": (
+                None if self.forward_map_score is None else self.forward_map_score.as_dict()
+            ),
         }
 
 
@@ -166,12 +191,15 @@ class LocalizeRun:
         Time spent tracking, seconds (wall clock).
     scans_per_second : float
         Scans tracked per second.
+    smooth_seconds : float
+        Time spent smoothing (the pose graph, its matches and optimisations), seconds.
     """
 
     out: str
     report: LocalizeReport
     seconds: float
     scans_per_second: float
+    smooth_seconds: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
         """Return the run as JSON values.
@@ -186,6 +214,7 @@ class LocalizeRun:
             **self.report.as_dict(),
             "seconds": self.seconds,
             "scans_per_second": self.scans_per_second,
+            "smooth_seconds": self.smooth_seconds,
         }
 
 
@@ -210,6 +239,19 @@ def _read(
     return data.scans, data.odometry, data.truth
 
 
+def _integrate(
+    interp: Interpreter, grid: OccupancyGrid, scans: list[ScanRecord], poses: list[Pose]
+) -> None:
+    """Integrate every scan's local map into ``grid`` at its pose, in order."""
+    res = interp.grid.resolution
+    chunk = 32
+    for base in range(0, len(scans), chunk):
+        block = scans[base : base + chunk]
+        maps = interp.local_maps(np.stack([sc.ranges for sc in block]))
+        for local, pose in zip(maps, poses[base : base + chunk], strict=True):
+            grid.integrate(local, pose, local_resolution=res)
+
+
 def _fraction(progress: Callable[[float], None], total: int) -> Callable[[int], None]:
     """Return a callback taking a count of ``total`` that reports the fraction done."""
     return lambda done: progress(done / max(total, 1))
@@ -227,7 +269,9 @@ def localize_log(
 
     The folder holds trajectory.tum (the corrected poses at scan times, frame ``odom``),
     dead_reckoning.tum, the map as build-grid writes it, localize.json (the report) and
-    localize.png (dead-reckoning map beside localized map).
+    localize.png (dead-reckoning map beside localized map). With ``job.smooth`` the
+    trajectory and map are the pose graph's, and forward.tum and smooth.png (forward map
+    beside smoothed map, closures drawn) are added.
 
     Parameters
     ----------
@@ -306,12 +350,29 @@ def localize_log(
         progress=None if progress is None else _fraction(progress, len(usable)),
     )
     times, poses = result.times, result.poses
+    forward_poses = poses
+    smoothed: SmoothResult | None = None
+    forward_grid: OccupancyGrid | None = None
+    if job.smooth:
+        used = [s for s, _ in usable]
+        smoothed = smooth(
+            poses,
+            [scan_points(sc.ranges, sc.angles, sc.range_max) for sc in used],
+            job.smooth_options or SmoothOptions.for_sensor(job.sensor),
+        )
+        poses = smoothed.poses
+        forward_grid = grid
+        grid = OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
+        _integrate(interp, grid, used, poses)
     anchor = {"t": times[0], "pose": [poses[0].x, poses[0].y, poses[0].theta]}
     localized: TrajectoryErrors | None = None
+    forward_errors: TrajectoryErrors | None = None
     dead_errors: TrajectoryErrors | None = None
     truth_xy = None
     if truth is not None:
         localized = trajectory_errors(times, poses, truth)
+        if smoothed is not None:
+            forward_errors = trajectory_errors(times, forward_poses, truth)
         if odo_poses is not None:
             dead_errors = trajectory_errors(times, odo_poses, truth)
         first_true = truth.at(times[0], tolerance=0.5)
@@ -323,7 +384,7 @@ def localize_log(
             )
     metadata = {
         "log": str(log),
-        "poses": "localized",
+        "poses": "smoothed" if job.smooth else "localized",
         "sensor": job.sensor,
         "model": str(job.model) if job.model else None,
         "gamma": job.gamma,
@@ -334,6 +395,7 @@ def localize_log(
     }
     map_score: MapScore | None = None
     dead_score: MapScore | None = None
+    forward_score: MapScore | None = None
     world_text = reader.world_text() if job.score else None
     if world_text is not None and truth is not None:
         from ..evaluation.scoring import score_map
@@ -341,6 +403,10 @@ def localize_log(
 
         world = world_from_text(world_text)
         map_score = score_map(map_data(grid, metadata), world, truth)
+        if forward_grid is not None:
+            forward_score = score_map(
+                map_data(forward_grid, {**metadata, "poses": "forward"}), world, truth
+            )
         if dead is not None:
             dead_score = score_map(map_data(dead, {**metadata, "poses": "odom"}), world, truth)
     report = LocalizeReport(
@@ -357,6 +423,9 @@ def localize_log(
         dead_reckoning=dead_errors,
         map_score=map_score,
         dead_reckoning_map_score=dead_score,
+        smoothing=None if smoothed is None else smoothed.summary(),
+        forward=forward_errors,
+        forward_map_score=forward_score,
     )
     est_xy = np.array([[p.x, p.y] for p in poses])
     true_path = [] if truth_xy is None else [(truth_xy, (0, 160, 0))]
@@ -380,12 +449,41 @@ def localize_log(
             ),
         )
     figure = render_localization(panels, spec)
+    smooth_figure = None
+    if smoothed is not None and forward_grid is not None:
+        fwd_xy = np.array([[p.x, p.y] for p in forward_poses])
+        keyed = [poses[k] for k in smoothed.keyframes]
+        closures = [
+            (np.array([[keyed[c.i].x, keyed[c.i].y], [keyed[c.j].x, keyed[c.j].y]]), (220, 0, 0))
+            for c in smoothed.closures
+            if c.accepted
+        ]
+        smooth_figure = render_localization(
+            [
+                (
+                    "forward tracking (blue; reference green)",
+                    forward_grid.probabilities,
+                    forward_grid.explored,
+                    [*true_path, (fwd_xy, (20, 60, 230))],
+                ),
+                (
+                    "smoothed (blue; loop closures red)",
+                    grid.probabilities,
+                    grid.explored,
+                    [*true_path, (est_xy, (20, 60, 230)), *closures],
+                ),
+            ],
+            spec,
+        )
     picture = render_map(grid.probabilities, grid.explored, path_xy=est_xy, spec=spec)
     with output_folder(out, force=job.force) as part:
         write_map_files(part, grid, metadata, picture, report.map_score)
         write_tum(part / "trajectory.tum", Trajectory.of(times, poses))
         if odo_poses is not None:
             write_tum(part / "dead_reckoning.tum", Trajectory.of(times, odo_poses))
+        if smooth_figure is not None:
+            write_tum(part / "forward.tum", Trajectory.of(times, forward_poses))
+            smooth_figure.save(part / "smooth.png", format="PNG")
         figure.save(part / "localize.png", format="PNG")
         (part / "localize.json").write_text(
             json.dumps(report.as_dict(), indent=2, sort_keys=True) + "\n"
@@ -396,4 +494,5 @@ def localize_log(
         report=report,
         seconds=result.seconds,
         scans_per_second=len(usable) / max(result.seconds, 1e-9),
+        smooth_seconds=0.0 if smoothed is None else smoothed.seconds,
     )

@@ -1,0 +1,464 @@
+"""Scan matching on point clouds: point-to-line ICP and a correlative search.
+
+Two matchers of 2-D point clouds (a scan's end points, or the end points of several scans in
+one frame), both used by the laser tracker and by the pose graph's loop closures:
+
+- :func:`icp`: Gauss-Newton on point-to-line distances (each source point to the line through
+  its nearest target point along the target's local normal), with a Huber weight, a shrinking
+  correspondence gate and, optionally, a Gaussian prior on the pose. Along a direction the
+  target does not constrain (a corridor's length), point-to-line residuals have no gradient,
+  so the prior keeps the pose there instead of a bias pulling it: this is what removes the
+  along-corridor creep of the grid correlation (docs/localization.md).
+- :func:`correlative_search`: the exhaustive search of Olson (2009, "Real-time correlative
+  scan matching") over a window of poses on a likelihood field of the target, coarse then
+  fine, for matches whose initial guess is too poor for ICP to converge (loop closures).
+
+Written here rather than taken from a library: the point-cloud libraries with ICP (Open3D and
+its kin) are 3-D, large, and have neither the pose prior nor the information matrix a pose
+graph needs; the algebra below is a few lines over scipy's cKDTree and ndimage.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry import Pose, wrap_angle
+
+__all__ = [
+    "CloudTarget",
+    "Match",
+    "correlative_search",
+    "icp",
+    "scan_points",
+    "transform",
+    "voxel_filter",
+]
+
+_F = NDArray[np.float64]
+
+
+def scan_points(ranges: NDArray[np.float32], angles: NDArray[np.float64], max_range: float) -> _F:
+    """Return a scan's end points in the robot frame: finite readings short of ``max_range``.
+
+    Parameters
+    ----------
+    ranges : (B,) ndarray of float32
+        One scan, metres (NaN, +inf and ``max_range`` say nothing about where a surface is).
+    angles : (B,) ndarray of float64
+        Beam directions relative to the heading, radians.
+    max_range : float
+        The sensor's maximum range, metres.
+
+    Returns
+    -------
+    (N, 2) ndarray of float64
+        The end points in beam order, metres.
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    keep = np.isfinite(r) & (r < max_range - 1e-3) & (r > 0)
+    a = np.asarray(angles, dtype=np.float64)[keep]
+    return np.column_stack([r[keep] * np.cos(a), r[keep] * np.sin(a)])
+
+
+def transform(points: _F, pose: Pose) -> _F:
+    """Return ``points`` (in ``pose``'s frame) in the parent frame.
+
+    Parameters
+    ----------
+    points : (N, 2) ndarray of float64
+        Points, metres.
+    pose : Pose
+        The frame they are given in.
+
+    Returns
+    -------
+    (N, 2) ndarray of float64
+        The points in the parent frame, metres.
+    """
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    x, y = points[:, 0], points[:, 1]
+    return np.column_stack([pose.x + c * x - s * y, pose.y + s * x + c * y])
+
+
+def voxel_filter(points: _F, size: float) -> _F:
+    """Keep one point per square cell of ``size`` metres (the first in order), in order.
+
+    Parameters
+    ----------
+    points : (N, 2) ndarray of float64
+        Points, metres.
+    size : float
+        Cell size, metres.
+
+    Returns
+    -------
+    (M, 2) ndarray of float64
+        The kept points, M <= N, in their original order.
+    """
+    if len(points) == 0:
+        return points
+    keys = np.floor(points / size).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return points[np.sort(first)]
+
+
+def _normals(points: _F, tree: object, k: int = 6) -> tuple[_F, NDArray[np.bool_]]:
+    """Return unit normals by PCA over each point's ``k`` nearest neighbours, and the usable."""
+    n = len(points)
+    if n < 3:
+        return np.zeros((n, 2)), np.zeros(n, dtype=bool)
+    kk = min(k, n)
+    dist, idx = tree.query(points, k=kk)  # type: ignore[attr-defined]
+    normals, ok = _pca_normals(points[idx])
+    return normals, ok & (dist[:, -1] < 0.5)
+
+
+def _pca_normals(nb: _F) -> tuple[_F, NDArray[np.bool_]]:
+    """Return the normals of (n, k, 2) neighbourhoods, and which are line-like.
+
+    The smallest eigenvector of each 2 x 2 scatter matrix, in closed form; line-like means
+    the smallest eigenvalue is below a tenth of the largest.
+    """
+    centred = nb - nb.mean(axis=1, keepdims=True)
+    sxx = (centred[..., 0] ** 2).mean(axis=1)
+    syy = (centred[..., 1] ** 2).mean(axis=1)
+    sxy = (centred[..., 0] * centred[..., 1]).mean(axis=1)
+    half_tr = 0.5 * (sxx + syy)
+    disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy**2, 0.0))
+    small, large = half_tr - disc, half_tr + disc
+    # The line's direction is the largest eigenvector; its normal is perpendicular.
+    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    normals = np.column_stack([-np.sin(angle), np.cos(angle)])
+    return normals, small <= 0.1 * np.maximum(large, 1e-12)
+
+
+class CloudTarget:
+    """A point cloud prepared for matching: a k-d tree, normals, and a likelihood field.
+
+    Parameters
+    ----------
+    points : (N, 2) ndarray of float64
+        The target's points, metres, in the frame the matches are expressed in.
+    normals : (N, 2) ndarray of float64, optional
+        Their unit normals, when known; by default estimated by PCA over each point's
+        nearest neighbours, keeping the points on line-like surfaces.
+
+    Attributes
+    ----------
+    points : (N, 2) ndarray of float64
+        The points with a usable normal (line-like neighbourhoods), metres.
+    normals : (N, 2) ndarray of float64
+        Their unit normals.
+    """
+
+    def __init__(self, points: _F, normals: _F | None = None) -> None:
+        from scipy.spatial import cKDTree
+
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        self.all_points = pts
+        if normals is not None:
+            ok = np.ones(len(pts), dtype=bool)
+        elif len(pts):
+            normals, ok = _normals(pts, cKDTree(pts))
+        else:
+            normals, ok = np.zeros((0, 2)), np.zeros(0, dtype=bool)
+        self.points, self.normals = pts[ok], np.asarray(normals)[ok]
+        self.tree = cKDTree(self.points) if len(self.points) else None
+        self._fields: dict[float, tuple[_F, float, float, float]] = {}
+
+    def __len__(self) -> int:
+        """Return the number of points with a usable normal."""
+        return len(self.points)
+
+    def field(self, resolution: float, sigma: float) -> tuple[_F, float, float, float]:
+        """Return the likelihood field exp(-d^2 / 2 sigma^2) of all points, cached per resolution.
+
+        Returns the field, its origin (x, y of the corner of cell (0, 0)) and the resolution.
+        """
+        from scipy import ndimage
+
+        if resolution not in self._fields:
+            pts = self.all_points
+            pad = 3 * sigma + 2 * resolution
+            lo = pts.min(axis=0) - pad
+            hi = pts.max(axis=0) + pad
+            shape = np.ceil((hi - lo) / resolution).astype(int) + 1
+            occ = np.ones((int(shape[1]), int(shape[0])), dtype=bool)
+            cells = np.floor((pts - lo) / resolution).astype(int)
+            occ[cells[:, 1], cells[:, 0]] = False
+            d = ndimage.distance_transform_edt(occ) * resolution
+            f = np.exp(-0.5 * (d / sigma) ** 2)
+            self._fields[resolution] = (f, float(lo[0]), float(lo[1]), resolution)
+        return self._fields[resolution]
+
+
+@dataclass(frozen=True)
+class Match:
+    """The result of a match: the pose, how well it fits, and how well it is determined.
+
+    Attributes
+    ----------
+    pose : Pose
+        The source frame in the target frame, metres and radians.
+    inliers : float
+        Fraction of the source points within the final gate of a target line.
+    rms : float
+        Root mean square point-to-line distance of the inliers, metres.
+    information : (3, 3) ndarray of float64
+        J^T J of the point-to-line residuals at the pose, per square metre of residual (x, y
+        in metres, theta in radians): the pose's information up to the residual variance.
+    iterations : int
+        Gauss-Newton iterations run.
+    """
+
+    pose: Pose
+    inliers: float
+    rms: float
+    information: _F
+    iterations: int
+
+    def min_translation_information(self) -> float:
+        """Return the smallest eigenvalue of the translational block of ``information``.
+
+        Small where the target leaves a direction unconstrained (a corridor's length), which
+        makes the match useless as a loop closure along that direction.
+
+        Returns
+        -------
+        float
+            The eigenvalue, per square metre.
+        """
+        return float(np.linalg.eigvalsh(self.information[:2, :2])[0])
+
+
+def icp(
+    target: CloudTarget,
+    source: _F,
+    initial: Pose,
+    *,
+    prior: Pose | None = None,
+    prior_information: _F | None = None,
+    sigma: float = 0.03,
+    gate: tuple[float, float] = (0.5, 0.1),
+    iterations: int = 15,
+    degenerate: float = 0.02,
+) -> Match:
+    """Point-to-line ICP of ``source`` (in its own frame) onto ``target`` from ``initial``.
+
+    Minimises sum rho(n_q . (R p + t - q)) / sigma^2 + (pose - prior)^T Lambda (pose - prior),
+    rho the Huber loss at 2 sigma, over the correspondences of each iteration (each source
+    point with its nearest target point within the gate, which halves each iteration from
+    ``gate[0]`` down to ``gate[1]`` metres; the search stops once the gate is at its final
+    width and a step moves less than 0.1 mm and 0.1 mrad).
+
+    Parameters
+    ----------
+    target : CloudTarget
+        The points to match onto, with normals.
+    source : (N, 2) ndarray of float64
+        The points to move, metres, in the source frame.
+    initial : Pose
+        The initial guess of the source frame in the target frame.
+    prior : Pose, optional
+        A Gaussian prior on the pose (the odometry prediction), with ``prior_information``.
+    prior_information : (3, 3) ndarray of float64, optional
+        Its information matrix (1/m^2 for x and y, 1/rad^2 for theta).
+    sigma : float
+        Standard deviation of a point-to-line residual, metres.
+    gate : (float, float)
+        Initial and final correspondence gate, metres.
+    iterations : int
+        Most Gauss-Newton iterations.
+    degenerate : float
+        A translation direction whose information is below this fraction of the strongest
+        one's is left to the prior (or to ``initial`` without one): the scan does not
+        determine it, and letting noise in the correspondences move the pose there is what
+        makes trackers creep along corridors (Zhang et al. 2016, "On degeneracy of
+        optimization-based state estimation problems"). 0 keeps every direction.
+
+    Returns
+    -------
+    Match
+        The pose found and its fit.
+    """
+    x = np.array([initial.x, initial.y, initial.theta], dtype=np.float64)
+    info = np.zeros((3, 3))
+    inl = np.zeros(0, dtype=bool)
+    res = np.zeros(0)
+    done = 0
+    if target.tree is None or len(source) == 0:
+        return Match(initial, 0.0, math.inf, info, 0)
+    px, py = source[:, 0], source[:, 1]
+    for it in range(iterations):
+        done = it + 1
+        g = gate[0] + (gate[1] - gate[0]) * min(1.0, it / 6)
+        c, s = math.cos(x[2]), math.sin(x[2])
+        wx = x[0] + c * px - s * py
+        wy = x[1] + s * px + c * py
+        dist, idx = target.tree.query(np.column_stack([wx, wy]), distance_upper_bound=g)
+        inl = np.isfinite(dist)
+        if inl.sum() < 3:
+            break
+        q = target.points[idx[inl]]
+        n = target.normals[idx[inl]]
+        ex, ey = wx[inl] - q[:, 0], wy[inl] - q[:, 1]
+        res = n[:, 0] * ex + n[:, 1] * ey
+        dth_x = -s * px[inl] - c * py[inl]
+        dth_y = c * px[inl] - s * py[inl]
+        jac = np.column_stack([n[:, 0], n[:, 1], n[:, 0] * dth_x + n[:, 1] * dth_y])
+        # Huber weights at 2 sigma.
+        a = np.abs(res)
+        w = np.where(a <= 2 * sigma, 1.0, 2 * sigma / np.maximum(a, 1e-12))
+        hess = (jac * w[:, None]).T @ jac / sigma**2
+        grad = (jac * w[:, None]).T @ res / sigma**2
+        info = jac.T @ jac
+        hess, grad = _drop_degenerate(hess, grad, degenerate)
+        if prior is not None and prior_information is not None:
+            d = x - np.array([prior.x, prior.y, prior.theta])
+            d[2] = float(wrap_angle(d[2]))
+            hess = hess + prior_information
+            grad = grad + prior_information @ d
+        try:
+            step = -np.linalg.solve(hess + 1e-9 * np.eye(3), grad)
+        except np.linalg.LinAlgError:
+            break
+        x = x + step
+        if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5 and it >= iterations // 2:
+            break
+    # The fit at the final pose, with the final gate.
+    c, s = math.cos(x[2]), math.sin(x[2])
+    wx = x[0] + c * px - s * py
+    wy = x[1] + s * px + c * py
+    dist, idx = target.tree.query(np.column_stack([wx, wy]), distance_upper_bound=gate[1])
+    inl = np.isfinite(dist)
+    if inl.any():
+        q = target.points[idx[inl]]
+        n = target.normals[idx[inl]]
+        res = n[:, 0] * (wx[inl] - q[:, 0]) + n[:, 1] * (wy[inl] - q[:, 1])
+        dth_x = -s * px[inl] - c * py[inl]
+        dth_y = c * px[inl] - s * py[inl]
+        jac = np.column_stack([n[:, 0], n[:, 1], n[:, 0] * dth_x + n[:, 1] * dth_y])
+        info = jac.T @ jac
+        rms = float(np.sqrt(np.mean(res**2)))
+    else:
+        rms = math.inf
+    pose = Pose(float(x[0]), float(x[1]), float(wrap_angle(x[2])))
+    return Match(pose, float(inl.mean()), rms, info, done)
+
+
+def _drop_degenerate(hess: _F, grad: _F, ratio: float) -> tuple[_F, _F]:
+    """Remove from the normal equations a translation direction the scan does not determine."""
+    if ratio <= 0:
+        return hess, grad
+    a, b, c = hess[0, 0], hess[0, 1], hess[1, 1]
+    half_tr = 0.5 * (a + c)
+    disc = math.sqrt(max(0.25 * (a - c) ** 2 + b * b, 0.0))
+    small, large = half_tr - disc, half_tr + disc
+    if large <= 0 or small >= ratio * large:
+        return hess, grad
+    # The eigenvector of the smallest eigenvalue: perpendicular to the largest one's.
+    angle = 0.5 * math.atan2(2 * b, a - c)
+    u = np.array([-math.sin(angle), math.cos(angle), 0.0])
+    proj = np.eye(3) - np.outer(u, u)
+    return proj @ hess @ proj, proj @ grad
+
+
+def _score_window(field: _F, cols: NDArray[np.int64], rows: NDArray[np.int64], half: int) -> _F:
+    """Sum of ``field`` under the points shifted by every offset within +-half cells."""
+    off = np.arange(-half, half + 1)
+    rr = rows[:, None] + off[None, :]  # (N, W)
+    cc = cols[:, None] + off[None, :]
+    h, w = field.shape
+    vr = (rr >= 0) & (rr < h)
+    vc = (cc >= 0) & (cc < w)
+    rr, cc = np.clip(rr, 0, h - 1), np.clip(cc, 0, w - 1)
+    vals = field[rr[:, :, None], cc[:, None, :]] * (vr[:, :, None] & vc[:, None, :])
+    return np.asarray(vals.sum(axis=0))  # (W rows, W cols)
+
+
+def correlative_search(
+    target: CloudTarget,
+    source: _F,
+    initial: Pose,
+    *,
+    window: float,
+    angle_window: float,
+    resolution: float = 0.05,
+    sigma: float = 0.05,
+    angle_step: float = math.radians(1.0),
+    max_points: int = 200,
+) -> tuple[Pose, float, float]:
+    """Find the best pose on a grid of poses around ``initial`` by the likelihood field (Olson).
+
+    Every heading within +-``angle_window`` in steps of ``angle_step`` and every offset within
+    +-``window`` metres in steps of ``resolution``; the score of a pose is the mean of the
+    target's likelihood field exp(-d^2 / 2 sigma^2) under the moved source points.
+
+    Parameters
+    ----------
+    target : CloudTarget
+        The points to match onto.
+    source : (N, 2) ndarray of float64
+        The points to move, metres, in the source frame.
+    initial : Pose
+        The centre of the search: the source frame in the target frame.
+    window : float
+        Half-width of the translation window, metres.
+    angle_window : float
+        Half-width of the heading window, radians.
+    resolution : float
+        Translation step and cell size of the field, metres.
+    sigma : float
+        Width of the likelihood field, metres.
+    angle_step : float
+        Heading step, radians.
+    max_points : int
+        Larger sources are scored on an even subsample of this many points.
+
+    Returns
+    -------
+    pose : Pose
+        The best pose on the grid.
+    score : float
+        Its score, in [0, 1].
+    runner_up : float
+        The best score of poses more than ``4 sigma + 2 resolution`` metres from it (or more
+        than 4 angle steps off in heading): close to ``score`` when the match is ambiguous.
+    """
+    field, ox, oy, res = target.field(resolution, sigma)
+    if len(source) > max_points:
+        # An even subsample in beam order: the score is a mean, so it keeps its scale.
+        source = source[np.linspace(0, len(source) - 1, max_points).astype(np.int64)]
+    half = math.ceil(window / res)
+    n_th = math.ceil(angle_window / angle_step)
+    thetas = initial.theta + angle_step * np.arange(-n_th, n_th + 1)
+    scores = np.empty((len(thetas), 2 * half + 1, 2 * half + 1))
+    px, py = source[:, 0], source[:, 1]
+    for k, th in enumerate(thetas):
+        c, s = math.cos(th), math.sin(th)
+        wx = initial.x + c * px - s * py
+        wy = initial.y + s * px + c * py
+        cols = np.floor((wx - ox) / res).astype(np.int64)
+        rows = np.floor((wy - oy) / res).astype(np.int64)
+        scores[k] = _score_window(field, cols, rows, half)
+    scores /= max(len(source), 1)
+    kb, rb, cb = (int(v) for v in np.unravel_index(int(np.argmax(scores)), scores.shape))
+    best = float(scores[kb, rb, cb])
+    pose = Pose(
+        initial.x + (cb - half) * res,
+        initial.y + (rb - half) * res,
+        float(wrap_angle(thetas[kb])),
+    )
+    # The best pose far from the winner: a second basin of nearly the same height means the
+    # place is ambiguous (a corridor, a row of equal rooms).
+    sep = math.ceil((4 * sigma + 2 * res) / res)
+    kk, rr, cc = np.meshgrid(
+        np.arange(len(thetas)), np.arange(2 * half + 1), np.arange(2 * half + 1), indexing="ij"
+    )
+    far = (np.abs(rr - rb) > sep) | (np.abs(cc - cb) > sep) | (np.abs(kk - kb) > 4)
+    runner_up = float(scores[far].max()) if far.any() else 0.0
+    return pose, best, runner_up
