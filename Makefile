@@ -13,7 +13,7 @@ SAMPLE_SEED := 7
 THRUNMAP_DATA ?= ../shared/data
 export THRUNMAP_DATA
 
-.PHONY: install lock test test-fast lint demo demo-figures bench bench-rooms sample-logs model map-scores topology topology-truth topology-figures tune-localize localize-experiments explore intel loss-tables regen-golden table2 table3 figures clean
+.PHONY: install lock test test-fast lint demo demo-figures bench bench-rooms sample-logs model map-scores topology topology-truth topology-figures tune-localize localize-experiments smooth-experiments explore intel loss-tables regen-golden table2 table3 figures clean
 
 # The package in editable mode with the extras dev (test and lint tools) and train (torch, for
 # train-net), every dependency at its pinned version.
@@ -95,6 +95,7 @@ bench: install
 	$(BIN)/python bench/bench_interpret.py
 	$(BIN)/python bench/bench_build_grid.py
 	$(BIN)/python bench/bench_localize.py
+	$(BIN)/python bench/bench_smooth.py
 	$(BIN)/python bench/bench_import.py
 	$(BIN)/python bench/bench_planning.py
 	$(BIN)/python bench/bench_explore.py
@@ -180,6 +181,9 @@ tune-localize: install
 	$(BIN)/python tools/tune_localize.py --seeds 0,1,2 --out results/tune_localize | tee results/tune_localize.md
 localize-experiments: install
 	$(BIN)/python tools/localize_experiments.py --out results
+# Forward tracking against localize --smooth on the same runs (docs/localization.md).
+smooth-experiments: install
+	$(BIN)/python tools/smooth_experiments.py --out results
 
 # Exploration of map1, map2, map3 and campus, the planner's cost per update, and the door
 # experiment (docs/exploration.md): results/explore.md; runs and pictures in results/explore_runs.
@@ -200,7 +204,7 @@ $(INTEL)/intel.mcap: | install
 	$(BIN)/thrunmap import carmen $(INTEL_DATA)/intel-corrected.log.gz --odometry-from laser \
 		--drift 1 --seed 1 --truth-from-scans --tum $(INTEL)/reference.tum --out $@ --force
 $(INTEL)/localized/trajectory.tum: $(INTEL)/intel.mcap
-	$(BIN)/thrunmap localize $< --sensor laser --resolution 0.1 --out $(@D) --force
+	$(BIN)/thrunmap localize $< --sensor laser --resolution 0.1 --smooth --out $(@D) --force
 $(INTEL)/topology/topology.json: $(INTEL)/localized/trajectory.tum
 	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
 $(INTEL)/relations.md: $(INTEL)/localized/trajectory.tum tools/intel_report.py

@@ -1,5 +1,6 @@
-"""The relation-metric table of `make intel`: our localized trajectory, the drifted odometry it
-started from, and the log's own corrected poses, beside the published figures for this log.
+"""The relation-metric table of `make intel`: our smoothed and forward-tracked trajectories, the
+drifted odometry they started from, and the log's own corrected poses, beside the published
+figures for this log.
 
     python tools/intel_report.py RUN_FOLDER RELATIONS TIME_OFFSET [LOG SEED ...]
 
@@ -19,6 +20,17 @@ from thrunmap.evaluation.relations import RelationScore, relation_errors
 from thrunmap.io.relations import Relation, read_relations
 from thrunmap.io.tum import read_tum
 from thrunmap.pipeline import CarmenImport, LocalizeJob, import_carmen, localize_log
+from thrunmap.trajectory import Trajectory
+
+# The relations are stamped at the raw log's 13,631 scan times; this log keeps 910 of its
+# scans, so a relation is scored only where both its times lie within 0.02 s of a kept scan
+# (interpolation over the seconds between kept scans would measure the interpolation).
+MAX_GAP = 0.02
+
+
+def _score(trajectory: Trajectory, relations: list[Relation], offset: float) -> RelationScore:
+    return relation_errors(trajectory, relations, time_offset=offset, max_gap=MAX_GAP)
+
 
 # Kümmerle et al. (2009), Table 2 ("Intel"), absolute translational error in metres.
 PUBLISHED = [
@@ -36,9 +48,10 @@ def _seeds(
         "",
         "## Other drift seeds",
         "",
-        "| drift seed | odometry: translation (m) | localized: translation (m) | "
-        "localized: rotation (deg) | localized ATE against the corrected poses (m) |",
-        "|---|---|---|---|---|",
+        "| drift seed | odometry: translation (m) | forward: translation (m) | "
+        "smoothed: translation (m) | smoothed: rotation (deg) | ATE against the corrected "
+        "poses, forward / smoothed (m) | closures accepted |",
+        "|---|---|---|---|---|---|---|",
     ]
     for seed in seeds:
         folder = run / f"seed_{seed}"
@@ -48,19 +61,18 @@ def _seeds(
             drift=1.0, seed=seed, odometry_from="laser", truth_from_scans=True, force=True
         )
         import_carmen(source, log, options)
-        job = LocalizeJob(sensor="laser", resolution=0.1, force=True, score=False)
+        job = LocalizeJob(sensor="laser", resolution=0.1, force=True, score=False, smooth=True)
         report = localize_log(log, folder / "localized", job).as_dict()
-        loc = relation_errors(
-            read_tum(folder / "localized" / "trajectory.tum"), relations, time_offset=offset
-        )
-        dr = relation_errors(
-            read_tum(folder / "localized" / "dead_reckoning.tum"), relations, time_offset=offset
-        )
+        loc = _score(read_tum(folder / "localized" / "trajectory.tum"), relations, offset)
+        fwd = _score(read_tum(folder / "localized" / "forward.tum"), relations, offset)
+        dr = _score(read_tum(folder / "localized" / "dead_reckoning.tum"), relations, offset)
         out.append(
             f"| {seed} | {dr.translation_mean:.3f} +/- {dr.translation_std:.3f} | "
+            f"{fwd.translation_mean:.3f} +/- {fwd.translation_std:.3f} | "
             f"{loc.translation_mean:.3f} +/- {loc.translation_std:.3f} | "
             f"{loc.rotation_mean_deg:.2f} +/- {loc.rotation_std_deg:.2f} | "
-            f"{report['localized']['ate_rmse']:.2f} |"
+            f"{report['forward']['ate_rmse']:.2f} / {report['localized']['ate_rmse']:.2f} | "
+            f"{report['smoothing']['closures_accepted']} |"
         )
     return out
 
@@ -80,17 +92,21 @@ def main() -> int:
     relations = read_relations(relations_path)
     rows: dict[str, RelationScore] = {}
     for name, path in (
-        ("thrunmap localize (laser, drifted odometry)", run / "localized" / "trajectory.tum"),
+        (
+            "thrunmap localize --smooth (laser, drifted odometry)",
+            run / "localized" / "trajectory.tum",
+        ),
+        ("its forward pass", run / "localized" / "forward.tum"),
         ("drifted odometry (its input)", run / "localized" / "dead_reckoning.tum"),
         ("the log's corrected poses (GMapping)", run / "reference.tum"),
     ):
-        rows[name] = relation_errors(read_tum(path), relations, time_offset=offset)
+        rows[name] = _score(read_tum(path), relations, offset)
     scored = next(iter(rows.values())).scored
     lines = [
         "# Intel Research Lab: relation metric",
         "",
         f"{scored} of {len(relations)} relations have both times among the log's scans "
-        "(within 0.01 s); the published figures use all relations of the raw log.",
+        f"(within {MAX_GAP} s); the published figures use all relations of the raw log.",
         "",
         "| trajectory | translation (m) | rotation (deg) |",
         "|---|---|---|",

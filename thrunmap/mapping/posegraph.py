@@ -65,8 +65,10 @@ class SmoothOptions:
         The clouds keep one point per square of this size, metres.
     min_loop_travel : float
         Two keyframes may close a loop only with this much driving between them, metres.
+    match_distance : float
+        Keyframes this far apart (plus the search radius) are matched: their clouds overlap.
     search_radius : float
-        Radius of the closure search around the current estimate, metres, ...
+        Half-width of the closure search around the estimated relative pose, metres, ...
     search_growth : float
         ... plus this fraction of the distance driven between the two keyframes ...
     max_search_radius : float
@@ -113,6 +115,7 @@ class SmoothOptions:
     cloud_range: float = math.inf
     voxel: float = 0.05
     min_loop_travel: float = 8.0
+    match_distance: float = 4.0
     search_radius: float = 0.5
     search_growth: float = 0.05
     max_search_radius: float = 3.0
@@ -157,6 +160,7 @@ class SmoothOptions:
             cloud_range=3.0,
             voxel=0.1,
             min_loop_travel=15.0,
+            match_distance=1.0,
             search_radius=0.5,
             search_growth=0.05,
             max_search_radius=2.0,
@@ -487,8 +491,11 @@ def smooth(
         radius = np.minimum(
             options.search_radius + options.search_growth * driven, options.max_search_radius
         )
-        near = older[dist <= radius]
-        order = near[np.argsort(dist[dist <= radius], kind="stable")]
+        # A keyframe this close shares part of the view; the search window is the
+        # uncertainty, around the relative pose the estimate gives.
+        within = dist <= options.match_distance + radius
+        near = older[within]
+        order = near[np.argsort(dist[within], kind="stable")]
         chosen: list[int] = []
         for j in order.tolist():
             if len(clouds[j]) < options.min_points:
