@@ -23,25 +23,11 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from thrunmap.pipeline import LocalizeJob, localize_log, simulate_to_log
-from thrunmap.sim.simulator import SimConfig
-from thrunmap.sim.sonar import LaserModel
+from localize_experiments import LOOP_SEEDS, MAP1_SEEDS, _simulate
 
-MAP1_SEEDS = (1, 2, 3, 4)
-LOOP_SEEDS = (1, 2, 3, 4, 5)
+from thrunmap.pipeline import LocalizeJob, localize_log
+
 CONSISTENT = {"laser": 0.2, "network": 0.5}
-
-
-def _simulate(args: tuple[str, int, Path]) -> Path:
-    world, seed, runs = args
-    log = runs / f"{world}_s{seed}.mcap"
-    if not log.exists():
-        if world == "map1":
-            config = SimConfig(seed=seed, duration=900.0)
-        else:
-            config = SimConfig(seed=seed, laser=LaserModel())
-        simulate_to_log(world, log, config)
-    return log
 
 
 def _one(args: tuple[str, int, str, Path]) -> dict[str, Any]:

@@ -26,7 +26,7 @@ from ..geometry import Pose, wrap_angle
 from ..io.records import ScanRecord
 from ..sensing.local_grid import Interpreter
 from .occupancy import OccupancyGrid
-from .scanmatch import CloudTarget, icp, scan_points, transform
+from .scanmatch import CloudTarget, PointMap, icp, scan_points, transform
 from .walls import scan_lines, wall_direction, wall_term
 
 __all__ = [
@@ -463,7 +463,7 @@ class Tracker:
         self.points_mode = options.matcher == "points"
         self.use_walls = options.walls and options.a4 > 0 and not self.points_mode
         self.use_map = options.map_matching and options.a3 > 0 and not self.points_mode
-        self._cloud = _PointMap(options.point_voxel) if self.points_mode else None
+        self._cloud = PointMap(options.point_voxel) if self.points_mode else None
         self._target: CloudTarget | None = None
         self._target_at: tuple[int, Pose] | None = None
         # Lines through five or more adjacent readings ([Thr98]); for a laser's dense beams, as
@@ -668,48 +668,6 @@ def localize(
     result = tracker.result
     result.seconds = time.perf_counter() - t0
     return result
-
-
-class _PointMap:
-    """End points of the scans tracked so far, world frame, one per square of ``voxel`` m.
-
-    The first point seen in a square keeps it (later scans of the same wall add nothing), so
-    the map grows with the area seen, not with the scans.
-    """
-
-    def __init__(self, voxel: float) -> None:
-        self.voxel = voxel
-        self._seen: set[int] = set()
-        self._chunks: list[NDArray[np.float64]] = []
-        self._all: NDArray[np.float64] | None = None
-
-    def add(self, points: NDArray[np.float64]) -> None:
-        if len(points) == 0:
-            return
-        keys = np.floor(points / self.voxel).astype(np.int64)
-        codes = (keys[:, 0] << 32) ^ (keys[:, 1] & 0xFFFFFFFF)
-        fresh = np.zeros(len(points), dtype=bool)
-        seen = self._seen
-        for k, code in enumerate(codes.tolist()):
-            if code not in seen:
-                seen.add(code)
-                fresh[k] = True
-        if fresh.any():
-            self._chunks.append(points[fresh])
-            self._all = None
-
-    def near(self, pose: Pose, radius: float) -> CloudTarget:
-        """Return the points within ``radius`` of ``pose`` as a target, normals from the map.
-
-        (Normals by PCA over the map's points, not from the single scan that first saw a
-        square: measured on the loop, single-scan normals lost the wall ends and left 0.14 m
-        of position error where the map's give 0.04 m.)
-        """
-        if self._all is None:
-            self._all = np.concatenate(self._chunks) if self._chunks else np.zeros((0, 2))
-        pts = self._all
-        close = (pts[:, 0] - pose.x) ** 2 + (pts[:, 1] - pose.y) ** 2 <= radius**2
-        return CloudTarget(pts[close])
 
 
 def _too_far(pose: Pose, prediction: Pose, options: LocalizeOptions) -> bool:

@@ -99,8 +99,8 @@ class SmoothOptions:
     closure_sigma : tuple of (float, float)
         Standard deviations of a closure, (metres, radians).
     sequential_sigma : tuple of (float, float, float, float)
-        Of a sequential edge: metres plus metres per metre driven, radians plus radians per
-        radian turned.
+        Of a sequential edge (s0, s1, r0, r1): s0 + s1 d metres and r0 (1 + d) + r1 |dtheta|
+        radians, for d metres driven and dtheta turned between the two keyframes.
     robust : float
         Width of the Cauchy kernel on closures, in standard deviations.
     chi2 : float
@@ -317,6 +317,19 @@ def _clouds(
     return out
 
 
+def _windows(
+    driven: NDArray[np.float64], options: SmoothOptions
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Return the closure search's half-widths (metres, radians) after ``driven`` metres."""
+    radius = np.minimum(
+        options.search_radius + options.search_growth * driven, options.max_search_radius
+    )
+    angle = np.minimum(
+        options.angle_window + options.angle_growth * driven, options.max_angle_window
+    )
+    return radius, angle
+
+
 def _sequential_noise(gtsam: Any, rel: Pose, options: SmoothOptions) -> Any:
     sxy0, sxy1, sth0, sth1 = options.sequential_sigma
     d = math.hypot(rel.x, rel.y)
@@ -473,11 +486,7 @@ def smooth(
     estimate = list(key_poses)
     targets: dict[int, CloudTarget] = {}
     last_search = -math.inf
-    pending = 0
     for i in range(len(keys)):
-        if i > 0 and graph.optimisations and pending == 0:
-            # Carry the latest correction forward: keyframe i from i - 1 by the tracked step.
-            estimate[i] = estimate[i - 1].compose(key_poses[i].relative_to(key_poses[i - 1]))
         if travel[i] - last_search < options.closure_every or len(clouds[i]) < options.min_points:
             continue
         last_search = float(travel[i])
@@ -487,13 +496,10 @@ def smooth(
         here = estimate[i]
         xy = np.array([[estimate[j].x, estimate[j].y] for j in older])
         dist = np.hypot(xy[:, 0] - here.x, xy[:, 1] - here.y)
-        driven = travel[i] - travel[older]
-        radius = np.minimum(
-            options.search_radius + options.search_growth * driven, options.max_search_radius
-        )
+        radius, angle = _windows(travel[i] - travel, options)
         # A keyframe this close shares part of the view; the search window is the
         # uncertainty, around the relative pose the estimate gives.
-        within = dist <= options.match_distance + radius
+        within = dist <= options.match_distance + radius[older]
         near = older[within]
         order = near[np.argsort(dist[within], kind="stable")]
         chosen: list[int] = []
@@ -504,26 +510,27 @@ def smooth(
                 chosen.append(j)
             if len(chosen) >= options.candidates:
                 break
+        accepted = False
         for j in chosen:
             result.candidates += 1
-            d = float(travel[i] - travel[j])
-            r = min(options.search_radius + options.search_growth * d, options.max_search_radius)
-            a = min(options.angle_window + options.angle_growth * d, options.max_angle_window)
             if j not in targets:
                 targets[j] = CloudTarget(clouds[j])
             initial = here.relative_to(estimate[j])
-            rel, inliers, reason = _match(targets[j], clouds[i], initial, r, a, options)
+            rel, inliers, reason = _match(
+                targets[j], clouds[i], initial, float(radius[j]), float(angle[j]), options
+            )
             closure = Closure(i, j, rel, inliers, accepted=not reason, reason=reason)
             result.closures.append(closure)
             if closure.accepted:
                 graph.add_closure(len(result.closures) - 1, closure)
-                pending += 1
-        if pending:
+                accepted = True
+        if accepted:
+            # Later candidates are searched around the corrected poses: keyframes up to i
+            # from the graph, the rest carried forward by their tracked steps.
             graph.optimise()
             estimate[: i + 1] = [graph.pose(k) for k in range(i + 1)]
             for k in range(i + 1, len(keys)):
                 estimate[k] = estimate[k - 1].compose(key_poses[k].relative_to(key_poses[k - 1]))
-            pending = 0
     graph.values = gtsam.Values()
     for k, p in enumerate(estimate):
         graph.values.insert(k, _g(gtsam, p))

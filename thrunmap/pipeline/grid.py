@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from .. import __version__
 from ..errors import ThrunmapError
-from ..geometry import GridSpec
+from ..geometry import GridSpec, Pose
 from ..io.logs import LogReader, LogWriter
 from ..io.maps import MapData, read_map
 from ..io.records import ScanKind, ScanRecord, TopicNames
@@ -25,6 +25,7 @@ from .sensors import interpreter_for
 
 if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
+    from ..sensing.local_grid import Interpreter
 
 
 # The mapping defaults, in one place: the decay and the evidence margin as the occupancy grid
@@ -186,6 +187,41 @@ def _scan_poses(
     return scans, track, truth
 
 
+def integrate_scans(
+    interp: Interpreter,
+    grid: OccupancyGrid,
+    scans: Sequence[ScanRecord],
+    poses: Sequence[Pose],
+    *,
+    progress: Callable[[float], None] | None = None,
+) -> None:
+    """Integrate every scan's local map into ``grid`` at its pose, in order.
+
+    The scans are interpreted in blocks of 64 (the interpreter's batched path).
+
+    Parameters
+    ----------
+    interp : Interpreter
+        Turns ranges into local maps.
+    grid : OccupancyGrid
+        The map to update.
+    scans : sequence of ScanRecord
+        The scans, in time order.
+    poses : sequence of Pose
+        The pose of each scan, the grid's frame.
+    progress : callable, optional
+        Called with the fraction of the scans integrated so far (0 to 1).
+    """
+    chunk = 64
+    for start in range(0, len(scans), chunk):
+        block = scans[start : start + chunk]
+        maps = interp.local_maps(np.stack([s.ranges for s in block]))
+        for local, pose in zip(maps, poses[start : start + chunk], strict=True):
+            grid.integrate(local, pose, local_resolution=interp.grid.resolution)
+        if progress is not None:
+            progress((start + len(block)) / len(scans))
+
+
 def grid_spec_for(
     options: GridOptions, xy: NDArray[np.float64], reach: float, init: MapData | None
 ) -> GridSpec:
@@ -306,14 +342,7 @@ def build_grid(
         lo[r0 : r0 + init.spec.rows, c0 : c0 + init.spec.cols] = init.log_odds
         ex[r0 : r0 + init.spec.rows, c0 : c0 + init.spec.cols] = init.explored
         grid.set_log_odds(lo, ex)
-    chunk = 64
-    for start in range(0, len(usable), chunk):
-        block = usable[start : start + chunk]
-        maps = interp.local_maps(np.stack([s.ranges for s, _ in block]))
-        for local, (_, pose) in zip(maps, block, strict=True):
-            grid.integrate(local, pose, local_resolution=interp.grid.resolution)
-        if progress is not None:
-            progress((start + len(block)) / len(usable))
+    integrate_scans(interp, grid, [s for s, _ in usable], [p for _, p in usable], progress=progress)
     first_scan, first_pose = usable[0]
     metadata = {
         "log": str(log),

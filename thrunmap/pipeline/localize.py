@@ -28,12 +28,11 @@ from ..mapping.posegraph import SmoothOptions, SmoothResult, smooth
 from ..mapping.scanmatch import scan_points
 from ..trajectory import Trajectory
 from ._files import check_outputs, map_data, output_folder, write_map_files
-from .grid import GAMMA, RESOLUTION, UPDATE_MARGIN, GridOptions, grid_spec_for
+from .grid import GAMMA, RESOLUTION, UPDATE_MARGIN, GridOptions, grid_spec_for, integrate_scans
 from .sensors import interpreter_for
 
 if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
-    from ..sensing.local_grid import Interpreter
 
 
 @dataclass(frozen=True)
@@ -239,19 +238,6 @@ def _read(
     return data.scans, data.odometry, data.truth
 
 
-def _integrate(
-    interp: Interpreter, grid: OccupancyGrid, scans: list[ScanRecord], poses: list[Pose]
-) -> None:
-    """Integrate every scan's local map into ``grid`` at its pose, in order."""
-    res = interp.grid.resolution
-    chunk = 32
-    for base in range(0, len(scans), chunk):
-        block = scans[base : base + chunk]
-        maps = interp.local_maps(np.stack([sc.ranges for sc in block]))
-        for local, pose in zip(maps, poses[base : base + chunk], strict=True):
-            grid.integrate(local, pose, local_resolution=res)
-
-
 def _fraction(progress: Callable[[float], None], total: int) -> Callable[[int], None]:
     """Return a callback taking a count of ``total`` that reports the fraction done."""
     return lambda done: progress(done / max(total, 1))
@@ -363,7 +349,7 @@ def localize_log(
         poses = smoothed.poses
         forward_grid = grid
         grid = OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
-        _integrate(interp, grid, used, poses)
+        integrate_scans(interp, grid, used, poses)
     anchor = {"t": times[0], "pose": [poses[0].x, poses[0].y, poses[0].theta]}
     localized: TrajectoryErrors | None = None
     forward_errors: TrajectoryErrors | None = None
