@@ -120,7 +120,8 @@ clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache
 
 # Map scores of the network against the classic model with true poses: one tour each of map1,
-# map2 and map3 (seed 1), mapped at the paper's resolutions. Each stage is a file target.
+# map2, map3 and the held-out office:2000..2004 (seed 1), at the paper's resolutions, with the
+# "walls" and the paper's integration (tools/map_scores.py): results/map_scores.md and .json.
 RUNS := results/runs
 RES_map1 := 0.15
 RES_map2 := 0.10
@@ -128,15 +129,15 @@ RES_map3 := 0.15
 $(RUNS)/%.mcap: | install
 	mkdir -p $(RUNS)
 	$(BIN)/thrunmap simulate -q --world $* --seed 1 --out $@ --force
-$(RUNS)/%_network/map.npz: $(RUNS)/%.mcap
-	$(BIN)/thrunmap build-grid $< -q --poses truth --sensor network --resolution $(RES_$*) --out $(@D) --force
-$(RUNS)/%_classic/map.npz: $(RUNS)/%.mcap
-	$(BIN)/thrunmap build-grid $< -q --poses truth --sensor classic --resolution $(RES_$*) --out $(@D) --force
 .PRECIOUS: $(RUNS)/%.mcap
 # Keep every intermediate file of the pattern rules (maps, topologies, logs): they are results.
 .SECONDARY:
-map-scores: $(foreach w,map1 map2 map3,$(RUNS)/$(w)_network/map.npz $(RUNS)/$(w)_classic/map.npz)
-	$(BIN)/python tools/map_scores.py $(RUNS) map1 map2 map3 | tee results/map_scores.md
+map-scores: install
+	mkdir -p results
+	$(BIN)/python tools/map_scores.py --runs $(RUNS) --out results \
+		--figure docs/img/map1_integration.png | tee results/map_scores.md
+	cp $(RUNS)/map1_network_walls/map.png docs/img/map1_network.png
+	cp $(RUNS)/map1_network_walls/map_relief.png docs/img/map1_relief.png
 
 # Topologies of the ground-truth C-space of map1, map2, map3 at the paper's resolutions,
 # unpruned and pruned (results/topology/NAME/).

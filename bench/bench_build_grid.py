@@ -1,8 +1,9 @@
 """build-grid throughput: scans per second for a map1 sonar log at 15 cm with the network.
 
-End to end (read the log, interpret, integrate, write the map folder) and the two inner
-stages measured apart in the same run: interpretation alone (the network's local maps) is the
-baseline the integration adds to. Peak memory of the whole run by tracemalloc.
+End to end (read the log, interpret, integrate, write the map folder) with the default "walls"
+integration and with the paper's, and the inner stages measured apart in the same run:
+interpretation alone (the network's local maps) is the baseline the integration adds to.
+Peak memory of the whole run by tracemalloc.
 Target: at least 500 scans/s on 2 cores (100 times real time at 5 scans/s).
 """
 
@@ -19,7 +20,7 @@ import numpy as np
 from thrunmap.geometry import GridSpec
 from thrunmap.io.logs import LogReader
 from thrunmap.io.records import OdomRecord, ScanRecord
-from thrunmap.mapping.occupancy import OccupancyGrid
+from thrunmap.mapping.occupancy import occupancy_grid
 from thrunmap.pipeline import GridOptions, build_grid, simulate_to_log
 from thrunmap.sensing.network import SonarNetwork
 from thrunmap.sim.simulator import SimConfig
@@ -40,11 +41,15 @@ def main() -> int:
     n = len(scans)
 
     options = GridOptions(poses="truth", score=False, force=True)
-    t_all = float("inf")
+    paper = GridOptions(poses="truth", score=False, force=True, integration="paper")
+    t_all = t_paper = float("inf")
     for _ in range(2):
         t0 = time.perf_counter()
         build_grid(log, tmp / "map", options)
         t_all = min(t_all, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        build_grid(log, tmp / "map_paper", paper)
+        t_paper = min(t_paper, time.perf_counter() - t0)
     # Memory in a separate run: tracing allocations slows numpy down several times.
     tracemalloc.start()
     build_grid(log, tmp / "map", options)
@@ -56,18 +61,24 @@ def main() -> int:
     t0 = time.perf_counter()
     maps = net.local_maps(ranges)
     t_interp = time.perf_counter() - t0
-    grid = OccupancyGrid(GridSpec(0.15, -8.0, -8.0, 260, 330))
     poses = [truth[round(s.t, 6)] for s in scans]
-    t0 = time.perf_counter()
-    for local, pose in zip(maps, poses, strict=True):
-        grid.integrate(local, pose, local_resolution=0.15)
-    t_integrate = time.perf_counter() - t0
+    t_integrate = {}
+    for integration in ("walls", "paper"):
+        grid = occupancy_grid(GridSpec(0.15, -8.0, -8.0, 260, 330), integration=integration)
+        t0 = time.perf_counter()
+        for local, pose in zip(maps, poses, strict=True):
+            grid.integrate(local, pose, local_resolution=0.15)
+        grid.flush()
+        t_integrate[integration] = time.perf_counter() - t0
 
     print(f"map1 log: {n} sonar scans (10 minutes), 15 cm, the shipped 24-sonar network")
     print(f"build-grid end to end      {n / t_all:8,.0f} scans/s  ({t_all:.2f} s)")
+    print(f"  --integration paper      {n / t_paper:8,.0f} scans/s  ({t_paper:.2f} s)")
     print(f"interpretation alone       {n / t_interp:8,.0f} scans/s  (baseline)")
-    print(f"integration alone          {n / t_integrate:8,.0f} scans/s")
+    for integration, t in t_integrate.items():
+        print(f"integration alone, {integration:6s}  {n / t:8,.0f} scans/s")
     print(f"end to end / interpretation alone: {t_interp / t_all:.2f}")
+    print(f"  --integration paper: {t_interp / t_paper:.2f}")
     print(f"peak traced memory of an end-to-end run: {peak / 1e6:.1f} MB")
     print(f"target {TARGET:,.0f} scans/s: {'met' if n / t_all >= TARGET else 'NOT met'}")
     return 0

@@ -16,6 +16,7 @@ from .options import (
     err_console,
     force_option,
     gamma_option,
+    integration_option,
     json_option,
     model_option,
     out_console,
@@ -102,6 +103,7 @@ def _print_score(console: Any, score: MapScore) -> None:
     help="A scan updates a cell only where its local P(occupied) "
     "differs from 0.5 by more than this (weak evidence is left out).",
 )
+@integration_option
 @force_option()
 @click.option("--no-score", is_flag=True, help="Do not score against the log's ground truth.")
 @topic_options
@@ -119,6 +121,7 @@ def build_grid(
     init_map: Path | None,
     mcap_out: Path | None,
     update_margin: float,
+    integration: str,
     force: bool,
     no_score: bool,
     sonar_topic: str,
@@ -131,7 +134,10 @@ def build_grid(
     """Integrate a log's scans into a Bayesian occupancy grid.
 
     Each scan's local interpretation is added in log-odds at its pose, with all earlier
-    evidence decayed by GAMMA per scan. Writes OUT/map.yaml + map.pgm (ROS map_server,
+    evidence decayed by GAMMA per scan. With --integration walls (the default) a scan's
+    free evidence is held back 100 scans and then stops at cells the map holds as occupied
+    (P >= 0.7) on its ray, so specular readings do not clear space behind known walls;
+    --integration paper adds every scan as the paper does. Writes OUT/map.yaml + map.pgm (ROS map_server,
     trinary), map.npz (probabilities, log-odds, explored mask), map.png, map_relief.png, and,
     when the log carries its world, map_score.json (cross-entropy, accuracy and AUC on explored
     cells against the ground-truth C-space).
@@ -166,6 +172,7 @@ def build_grid(
         force=force,
         score=not no_score,
         update_margin=update_margin,
+        integration=integration,
     )
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     console = err_console(quiet or as_json)

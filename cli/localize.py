@@ -14,6 +14,7 @@ from .options import (
     err_console,
     force_option,
     gamma_option,
+    integration_option,
     json_option,
     model_option,
     out_console,
@@ -90,6 +91,7 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
     "GTSAM; the trajectory and map are then the smoothed ones (OUT/forward.tum and "
     "OUT/smooth.png keep the forward pass).",
 )
+@integration_option
 @force_option()
 @click.option("--no-score", is_flag=True, help="Do not score the maps against the log's world.")
 @topic_options
@@ -111,6 +113,7 @@ def localize(
     no_walls: bool,
     no_odometry: bool,
     smooth: bool,
+    integration: str,
     force: bool,
     no_score: bool,
     sonar_topic: str,
@@ -134,7 +137,9 @@ def localize(
     blue). With --smooth the poses are then re-estimated on a pose graph (sequential edges
     from the tracking, loop closures by scan matching against older parts of the map,
     optimised by GTSAM) and the map rebuilt from them; OUT/forward.tum and OUT/smooth.png
-    (the forward map beside the smoothed one, closures red) keep the forward pass.
+    (the forward map beside the smoothed one, closures red) keep the forward pass. The
+    written maps fold the scans in at the final poses as --integration says (build-grid's
+    option); the map tracked against is built scan by scan as the paper does.
 
     \b
     Examples:
@@ -169,6 +174,7 @@ def localize(
         score=not no_score,
         options=options,
         smooth=smooth,
+        integration=integration,
     )
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
     console = err_console(quiet or as_json)

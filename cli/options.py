@@ -135,6 +135,15 @@ def given(ctx: click.Context, name: str) -> bool:
     )
 
 
+integration_option = click.option(
+    "--integration",
+    type=click.Choice(["walls", "paper"]),
+    default="walls",
+    show_default=True,
+    help="walls: a scan's free evidence is held back and stops at cells the map holds as "
+    "occupied (no free space claimed through known walls); paper: every scan as [Thr98] eq. 1.",
+)
+
 json_option = click.option(
     "--json", "as_json", is_flag=True, help="Print machine-readable results as JSON on stdout."
 )

@@ -112,10 +112,11 @@ _TRAIN = TrainConfig()  # the defaults of train-net, in one place
 )
 @click.option(
     "--hidden-target",
-    type=click.Choice(["soft", "true"]),
+    type=click.Choice(["soft", "true", "cautious"]),
     default="soft",
     show_default=True,
-    help="Target of cells hidden behind the first surface: 0.5 (soft) or their true occupancy.",
+    help="Target of cells hidden behind the first surface: 0.5 (soft), their true occupancy "
+    "(true), or 1 where occupied and 0.5 where free (cautious).",
 )
 @seed_option
 @force_option("Replace the model and its report if they exist.")
@@ -189,7 +190,7 @@ def train_net(
         patience=patience,
         resolution=resolution,
         seed=seed,
-        hidden_target=0.5 if hidden_target == "soft" else None,
+        hidden_target=hidden_target,
         test_worlds=tests,
     )
     console = err_console(quiet or as_json)

@@ -152,3 +152,28 @@ def test_truth_poses_need_truth(tmp_path: Path, small_log: Path) -> None:
     assert json.loads(result.output)["score"] is None
     result = run("score-map", tmp_path / "m", log)
     assert result.exit_code == 1 and "carries no world" in result.output
+
+
+def test_the_walls_integration_claims_no_free_space_through_known_walls(tmp_path: Path) -> None:
+    # The map1 sample log (two minutes of sonar, true poses): the paper's integration lets the
+    # specular readings paint free space beyond the walls; the default stops it there.
+    log = Path(__file__).resolve().parents[1] / "sample_logs" / "map1_sonar.mcap"
+    scores = {}
+    for integration in ("walls", "paper"):
+        out = tmp_path / integration
+        result = run(
+            "build-grid",
+            log,
+            *("--poses", "truth", "--integration", integration, "--out", out, "--json"),
+        )
+        assert result.exit_code == 0, result.output
+        scores[integration] = json.loads(result.output)["score"]
+        assert read_map(out).metadata["integration"] == integration
+    walls, paper = scores["walls"], scores["paper"]
+    assert walls["false_free_beyond_fraction"] < 0.5 * paper["false_free_beyond_fraction"]
+    assert walls["accuracy"] > paper["accuracy"]
+    # Little true free space is lost, and the largest free piece holds most of it (doorways
+    # stay open; the paper's largest piece is swollen by the free space beyond the walls).
+    assert walls["free_explored_fraction"] > 0.85 * paper["free_explored_fraction"]
+    seen_free = walls["free_explored_fraction"] * walls["truth_free_cells"]
+    assert walls["largest_free_component"] > 0.8 * seen_free

@@ -113,3 +113,80 @@ def test_map_server_round_trip_and_npz(tmp_path: Path) -> None:
     np.testing.assert_array_equal(data.explored, grid.explored)
     with pytest.raises(MapError, match=r"has no map\.npz"):
         read_map(tmp_path / "nothing")
+
+
+# -- the "walls" integration: free evidence held back and stopped at known walls -----------
+
+
+def _wall_grid(**kwargs: float) -> OccupancyGrid:
+    """A grid whose column at x = 1.0 m is strongly occupied (log-odds 5), for y in [-2, 2]."""
+    grid = OccupancyGrid(SPEC, gamma=1.0, free_stop=0.7, **kwargs)  # type: ignore[arg-type]
+    log_odds = np.zeros(SPEC.shape)
+    r0, _ = SPEC.cell_from_point(0.0, -2.0)
+    r1, c = SPEC.cell_from_point(1.0, 2.0)
+    log_odds[r0 : r1 + 1, c] = 5.0
+    grid.set_log_odds(log_odds, log_odds > 0)
+    return grid
+
+
+def _all_free() -> np.ndarray:
+    return np.full((LOCAL.size, LOCAL.size), 0.2, dtype=np.float32)
+
+
+def test_free_evidence_stops_at_a_strongly_occupied_cell() -> None:
+    grid = _wall_grid()
+    grid.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    free = math.log(0.2 / 0.8)
+    assert value_at(grid, 0.5, 0.0) == pytest.approx(free)  # before the wall
+    assert value_at(grid, -1.5, 0.3) == pytest.approx(free)  # no wall on that side
+    assert value_at(grid, 1.5, 0.0) == 0.0  # behind it: hidden
+    assert value_at(grid, 1.5, 1.0) == 0.0
+    assert not grid.explored[grid.spec.cell_from_point(1.5, 0.0)]
+    # The wall's near face takes the evidence, so a wall that is gone is worn away.
+    assert value_at(grid, 1.0, 0.0) == pytest.approx(5.0 + free)
+    # The paper's integration clears behind the wall too.
+    paper = _wall_grid()
+    paper.free_stop = None
+    paper.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    assert value_at(paper, 1.5, 0.0) == pytest.approx(free)
+
+
+def test_occupied_evidence_passes_walls_and_a_gone_wall_is_worn_away() -> None:
+    grid = _wall_grid()
+    grid.integrate(local_map({(1.5, 0.0): 0.9}), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    assert value_at(grid, 1.5, 0.0) == pytest.approx(math.log(9.0))
+    # Free readings through a wall that has gone: the near face falls, then what lies behind.
+    for _ in range(12):
+        grid.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    assert value_at(grid, 1.0, 0.0) < 0.0
+    assert value_at(grid, 1.5, 0.0) < 0.0
+
+
+def test_held_back_free_evidence_lands_after_the_lag_with_its_decay() -> None:
+    gamma = 0.99
+    lagged = OccupancyGrid(SPEC, gamma=gamma, free_stop=0.7, free_lag=5)
+    paper = OccupancyGrid(SPEC, gamma=gamma)
+    rng = np.random.default_rng(3)
+    maps = [rng.uniform(0.05, 0.6, (LOCAL.size, LOCAL.size)).astype(np.float32) for _ in range(9)]
+    for i, m in enumerate(maps):
+        pose = Pose(0.1 * i, 0.0, 0.2 * i)
+        lagged.integrate(m, pose, local_resolution=0.1)
+        paper.integrate(m, pose, local_resolution=0.1)
+    # Occupied evidence is in at once; free evidence of the last five scans is still held.
+    assert (lagged.log_odds > paper.log_odds + 1e-9).any()
+    lagged.flush()
+    # No cell reaches P = 0.7 here, so nothing is hidden: after the flush both maps agree.
+    np.testing.assert_allclose(lagged.log_odds, paper.log_odds, atol=1e-9)
+    np.testing.assert_array_equal(lagged.explored, paper.explored)
+
+
+def test_a_wall_seen_within_the_lag_hides_the_free_evidence_that_came_before() -> None:
+    # A specular reading clears the cells behind a wall before the wall is known; the wall is
+    # then seen head-on, within the lag: the free evidence behind it never lands.
+    grid = OccupancyGrid(SPEC, gamma=1.0, free_stop=0.7, free_lag=3)
+    grid.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    wall = {(1.0, y / 10): 0.95 for y in range(-15, 16)}
+    grid.integrate(local_map(wall), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    grid.flush()
+    assert value_at(grid, 1.5, 0.0) == 0.0
+    assert value_at(grid, 0.5, 0.0) == pytest.approx(math.log(0.2 / 0.8))

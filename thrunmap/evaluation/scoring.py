@@ -4,6 +4,29 @@ A map built from odometry or estimated poses lives in its own frame; it is tied 
 by its anchor (the first integrated scan's time and pose, recorded in map.npz) and the true
 pose at that time. Every explored cell is compared with the ground-truth C-space at its
 centre (occupied unless the robot can reach it and stand there).
+
+Beside the per-cell scores, four figures say what matters to a planner (docs/occupancy.md,
+"Map scores"):
+
+- **false free beyond walls**: cells the map calls free (P < 0.5) whose centre lies farther
+  than the robot's radius (plus half a map cell) from the true free C-space: inside or beyond
+  a wall, outside the building, in a closed pocket; a C-space margin drawn a little thin does
+  not count. Given as a count and as a share of the map's free cells.
+- **wall recall**: of the faces of the walls the map has seen (cells of a physical obstacle,
+  less than the robot's radius plus a cell from the true free C-space, and that close to a
+  cell both the truth and the map call free), the share the map calls occupied (P > 0.5). A
+  face cell the map leaves unknown or free is a gap in the wall.
+- **margin recall**: the same for the C-space boundary: of the true occupied cells bordering
+  (8-neighbourhood) a cell both the truth and the map call free, the share the map calls
+  occupied. A map whose C-space margin is a cell thinner than the truth's scores low here and
+  may still have every wall whole.
+- **false openings**: connected pieces (8-neighbourhood) of the map's free cells that are not
+  truly free, which give the map a shortcut between true free cells: their shortest path
+  through the true free space is longer than 1.5 times their shortest path through the map's
+  free space plus 1 m. A hole through a wall between two rooms is one; a margin drawn thin
+  is not.
+- **largest free component**: cells of the largest 4-connected piece of the map's free cells,
+  beside the true reachable free C-space at the map's resolution.
 """
 
 from __future__ import annotations
@@ -14,9 +37,13 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import Pose
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from ..geometry import GridSpec, Pose
 from ..io.maps import MapData
-from ..sim.raster import reachable_free, world_grid_spec
+from ..planning.grid import move_graph
+from ..sim.raster import distance_field, reachable_free, world_grid_spec
 from ..sim.world import World
 from ..trajectory import Trajectory
 from .metrics import accuracy, auc, cross_entropy
@@ -45,6 +72,23 @@ class MapScore:
         Reachable free cells of the world at the map's resolution.
     map_to_world : tuple of float
         (x, y, theta), metres and radians: the map frame in the world frame.
+    map_free_cells : int
+        Explored cells the map calls free (P < 0.5).
+    false_free_beyond : int
+        Of those, cells farther than the robot radius plus half a cell from the true free
+        C-space (inside or beyond walls).
+    wall_cells : int
+        Cells of the faces of the walls bordering the free space the map knows.
+    wall_recall : float
+        The share of ``wall_cells`` the map calls occupied (P > 0.5); 1 when there is none.
+    margin_cells : int
+        True occupied cells bordering a cell that both the truth and the map call free.
+    margin_recall : float
+        The share of ``margin_cells`` the map calls occupied; 1 when there is none.
+    false_openings : int
+        Pieces of false free space that join true free cells the truth keeps apart.
+    largest_free_component : int
+        Cells of the map's largest 4-connected piece of free cells.
     """
 
     explored_cells: int
@@ -54,6 +98,19 @@ class MapScore:
     free_explored_fraction: float
     truth_free_cells: int
     map_to_world: tuple[float, float, float]
+    map_free_cells: int = 0
+    false_free_beyond: int = 0
+    wall_cells: int = 0
+    wall_recall: float = 1.0
+    margin_cells: int = 0
+    margin_recall: float = 1.0
+    false_openings: int = 0
+    largest_free_component: int = 0
+
+    @property
+    def false_free_beyond_fraction(self) -> float:
+        """``false_free_beyond`` over ``map_free_cells`` (0 when the map has no free cell)."""
+        return self.false_free_beyond / self.map_free_cells if self.map_free_cells else 0.0
 
     def as_dict(self) -> dict[str, Any]:
         """Return the score as JSON values (the field names as keys; ``map_to_world`` a list).
@@ -71,6 +128,15 @@ class MapScore:
             "free_explored_fraction": self.free_explored_fraction,
             "truth_free_cells": self.truth_free_cells,
             "map_to_world": list(self.map_to_world),
+            "map_free_cells": self.map_free_cells,
+            "false_free_beyond": self.false_free_beyond,
+            "false_free_beyond_fraction": self.false_free_beyond_fraction,
+            "wall_cells": self.wall_cells,
+            "wall_recall": self.wall_recall,
+            "margin_cells": self.margin_cells,
+            "margin_recall": self.margin_recall,
+            "false_openings": self.false_openings,
+            "largest_free_component": self.largest_free_component,
         }
 
 
@@ -102,30 +168,156 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
     Returns
     -------
     MapScore
-        Cross-entropy, accuracy (threshold 0.5) and AUC on explored cells, and the fraction of
-        the ground-truth free C-space (at the map's resolution) that the map explored.
+        Cross-entropy, accuracy (threshold 0.5) and AUC on explored cells, the fraction of
+        the ground-truth free C-space (at the map's resolution) that the map explored, and
+        the planner's figures of the module docstring.
     """
     spec = data.spec
     fine = world_grid_spec(world, min(0.05, spec.resolution / 3.0))
     free_fine = reachable_free(world, fine)
+    # Distance of every fine cell from the true free C-space, metres (0 on it).
+    gap_fine = ndimage.distance_transform_edt(~free_fine) * fine.resolution
     transform = _map_to_world(data, truth)
-    rows, cols = np.nonzero(data.explored)
-    mx = spec.xs_of_cols(cols)
-    my = spec.ys_of_rows(rows)
+    rows_all, cols_all = np.indices(spec.shape)
+    mx = spec.xs_of_cols(cols_all)
+    my = spec.ys_of_rows(rows_all)
     c, s = math.cos(transform.theta), math.sin(transform.theta)
     wx = transform.x + c * mx - s * my
     wy = transform.y + s * mx + c * my
-    occupied = ~fine.lookup(free_fine, wx, wy, outside=False)
-    p = data.probabilities[rows, cols].astype(np.float64)
+    true_free = fine.lookup(free_fine, wx, wy, outside=False)
+    gap = _lookup_float(fine, gap_fine, wx, wy, outside=math.inf)
+    explored = data.explored
+    prob = data.probabilities
+    occupied = ~true_free[explored]
+    p = prob[explored].astype(np.float64)
     truth_free_cells = int(reachable_free(world, world_grid_spec(world, spec.resolution)).sum())
     explored_free = int((~occupied).sum())
     target = occupied.astype(np.float64)
+    map_free = explored & (prob < 0.5)
+    map_occupied = explored & (prob > 0.5)
+    beyond = gap > world.robot_radius + spec.resolution / 2.0
+    eight = np.ones((3, 3), dtype=bool)
+    known_free = true_free & map_free
+    margin = ~true_free & ndimage.binary_dilation(known_free, structure=eight)
+    margin_cells = int(margin.sum())
+    # Faces of the physical walls: obstacle cells within a radius and a cell of the true free
+    # space, and that close to free space the map knows.
+    reach = world.robot_radius + spec.resolution
+    solid_fine = distance_field(fine, world.obstacles(0.0), max_distance=spec.resolution)
+    solid = _lookup_float(fine, solid_fine, wx, wy, outside=math.inf) < spec.resolution / 2.0
+    k = int(math.ceil(reach / spec.resolution))
+    yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
+    disc = np.hypot(yy, xx) * spec.resolution <= reach + 1e-9
+    walls = solid & (gap <= reach) & ndimage.binary_dilation(known_free, structure=disc)
+    wall_cells = int(walls.sum())
+    components, _ = ndimage.label(map_free)
+    sizes = np.bincount(components.ravel())[1:]
     return MapScore(
-        explored_cells=len(rows),
+        explored_cells=int(explored.sum()),
         cross_entropy=cross_entropy(p, target),
         accuracy=accuracy(p, target),
         auc=auc(p, target),
         free_explored_fraction=explored_free / truth_free_cells if truth_free_cells else 0.0,
         truth_free_cells=truth_free_cells,
         map_to_world=(transform.x, transform.y, transform.theta),
+        map_free_cells=int(map_free.sum()),
+        false_free_beyond=int((map_free & beyond).sum()),
+        wall_cells=wall_cells,
+        wall_recall=float((walls & map_occupied).sum()) / wall_cells if wall_cells else 1.0,
+        margin_cells=margin_cells,
+        margin_recall=(
+            float((margin & map_occupied).sum()) / margin_cells if margin_cells else 1.0
+        ),
+        false_openings=false_openings(map_free, gap, spec),
+        largest_free_component=int(sizes.max()) if len(sizes) else 0,
     )
+
+
+def _lookup_float(
+    spec: GridSpec,
+    values: NDArray[np.float64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    *,
+    outside: float,
+) -> NDArray[np.float64]:
+    """Return the value of the cell of ``spec`` containing each point; ``outside`` off it."""
+    r = np.floor((y - spec.origin_y) / spec.resolution).astype(np.int64)
+    c = np.floor((x - spec.origin_x) / spec.resolution).astype(np.int64)
+    inside = (r >= 0) & (r < spec.rows) & (c >= 0) & (c < spec.cols)
+    out = np.full(np.shape(x), outside, dtype=np.float64)
+    out[inside] = values[r[inside], c[inside]]
+    return out
+
+
+# A piece of false free space is an opening when it joins true free cells whose shortest path
+# through the true free space is longer than _DETOUR_FACTOR times their shortest path through
+# the map's free space plus _DETOUR_SLACK metres: the map offers a shortcut.
+_DETOUR_FACTOR = 1.5
+_DETOUR_SLACK = 1.0
+
+
+def false_openings(
+    map_free: NDArray[np.bool_], gap: NDArray[np.float64], spec: GridSpec
+) -> int:
+    """Count the pieces of a map's false free space that join parts the truth keeps apart.
+
+    Parameters
+    ----------
+    map_free : (rows, cols) ndarray of bool
+        Cells the map calls free.
+    gap : (rows, cols) ndarray of float64
+        Distance of each map cell's centre from the true free C-space, metres (0 on it).
+    spec : GridSpec
+        The map's grid.
+
+    Returns
+    -------
+    int
+        The number of 8-connected pieces of map-free cells lying more than half a cell from
+        the true free space whose true-free neighbours (map-free too) include two cells
+        whose path through the true free space is longer than ``1.5 x`` their path through
+        the map's free space ``+ 1 m``.
+    """
+    # Strategy: per piece, two grid searches (the planner's 8-connected move graph, scipy's
+    # Dijkstra cut off where no shortcut could remain) from one of the cells it touches:
+    # through the map's free space and through the true free space. No library counts
+    # shortcuts through walls.
+    from scipy.sparse.csgraph import dijkstra
+
+    half = spec.resolution / 2.0
+    true_free = gap <= half
+    eight = np.ones((3, 3), dtype=bool)
+    pieces, count = ndimage.label(map_free & ~true_free, structure=eight)
+    if count == 0:
+        return 0
+    touching = true_free & map_free
+    graphs: tuple[Any, Any] | None = None
+    openings = 0
+    for k, box in enumerate(ndimage.find_objects(pieces), start=1):
+        r0, r1 = max(0, box[0].start - 1), min(spec.rows, box[0].stop + 1)
+        c0, c1 = max(0, box[1].start - 1), min(spec.cols, box[1].stop + 1)
+        piece = pieces[r0:r1, c0:c1] == k
+        near = ndimage.binary_dilation(piece, structure=eight) & touching[r0:r1, c0:c1]
+        rr, cc = np.nonzero(near)
+        if len(rr) < 2:
+            continue
+        rr, cc = rr + r0, cc + c0
+        if graphs is None:
+            graphs = (move_graph(map_free), move_graph(true_free))
+        source = int(rr[0] * spec.cols + cc[0])
+        cells = rr * spec.cols + cc
+        # The map's way from one touching cell to the others (through the piece or not),
+        # then the true way, searched only as far as could still make a shortcut.
+        reach = 3.0 * float(np.hypot(rr - rr[0], cc - cc[0]).max()) + 2.0 / spec.resolution
+        on_map = dijkstra(graphs[0], directed=True, indices=source, limit=reach)[cells]
+        near = np.isfinite(on_map)
+        if near.sum() < 2:
+            continue
+        allowed = _DETOUR_FACTOR * on_map[near] + _DETOUR_SLACK / spec.resolution
+        true_way = dijkstra(
+            graphs[1], directed=True, indices=source, limit=float(allowed.max()) + 1.0
+        )[cells[near]]
+        if np.any(true_way > allowed):
+            openings += 1
+    return openings

@@ -40,10 +40,15 @@ from ..geometry import GridSpec, Pose
 from ..io.maps import MapData
 from ..io.records import OdomRecord, Record, ScanRecord
 from ..mapping.localization import LocalizeOptions, Tracker
-from ..mapping.occupancy import OccupancyGrid
+from ..mapping.occupancy import OccupancyGrid, occupancy_grid
 from ..planning.grid import SweepStats, ValueIteration, descend_path
 from ..sensing.network import SonarNetwork
 from .records import ExplorationStats, PlannerCost, ValueSnapshot
+
+# Scans the robot's own map holds a scan's free evidence back (2 s at 5 scans/s) with the
+# "walls" integration: long enough for a wall next to the robot to be seen, short enough for
+# the space it has looked at to count as explored when it plans.
+EXPLORE_FREE_LAG = 10
 
 __all__ = [
     "MappingDriver",
@@ -147,6 +152,11 @@ class MappingDriver:
         Keep the value function of every n-th update for the picture.
     replan_every : int
         Bring the value function up to date every n scans (0: only when a goal is due).
+    integration : str
+        How the robot's map folds scans in: "walls" or "paper"
+        (:func:`thrunmap.mapping.occupancy.occupancy_grid`).
+    free_lag : int
+        Scans the "walls" integration holds a scan's free evidence back.
 
     Attributes
     ----------
@@ -186,8 +196,11 @@ class MappingDriver:
         compare_planners: bool = False,
         snapshot_every: int = 20,
         replan_every: int = 5,
+        integration: str = "walls",
+        free_lag: int = EXPLORE_FREE_LAG,
     ) -> None:
-        self.grid = OccupancyGrid(spec, gamma=gamma)
+        # The robot plans on its map as it goes: free evidence is held back only briefly.
+        self.grid = occupancy_grid(spec, gamma=gamma, integration=integration, free_lag=free_lag)
         if init is not None:
             self.grid.set_log_odds(*init)
         self.interpreter = interpreter

@@ -121,6 +121,9 @@ class GoalDriver(MappingDriver):
         # not looking for doors, and a door that closed must stop being a way through).
         kwargs.setdefault("block", 0.0)
         kwargs.setdefault("doubt", 0.0)
+        # Nor is free evidence held back: a doorway the robot looks through must open at once,
+        # or it routes round while the free evidence waits (the occupied evidence does not).
+        kwargs.setdefault("free_lag", 0)
         super().__init__(spec, interpreter, **kwargs)
         self.goal, self.tolerance, self.hold, self.patience = goal, tolerance, hold, patience
         self._waiting_since: float | None = None

@@ -4,12 +4,21 @@
 cell, ``L_T = gamma * L_{T-1} + (logit(p_T) - logit(p0))``, where ``p_T`` is the scan's local
 interpretation at the cell (0.5, i.e. nothing, outside its range). The prior p0 = 0.5 drops out.
 
+The "walls" integration (``free_stop``, ``free_lag``; docs/occupancy.md) keeps the sum but
+respects what the map knows: a scan's free evidence is held back a number of scans and then
+added only where no strongly occupied cell lies between the robot and the cell. A sonar
+reading at steep incidence misses its echo and reads long; the paper's integration lets it
+clear the space behind a wall seen many times, and a tour's worth of such readings paints the
+outside of a building free.
+
 The map folder format (map_server yaml + pgm, ``map.npz``) is :mod:`thrunmap.io.maps`.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +28,26 @@ from scipy import ndimage
 from ..errors import GridError, MapError
 from ..geometry import GridSpec, Pose
 
-__all__ = ["OccupancyGrid"]
+__all__ = ["FREE_LAG", "FREE_STOP", "INTEGRATIONS", "OccupancyGrid", "occupancy_grid"]
+
+# How scans are folded in (docs/occupancy.md, "Integration"): "walls", a scan's free evidence
+# is held back FREE_LAG scans and then stops at cells with P(occupied) >= FREE_STOP on its
+# ray; "paper", [Thr98] equation (1) as it stands.
+INTEGRATIONS = ("walls", "paper")
+FREE_STOP = 0.7
+FREE_LAG = 100
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A scan's free evidence held back by ``OccupancyGrid.free_lag``."""
+
+    box: tuple[int, int, int, int]
+    free: NDArray[np.bool_]
+    evidence: NDArray[np.float64]
+    cell: tuple[int, int]
+    reach: float
+    scan: int
 
 
 @dataclass
@@ -41,6 +69,15 @@ class OccupancyGrid:
         Local probabilities are clipped to [p_clip, 1 - p_clip].
     update_margin : float
         Least distance of a local probability from 0.5 that counts as evidence.
+    free_stop : float or None
+        None: every scan's evidence goes in as it comes ([Thr98] eq. 1). Otherwise a
+        scan's free evidence (local P < 0.5) does not reach cells that lie more than a cell
+        behind a cell of P(occupied) >= ``free_stop`` on the straight line from the robot:
+        a wall the map holds is not cleared by a specular reading through it.
+    free_lag : int
+        With ``free_stop``, scans a scan's free evidence is held back before that test, so
+        that walls seen just after a specular reading still stop it; occupied evidence goes
+        in at once. :meth:`flush` folds in what is still held.
     values : (rows, cols) ndarray of float64
         Log-odds divided by ``scale``.
     explored : (rows, cols) ndarray of bool
@@ -53,8 +90,8 @@ class OccupancyGrid:
     Raises
     ------
     MapError
-        When ``gamma`` is not in (0, 1], ``p_clip`` not in (0, 0.5) or ``update_margin`` not
-        in [0, 0.5).
+        When ``gamma`` is not in (0, 1], ``p_clip`` not in (0, 0.5), ``update_margin`` not
+        in [0, 0.5), ``free_stop`` not in (0.5, 1) or ``free_lag`` negative.
     GridError
         When the grid does not fit in memory.
     """
@@ -63,10 +100,14 @@ class OccupancyGrid:
     gamma: float = 0.9999
     p_clip: float = 0.02
     update_margin: float = 0.15
+    free_stop: float | None = None
+    free_lag: int = 0
     values: NDArray[np.float64] = field(init=False)
     explored: NDArray[np.bool_] = field(init=False)
     scale: float = field(init=False, default=1.0)
     scans: int = field(init=False, default=0)
+    _pending: deque[_Pending] = field(init=False, default_factory=deque, repr=False)
+    _held: NDArray[np.float64] | None = field(init=False, default=None, repr=False)
 
     def __post_init__(self) -> None:
         """Check the parameters and start from an empty map (log-odds 0, nothing explored)."""
@@ -76,6 +117,10 @@ class OccupancyGrid:
             raise MapError(f"p_clip must be in (0, 0.5), got {self.p_clip}.")
         if not 0.0 <= self.update_margin < 0.5:
             raise MapError(f"update_margin must be in [0, 0.5), got {self.update_margin}.")
+        if self.free_stop is not None and not 0.5 < self.free_stop < 1.0:
+            raise MapError(f"free_stop must be in (0.5, 1), got {self.free_stop}.")
+        if self.free_lag < 0:
+            raise MapError(f"free_lag must be at least 0, got {self.free_lag}.")
         try:
             self.values = np.zeros(self.spec.shape, dtype=np.float64)
             self.explored = np.zeros(self.spec.shape, dtype=bool)
@@ -157,13 +202,92 @@ class OccupancyGrid:
         window = self._window(local, pose, local_resolution)
         if window is None:
             return
-        (r0, r1, c0, c1), p = window
+        box, p = window
         said = np.abs(p - 0.5) > self.update_margin
+        evidence = self._evidence(p, said)
+        r0, r1, c0, c1 = box
+        if self.free_stop is None:
+            self.values[r0:r1, c0:c1] += evidence / self.scale
+            self.explored[r0:r1, c0:c1] |= said
+            return
+        # Occupied evidence now; free evidence after the lag, where no wall hides it then.
+        free = said & (p < 0.5)
+        held = np.where(free, evidence, 0.0)
+        self.values[r0:r1, c0:c1] += (evidence - held) / self.scale
+        self.explored[r0:r1, c0:c1] |= said & ~free
+        if self._held is None:
+            self._held = np.zeros(self.spec.shape, dtype=np.float64)
+        self._held[r0:r1, c0:c1] += held
+        cell = self.spec.cell_from_point(pose.x, pose.y)
+        reach = (local.shape[0] // 2 + 1) * local_resolution
+        self._pending.append(_Pending(box, free, held, cell, reach, self.scans))
+        while len(self._pending) > self.free_lag:
+            self._apply_free(self._pending.popleft())
+
+    def flush(self) -> None:
+        """Fold in the free evidence still held back by ``free_lag``, oldest first.
+
+        Call it when the scans end, before the map is read as final; integrating more
+        scans afterwards is allowed.
+        """
+        while self._pending:
+            self._apply_free(self._pending.popleft())
+
+    def _apply_free(self, item: _Pending) -> None:
+        """Add a held-back scan's free evidence where no strongly occupied cell hides it."""
+        r0, r1, c0, c1 = item.box
+        assert self._held is not None
+        self._held[r0:r1, c0:c1] -= item.evidence
+        if not self._pending:
+            self._held[...] = 0.0  # no rounding left behind
+        free = item.free & ~self._shadowed(item.box, item.cell, item.reach)
+        # The evidence decays as if it had been added on time ([Thr98] section 2.4).
+        weight = self.gamma ** (self.scans - item.scan) / self.scale
+        self.values[r0:r1, c0:c1] += np.where(free, item.evidence, 0.0) * weight
+        self.explored[r0:r1, c0:c1] |= free
+
+    def _evidence(self, p: NDArray[np.float64], said: NDArray[np.bool_]) -> NDArray[np.float64]:
+        """Return the log-odds of ``p`` (clipped) where ``said``, 0 elsewhere."""
         q = np.clip(p, self.p_clip, 1.0 - self.p_clip)
         evidence = np.log(q / (1.0 - q))
         evidence[~said] = 0.0
-        self.values[r0:r1, c0:c1] += evidence / self.scale
-        self.explored[r0:r1, c0:c1] |= said
+        return evidence
+
+    def _shadowed(
+        self, window: tuple[int, int, int, int], cell: tuple[int, int], reach: float
+    ) -> NDArray[np.bool_]:
+        """Mark the window's cells that a strongly occupied cell hides from the robot's cell.
+
+        A cell is hidden when, on the straight line from the robot to it, a cell at least
+        one cell nearer holds log-odds of at least ``logit(free_stop)`` (counting the free
+        evidence still held back). The strongly occupied cell itself is never hidden, so a
+        wall that is gone (an opened door) is still worn away from its near face.
+        """
+        r0, r1, c0, c1 = window
+        assert self.free_stop is not None
+        threshold = math.log(self.free_stop / (1.0 - self.free_stop))
+        # The map as it will stand once the free evidence held back is in.
+        log_odds = self.values[r0:r1, c0:c1] * self.scale
+        if self._held is not None:
+            log_odds = log_odds + self._held[r0:r1, c0:c1]
+        strong = log_odds >= threshold
+        if not strong.any():
+            return np.zeros(strong.shape, dtype=bool)
+        # Strategy: march rays from the robot's cell to the first strong cell, on tables of
+        # cell offsets made once per reach (_polar); a cell is hidden when it lies more than a
+        # cell beyond that distance on its ray. Written here because the shadow depends on
+        # the map as it stands when each scan arrives.
+        samples, along, ray_of, distance = _polar(math.ceil(reach / self.spec.resolution) + 2)
+        k = (distance.shape[0] - 1) // 2
+        cr, cc = cell
+        rows = slice(r0 - cr + k, r1 - cr + k)
+        cols = slice(c0 - cc + k, c1 - cc + k)
+        square = np.zeros(distance.shape, dtype=bool)
+        square[rows, cols] = strong
+        hit = square.ravel()[samples]
+        index = np.argmax(hit, axis=1)
+        first = np.where(hit[np.arange(len(index)), index], along[np.arange(len(index)), index], np.inf)
+        return np.asarray(distance[rows, cols] > first[ray_of[rows, cols]] + 1.0)
 
     def _window(
         self, local: NDArray[np.float32], pose: Pose, local_resolution: float
@@ -186,6 +310,29 @@ class OccupancyGrid:
         return (r0, r1, c0, c1), _bilinear(local, ly, lx)
 
 
+@functools.cache
+def _polar(
+    k: int,
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+    """Return the ray tables of the square of cell offsets -k..k around a centre cell.
+
+    Returns ``(samples, along, ray_of, distance)``: per ray (one per cell of arc at radius
+    k) its samples, half a cell apart, as flat indices into the (2k+1) x (2k+1) square and
+    their distances from the centre in cells, both (rays, 2k) arrays; and per cell of the
+    square, the ray through its centre and its distance from the centre, in cells.
+    """
+    rays = max(8, math.ceil(2.0 * math.pi * k))
+    angles = np.arange(rays) * (2.0 * math.pi / rays)
+    steps = np.arange(1, 2 * k + 1) * 0.5
+    dr = np.rint(np.sin(angles)[:, None] * steps[None, :]).astype(np.int64)
+    dc = np.rint(np.cos(angles)[:, None] * steps[None, :]).astype(np.int64)
+    samples = (dr + k) * (2 * k + 1) + (dc + k)
+    off = np.arange(-k, k + 1, dtype=np.float64)
+    oy, ox = np.meshgrid(off, off, indexing="ij")
+    ray_of = np.rint(np.arctan2(oy, ox) * (rays / (2.0 * math.pi))).astype(np.int64) % rays
+    return samples, np.hypot(dr, dc).astype(np.float64), ray_of, np.hypot(oy, ox)
+
+
 def _bilinear(
     image: NDArray[np.float32], rows: NDArray[np.float64], cols: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -194,4 +341,53 @@ def _bilinear(
         ndimage.map_coordinates(
             image.astype(np.float64), [rows, cols], order=1, mode="constant", cval=0.5
         )
+    )
+
+
+def occupancy_grid(
+    spec: GridSpec,
+    *,
+    gamma: float = 0.9999,
+    update_margin: float = 0.15,
+    integration: str = "walls",
+    free_lag: int = FREE_LAG,
+) -> OccupancyGrid:
+    """Return an empty occupancy grid that integrates scans the way ``integration`` says.
+
+    Parameters
+    ----------
+    spec : GridSpec
+        The grid's layout, metres.
+    gamma : float
+        Decay of old evidence per scan, in (0, 1].
+    update_margin : float
+        Least distance of a local probability from 0.5 that counts as evidence.
+    integration : str
+        One of :data:`INTEGRATIONS`.
+    free_lag : int
+        Scans a scan's free evidence is held back with "walls".
+
+    Returns
+    -------
+    OccupancyGrid
+        The grid; with "walls", call its ``flush`` when the scans end.
+
+    Raises
+    ------
+    MapError
+        When ``integration`` is not one of :data:`INTEGRATIONS` or ``free_lag`` is negative.
+    """
+    if integration not in INTEGRATIONS:
+        raise MapError(
+            f"Unknown integration '{integration}'; choose one of {', '.join(INTEGRATIONS)}."
+        )
+    if free_lag < 0:
+        raise MapError(f"free_lag must be at least 0, got {free_lag}.")
+    walls = integration == "walls"
+    return OccupancyGrid(
+        spec,
+        gamma=gamma,
+        update_margin=update_margin,
+        free_stop=FREE_STOP if walls else None,
+        free_lag=free_lag if walls else 0,
     )

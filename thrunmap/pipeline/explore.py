@@ -71,6 +71,9 @@ class DriveOptions:
         A map folder to start from instead of an empty map.
     compare_planners : bool
         Also time the other ways of re-planning beside the one the robot uses.
+    integration : str
+        How the robot's map folds scans in: "walls" (free evidence held back 10 scans and
+        stopped at walls the map holds) or "paper" ([Thr98] eq. 1).
     """
 
     mode: Literal["explore", "goal"] = "explore"
@@ -80,6 +83,7 @@ class DriveOptions:
     resolution: float = RESOLUTION
     init_map: Path | None = None
     compare_planners: bool = False
+    integration: str = "walls"
 
 
 def make_driver(world: World, config: SimConfig, options: DriveOptions) -> MappingDriver:
@@ -134,6 +138,7 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
         "init": init,
         "compare_planners": options.compare_planners,
         "radius": world.robot_radius,
+        "integration": options.integration,
     }
     if options.mode == "goal":
         if options.goal is None:
@@ -622,6 +627,7 @@ def write_driver_outputs(
     from ._files import write_map_folder
 
     driver = watch.driver
+    driver.grid.flush()  # the free evidence still held back, before the map is written
     s = driver.stats
     true_xy = np.array([[p.x, p.y] for p in watch.truths]).reshape(-1, 2)
     est_xy = np.array([[p.x, p.y] for p in s.estimates]).reshape(-1, 2)

@@ -18,7 +18,7 @@ from ..io.logs import LogReader, LogWriter
 from ..io.maps import MapData, read_map
 from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import read_tum
-from ..mapping.occupancy import OccupancyGrid
+from ..mapping.occupancy import OccupancyGrid, occupancy_grid
 from ..trajectory import Trajectory
 from ._files import check_outputs, map_data, staged_outputs, write_map_folder
 from .sensors import interpreter_for
@@ -34,8 +34,6 @@ _OCCUPANCY = {f.name: f.default for f in fields(OccupancyGrid) if f.default is n
 GAMMA: float = _OCCUPANCY["gamma"]
 UPDATE_MARGIN: float = _OCCUPANCY["update_margin"]
 RESOLUTION = 0.15
-
-
 @dataclass(frozen=True)
 class GridOptions:
     """What ``thrunmap build-grid`` integrates and how (see its --help).
@@ -67,6 +65,8 @@ class GridOptions:
         Margin beyond the poses' box and the sensor's reach, metres.
     update_margin : float
         Least distance of a local probability from 0.5 that counts as evidence.
+    integration : str
+        "walls" (free evidence stops at walls the map holds) or "paper" ([Thr98] eq. 1).
     """
 
     poses: str = "odom"  # "odom", "truth", or a TUM file path
@@ -81,6 +81,7 @@ class GridOptions:
     score: bool = True
     extent_margin: float = 1.0
     update_margin: float = UPDATE_MARGIN
+    integration: str = "walls"
 
 
 @dataclass(frozen=True)
@@ -197,7 +198,8 @@ def integrate_scans(
 ) -> None:
     """Integrate every scan's local map into ``grid`` at its pose, in order.
 
-    The scans are interpreted in blocks of 64 (the interpreter's batched path).
+    The scans are interpreted in blocks of 64 (the interpreter's batched path); the grid's
+    held-back free evidence is flushed at the end.
 
     Parameters
     ----------
@@ -220,6 +222,7 @@ def integrate_scans(
             grid.integrate(local, pose, local_resolution=interp.grid.resolution)
         if progress is not None:
             progress((start + len(block)) / len(scans))
+    grid.flush()
 
 
 def grid_spec_for(
@@ -333,7 +336,12 @@ def build_grid(
         )
     xy = np.array([[p.x, p.y] for _, p in usable])
     spec = grid_spec_for(options, xy, interp.grid.max_range, init)
-    grid = OccupancyGrid(spec, gamma=options.gamma, update_margin=options.update_margin)
+    grid = occupancy_grid(
+        spec,
+        gamma=options.gamma,
+        update_margin=options.update_margin,
+        integration=options.integration,
+    )
     if init is not None:
         r0 = round((init.spec.origin_y - spec.origin_y) / spec.resolution)
         c0 = round((init.spec.origin_x - spec.origin_x) / spec.resolution)
@@ -350,6 +358,7 @@ def build_grid(
         "sensor": options.sensor,
         "model": str(options.model) if options.model else None,
         "gamma": options.gamma,
+        "integration": options.integration,
         "resolution": options.resolution,
         "scans": len(usable),
         "scans_without_pose": len(scans) - len(usable),

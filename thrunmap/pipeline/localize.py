@@ -23,12 +23,19 @@ from ..io.logs import LogReader
 from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import write_tum
 from ..mapping.localization import LocalizeOptions, localize
-from ..mapping.occupancy import OccupancyGrid
+from ..mapping.occupancy import OccupancyGrid, occupancy_grid
 from ..mapping.posegraph import SmoothOptions, SmoothResult, smooth
 from ..mapping.scanmatch import scan_points
 from ..trajectory import Trajectory
 from ._files import check_outputs, map_data, output_folder, write_map_files
-from .grid import GAMMA, RESOLUTION, UPDATE_MARGIN, GridOptions, grid_spec_for, integrate_scans
+from .grid import (
+    GAMMA,
+    RESOLUTION,
+    UPDATE_MARGIN,
+    GridOptions,
+    grid_spec_for,
+    integrate_scans,
+)
 from .sensors import interpreter_for
 
 if TYPE_CHECKING:
@@ -64,6 +71,10 @@ class LocalizeJob:
         (:mod:`thrunmap.mapping.posegraph`) and build the map from those.
     smooth_options : SmoothOptions or None
         How; None: ``SmoothOptions.for_sensor(sensor)``.
+    integration : str
+        How the written maps fold the scans in at the final poses: "walls" or "paper"
+        (:func:`thrunmap.pipeline.grid.occupancy_grid`). The map the tracker matches against
+        is always built as the paper does, scan by scan.
     """
 
     sensor: str = "network"  # "network", "classic" or "laser"
@@ -77,6 +88,7 @@ class LocalizeJob:
     options: LocalizeOptions | None = None  # None: LocalizeOptions.tuned(sensor)
     smooth: bool = False
     smooth_options: SmoothOptions | None = None  # None: SmoothOptions.for_sensor(sensor)
+    integration: str = "walls"
 
 
 @dataclass(frozen=True)
@@ -320,11 +332,14 @@ def localize_log(
     margin = GridOptions(extent_margin=room, resolution=job.resolution)
     spec = grid_spec_for(margin, xy, interp.grid.max_range, None)
     grid = OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
-    dead = (
-        OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
-        if odom is not None
-        else None
-    )
+
+    def new_grid() -> OccupancyGrid:
+        """An empty grid for a written map, integrating as the job says."""
+        return occupancy_grid(
+            spec, gamma=job.gamma, update_margin=job.update_margin, integration=job.integration
+        )
+
+    dead = new_grid() if odom is not None else None
     options = job.options or LocalizeOptions.tuned("laser" if job.sensor == "laser" else "sonar")
     result = localize(
         [s for s, _ in usable],
@@ -336,11 +351,14 @@ def localize_log(
         progress=None if progress is None else _fraction(progress, len(usable)),
     )
     times, poses = result.times, result.poses
+    if dead is not None:
+        dead.flush()
     forward_poses = poses
     smoothed: SmoothResult | None = None
     forward_grid: OccupancyGrid | None = None
+    used = [s for s, _ in usable]
+    paper = job.integration == "paper"
     if job.smooth:
-        used = [s for s, _ in usable]
         smoothed = smooth(
             poses,
             [scan_points(sc.ranges, sc.angles, sc.range_max) for sc in used],
@@ -348,7 +366,12 @@ def localize_log(
         )
         poses = smoothed.poses
         forward_grid = grid
-        grid = OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
+        if not paper:
+            forward_grid = new_grid()
+            integrate_scans(interp, forward_grid, used, forward_poses)
+    if job.smooth or not paper:
+        # The written map: the scans folded in at the final poses.
+        grid = new_grid()
         integrate_scans(interp, grid, used, poses)
     anchor = {"t": times[0], "pose": [poses[0].x, poses[0].y, poses[0].theta]}
     localized: TrajectoryErrors | None = None
@@ -374,6 +397,7 @@ def localize_log(
         "sensor": job.sensor,
         "model": str(job.model) if job.model else None,
         "gamma": job.gamma,
+        "integration": job.integration,
         "resolution": job.resolution,
         "scans": len(usable),
         "anchor": anchor,

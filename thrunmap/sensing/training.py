@@ -73,13 +73,14 @@ class ScanSet:
     poses: NDArray[np.float64]
     grid: LocalGrid
 
-    def targets(self, hidden: float | None) -> NDArray[np.float32]:
-        """Return the training targets: the occupancy where seen, ``hidden`` elsewhere.
+    def targets(self, hidden: str) -> NDArray[np.float32]:
+        """Return the training targets: the occupancy where seen; behind surfaces by ``hidden``.
 
         Parameters
         ----------
-        hidden : float or None
-            The target of cells the scan could not know; None: their occupancy too.
+        hidden : str
+            The target of cells the scan could not know: "soft", 0.5; "true", their
+            occupancy; "cautious", 1 where occupied and 0.5 where free (never free unseen).
 
         Returns
         -------
@@ -87,7 +88,11 @@ class ScanSet:
             Targets in [0, 1] per scan and in-range cell.
         """
         occ = self.occupied.astype(np.float32)
-        return occ if hidden is None else np.where(self.seen, occ, np.float32(hidden))
+        if hidden == "true":
+            return occ
+        if hidden == "cautious":
+            return np.where(self.seen | self.occupied, occ, np.float32(0.5))
+        return np.where(self.seen, occ, np.float32(0.5))
 
 
 def sample_scans(
@@ -172,7 +177,7 @@ def _examples(
     sonar: SonarModel,
     per_scan: int,
     rng: np.random.Generator,
-    hidden: float | None,
+    hidden: str,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
     """Return inputs (N, 6) and targets (N,) for up to ``per_scan`` random cells per scan."""
     xs, ys = [], []
@@ -227,8 +232,9 @@ class TrainConfig:
         Named worlds the result is scored on; each one of :data:`EVALUATION_WORLDS`.
     test_scans_per_world : int
         Test scans per world.
-    hidden_target : float or None
-        Target of cells the scan could not know; None: their occupancy.
+    hidden_target : str
+        Target of cells the scan could not know (:meth:`ScanSet.targets`): "soft", "true"
+        or "cautious".
 
     Raises
     ------
@@ -251,7 +257,7 @@ class TrainConfig:
     seed: int = 0
     test_worlds: tuple[str, ...] = ("map1", "map2", "map3")
     test_scans_per_world: int = 60
-    hidden_target: float | None = 0.5
+    hidden_target: str = "soft"
 
     def __post_init__(self) -> None:
         """Reject test worlds that are not evaluation worlds."""

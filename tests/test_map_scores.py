@@ -1,0 +1,119 @@
+"""The planner's map scores (false free beyond walls, wall and margin recall, false openings,
+largest free component) on maps made from the truth of procedural office floors, whose
+generator knows every room and door: a perfect map scores perfectly, and each kind of damage
+moves exactly the score meant to catch it."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from thrunmap.evaluation.scoring import MapScore, score_map
+from thrunmap.geometry import GridSpec, Pose
+from thrunmap.io.maps import MapData
+from thrunmap.sim.generator import OfficePlan, office_plan
+from thrunmap.sim.raster import reachable_free, world_grid_spec
+from thrunmap.trajectory import Trajectory
+
+RES = 0.15
+TRUTH = Trajectory.of([0.0], [Pose(0.0, 0.0, 0.0)])
+
+
+@cache
+def _plan(seed: int) -> tuple[OfficePlan, GridSpec, NDArray[np.bool_]]:
+    plan = office_plan(seed)
+    spec = world_grid_spec(plan.world, RES)
+    return plan, spec, reachable_free(plan.world, spec)
+
+
+def _score(plan: OfficePlan, spec: GridSpec, free: NDArray[np.bool_]) -> MapScore:
+    """Score a map that calls ``free`` free (P 0.02) and every other cell occupied (0.98)."""
+    p = np.where(free, 0.02, 0.98).astype(np.float32)
+    data = MapData(
+        spec, p, np.log(p / (1 - p)), np.ones(spec.shape, dtype=bool), {"poses": "truth"}
+    )
+    return score_map(data, plan.world, TRUTH)
+
+
+def _box(spec: GridSpec, x0: float, y0: float, x1: float, y1: float) -> NDArray[np.bool_]:
+    cols = spec.xs_of_cols(np.arange(spec.cols))
+    rows = spec.ys_of_rows(np.arange(spec.rows))
+    return ((rows >= y0) & (rows <= y1))[:, None] & ((cols >= x0) & (cols <= x1))[None, :]
+
+
+def _neighbours(plan: OfficePlan) -> tuple[tuple[float, float, float, float], ...] | None:
+    """Two rooms side by side sharing a wall: the hole through it (x0, y0, x1, y1)."""
+    for a in plan.rooms:
+        for b in plan.rooms:
+            gap = b[0] - a[2]
+            low, high = max(a[1], b[1]), min(a[3], b[3])
+            if 0.0 < gap < 0.5 and high - low > 2.0:
+                y = (low + high) / 2.0
+                return ((a[2] - 0.6, y - 0.3, b[0] + 0.6, y + 0.3),)
+    return None
+
+
+def _seed_with_neighbours() -> tuple[int, tuple[float, float, float, float]]:
+    for seed in range(20):
+        holes = _neighbours(_plan(seed)[0])
+        if holes:
+            return seed, holes[0]
+    raise AssertionError("no office floor among 20 has two rooms side by side")
+
+
+def test_a_perfect_map_scores_perfectly() -> None:
+    plan, spec, free = _plan(_seed_with_neighbours()[0])
+    score = _score(plan, spec, free)
+    assert score.false_free_beyond == 0
+    assert score.false_openings == 0
+    assert score.wall_recall == 1.0
+    assert score.margin_recall > 0.99  # cell centres near the margin's edge may round apart
+    assert score.largest_free_component == pytest.approx(score.truth_free_cells, rel=0.01)
+    assert score.accuracy > 0.99
+
+
+def test_a_hole_through_a_wall_between_rooms_is_one_false_opening() -> None:
+    seed, hole = _seed_with_neighbours()
+    plan, spec, free = _plan(seed)
+    holed = free | _box(spec, *hole)
+    score = _score(plan, spec, holed)
+    assert score.false_openings == 1
+    assert score.wall_recall < 1.0
+    assert 0 < score.false_free_beyond < 30  # only the wall's own cells
+
+
+def test_free_space_beyond_the_outer_walls_is_false_free_but_no_opening() -> None:
+    plan, spec, free = _plan(_seed_with_neighbours()[0])
+    xmin, ymin, xmax, ymax = plan.world.bounds()
+    outside = ~_box(spec, xmin - 0.05, ymin - 0.05, xmax + 0.05, ymax + 0.05)
+    score = _score(plan, spec, free | outside)
+    assert score.false_free_beyond == int(outside.sum())
+    assert score.false_free_beyond_fraction > 0.1
+    assert score.false_openings == 0
+    assert score.wall_recall == 1.0
+
+
+def test_a_margin_drawn_a_cell_thin_is_no_opening_and_no_gap_in_a_wall() -> None:
+    from scipy import ndimage
+
+    plan, spec, free = _plan(_seed_with_neighbours()[0])
+    thin = ndimage.binary_dilation(free)  # one cell into the C-space margin everywhere
+    score = _score(plan, spec, thin)
+    assert score.false_openings == 0
+    assert score.false_free_beyond == 0
+    assert score.wall_recall == 1.0
+    assert score.margin_recall < 0.1
+
+
+def test_a_closed_door_shrinks_the_largest_free_component() -> None:
+    plan, spec, free = _plan(_seed_with_neighbours()[0])
+    door = plan.doors[0]
+    (x0, y0), (x1, y1) = door.ends
+    pad = 0.6
+    shut = free & ~_box(spec, x0 - pad, y0 - pad, x1 + pad, y1 + pad)
+    score = _score(plan, spec, shut)
+    assert score.largest_free_component < 0.97 * score.truth_free_cells
+    assert score.false_openings == 0
