@@ -55,6 +55,12 @@ def _print_score(console: Any, score: MapScore) -> None:
         f"{score.cross_entropy:.3f}, accuracy {score.accuracy:.3f}, AUC {score.auc:.3f}; "
         f"{score.free_explored_fraction:.1%} of the free C-space explored"
     )
+    console.print(
+        f"for planning: {score.false_free_beyond_fraction:.1%} of the free cells beyond walls, "
+        f"wall recall {score.wall_recall:.1%}, {score.false_openings} false opening(s), "
+        f"largest free piece {score.largest_free_component:,} cells "
+        f"(true free C-space {score.truth_free_cells:,})"
+    )
 
 
 @click.command("build-grid")
@@ -137,10 +143,11 @@ def build_grid(
     evidence decayed by GAMMA per scan. With --integration walls (the default) a scan's
     free evidence is held back 100 scans and then stops at cells the map holds as occupied
     (P >= 0.7) on its ray, so specular readings do not clear space behind known walls;
-    --integration paper adds every scan as the paper does. Writes OUT/map.yaml + map.pgm (ROS map_server,
-    trinary), map.npz (probabilities, log-odds, explored mask), map.png, map_relief.png, and,
-    when the log carries its world, map_score.json (cross-entropy, accuracy and AUC on explored
-    cells against the ground-truth C-space).
+    --integration paper adds every scan as the paper does. Writes OUT/map.yaml + map.pgm
+    (ROS map_server, trinary), map.npz (probabilities, log-odds, explored mask), map.png,
+    map_relief.png, and, when the log carries its world, map_score.json (cross-entropy,
+    accuracy and AUC on explored cells against the ground-truth C-space, and the planner's
+    scores: free space beyond walls, wall recall, false openings, the largest free piece).
 
     \b
     Examples:

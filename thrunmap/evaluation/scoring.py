@@ -36,7 +36,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
 from numpy.typing import NDArray
 from scipy import ndimage
 
@@ -205,7 +204,7 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
     reach = world.robot_radius + spec.resolution
     solid_fine = distance_field(fine, world.obstacles(0.0), max_distance=spec.resolution)
     solid = _lookup_float(fine, solid_fine, wx, wy, outside=math.inf) < spec.resolution / 2.0
-    k = int(math.ceil(reach / spec.resolution))
+    k = math.ceil(reach / spec.resolution)
     yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
     disc = np.hypot(yy, xx) * spec.resolution <= reach + 1e-9
     walls = solid & (gap <= reach) & ndimage.binary_dilation(known_free, structure=disc)
@@ -257,9 +256,7 @@ _DETOUR_FACTOR = 1.5
 _DETOUR_SLACK = 1.0
 
 
-def false_openings(
-    map_free: NDArray[np.bool_], gap: NDArray[np.float64], spec: GridSpec
-) -> int:
+def false_openings(map_free: NDArray[np.bool_], gap: NDArray[np.float64], spec: GridSpec) -> int:
     """Count the pieces of a map's false free space that join parts the truth keeps apart.
 
     Parameters

@@ -40,7 +40,7 @@ from ..geometry import GridSpec, Pose
 from ..io.maps import MapData
 from ..io.records import OdomRecord, Record, ScanRecord
 from ..mapping.localization import LocalizeOptions, Tracker
-from ..mapping.occupancy import OccupancyGrid, occupancy_grid
+from ..mapping.occupancy import occupancy_grid
 from ..planning.grid import SweepStats, ValueIteration, descend_path
 from ..sensing.network import SonarNetwork
 from .records import ExplorationStats, PlannerCost, ValueSnapshot

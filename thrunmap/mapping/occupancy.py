@@ -240,11 +240,11 @@ class OccupancyGrid:
         self._held[r0:r1, c0:c1] -= item.evidence
         if not self._pending:
             self._held[...] = 0.0  # no rounding left behind
-        free = item.free & ~self._shadowed(item.box, item.cell, item.reach)
+        seen = ~self._shadowed(item.box, item.cell, item.reach)
         # The evidence decays as if it had been added on time ([Thr98] section 2.4).
         weight = self.gamma ** (self.scans - item.scan) / self.scale
-        self.values[r0:r1, c0:c1] += np.where(free, item.evidence, 0.0) * weight
-        self.explored[r0:r1, c0:c1] |= free
+        self.values[r0:r1, c0:c1] += item.evidence * seen * weight
+        self.explored[r0:r1, c0:c1] |= item.free & seen
 
     def _evidence(self, p: NDArray[np.float64], said: NDArray[np.bool_]) -> NDArray[np.float64]:
         """Return the log-odds of ``p`` (clipped) where ``said``, 0 elsewhere."""
@@ -286,7 +286,9 @@ class OccupancyGrid:
         square[rows, cols] = strong
         hit = square.ravel()[samples]
         index = np.argmax(hit, axis=1)
-        first = np.where(hit[np.arange(len(index)), index], along[np.arange(len(index)), index], np.inf)
+        first = np.where(
+            hit[np.arange(len(index)), index], along[np.arange(len(index)), index], np.inf
+        )
         return np.asarray(distance[rows, cols] > first[ray_of[rows, cols]] + 1.0)
 
     def _window(
@@ -317,9 +319,10 @@ def _polar(
     """Return the ray tables of the square of cell offsets -k..k around a centre cell.
 
     Returns ``(samples, along, ray_of, distance)``: per ray (one per cell of arc at radius
-    k) its samples, half a cell apart, as flat indices into the (2k+1) x (2k+1) square and
-    their distances from the centre in cells, both (rays, 2k) arrays; and per cell of the
-    square, the ray through its centre and its distance from the centre, in cells.
+    k) its samples, half a cell apart (a ray crossing a one-cell line slantwise still
+    samples it), as flat indices into the (2k+1) x (2k+1) square and their distances from
+    the centre in cells, both (rays, 2k) arrays; and per cell of the square, the ray through
+    its centre and its distance from the centre, in cells.
     """
     rays = max(8, math.ceil(2.0 * math.pi * k))
     angles = np.arange(rays) * (2.0 * math.pi / rays)

@@ -34,6 +34,8 @@ _OCCUPANCY = {f.name: f.default for f in fields(OccupancyGrid) if f.default is n
 GAMMA: float = _OCCUPANCY["gamma"]
 UPDATE_MARGIN: float = _OCCUPANCY["update_margin"]
 RESOLUTION = 0.15
+
+
 @dataclass(frozen=True)
 class GridOptions:
     """What ``thrunmap build-grid`` integrates and how (see its --help).

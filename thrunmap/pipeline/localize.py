@@ -334,7 +334,7 @@ def localize_log(
     grid = OccupancyGrid(spec, gamma=job.gamma, update_margin=job.update_margin)
 
     def new_grid() -> OccupancyGrid:
-        """An empty grid for a written map, integrating as the job says."""
+        """Return an empty grid for a written map, integrating as the job says."""
         return occupancy_grid(
             spec, gamma=job.gamma, update_margin=job.update_margin, integration=job.integration
         )
