@@ -208,7 +208,7 @@ def ray_cast(pose: Pose, angles: np.ndarray, segments: np.ndarray, max_range: fl
     u = (w[None, :, 0] * d[:, None, 1] - w[None, :, 1] * d[:, None, 0]) / safe
     hit = ok & (t > 0) & (u >= 0) & (u <= 1)
     r = np.where(hit, t, np.inf).min(axis=1)
-    return np.minimum(r, max_range)
+    return np.asarray(np.minimum(r, max_range), dtype=np.float64)
 
 
 def loop_path(step: float, laps: float, r: float = 0.6) -> list[Pose]:
