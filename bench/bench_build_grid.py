@@ -58,18 +58,21 @@ def main() -> int:
 
     net = SonarNetwork.load(count=24, resolution=0.15)
     ranges = np.stack([s.ranges for s in scans])
-    t0 = time.perf_counter()
-    maps = net.local_maps(ranges)
-    t_interp = time.perf_counter() - t0
-    poses = [truth[round(s.t, 6)] for s in scans]
-    t_integrate = {}
-    for integration in ("walls", "paper"):
-        grid = occupancy_grid(GridSpec(0.15, -8.0, -8.0, 260, 330), integration=integration)
+    t_interp = float("inf")
+    for _ in range(3):  # the fastest of three: a shared machine's noise only adds time
         t0 = time.perf_counter()
-        for local, pose in zip(maps, poses, strict=True):
-            grid.integrate(local, pose, local_resolution=0.15)
-        grid.flush()
-        t_integrate[integration] = time.perf_counter() - t0
+        maps = net.local_maps(ranges)
+        t_interp = min(t_interp, time.perf_counter() - t0)
+    poses = [truth[round(s.t, 6)] for s in scans]
+    t_integrate = {"walls": float("inf"), "paper": float("inf")}
+    for _ in range(2):
+        for integration in t_integrate:
+            grid = occupancy_grid(GridSpec(0.15, -8.0, -8.0, 260, 330), integration=integration)
+            t0 = time.perf_counter()
+            for local, pose in zip(maps, poses, strict=True):
+                grid.integrate(local, pose, local_resolution=0.15)
+            grid.flush()
+            t_integrate[integration] = min(t_integrate[integration], time.perf_counter() - t0)
 
     print(f"map1 log: {n} sonar scans (10 minutes), 15 cm, the shipped 24-sonar network")
     print(f"build-grid end to end      {n / t_all:8,.0f} scans/s  ({t_all:.2f} s)")
@@ -79,6 +82,7 @@ def main() -> int:
         print(f"integration alone, {integration:6s}  {n / t:8,.0f} scans/s")
     print(f"end to end / interpretation alone: {t_interp / t_all:.2f}")
     print(f"  --integration paper: {t_interp / t_paper:.2f}")
+    print(f"walls / paper, end to end: {t_paper / t_all:.2f}")
     print(f"peak traced memory of an end-to-end run: {peak / 1e6:.1f} MB")
     print(f"target {TARGET:,.0f} scans/s: {'met' if n / t_all >= TARGET else 'NOT met'}")
     return 0
