@@ -190,3 +190,20 @@ def test_a_wall_seen_within_the_lag_hides_the_free_evidence_that_came_before() -
     grid.flush()
     assert value_at(grid, 1.5, 0.0) == 0.0
     assert value_at(grid, 0.5, 0.0) == pytest.approx(math.log(0.2 / 0.8))
+
+
+def test_free_evidence_next_to_the_robot_is_not_held_back() -> None:
+    grid = OccupancyGrid(SPEC, gamma=1.0, free_stop=0.7, free_lag=5, free_near=0.5)
+    grid.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    free = math.log(0.2 / 0.8)
+    assert value_at(grid, 0.3, 0.0) == pytest.approx(free)  # within 0.5 m: at once
+    assert value_at(grid, 1.5, 0.0) == 0.0  # farther: held back
+    grid.flush()
+    assert value_at(grid, 1.5, 0.0) == pytest.approx(free)
+    assert value_at(grid, 0.3, 0.0) == pytest.approx(free)  # not counted twice
+    # Next to the robot, a wall the map holds still stops it.
+    walled = _wall_grid(free_lag=5, free_near=2.0)
+    walled.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    assert value_at(walled, 1.5, 0.0) == 0.0
+    walled.flush()
+    assert value_at(walled, 1.5, 0.0) == 0.0

@@ -45,10 +45,12 @@ from ..planning.grid import SweepStats, ValueIteration, descend_path
 from ..sensing.network import SonarNetwork
 from .records import ExplorationStats, PlannerCost, ValueSnapshot
 
-# Scans the robot's own map holds a scan's free evidence back (2 s at 5 scans/s) with the
-# "walls" integration: long enough for a wall next to the robot to be seen, short enough for
-# the space it has looked at to count as explored when it plans.
-EXPLORE_FREE_LAG = 10
+# Scans the robot's own map holds a scan's free evidence back (6 s at 5 scans/s) with the
+# "walls" integration, long enough for the walls around the robot to be seen, and metres from
+# the robot within which free evidence goes in at once: the robot plans on its map and must
+# see the space next to it.
+EXPLORE_FREE_LAG = 30
+EXPLORE_FREE_NEAR = 1.0
 
 __all__ = [
     "MappingDriver",
@@ -156,7 +158,8 @@ class MappingDriver:
         How the robot's map folds scans in: "walls" or "paper"
         (:func:`thrunmap.mapping.occupancy.occupancy_grid`).
     free_lag : int
-        Scans the "walls" integration holds a scan's free evidence back.
+        Scans the "walls" integration holds a scan's free evidence back (beyond 1 m of the
+        robot; 0: none held back).
 
     Attributes
     ----------
@@ -200,7 +203,13 @@ class MappingDriver:
         free_lag: int = EXPLORE_FREE_LAG,
     ) -> None:
         # The robot plans on its map as it goes: free evidence is held back only briefly.
-        self.grid = occupancy_grid(spec, gamma=gamma, integration=integration, free_lag=free_lag)
+        self.grid = occupancy_grid(
+            spec,
+            gamma=gamma,
+            integration=integration,
+            free_lag=free_lag,
+            free_near=EXPLORE_FREE_NEAR if free_lag else 0.0,
+        )
         if init is not None:
             self.grid.set_log_odds(*init)
         self.interpreter = interpreter

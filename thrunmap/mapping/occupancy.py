@@ -78,6 +78,10 @@ class OccupancyGrid:
         With ``free_stop``, scans a scan's free evidence is held back before that test, so
         that walls seen just after a specular reading still stop it; occupied evidence goes
         in at once. :meth:`flush` folds in what is still held.
+    free_near : float
+        With ``free_stop``, metres from the robot within which free evidence is not held
+        back but goes in at once (still stopped by the walls the map holds then): a robot
+        planning on its map must see the space around it.
     values : (rows, cols) ndarray of float64
         Log-odds divided by ``scale``.
     explored : (rows, cols) ndarray of bool
@@ -91,7 +95,8 @@ class OccupancyGrid:
     ------
     MapError
         When ``gamma`` is not in (0, 1], ``p_clip`` not in (0, 0.5), ``update_margin`` not
-        in [0, 0.5), ``free_stop`` not in (0.5, 1) or ``free_lag`` negative.
+        in [0, 0.5), ``free_stop`` not in (0.5, 1), ``free_lag`` negative or ``free_near``
+        negative or not finite.
     GridError
         When the grid does not fit in memory.
     """
@@ -102,6 +107,7 @@ class OccupancyGrid:
     update_margin: float = 0.15
     free_stop: float | None = None
     free_lag: int = 0
+    free_near: float = 0.0
     values: NDArray[np.float64] = field(init=False)
     explored: NDArray[np.bool_] = field(init=False)
     scale: float = field(init=False, default=1.0)
@@ -121,6 +127,8 @@ class OccupancyGrid:
             raise MapError(f"free_stop must be in (0.5, 1), got {self.free_stop}.")
         if self.free_lag < 0:
             raise MapError(f"free_lag must be at least 0, got {self.free_lag}.")
+        if not (math.isfinite(self.free_near) and self.free_near >= 0.0):
+            raise MapError(f"free_near must be a distance of at least 0, got {self.free_near}.")
         try:
             self.values = np.zeros(self.spec.shape, dtype=np.float64)
             self.explored = np.zeros(self.spec.shape, dtype=bool)
@@ -212,14 +220,24 @@ class OccupancyGrid:
             return
         # Occupied evidence now; free evidence after the lag, where no wall hides it then.
         free = said & (p < 0.5)
+        cell = self.spec.cell_from_point(pose.x, pose.y)
+        reach = (local.shape[0] // 2 + 1) * local_resolution
+        if self.free_near > 0.0:
+            # Free evidence next to the robot goes in at once, where no wall hides it now.
+            near = free & (
+                self._distance(box, cell, reach) <= self.free_near / self.spec.resolution
+            )
+            near &= ~self._shadowed(box, cell, reach)
+            self.values[r0:r1, c0:c1] += np.where(near, evidence, 0.0) / self.scale
+            self.explored[r0:r1, c0:c1] |= near
+            free &= ~near
+            said &= ~near
         held = np.where(free, evidence, 0.0)
-        self.values[r0:r1, c0:c1] += (evidence - held) / self.scale
+        self.values[r0:r1, c0:c1] += np.where(said & ~free, evidence, 0.0) / self.scale
         self.explored[r0:r1, c0:c1] |= said & ~free
         if self._held is None:
             self._held = np.zeros(self.spec.shape, dtype=np.float64)
         self._held[r0:r1, c0:c1] += held
-        cell = self.spec.cell_from_point(pose.x, pose.y)
-        reach = (local.shape[0] // 2 + 1) * local_resolution
         self._pending.append(_Pending(box, free, held, cell, reach, self.scans))
         while len(self._pending) > self.free_lag:
             self._apply_free(self._pending.popleft())
@@ -252,6 +270,15 @@ class OccupancyGrid:
         evidence = np.log(q / (1.0 - q))
         evidence[~said] = 0.0
         return evidence
+
+    def _distance(
+        self, window: tuple[int, int, int, int], cell: tuple[int, int], reach: float
+    ) -> NDArray[np.float64]:
+        """Return each window cell's distance from the robot's cell, in cells."""
+        r0, r1, c0, c1 = window
+        distance = _polar(math.ceil(reach / self.spec.resolution) + 2)[3]
+        k = (distance.shape[0] - 1) // 2
+        return distance[r0 - cell[0] + k : r1 - cell[0] + k, c0 - cell[1] + k : c1 - cell[1] + k]
 
     def _shadowed(
         self, window: tuple[int, int, int, int], cell: tuple[int, int], reach: float
@@ -354,6 +381,7 @@ def occupancy_grid(
     update_margin: float = 0.15,
     integration: str = "walls",
     free_lag: int = FREE_LAG,
+    free_near: float = 0.0,
 ) -> OccupancyGrid:
     """Return an empty occupancy grid that integrates scans the way ``integration`` says.
 
@@ -369,6 +397,8 @@ def occupancy_grid(
         One of :data:`INTEGRATIONS`.
     free_lag : int
         Scans a scan's free evidence is held back with "walls".
+    free_near : float
+        Metres from the robot within which "walls" adds free evidence at once.
 
     Returns
     -------
@@ -393,4 +423,5 @@ def occupancy_grid(
         update_margin=update_margin,
         free_stop=FREE_STOP if walls else None,
         free_lag=free_lag if walls else 0,
+        free_near=free_near if walls else 0.0,
     )
