@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import GridError, ThrunmapError
 
 _A = TypeVar("_A", float, NDArray[np.float64])
+_T = TypeVar("_T", bound=np.generic)
 
 __all__ = [
     "MAX_GRID_CELLS",
@@ -423,31 +424,32 @@ class GridSpec:
 
     def lookup(
         self,
-        values: NDArray[np.bool_],
+        values: NDArray[_T],
         x: NDArray[np.float64],
         y: NDArray[np.float64],
         *,
-        outside: bool,
-    ) -> NDArray[np.bool_]:
+        outside: bool | float,
+    ) -> NDArray[_T]:
         """Look up the values of the cells containing world points.
 
         Parameters
         ----------
-        values : (rows, cols) ndarray of bool
-            One value per cell of this grid.
+        values : (rows, cols) ndarray
+            One value per cell of this grid (bool or numbers).
         x, y : ndarray of float64
             The points, metres, world frame; any shape, the same for both.
-        outside : bool
+        outside : bool or float
             The value for points off the grid.
 
         Returns
         -------
-        ndarray of bool
-            The value of the cell containing each point, with the shape of `x`.
+        ndarray
+            The value of the cell containing each point, with the shape of `x` and the
+            dtype of `values`.
         """
         r = np.floor((y - self.origin_y) / self.resolution).astype(np.int64)
         c = np.floor((x - self.origin_x) / self.resolution).astype(np.int64)
         inside = (r >= 0) & (r < self.rows) & (c >= 0) & (c < self.cols)
-        out = np.full(np.shape(x), outside, dtype=bool)
+        out = np.full(np.shape(x), outside, dtype=values.dtype)
         out[inside] = values[r[inside], c[inside]]
         return out

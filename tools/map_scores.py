@@ -40,6 +40,14 @@ MEASURES = (
 )
 
 
+PER_CELL = ("cross_entropy", "accuracy", "auc")
+
+
+def _better(key: str, a: float, b: float) -> bool:
+    """Whether score ``a`` beats ``b`` (cross-entropy lower, accuracy and AUC higher)."""
+    return a < b if key == "cross_entropy" else a > b
+
+
 def _folder(world: str) -> str:
     return world.replace(":", "_")
 
@@ -76,7 +84,6 @@ def table(scores: dict[str, Any]) -> list[str]:
     """The scores as a Markdown table; the better of network and classic in bold."""
     head = "| world | integration | interpreter | " + " | ".join(m[1] for m in MEASURES) + " |"
     lines = [head, "|" + "---|" * (3 + len(MEASURES))]
-    lower_better = {"cross_entropy", "false_free_beyond_fraction", "false_openings"}
     for world, by_integration in scores.items():
         for integration, by_sensor in by_integration.items():
             for sensor, s in by_sensor.items():
@@ -87,9 +94,8 @@ def table(scores: dict[str, Any]) -> list[str]:
                         cells.append(f"{s[key] / s['truth_free_cells']:.3f}")
                         continue
                     text = fmt.format(s[key])
-                    if key in ("cross_entropy", "accuracy", "auc"):
-                        better = s[key] < other[key] if key in lower_better else s[key] > other[key]
-                        text = f"**{text}**" if better else text
+                    if key in PER_CELL and _better(key, s[key], other[key]):
+                        text = f"**{text}**"
                     cells.append(text)
                 lines.append(f"| {world} | {integration} | {sensor} | " + " | ".join(cells) + " |")
     return lines
@@ -150,11 +156,9 @@ def main() -> int:
     print("\n".join(table(scores)))
     wins = {
         integration: all(
-            scores[w][integration]["network"][k] < scores[w][integration]["classic"][k]
-            if k == "cross_entropy"
-            else scores[w][integration]["network"][k] > scores[w][integration]["classic"][k]
-            for w in scores
-            for k in ("cross_entropy", "accuracy", "auc")
+            _better(k, by[integration]["network"][k], by[integration]["classic"][k])
+            for by in scores.values()
+            for k in PER_CELL
         )
         for integration in INTEGRATIONS
     }

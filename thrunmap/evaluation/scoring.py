@@ -183,8 +183,8 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
     c, s = math.cos(transform.theta), math.sin(transform.theta)
     wx = transform.x + c * mx - s * my
     wy = transform.y + s * mx + c * my
-    true_free = fine.lookup(free_fine, wx, wy, outside=False)
-    gap = _lookup_float(fine, gap_fine, wx, wy, outside=math.inf)
+    gap = fine.lookup(gap_fine, wx, wy, outside=math.inf)
+    true_free = gap == 0.0
     explored = data.explored
     prob = data.probabilities
     occupied = ~true_free[explored]
@@ -203,7 +203,7 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
     # space, and that close to free space the map knows.
     reach = world.robot_radius + spec.resolution
     solid_fine = distance_field(fine, world.obstacles(0.0), max_distance=spec.resolution)
-    solid = _lookup_float(fine, solid_fine, wx, wy, outside=math.inf) < spec.resolution / 2.0
+    solid = fine.lookup(solid_fine, wx, wy, outside=math.inf) < spec.resolution / 2.0
     k = math.ceil(reach / spec.resolution)
     yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
     disc = np.hypot(yy, xx) * spec.resolution <= reach + 1e-9
@@ -230,23 +230,6 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
         false_openings=false_openings(map_free, gap, spec),
         largest_free_component=int(sizes.max()) if len(sizes) else 0,
     )
-
-
-def _lookup_float(
-    spec: GridSpec,
-    values: NDArray[np.float64],
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    *,
-    outside: float,
-) -> NDArray[np.float64]:
-    """Return the value of the cell of ``spec`` containing each point; ``outside`` off it."""
-    r = np.floor((y - spec.origin_y) / spec.resolution).astype(np.int64)
-    c = np.floor((x - spec.origin_x) / spec.resolution).astype(np.int64)
-    inside = (r >= 0) & (r < spec.rows) & (c >= 0) & (c < spec.cols)
-    out = np.full(np.shape(x), outside, dtype=np.float64)
-    out[inside] = values[r[inside], c[inside]]
-    return out
 
 
 # A piece of false free space is an opening when it joins true free cells whose shortest path

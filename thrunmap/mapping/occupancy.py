@@ -38,6 +38,10 @@ FREE_STOP = 0.7
 FREE_LAG = 100
 
 
+# _polar's tables: samples, along, ray_of, distance.
+_Tables = tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]
+
+
 @dataclass(frozen=True)
 class _Pending:
     """A scan's free evidence held back by ``OccupancyGrid.free_lag``."""
@@ -219,22 +223,26 @@ class OccupancyGrid:
             self.explored[r0:r1, c0:c1] |= said
             return
         # Occupied evidence now; free evidence after the lag, where no wall hides it then.
+        # Without a lag, or next to the robot, free evidence goes in now where no wall hides
+        # it now.
         free = said & (p < 0.5)
         cell = self.spec.cell_from_point(pose.x, pose.y)
         reach = (local.shape[0] // 2 + 1) * local_resolution
-        if self.free_near > 0.0:
-            # Free evidence next to the robot goes in at once, where no wall hides it now.
-            near = free & (
-                self._distance(box, cell, reach) <= self.free_near / self.spec.resolution
-            )
-            near &= ~self._shadowed(box, cell, reach)
-            self.values[r0:r1, c0:c1] += np.where(near, evidence, 0.0) / self.scale
-            self.explored[r0:r1, c0:c1] |= near
-            free &= ~near
-            said &= ~near
+        if self.free_lag == 0 or self.free_near > 0.0:
+            seen = ~self._shadowed(box, cell, reach)
+            if self.free_lag == 0:
+                said &= seen | ~free  # hidden free evidence is dropped
+                free[...] = False
+            else:
+                tables, at = self._square(box, cell, reach)
+                near = tables[3][at] <= self.free_near / self.spec.resolution
+                free &= ~(seen & near)
+        now = said & ~free
+        self.values[r0:r1, c0:c1] += np.where(now, evidence, 0.0) / self.scale
+        self.explored[r0:r1, c0:c1] |= now
+        if self.free_lag == 0:
+            return
         held = np.where(free, evidence, 0.0)
-        self.values[r0:r1, c0:c1] += np.where(said & ~free, evidence, 0.0) / self.scale
-        self.explored[r0:r1, c0:c1] |= said & ~free
         if self._held is None:
             self._held = np.zeros(self.spec.shape, dtype=np.float64)
         self._held[r0:r1, c0:c1] += held
@@ -271,14 +279,20 @@ class OccupancyGrid:
         evidence[~said] = 0.0
         return evidence
 
-    def _distance(
+    def _square(
         self, window: tuple[int, int, int, int], cell: tuple[int, int], reach: float
-    ) -> NDArray[np.float64]:
-        """Return each window cell's distance from the robot's cell, in cells."""
+    ) -> tuple[_Tables, tuple[slice, slice]]:
+        """Return :func:`_polar`'s tables for ``reach`` and the window's place in them.
+
+        The tables' square holds the offsets around the robot's ``cell``.
+        """
+        tables = _polar(math.ceil(reach / self.spec.resolution) + 2)
+        k = (tables[3].shape[0] - 1) // 2
         r0, r1, c0, c1 = window
-        distance = _polar(math.ceil(reach / self.spec.resolution) + 2)[3]
-        k = (distance.shape[0] - 1) // 2
-        return distance[r0 - cell[0] + k : r1 - cell[0] + k, c0 - cell[1] + k : c1 - cell[1] + k]
+        return tables, (
+            slice(r0 - cell[0] + k, r1 - cell[0] + k),
+            slice(c0 - cell[1] + k, c1 - cell[1] + k),
+        )
 
     def _shadowed(
         self, window: tuple[int, int, int, int], cell: tuple[int, int], reach: float
@@ -304,19 +318,14 @@ class OccupancyGrid:
         # cell offsets made once per reach (_polar); a cell is hidden when it lies more than a
         # cell beyond that distance on its ray. Written here because the shadow depends on
         # the map as it stands when each scan arrives.
-        samples, along, ray_of, distance = _polar(math.ceil(reach / self.spec.resolution) + 2)
-        k = (distance.shape[0] - 1) // 2
-        cr, cc = cell
-        rows = slice(r0 - cr + k, r1 - cr + k)
-        cols = slice(c0 - cc + k, c1 - cc + k)
+        (samples, along, ray_of, distance), at = self._square(window, cell, reach)
         square = np.zeros(distance.shape, dtype=bool)
-        square[rows, cols] = strong
+        square[at] = strong
         hit = square.ravel()[samples]
         index = np.argmax(hit, axis=1)
-        first = np.where(
-            hit[np.arange(len(index)), index], along[np.arange(len(index)), index], np.inf
-        )
-        return np.asarray(distance[rows, cols] > first[ray_of[rows, cols]] + 1.0)
+        rays = np.arange(len(index))
+        first = np.where(hit[rays, index], along[rays, index], np.inf)
+        return np.asarray(distance[at] > first[ray_of[at]] + 1.0)
 
     def _window(
         self, local: NDArray[np.float32], pose: Pose, local_resolution: float
@@ -340,9 +349,7 @@ class OccupancyGrid:
 
 
 @functools.cache
-def _polar(
-    k: int,
-) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+def _polar(k: int) -> _Tables:
     """Return the ray tables of the square of cell offsets -k..k around a centre cell.
 
     Returns ``(samples, along, ray_of, distance)``: per ray (one per cell of arc at radius
@@ -408,14 +415,13 @@ def occupancy_grid(
     Raises
     ------
     MapError
-        When ``integration`` is not one of :data:`INTEGRATIONS` or ``free_lag`` is negative.
+        When ``integration`` is not one of :data:`INTEGRATIONS`, or a value the grid checks
+        is out of range.
     """
     if integration not in INTEGRATIONS:
         raise MapError(
             f"Unknown integration '{integration}'; choose one of {', '.join(INTEGRATIONS)}."
         )
-    if free_lag < 0:
-        raise MapError(f"free_lag must be at least 0, got {free_lag}.")
     walls = integration == "walls"
     return OccupancyGrid(
         spec,

@@ -73,7 +73,7 @@ class LocalizeJob:
         How; None: ``SmoothOptions.for_sensor(sensor)``.
     integration : str
         How the written maps fold the scans in at the final poses: "walls" or "paper"
-        (:func:`thrunmap.pipeline.grid.occupancy_grid`). The map the tracker matches against
+        (:func:`thrunmap.mapping.occupancy.occupancy_grid`). The map the tracker matches against
         is always built as the paper does, scan by scan.
     """
 
@@ -340,9 +340,10 @@ def localize_log(
         )
 
     dead = new_grid() if odom is not None else None
+    used = [s for s, _ in usable]
     options = job.options or LocalizeOptions.tuned("laser" if job.sensor == "laser" else "sonar")
     result = localize(
-        [s for s, _ in usable],
+        used,
         odo_poses,
         interpreter=interp,
         grid=grid,
@@ -356,7 +357,6 @@ def localize_log(
     forward_poses = poses
     smoothed: SmoothResult | None = None
     forward_grid: OccupancyGrid | None = None
-    used = [s for s, _ in usable]
     paper = job.integration == "paper"
     if job.smooth:
         smoothed = smooth(
