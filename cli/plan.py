@@ -127,7 +127,23 @@ def plan(
     type=click.IntRange(1, 64),
     default=2,
     show_default=True,
-    help="Processes for the grid searches.",
+    help="Processes for the blocks of starts (with --scheduler local: the Dask workers).",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS|local",
+    default=None,
+    help="Run the blocks of starts as tasks on Dask: the address of a running scheduler "
+    "(tcp://host:8786; its workers need this thrunmap installed), or 'local' for a "
+    "LocalCluster of --jobs workers. Same results as a local run.",
+)
+@click.option(
+    "--engine",
+    type=click.Choice(["auto", "kernel", "scipy"]),
+    default="auto",
+    show_default=True,
+    help="Grid-shortest search: the compiled bucket-queue kernel (numba), scipy's Dijkstra "
+    "(the reference), or the kernel where numba is installed. Same lengths.",
 )
 @force_option()
 @quiet_option
@@ -142,6 +158,8 @@ def evaluate_loss(
     bin_width: float,
     paper: str | None,
     jobs: int,
+    scheduler: str | None,
+    engine: str,
     force: bool,
     quiet: bool,
     as_json: bool,
@@ -161,6 +179,7 @@ def evaluate_loss(
     Examples:
       thrunmap evaluate-loss topo/map1 --out loss/map1 --paper map1
       thrunmap evaluate-loss topo/map1 --pruned --spacing 2 --out loss/map1_pruned
+      thrunmap evaluate-loss topo/map1 --all-pairs --scheduler tcp://head:8786 --out loss/all
     """
     from thrunmap.pipeline.plan import evaluate_loss_files, loss_table
 
@@ -176,6 +195,8 @@ def evaluate_loss(
             jobs=jobs,
             metric=metric,
             progress=tick,
+            scheduler=scheduler,
+            engine=engine,
         )
     if as_json:
         emit_json(result.as_dict())
@@ -193,7 +214,7 @@ def evaluate_loss(
     grid_ms = 1000 * seconds.get("grid search", 0.0) * jobs / max(report.samples, 1)
     lookup_ns = 1e9 * seconds.get("pairs", 0.0) / max(report.experiments, 1)
     console.print(
-        f"per query: grid planning {grid_ms:.2f} ms (one Dijkstra, one core) against "
+        f"per query: grid planning {grid_ms:.2f} ms (one grid search, one core) against "
         f"hierarchical look-up {lookup_ns:,.0f} ns; backup-count complexity ratio "
         f"{report.complexity_factor:.3g}",
         markup=False,

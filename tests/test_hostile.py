@@ -730,22 +730,21 @@ def test_damaged_worlds(tmp_path: Path, reader: str, damage: str) -> None:
     assert files_under(out) == set()
 
 
-def test_experiments_beyond_memory_are_refused(
+def test_an_unreachable_scheduler_is_a_clean_failure(
     inputs: Inputs, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """evaluate-loss estimates its distance rows before the searches and refuses what does not
-    fit (here: a computer of 1 MB), saying what spacing would."""
-    import thrunmap.pipeline.plan as plan_stage
+    """evaluate-loss --scheduler ADDRESS where no Dask scheduler listens: one line, exit 1,
+    nothing written."""
+    pytest.importorskip("distributed")
+    import thrunmap.planning.distributed as dist
 
-    monkeypatch.setattr(plan_stage, "_physical_memory", lambda: 1e6)
+    monkeypatch.setattr(dist, "CONNECT_TIMEOUT", "1s")
     out = tmp_path / "out"
     out.mkdir()
-    result = invoke([*valid_args("evaluate-loss", inputs, out), "--spacing", "1"])
-    assert_clean_failure(result, 1, "GB of distance rows", "raise --spacing to about")
+    args = [*valid_args("evaluate-loss", inputs, out), "--scheduler", "tcp://127.0.0.1:9"]
+    result = invoke(args)
+    assert_clean_failure(result, 1, "Cannot reach the Dask scheduler", "--scheduler local")
     assert files_under(out) == set()
-    suggested = float(result.output.split("raise --spacing to about ")[1].split()[0])
-    again = invoke([*valid_args("evaluate-loss", inputs, out), "--spacing", str(suggested)])
-    assert again.exit_code == 0, again.output
 
 
 BAG_DAMAGE = {

@@ -10,7 +10,7 @@ from thrunmap.io.topology import read_topology
 from thrunmap.pipeline import export_ground_truth_map, extract_topology_files, load_free_space
 from thrunmap.planning.grid import shortest_costs
 from thrunmap.planning.hierarchy import path_length, plan_query
-from thrunmap.planning.loss import evaluate_loss
+from thrunmap.planning.loss import LossReport, evaluate_loss
 from thrunmap.planning.metric import Line, LineGraph, lines_from_topology
 from thrunmap.sim.worlds import load_world
 from thrunmap.topology import TopologyOptions
@@ -165,3 +165,74 @@ def test_results_do_not_depend_on_the_number_of_processes(
     assert json.dumps(one.as_dict(seconds=False), sort_keys=True) == json.dumps(
         two.as_dict(seconds=False), sort_keys=True
     )
+
+
+def test_results_do_not_depend_on_the_grid_engine(
+    topo: tuple[np.ndarray, list[list[int]], float, int, list[Line]],
+) -> None:
+    """The compiled kernel and scipy's Dijkstra give the same report, to the byte."""
+    from thrunmap.planning.gridsearch import kernel_available
+
+    if not kernel_available():
+        pytest.skip("the kernel needs numba")
+    labels, nbrs, res, *_ = topo
+    kernel = evaluate_loss(labels, nbrs, res, spacing=11, engine="kernel")
+    scipy = evaluate_loss(labels, nbrs, res, spacing=11, engine="scipy")
+    assert json.dumps(kernel.as_dict(seconds=False), sort_keys=True) == json.dumps(
+        scipy.as_dict(seconds=False), sort_keys=True
+    )
+
+
+def test_blocks_of_any_size_measure_the_same_pairs(
+    topo: tuple[np.ndarray, list[list[int]], float, int, list[Line]],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Streaming: blocks of a few starts give the pairs and sums of one block per region."""
+    import thrunmap.planning.loss as loss
+
+    labels, nbrs, res, *_ = topo
+    monkeypatch.setattr(loss, "MAX_BLOCK", 10**9)
+    monkeypatch.setattr(loss, "PAIR_BLOCK", 10**12)
+    whole = evaluate_loss(labels, nbrs, res, spacing=10, detail=True)
+    monkeypatch.setattr(loss, "PAIR_BLOCK", 500)  # a few starts per block
+    assert loss.block_size(whole.samples) < 10
+    small = evaluate_loss(labels, nbrs, res, spacing=10, detail=True)
+    assert whole.pairs is not None and small.pairs is not None
+    assert whole.pair_plans is not None and small.pair_plans is not None
+    # The same pairs, lengths and plans, in another order (block by block).
+    assert sorted(zip(small.pairs, small.pair_plans, strict=True)) == sorted(
+        zip(whole.pairs, whole.pair_plans, strict=True)
+    )
+
+    def flat(report: LossReport) -> dict[str, object]:
+        out = report.as_dict(seconds=False)
+        for k, row in enumerate(out.pop("loss_by_length")):
+            out.update({f"bin {k} {name}": v for name, v in row.items()})
+        return out
+
+    a, b = flat(whole), flat(small)
+    assert a.keys() == b.keys()
+    for key, value in a.items():  # sums added in other groups: equal but for rounding
+        assert b[key] == (pytest.approx(value, rel=1e-12) if isinstance(value, float) else value)
+
+
+def test_dask_local_cluster_gives_the_local_result(tmp_path: Path) -> None:
+    """evaluate-loss --scheduler local: the blocks as Dask tasks, loss.json byte-identical."""
+    pytest.importorskip("distributed")
+    from click.testing import CliRunner
+
+    from thrunmap_cli.main import main
+
+    gt = export_ground_truth_map(load_world("map3"), tmp_path / "gt", resolution=0.15, force=True)
+    extract_topology_files(
+        load_free_space(gt), tmp_path / "t", TopologyOptions(), prune_graph=False, force=True
+    )
+    args = ["evaluate-loss", str(tmp_path / "t"), "--spacing", "6", "-q"]
+    local = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "a"), "--jobs", "1"])
+    assert local.exit_code == 0, local.output
+    dask = CliRunner().invoke(
+        main, [*args, "--out", str(tmp_path / "b"), "--scheduler", "local", "--jobs", "2"]
+    )
+    assert dask.exit_code == 0, dask.output
+    for name in ("loss.json", "loss.csv", "loss.md"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
 from ..geometry import GridSpec
@@ -313,36 +311,6 @@ class LossExperiment:
         }
 
 
-def _physical_memory() -> float:
-    """Bytes of physical memory (inf where the system does not say)."""
-    import os
-
-    try:
-        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):
-        return math.inf
-
-
-def _check_memory(topology: Path, regions: NDArray[np.int32], jobs: int, spacing: float) -> None:
-    """Refuse an experiment whose distance rows cannot fit in memory.
-
-    Each worker holds the grid lengths from one start region's samples to every sample (float64
-    rows), so the peak is about ``jobs x largest region's samples x all samples x 8`` bytes.
-    """
-    counts = np.bincount(regions[regions >= 0])
-    need = 8.0 * jobs * float(counts.max(initial=0)) * len(regions)
-    have = _physical_memory()
-    if need > have:
-        # Both factors shrink with the square of the spacing, the rows with its fourth power.
-        scale = (need / have) ** 0.25 * 1.05
-        raise ThrunmapError(
-            f"Topology '{topology}': {len(regions):,} start/goal samples at --spacing "
-            f"{spacing:g} need about {need / 1e9:,.1f} GB of distance rows with --jobs {jobs}, "
-            f"more than the {have / 1e9:,.1f} GB of this computer; raise --spacing to about "
-            f"{spacing * scale:.3g} or lower --jobs."
-        )
-
-
 def evaluate_loss_files(
     topology: Path,
     out: Path,
@@ -355,6 +323,8 @@ def evaluate_loss_files(
     jobs: int = 2,
     metric: bool = False,
     progress: Callable[[float], None] | None = None,
+    scheduler: str | None = None,
+    engine: str = "auto",
 ) -> LossExperiment:
     """Run the loss experiment on a topology folder and write ``out``.
 
@@ -380,11 +350,17 @@ def evaluate_loss_files(
     force : bool
         Replace ``out`` if it exists.
     jobs : int
-        Processes for the searches.
+        Processes for the searches (workers of the local Dask cluster with
+        ``scheduler="local"``).
     metric : bool
         Plan each pair's region sequence with the metric planner (docs/planning.md).
     progress : callable, optional
         Called with the fraction of the start samples done (0 to 1).
+    scheduler : str, optional
+        Run the blocks of starts on Dask: a scheduler's address, or ``"local"``
+        (docs/planning.md, "Scale").
+    engine : {"auto", "kernel", "scipy"}
+        The grid-shortest search (:mod:`thrunmap.planning.gridsearch`).
 
     Returns
     -------
@@ -400,7 +376,6 @@ def evaluate_loss_files(
     topo = read_topology(topology, pruned=pruned)
     cells = sample_cells(topo.labels >= 0, spacing)
     starts = len(cells)
-    _check_memory(topology, topo.labels.ravel()[cells], jobs, spacing)
     if starts < 2:
         raise ThrunmapError(
             f"Topology '{topology}': a grid every {spacing:g} cells holds {starts} free cell"
@@ -417,6 +392,8 @@ def evaluate_loss_files(
         metric=LineGraph(topo.labels, lines_from_topology(topo)) if metric else None,
         tables=None if metric else topo.tables,
         progress=progress,
+        scheduler=scheduler,
+        engine=engine,
     )
     result = LossExperiment(str(topology), pruned, paper, metric, report)
     csv = ["from_m,to_m,experiments,topological_loss_m,triplet_loss_m"]

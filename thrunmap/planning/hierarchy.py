@@ -496,8 +496,12 @@ def check_tables(
     flat = labels.ravel()
     ok = tables.plans == plans and set(tables.moves) == plan_triples(plans)
     if ok:
+        # Each region's cells, sorted, from one sort (a map may have thousands of triples).
+        order = np.argsort(flat, kind="stable")
+        bounds = np.searchsorted(flat[order], np.arange(len(neighbours) + 1))
         for (first, _, _), (cells, nxt) in tables.moves.items():
-            if len(nxt) != len(cells) or not np.array_equal(cells, np.flatnonzero(flat == first)):
+            mine = order[bounds[first] : bounds[first + 1]]
+            if len(nxt) != len(cells) or not np.array_equal(cells, mine):
                 ok = False
                 break
     if not ok:

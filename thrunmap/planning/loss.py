@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -33,7 +33,17 @@ from .grid import SQRT2, move_graph
 from .hierarchy import check_tables, plan_triples, region_plans, triplet_pointers
 from .metric import LineGraph
 
-__all__ = ["LossBin", "LossReport", "LossResult", "evaluate_loss", "sample_cells"]
+__all__ = [
+    "LossBin",
+    "LossReport",
+    "LossResult",
+    "PreparedBlocks",
+    "block_pairs",
+    "block_size",
+    "evaluate_loss",
+    "prepare_blocks",
+    "sample_cells",
+]
 
 
 @dataclass(frozen=True)
@@ -269,18 +279,44 @@ class LossResult:
 
 
 def _legs(
-    nxt: NDArray[np.int64], step: NDArray[np.float64], inside: NDArray[np.bool_]
+    cells: NDArray[np.int64],
+    target: NDArray[np.int64],
+    step: NDArray[np.float64],
+    region: int,
+    flat_labels: NDArray[np.int32],
+    local: NDArray[np.int64],
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Follow ``nxt`` while ``inside`` by pointer doubling: where each cell leaves, and how far."""
-    pos = np.where(inside, nxt, np.arange(len(nxt)))
-    length = np.where(inside, step, 0.0)
+    """Follow a triple's next cells while they stay in its first region, by pointer doubling.
+
+    ``cells`` are the region's cells (in ``local`` order), ``target`` and ``step`` each one's
+    next cell and the move's length. Returns, per cell, the first cell outside the region the
+    chain reaches (a cell inside it where the chain stops there) and the length to it.
+    """
+    at = target.copy()
+    length = step.copy()
     for _ in range(64):
-        more = inside[pos]
+        more = flat_labels[at] == region
         if not more.any():
             break
-        length = length + np.where(more, length[pos], 0.0)
-        pos = np.where(more, pos[pos], pos)
-    return pos, length
+        ahead = local[at[more]]
+        length[more] = length[more] + length[ahead]
+        at[more] = at[ahead]
+    return at, length
+
+
+# Pairs per block of starts: a block's length matrices are starts x samples float64, about 16 MB
+# each at this size, so that memory does not grow with the pair count.
+PAIR_BLOCK = 1 << 21
+MAX_BLOCK = 256
+
+
+def block_size(samples: int) -> int:
+    """Return how many starts one task measures: bounded pairs, so bounded memory.
+
+    Depends on the sample count only (never on the processes or the scheduler), so that the
+    sums are added in the same groups and order however the blocks are run.
+    """
+    return max(1, min(MAX_BLOCK, PAIR_BLOCK // max(samples, 1)))
 
 
 def evaluate_loss(
@@ -296,8 +332,16 @@ def evaluate_loss(
     metric: LineGraph | None = None,
     tables: PlanTables | None = None,
     progress: Callable[[float], None] | None = None,
+    engine: str = "auto",
+    scheduler: str | None = None,
 ) -> LossReport:
     """Compute every row of [Thr98] Tables 2 and 3 for a grid of sampled free cells.
+
+    The pairs are measured in blocks of starts of one region (:func:`block_size`), each block
+    reduced to its sums and histogram before the next, so that memory does not grow with the
+    number of pairs. Blocks run in this process, in ``jobs`` forked processes, or as tasks on
+    a Dask cluster (``scheduler``); their sums are merged in block order, so the report is the
+    same to the bit in every case.
 
     Parameters
     ----------
@@ -316,7 +360,7 @@ def evaluate_loss(
     reference : bool
         Plan-constrained lengths by the layered-graph Dijkstra (slow; for tests).
     jobs : int
-        Processes for the per-region searches.
+        Processes for the blocks (workers of a local Dask cluster with ``scheduler="local"``).
     metric : LineGraph, optional
         The line graph of ``labels`` (:class:`~thrunmap.planning.metric.LineGraph`): each
         pair's region plan is the metric planner's for its two cells; hop count without.
@@ -325,7 +369,12 @@ def evaluate_loss(
         taken from them instead of computed; checked against the topology first. Not with
         ``metric``.
     progress : callable, optional
-        Called with the fraction of the start samples done (0 to 1) as start regions finish.
+        Called with the fraction of the start samples done (0 to 1) as blocks finish.
+    engine : {"auto", "kernel", "scipy"}
+        The grid-shortest search (:mod:`thrunmap.planning.gridsearch`); the same lengths.
+    scheduler : str, optional
+        Run the blocks on Dask (:mod:`thrunmap.planning.distributed`): a scheduler's address
+        (``tcp://host:8786``), or ``"local"`` for a LocalCluster of ``jobs`` workers.
 
     Returns
     -------
@@ -337,23 +386,111 @@ def evaluate_loss(
     ValueError
         ``metric`` and ``tables`` were both given, or ``metric`` belongs to other labels.
     """
-    from scipy.sparse.csgraph import dijkstra
+    res = LossResult()
+    prepared = prepare_blocks(
+        labels,
+        neighbours,
+        resolution,
+        spacing=spacing,
+        bin_width=bin_width,
+        detail=detail,
+        reference=reference,
+        metric=metric,
+        tables=tables,
+        engine=engine,
+    )
+    res.seconds.update(prepared.seconds)
+    ctx, tasks, samples = prepared.ctx, prepared.tasks, prepared.ctx.samples
+    t0 = time.perf_counter()
+    parts = _run(ctx, tasks, jobs, scheduler, progress, len(samples))
+    for part in parts:  # merged in block order, so the sums do not depend on how they ran
+        res.merge(part)
+    # Wall-clock of the blocks, split by the workers' share of their time in each part.
+    wall = time.perf_counter() - t0
+    busy = sum(p.seconds.get("total", 0.0) for p in parts) or 1.0
+    grid = sum(p.seconds["grid search"] for p in parts) / busy * wall
+    cons = sum(p.seconds["constrained search"] for p in parts) / busy * wall
+    res.seconds.update({"grid search": grid, "constrained search": cons})
+    res.seconds["pairs"] = wall - grid - cons
+    return _report(
+        res,
+        labels >= 0,
+        resolution,
+        len(neighbours),
+        prepared.triplets,
+        samples,
+        spacing,
+        bin_width,
+        res.pairs if detail else None,
+        res.pair_plans if detail else None,
+        metric is not None,
+    )
+
+
+@dataclass
+class PreparedBlocks:
+    """The loss experiment before its blocks run (:func:`prepare_blocks`).
+
+    Attributes
+    ----------
+    ctx : _Context
+        The tables every block reads.
+    tasks : list of (int, int, int)
+        The blocks, in merge order: start region, first and one-past-last of its samples.
+    triplets : int
+        Distinct triples the plans use.
+    seconds : dict of str to float
+        Seconds the preparation took, by stage.
+    """
+
+    ctx: Any
+    tasks: list[tuple[int, int, int]]
+    triplets: int
+    seconds: dict[str, float]
+
+
+def prepare_blocks(
+    labels: NDArray[np.int32],
+    neighbours: list[list[int]],
+    resolution: float,
+    *,
+    spacing: float = 1.0,
+    bin_width: float = 2.0,
+    detail: bool = False,
+    reference: bool = False,
+    metric: LineGraph | None = None,
+    tables: PlanTables | None = None,
+    engine: str = "auto",
+) -> PreparedBlocks:
+    """Build the tables of the loss experiment and cut its starts into blocks.
+
+    The parameters are :func:`evaluate_loss`'s. Each block is then measured by
+    :func:`block_pairs`, anywhere; a sample of blocks times a large experiment.
+
+    Returns
+    -------
+    PreparedBlocks
+        The tables and the blocks.
+
+    Raises
+    ------
+    ValueError
+        ``metric`` and ``tables`` were both given, or ``metric`` belongs to other labels.
+    """
+    from .gridsearch import GridSearch
 
     free = labels >= 0
     flat_labels = labels.ravel()
     samples = sample_cells(free, spacing)
     n_regions = len(neighbours)
-    res = LossResult()
+    seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
-    # 1. Grid-shortest lengths from the starts of one region at a time to all samples (so
-    # that memory stays at one region's rows), in blocks spread over ``jobs`` processes
-    # (scipy's Dijkstra holds the interpreter while it runs).
 
-    # 2. Plans between regions, and the triplet tables.
-    t0 = time.perf_counter()
+    # 1. Plans between regions, and the triplet tables.
     sample_region = flat_labels[samples]
     by_region = [np.flatnonzero(sample_region == r) for r in range(n_regions)]
+    size = block_size(len(samples))
     metric_dist: list[NDArray[np.float64]] | None = None
     if metric is not None:
         if tables is not None:
@@ -364,9 +501,9 @@ def evaluate_loss(
         # the workers choose the same plans again, block by block.
         metric_dist = [metric.distances(r, samples[by_region[r]]) for r in range(n_regions)]
         plans: dict[tuple[int, int], list[int]] = {}
-        used = _metric_plans(metric, metric_dist, by_region)
+        used = _metric_plans(metric, metric_dist, by_region, size)
         triples = plan_triples({(k, k): list(p) for k, p in enumerate(used)})  # values only
-        res.seconds["metric plans"] = time.perf_counter() - t0
+        seconds["metric plans"] = time.perf_counter() - t0
         t0 = time.perf_counter()
     elif tables is not None:
         check_tables(tables, labels, neighbours)
@@ -375,42 +512,40 @@ def evaluate_loss(
     else:
         plans = region_plans(neighbours)
         triples = plan_triples(plans)
-    entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
-    for triple in sorted(triples):
-        if tables is not None:
-            nxt, step = _pointers_from_table(tables.moves[triple], len(flat_labels), labels.shape)
-        else:
-            nxt, step = triplet_pointers(graph, labels, free, triple)
-        entry[triple] = _legs(nxt, step, flat_labels == triple[0])
-    res.seconds["triplet tables"] = time.perf_counter() - t0
-
-    # 3. Per region pair: constrained and driven lengths for all its start/goal samples.
-    t0 = time.perf_counter()
-    # Distances inside each region from its samples (the final-goal planner), over the
-    # region's own cells (``local`` numbers the cells of each region from 0). The move graph
-    # is symmetric (unit weights), so distances to the samples are distances from them too.
     blocks = _Blocks(graph, flat_labels)
     local = np.full(len(flat_labels), -1, dtype=np.int64)
-    inside_dist: dict[int, NDArray[np.float64]] = {}
     for r in range(n_regions):
         cells_r = blocks.region(r)
         local[cells_r] = np.arange(len(cells_r))
-        if len(by_region[r]):
-            inside_dist[r] = np.atleast_2d(
-                dijkstra(blocks.block(r, r), directed=True, indices=local[samples[by_region[r]]])
-            )
-    chains = _Chains(blocks, inside_dist, local, neighbours)
+    # Each triple's legs, over the cells of its first region only (a triple's table of every
+    # cell of the map would grow with regions x cells).
+    entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+    for triple in sorted(triples):
+        cells_t = blocks.region(triple[0])
+        if tables is not None:
+            target, step = _pointers_from_table(tables.moves[triple], cells_t, labels.shape)
+        else:
+            nxt, step_all = triplet_pointers(graph, labels, free, triple)
+            target, step = nxt[cells_t], step_all[cells_t]
+        entry[triple] = _legs(cells_t, target, step, triple[0], flat_labels, local)
+    seconds["triplet tables"] = time.perf_counter() - t0
+
+    # 2. The blocks: per start region, its samples in runs of ``size``; for each, the grid
+    # search, then per goal region the constrained and driven lengths.
+    t0 = time.perf_counter()
+    # Searches inside each region (the final-goal planner, the legs of the constrained paths).
+    inside = [GridSearch(free, engine, within=labels == r) for r in range(n_regions)]
+    geometry = _Geometry(blocks, inside, local, neighbours)
     ctx = _Context(
-        graph,
+        GridSearch(free, engine),
         samples,
         by_region,
         plans,
         entry,
-        inside_dist,
         local,
         flat_labels,
         blocks,
-        chains,
+        geometry,
         resolution,
         bin_width,
         detail,
@@ -418,48 +553,63 @@ def evaluate_loss(
         metric,
         metric_dist,
     )
+    tasks = [
+        (r, k, min(k + size, len(by_region[r])))
+        for r in range(n_regions)
+        for k in range(0, len(by_region[r]), size)
+    ]
+    seconds["region tables"] = time.perf_counter() - t0
+    return PreparedBlocks(ctx, tasks, len(triples), seconds)
+
+
+def _run(
+    ctx: _Context,
+    tasks: list[tuple[int, int, int]],
+    jobs: int,
+    scheduler: str | None,
+    progress: Callable[[float], None] | None,
+    n_samples: int,
+) -> list[LossResult]:
+    """Measure every block, in order: here, in forked processes, or on Dask."""
+    done = 0
+    total = max(n_samples, 1)
+
+    def tick(task: tuple[int, int, int]) -> None:
+        nonlocal done
+        done += task[2] - task[1]
+        if progress is not None:
+            progress(done / total)
+
+    if scheduler is not None:
+        from .distributed import run_blocks
+
+        return run_blocks(ctx, tasks, scheduler, jobs, tick)
+    if jobs <= 1 or len(tasks) <= 1:
+        out = []
+        for task in tasks:
+            out.append(block_pairs(ctx, task))
+            tick(task)
+        return out
+    import multiprocessing
+
     global _CTX
     _CTX = ctx
-    if jobs > 1:
-        import multiprocessing
-
-        # Each start region is independent: the workers inherit the tables by fork. On any
-        # exception here (an error, SIGINT, SIGTERM) the workers are stopped at once rather
-        # than waited for.
-        pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_worker_signals)
-        try:
-            parts = _tracked(pool.imap(_region_pairs, range(n_regions)), by_region, progress)
-        except BaseException:
-            pool.terminate()
-            raise
-        finally:
-            pool.close()
-            pool.join()
-    else:
-        parts = _tracked(map(_region_pairs, range(n_regions)), by_region, progress)
-    _CTX = None
-    for part in parts:  # merged in region order, so the sums do not depend on ``jobs``
-        res.merge(part)
-    # Wall-clock of stage 3, split by the workers' share of their time in each part.
-    wall = time.perf_counter() - t0
-    busy = sum(p.seconds.get("total", 0.0) for p in parts) or 1.0
-    grid = sum(p.seconds["grid search"] for p in parts) / busy * wall
-    cons = sum(p.seconds["constrained search"] for p in parts) / busy * wall
-    res.seconds.update({"grid search": grid, "constrained search": cons})
-    res.seconds["pairs"] = wall - grid - cons
-    return _report(
-        res,
-        free,
-        resolution,
-        n_regions,
-        len(triples),
-        samples,
-        spacing,
-        bin_width,
-        res.pairs if detail else None,
-        res.pair_plans if detail else None,
-        metric is not None,
-    )
+    # Each block is independent: the workers inherit the tables by fork. On any exception
+    # here (an error, SIGINT, SIGTERM) the workers are stopped at once rather than waited for.
+    pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_worker_signals)
+    try:
+        out = []
+        for task, part in zip(tasks, pool.imap(_forked_block, tasks), strict=True):
+            out.append(part)
+            tick(task)
+        return out
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        _CTX = None
+        pool.close()
+        pool.join()
 
 
 def _worker_signals() -> None:
@@ -473,27 +623,13 @@ def _worker_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def _tracked(
-    parts: Iterator[LossResult],
-    by_region: list[NDArray[np.int64]],
-    progress: Callable[[float], None] | None,
-) -> list[LossResult]:
-    """Collect the start regions' results in order, reporting the share of starts done."""
-    total = max(sum(len(b) for b in by_region), 1)
-    done = 0
-    out = []
-    for r, part in enumerate(parts):
-        out.append(part)
-        done += len(by_region[r])
-        if progress is not None:
-            progress(done / total)
-    return out
-
-
 def _metric_plans(
-    metric: LineGraph, dist: list[NDArray[np.float64]], by_region: list[NDArray[np.int64]]
+    metric: LineGraph,
+    dist: list[NDArray[np.float64]],
+    by_region: list[NDArray[np.int64]],
+    size: int,
 ) -> list[tuple[int, ...]]:
-    """Return the distinct metric plans of all sample pairs, sorted."""
+    """Return the distinct metric plans of all sample pairs, sorted (``size`` starts at a time)."""
     used: set[tuple[int, ...]] = set()
     for a in range(len(by_region)):
         if not len(by_region[a]):
@@ -504,40 +640,44 @@ def _metric_plans(
             if a == b:
                 used.add((a,))
                 continue
-            choice = metric.choose(a, b, dist[a], dist[b])
             cands = metric.candidates(a, b)
-            used.update(cands[k].plan for k in np.unique(choice[choice >= 0]).tolist())
+            for k in range(0, len(by_region[a]), size):
+                choice = metric.choose(a, b, dist[a][k : k + size], dist[b])
+                used.update(cands[c].plan for c in np.unique(choice[choice >= 0]).tolist())
     return sorted(used)
 
 
 def _pointers_from_table(
-    moves: tuple[NDArray[np.int64], NDArray[np.int64]], size: int, shape: tuple[int, int]
+    moves: tuple[NDArray[np.int64], NDArray[np.int64]],
+    cells: NDArray[np.int64],
+    shape: tuple[int, int],
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Return a stored triplet plan as :func:`triplet_pointers` does, on its first region."""
-    cells, nxt_cells = moves
+    """Return a stored triplet plan's next cell and step length for each of ``cells``.
+
+    The table holds the cells of the triple's first region, sorted, as ``cells`` are.
+    """
+    stored, nxt_cells = moves
+    if not np.array_equal(stored, cells):  # check_tables has checked this; kept cheap
+        raise ValueError("a stored triplet plan does not cover its first region")
     cols = shape[1]
-    nxt = np.arange(size, dtype=np.int64)
-    nxt[cells] = nxt_cells
     diagonal = (nxt_cells // cols != cells // cols) & (nxt_cells % cols != cells % cols)
-    step = np.zeros(size)
-    step[cells] = np.where(nxt_cells == cells, 0.0, np.where(diagonal, SQRT2, 1.0))
-    return nxt, step
+    step = np.where(nxt_cells == cells, 0.0, np.where(diagonal, SQRT2, 1.0))
+    return np.asarray(nxt_cells, dtype=np.int64), step
 
 
 @dataclass
 class _Context:
-    """What :func:`_region_pairs` needs, shared with forked workers."""
+    """What :func:`block_pairs` needs: read-only, shared with forked or Dask workers."""
 
-    graph: Any
+    grid: Any
     samples: NDArray[np.int64]
     by_region: list[NDArray[np.int64]]
     plans: dict[tuple[int, int], list[int]]
     entry: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.float64]]]
-    inside_dist: dict[int, NDArray[np.float64]]
     local: NDArray[np.int64]
     flat_labels: NDArray[np.int32]
     blocks: Any
-    chains: Any
+    geometry: Any
     resolution: float
     bin_width: float
     detail: bool
@@ -549,42 +689,66 @@ class _Context:
 _CTX: _Context | None = None
 
 
-def _region_pairs(a: int) -> LossResult:
-    """Measure every pair whose start is in region ``a``, from the module's context."""
-    ctx = _CTX
-    assert ctx is not None
-    graph, samples, by_region, plans = ctx.graph, ctx.samples, ctx.by_region, ctx.plans
+def _forked_block(task: tuple[int, int, int]) -> LossResult:
+    """Measure one block from the context the forked worker inherited."""
+    assert _CTX is not None
+    return block_pairs(_CTX, task)
+
+
+@dataclass
+class _Block:
+    """One block of starts of region ``a``: sample indices, and distances inside ``a``."""
+
+    a: int
+    starts: NDArray[np.int64]
+    inside: NDArray[np.float64]
+    chains: Any
+
+
+def block_pairs(ctx: _Context, task: tuple[int, int, int]) -> LossResult:
+    """Measure every pair whose start is one of a block of starts, reduced to sums.
+
+    Parameters
+    ----------
+    ctx : _Context
+        The experiment's tables (:func:`evaluate_loss`).
+    task : (int, int, int)
+        The start region, and the first and one-past-last of its samples in the block.
+
+    Returns
+    -------
+    LossResult
+        The block's sums, bins and (with ``detail``) pairs.
+    """
+    a, lo, hi = task
+    samples, by_region, plans = ctx.samples, ctx.by_region, ctx.plans
     metric, metric_dist = ctx.metric, ctx.metric_dist
-    n_regions = len(by_region)
     res = LossResult()
     res.seconds = {"grid search": 0.0, "constrained search": 0.0}
     t_all = time.perf_counter()
-    starts = by_region[a]
-    if not len(starts):
-        return res
+    starts = by_region[a][lo:hi]
     t = time.perf_counter()
-    shortest_a = np.concatenate(
-        [
-            _search((graph, samples[starts[k : k + 256]], samples))
-            for k in range(0, len(starts), 256)
-        ]
-    )
+    shortest = ctx.grid.lengths(samples[starts], samples)
     res.seconds["grid search"] = time.perf_counter() - t
-    for b in range(n_regions):
+    # Distances inside a from the block's starts (the final-goal planner when the goal is in
+    # a, and the first leg of every plan-constrained path).
+    inside = ctx.geometry.inside[a].lengths(samples[starts], ctx.blocks.region(a))
+    blk = _Block(a, starts, inside, _Chains(ctx.geometry, inside, ctx.local))
+    for b in range(len(by_region)):
         goals = by_region[b]
         if not len(goals):
             continue
         if metric is None:
             plan = plans.get((a, b))
             if plan is not None:
-                _measure(ctx, res, plan, starts, goals, shortest_a, None, 0.0)
+                _measure(ctx, blk, res, plan, goals, shortest, None, 0.0)
             continue
         if a == b:  # the metric plan of two cells of one region: [a], no search
-            _measure(ctx, res, [a], starts, goals, shortest_a, None, 0.0)
+            _measure(ctx, blk, res, [a], goals, shortest, None, 0.0)
             continue
         # The metric plan depends on the cells: group the pairs by their region sequence.
         assert metric_dist is not None
-        choice = metric.choose(a, b, metric_dist[a], metric_dist[b])
+        choice = metric.choose(a, b, metric_dist[a][lo:hi], metric_dist[b])
         cands = metric.candidates(a, b)
         groups: dict[tuple[int, ...], NDArray[np.bool_]] = {}
         for k in np.unique(choice).tolist():
@@ -597,9 +761,9 @@ def _region_pairs(a: int) -> LossResult:
         )
         for key in sorted(groups):
             if key:
-                _measure(ctx, res, list(key), starts, goals, shortest_a, groups[key], search)
+                _measure(ctx, blk, res, list(key), goals, shortest, groups[key], search)
             else:  # no path of the line graph: valid pairs do not reach their goal
-                d_all = shortest_a[:, goals]
+                d_all = shortest[:, goals]
                 valid = np.isfinite(d_all) & (d_all > 0) & groups[key]
                 res.not_reached += int(np.count_nonzero(valid))
     res.seconds["total"] = time.perf_counter() - t_all
@@ -608,22 +772,23 @@ def _region_pairs(a: int) -> LossResult:
 
 def _measure(
     ctx: _Context,
+    blk: _Block,
     res: LossResult,
     plan: list[int],
-    starts: NDArray[np.int64],
     goals: NDArray[np.int64],
-    shortest_a: NDArray[np.float64],
+    shortest: NDArray[np.float64],
     keep: NDArray[np.bool_] | None,
     search: float,
 ) -> None:
-    """Add the pairs of a start/goal block that follow ``plan`` to ``res``.
+    """Add the pairs of a block's starts and some goals that follow ``plan`` to ``res``.
 
-    ``starts`` and ``goals`` index the samples; ``keep`` (starts x goals) selects the pairs
-    that follow the plan, all of them when None. ``search`` is the size of each pair's
-    topological search (0 for stored plans).
+    ``goals`` index the samples; ``shortest`` (block starts x samples) holds the grid
+    lengths; ``keep`` (block starts x goals) selects the pairs that follow the plan, all of
+    them when None. ``search`` is the size of each pair's topological search (0 for stored
+    plans).
     """
-    samples, entry, inside_dist = ctx.samples, ctx.entry, ctx.inside_dist
-    local, flat_labels, blocks, chains = ctx.local, ctx.flat_labels, ctx.blocks, ctx.chains
+    samples, entry = ctx.samples, ctx.entry
+    local, flat_labels, geometry = ctx.local, ctx.flat_labels, ctx.geometry
     resolution, bin_width, detail, reference = (
         ctx.resolution,
         ctx.bin_width,
@@ -632,21 +797,21 @@ def _measure(
     )
     n_regions = len(ctx.by_region)
     b = plan[-1]
-    rows = cols = np.zeros(0, dtype=np.int64)
     if keep is None:
-        s_cells, g_cells = samples[starts], samples[goals]
-        d_all = shortest_a[:, goals]
+        rows = np.arange(len(blk.starts))
+        cols = np.arange(len(goals))
+        d_all = shortest[:, goals]
     else:
         # Only the rows and columns with a pair of this plan (the lengths are per pair).
         rows, cols = np.flatnonzero(keep.any(axis=1)), np.flatnonzero(keep.any(axis=0))
-        s_cells, g_cells = samples[starts[rows]], samples[goals[cols]]
-        d_all = shortest_a[rows][:, goals[cols]]
+        d_all = shortest[rows][:, goals[cols]]
+    s_cells, g_cells = samples[blk.starts[rows]], samples[goals[cols]]
     # Plan-constrained shortest: the layered graph of the plan's regions.
     tc = time.perf_counter()
     if reference:
-        constrained = _constrained(blocks, plan, s_cells, g_cells)
+        constrained = _constrained(ctx.blocks, plan, s_cells, g_cells)
     else:
-        constrained = chains.lengths(plan, g_cells)
+        constrained = blk.chains.lengths(plan, g_cells)
         if keep is not None:
             constrained = constrained[rows]
     res.seconds["constrained search"] += time.perf_counter() - tc
@@ -665,17 +830,23 @@ def _measure(
         for k in np.unique(stage[todo]):
             sel = todo & (stage == k)
             leave, length = entry[(padded[k], padded[k + 1], padded[k + 2])]
-            new = leave[pos[sel]]
-            driven[sel] += length[pos[sel]]
+            at = local[pos[sel]]  # pos is in plan[k], the triple's first region
+            new = leave[at]
+            driven[sel] += length[at]
             nk = where[flat_labels[new]]
             stuck[np.flatnonzero(sel)[(nk <= k)]] = True
             pos[sel] = new
             stage[sel] = np.where(nk > k, nk, stage[sel])
-    final = inside_dist[b][:, local[pos]].T  # (starts, goals): entry -> goal in b
-    if keep is not None:
-        final = final[:, cols]
+    # The final-goal plan: from where the robot entered b (or its start, when it is in b) to
+    # the goal, inside b.
+    final = np.full((len(s_cells), len(g_cells)), np.inf)
+    there = ~stuck
+    if len(plan) == 1:
+        final[there] = blk.inside[rows[there]][:, local[g_cells]]
+    elif there.any():
+        cells, inverse = np.unique(pos[there], return_inverse=True)
+        final[there] = geometry.inside_from(b, cells)[inverse][:, local[g_cells]]
     h_all = driven[:, None] + final
-    h_all[stuck] = np.inf
     # A pair counts when it is two cells and the goal is reachable on the grid; it
     # reaches its goal when the driven length is finite. (One pass per test; most
     # blocks have every pair valid, and then nothing is copied.)
@@ -722,8 +893,10 @@ def _measure(
     res.sum_driven += float(h.sum())
     res.sum_plan_regions += len(plan) * n_ok
     res.sum_search += search * n_ok
-    res.sum_ratio_topo += float(np.dot(topo, inv))
-    res.sum_ratio_triplet += float(np.dot(trip, inv))
+    # Not np.dot: BLAS sums in an order that depends on its threads (a Dask worker has one),
+    # numpy's pairwise sum does not.
+    res.sum_ratio_topo += float((topo * inv).sum())
+    res.sum_ratio_triplet += float((trip * inv).sum())
     res.loss_free += int(np.count_nonzero(total <= 1e-6))
     res.max_loss = max(res.max_loss, float(total.max()))
     bins = (d * (resolution / bin_width)).astype(np.int64)  # d > 0: floor
@@ -736,14 +909,6 @@ def _measure(
         acc[0] += float(counts[k])
         acc[2] += float(topo_sum[k])
         acc[3] += float(trip_sum[k])
-
-
-def _search(args: tuple[Any, NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.float64]:
-    """Dijkstra from some starts, kept at the sample cells."""
-    from scipy.sparse.csgraph import dijkstra
-
-    graph, starts, samples = args
-    return np.asarray(dijkstra(graph, directed=True, indices=starts)[:, samples])
 
 
 class _Blocks:
@@ -775,84 +940,101 @@ def _minplus(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float
     return out
 
 
-class _Chains:
-    """Plan-constrained shortest lengths by the region boundaries.
+class _Geometry:
+    """The region boundaries, computed once before the blocks and shared by them.
 
-    A path through the plan's regions crosses from each region to the next by one move, so
-    the lengths are min-plus products of small matrices: inside a region, from the cells it
-    was entered by to the cells it is left from (Dijkstra inside the region), and the
-    crossing moves themselves. Chains with the same start region and plan prefix are
-    computed once.
+    Per adjacent pair of regions, the crossing moves (exit cells, landing cells, costs); per
+    region, its search (``inside``) and the distances inside it from every cell a move from
+    a neighbour lands on.
     """
 
     def __init__(
         self,
         blocks: _Blocks,
-        inside_dist: dict[int, NDArray[np.float64]],
+        inside: list[Any],
         local: NDArray[np.int64],
         neighbours: list[list[int]],
     ) -> None:
-        self.blocks, self.inside, self.local = blocks, inside_dist, local
-        self.neighbours = neighbours
+        self.blocks, self.inside, self.local = blocks, inside, local
         self.cross: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.int64], Any]] = {}
-        self.land_dist: dict[int, tuple[dict[int, int], NDArray[np.float64]]] = {}
-        self.prefix: dict[tuple[int, ...], NDArray[np.float64]] = {}
+        for r, adjacent in enumerate(neighbours):
+            for q in adjacent:
+                block = blocks.block(r, q).tocoo()
+                exits = np.unique(block.row)
+                lands = np.unique(block.col)
+                cost = np.full((len(exits), len(lands)), np.inf)
+                cost[np.searchsorted(exits, block.row), np.searchsorted(lands, block.col)] = (
+                    block.data
+                )
+                self.cross[(r, q)] = (blocks.region(r)[exits], blocks.region(q)[lands], cost)
+        # Per region: its landing cells (sorted), and the distances inside it from them.
+        self.landings: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+        for r, adjacent in enumerate(neighbours):
+            if not len(blocks.region(r)):
+                continue
+            order = np.unique(
+                np.concatenate([self.cross[(p, r)][1] for p in adjacent] or [np.zeros(0, int)])
+            ).astype(np.int64)
+            self.landings[r] = (order, inside[r].lengths(order, blocks.region(r)))
 
     def crossing(self, r: int, q: int) -> tuple[NDArray[np.int64], NDArray[np.int64], Any]:
         """Exit cells of r towards q, landing cells in q, and the move costs between them."""
-        if (r, q) not in self.cross:
-            block = self.blocks.block(r, q).tocoo()
-            exits = np.unique(block.row)
-            lands = np.unique(block.col)
-            cost = np.full((len(exits), len(lands)), np.inf)
-            cost[np.searchsorted(exits, block.row), np.searchsorted(lands, block.col)] = block.data
-            self.cross[(r, q)] = (
-                self.blocks.region(r)[exits],
-                self.blocks.region(q)[lands],
-                cost,
-            )
         return self.cross[(r, q)]
 
-    def from_landings(self, r: int) -> tuple[dict[int, int], NDArray[np.float64]]:
-        """Distances inside r from every cell of r that a move from a neighbour lands on."""
-        if r not in self.land_dist:
-            from scipy.sparse.csgraph import dijkstra
+    def inside_from(self, r: int, cells: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Distances inside r from some of its cells (sorted, unique) to all of its cells."""
+        order, dist = self.landings.get(r, (np.zeros(0, np.int64), np.zeros((0, 0))))
+        at = np.searchsorted(order, cells)
+        hit = at < len(order)
+        hit[hit] = order[at[hit]] == cells[hit]
+        if hit.all():
+            return dist[at]
+        # A cell entered otherwise (not by a move from a neighbour region): searched here.
+        out = np.empty((len(cells), len(self.blocks.region(r))))
+        out[hit] = dist[at[hit]]
+        out[~hit] = self.inside[r].lengths(cells[~hit], self.blocks.region(r))
+        return out
 
-            cells: set[int] = set()
-            for p in self.neighbours[r]:
-                cells.update(self.crossing(p, r)[1].tolist())
-            order = sorted(cells)
-            dist = dijkstra(self.blocks.block(r, r), directed=True, indices=self.local[order])
-            self.land_dist[r] = ({c: i for i, c in enumerate(order)}, np.atleast_2d(dist))
-        return self.land_dist[r]
+
+class _Chains:
+    """Plan-constrained shortest lengths from one block of starts, by the region boundaries.
+
+    A path through the plan's regions crosses from each region to the next by one move, so
+    the lengths are min-plus products of small matrices: inside a region, from the cells it
+    was entered by to the cells it is left from (Dijkstra inside the region), and the
+    crossing moves themselves. Chains with the same plan prefix are computed once per block.
+    """
+
+    def __init__(
+        self, geometry: _Geometry, inside: NDArray[np.float64], local: NDArray[np.int64]
+    ) -> None:
+        self.geometry, self.inside, self.local = geometry, inside, local
+        self.prefix: dict[tuple[int, ...], NDArray[np.float64]] = {}
+
+    def _from_landings(self, r: int, lands: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Rows of r's landing distances for some of its landing cells."""
+        order, dist = self.geometry.landings[r]
+        return dist[np.searchsorted(order, lands)]
 
     def lengths(self, plan: list[int], goals: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Return plan-constrained lengths (start samples of ``plan[0]`` x ``goals``), cells."""
-        a = plan[0]
+        """Return plan-constrained lengths (block starts x ``goals``), cells."""
         if len(plan) == 1:
-            return self.inside[a][:, self.local[goals]]
-        for k in range(len(plan) - 1):
-            self.crossing(plan[k], plan[k + 1])
-        key = tuple(plan)
-        u = self._landed(key)
-        index, dist = self.from_landings(plan[-1])
-        _, lands, _ = self.crossing(plan[-2], plan[-1])
-        rows = [index[int(c)] for c in lands]
-        return _minplus(u, dist[rows][:, self.local[goals]])
+            return self.inside[:, self.local[goals]]
+        u = self._landed(tuple(plan))
+        _, lands, _ = self.geometry.crossing(plan[-2], plan[-1])
+        return _minplus(u, self._from_landings(plan[-1], lands)[:, self.local[goals]])
 
     def _landed(self, plan: tuple[int, ...]) -> NDArray[np.float64]:
-        """Costs from the start samples of plan[0] to the landing cells of the last crossing."""
+        """Costs from the block's starts to the landing cells of the plan's last crossing."""
         if plan in self.prefix:
             return self.prefix[plan]
-        exits, _, cost = self.crossing(plan[-2], plan[-1])
+        exits, _, cost = self.geometry.crossing(plan[-2], plan[-1])
         if len(plan) == 2:
-            before = self.inside[plan[0]][:, self.local[exits]]
+            before = self.inside[:, self.local[exits]]
         else:
             u = self._landed(plan[:-1])
-            index, dist = self.from_landings(plan[-2])
-            _, prev_lands, _ = self.crossing(plan[-3], plan[-2])
-            rows = [index[int(c)] for c in prev_lands]
-            before = _minplus(u, dist[rows][:, self.local[exits]])
+            _, prev_lands, _ = self.geometry.crossing(plan[-3], plan[-2])
+            before = _minplus(u, self._from_landings(plan[-2], prev_lands)[:, self.local[exits]])
         self.prefix[plan] = _minplus(before, cost)
         return self.prefix[plan]
 
