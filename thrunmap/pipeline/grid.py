@@ -200,8 +200,9 @@ def integrate_scans(
 ) -> None:
     """Integrate every scan's local map into ``grid`` at its pose, in order.
 
-    The scans are interpreted in blocks of 64 (the interpreter's batched path); the grid's
-    held-back free evidence is flushed at the end.
+    The scans are interpreted in blocks of 64 (the interpreter's batched path), the next block
+    in a thread while this one is integrated; the grid's held-back free evidence is flushed at
+    the end.
 
     Parameters
     ----------
@@ -216,14 +217,28 @@ def integrate_scans(
     progress : callable, optional
         Called with the fraction of the scans integrated so far (0 to 1).
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     chunk = 64
-    for start in range(0, len(scans), chunk):
-        block = scans[start : start + chunk]
-        maps = interp.local_maps(np.stack([s.ranges for s in block]))
-        for local, pose in zip(maps, poses[start : start + chunk], strict=True):
-            grid.integrate(local, pose, local_resolution=interp.grid.resolution)
-        if progress is not None:
-            progress((start + len(block)) / len(scans))
+    starts = range(0, len(scans), chunk)
+
+    def interpret(start: int) -> NDArray[np.float32]:
+        return interp.local_maps(np.stack([s.ranges for s in scans[start : start + chunk]]))
+
+    # Pipelined: the next block is interpreted in a thread while this one is integrated (both
+    # are mostly numpy, which lets go of the interpreter lock), so on two cores the
+    # integration hides behind the interpretation. The order of integration, and so the map,
+    # is the same as one block after the other.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="interpret") as pool:
+        pending = pool.submit(interpret, starts[0]) if len(starts) else None
+        for k, start in enumerate(starts):
+            assert pending is not None
+            maps = pending.result()
+            pending = pool.submit(interpret, starts[k + 1]) if k + 1 < len(starts) else None
+            for local, pose in zip(maps, poses[start : start + chunk], strict=True):
+                grid.integrate(local, pose, local_resolution=interp.grid.resolution)
+            if progress is not None:
+                progress(min(start + chunk, len(scans)) / len(scans))
     grid.flush()
 
 
