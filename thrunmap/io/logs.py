@@ -66,6 +66,7 @@ from rosbags.typesys import Stores, get_typestore
 from ..errors import LogError, LogFormatError, ThrunmapWarning
 from ..geometry import GridSpec, Pose, quaternion_from_yaw, yaw_from_quaternion
 from ..trajectory import Trajectory
+from . import cdr
 from .records import (
     LogData,
     OdomRecord,
@@ -283,20 +284,19 @@ class LogWriter:
             ranges[ranges >= top - np.float32(1e-6)] = np.inf  # no echo
         else:
             ranges[(ranges > top) & np.isfinite(ranges)] = top
-        msg = self._T[LASER_SCAN](
-            header=self._header(rec.t, frame),
-            angle_min=rec.angle_min,
-            angle_max=rec.angle_min + (n - 1) * rec.angle_increment,
-            angle_increment=rec.angle_increment,
-            time_increment=0.0,
-            scan_time=rec.scan_time if scan_time is None else scan_time,
-            range_min=rec.range_min,
-            range_max=rec.range_max,
-            ranges=ranges,
-            intensities=self._no_intensities,
+        sec, nsec = _stamp(rec.t)
+        fields = (
+            rec.angle_min,
+            rec.angle_min + (n - 1) * rec.angle_increment,
+            rec.angle_increment,
+            0.0,
+            rec.scan_time if scan_time is None else scan_time,
+            rec.range_min,
+            rec.range_max,
         )
+        data = cdr.encode_scan(sec, nsec, frame, fields, ranges, self._no_intensities)
         topic = self.topics.sonar if rec.kind == "sonar" else self.topics.laser
-        self._write(topic, LASER_SCAN, rec.t, self._ser(msg, LASER_SCAN))
+        self._write(topic, LASER_SCAN, rec.t, data)
 
     def _pose_msg(self, pose: Pose) -> Any:
         qx, qy, qz, qw = quaternion_from_yaw(pose.theta)
@@ -319,9 +319,7 @@ class LogWriter:
         rec : OdomRecord
             The pose and velocities, frame ``odom`` or ``map`` by ``rec.source``.
         """
-        T = self._T
         frame = "odom" if rec.source == "odom" else "map"
-        vec = T["geometry_msgs/msg/Vector3"]
         pose_cov = twist_cov = self._covariance[rec.source]  # row-major 6 x 6, diagonal
         if any(rec.pose_variance):
             pose_cov = pose_cov.copy()
@@ -329,37 +327,17 @@ class LogWriter:
         if any(rec.twist_variance):
             twist_cov = twist_cov.copy()
             twist_cov[0], twist_cov[35] = rec.twist_variance
-        msg = T[ODOMETRY](
-            header=self._header(rec.t, frame),
-            child_frame_id="base_link",
-            pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                pose=self._pose_msg(rec.pose), covariance=pose_cov
-            ),
-            twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                twist=T["geometry_msgs/msg/Twist"](
-                    linear=vec(x=rec.v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=rec.omega)
-                ),
-                covariance=twist_cov,
-            ),
-        )
+        qx, qy, qz, qw = quaternion_from_yaw(rec.pose.theta)
+        x, y = rec.pose.x, rec.pose.y
+        sec, nsec = _stamp(rec.t)
+        values = [x, y, 0.0, qx, qy, qz, qw, *pose_cov.tolist()]
+        values += [rec.v, 0.0, 0.0, 0.0, 0.0, rec.omega, *twist_cov.tolist()]
+        data = cdr.encode_odometry(sec, nsec, frame, "base_link", values)
         topic = self.topics.odom if rec.source == "odom" else self.topics.truth
-        self._write(topic, ODOMETRY, rec.t, self._ser(msg, ODOMETRY))
+        self._write(topic, ODOMETRY, rec.t, data)
         if rec.source == "odom":
-            qx, qy, qz, qw = quaternion_from_yaw(rec.pose.theta)
-            tf = T["geometry_msgs/msg/TransformStamped"](
-                header=self._header(rec.t, "odom"),
-                child_frame_id="base_link",
-                transform=T["geometry_msgs/msg/Transform"](
-                    translation=vec(x=rec.pose.x, y=rec.pose.y, z=0.0),
-                    rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
-                ),
-            )
-            self._write(
-                self.topics.tf,
-                TF_MESSAGE,
-                rec.t,
-                self._ser(T[TF_MESSAGE](transforms=[tf]), TF_MESSAGE),
-            )
+            tf = cdr.TransformFields(sec, nsec, "odom", "base_link", (x, y, 0.0), (qx, qy, qz, qw))
+            self._write(self.topics.tf, TF_MESSAGE, rec.t, cdr.encode_tf([tf]))
 
     def people(self, rec: PeopleRecord) -> None:
         """Write people's positions as geometry_msgs/msg/PoseArray (frame map).
@@ -369,9 +347,13 @@ class LogWriter:
         rec : PeopleRecord
             The positions, map frame, metres.
         """
-        poses = [self._pose_msg(Pose(float(x), float(y), 0.0)) for x, y in rec.xy]
-        msg = self._T[POSE_ARRAY](header=self._header(rec.t, "map"), poses=poses)
-        self._write(self.topics.people, POSE_ARRAY, rec.t, self._ser(msg, POSE_ARRAY))
+        xy = np.asarray(rec.xy, dtype=np.float64).reshape(-1, 2)
+        poses = np.zeros((len(xy), 7))
+        poses[:, :2] = xy
+        poses[:, 6] = 1.0  # heading 0: the quaternion (0, 0, 0, 1)
+        sec, nsec = _stamp(rec.t)
+        data = cdr.encode_pose_array(sec, nsec, "map", poses)
+        self._write(self.topics.people, POSE_ARRAY, rec.t, data)
 
     def occupancy_grid(
         self,
@@ -711,14 +693,30 @@ class LogReader:
                         return
                     _, channel, message = item
                     key, msgtype = wanted[channel.topic]
-                    msg = deserialize(message.data, msgtype)
-                    if msgtype == TF_MESSAGE:
-                        found = self._from_tf(msg, channel.topic)
+                    # The common types by their fixed layouts (thrunmap.io.cdr); rosbags for
+                    # the rest, and for whatever those decline (so damage fails as it did).
+                    data = message.data
+                    if msgtype == LASER_SCAN:
+                        scan = cdr.decode_scan(data) or _scan_fields(deserialize(data, msgtype))
+                        rec: Record = self._scan(key, scan, channel.topic)
+                    elif msgtype == ODOMETRY:
+                        odom = cdr.decode_odometry(data)
+                        if odom is None:
+                            odom = _odometry_fields(deserialize(data, msgtype))
+                        rec = self._odometry(key, odom, channel.topic)
+                    elif msgtype == TF_MESSAGE:
+                        tfs = cdr.decode_tf(data)
+                        if tfs is None:
+                            tfs = _transform_fields(deserialize(data, msgtype))
+                        found = self._from_tf(tfs, channel.topic)
                         if found is None:
                             continue
-                        rec: Record = found
+                        rec = found
                     else:
-                        rec = self._convert(key, msg, channel.topic)
+                        people = cdr.decode_pose_array(data)
+                        if people is None:
+                            people = _pose_array_fields(deserialize(data, msgtype))
+                        rec = self._people(people)
                 except LogError:
                     raise
                 except Exception as err:
@@ -832,76 +830,74 @@ class LogReader:
             return
         self.require(topic, ODOMETRY, option="--odom-topic", what="odometry")
 
-    def _from_tf(self, msg: Any, topic: str) -> OdomRecord | None:
+    def _from_tf(self, transforms: list[cdr.TransformFields], topic: str) -> OdomRecord | None:
         """Return the odom -> base_link (or base_footprint) transform as odometry, or None."""
-        for tf in msg.transforms:
-            parent = tf.header.frame_id.lstrip("/")
+        for tf in transforms:
+            parent = tf.frame_id.lstrip("/")
             child = tf.child_frame_id.lstrip("/")
             if parent != "odom" or child not in ("base_link", "base_footprint"):
                 continue
-            t = tf.header.stamp.sec + tf.header.stamp.nanosec * 1e-9
-            p, q = tf.transform.translation, tf.transform.rotation
-            if not all(math.isfinite(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)):
+            t = tf.sec + tf.nanosec * 1e-9
+            (x, y, _), (qx, qy, qz, qw) = tf.translation, tf.rotation
+            if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
                 raise LogFormatError(
                     f"Log '{self.path}': a transform on '{topic}' at {t:.3f} s is not "
                     "finite; the log is damaged."
                 )
-            return OdomRecord(t, "odom", Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+            return OdomRecord(t, "odom", Pose(x, y, yaw_from_quaternion(qx, qy, qz, qw)))
         return None
 
-    def _convert(self, key: str, msg: Any, topic: str) -> Record:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if key in ("sonar", "laser"):
-            geometry = (msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
-            if not all(math.isfinite(v) for v in geometry) or msg.range_max <= 0:
-                raise LogFormatError(
-                    f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has "
-                    "non-finite angles or range limits; the log is damaged."
-                )
-            if msg.range_min > msg.range_max:
-                raise LogFormatError(
-                    f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has range_min "
-                    f"{msg.range_min:g} m above range_max {msg.range_max:g} m; the log is "
-                    "damaged."
-                )
-            kind: ScanKind = "sonar" if key == "sonar" else "laser"
-            ranges = self._ranges(np.array(msg.ranges, dtype=np.float32), msg, kind, topic)
-            return ScanRecord(
-                t,
-                kind,
-                ranges,
-                float(msg.angle_min),
-                float(msg.angle_increment),
-                float(msg.range_min),
-                float(msg.range_max),
-                float(msg.scan_time),
+    def _scan(self, key: str, msg: cdr.ScanFields, topic: str) -> ScanRecord:
+        t = msg.sec + msg.nanosec * 1e-9
+        geometry = (msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
+        if not all(math.isfinite(v) for v in geometry) or msg.range_max <= 0:
+            raise LogFormatError(
+                f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has "
+                "non-finite angles or range limits; the log is damaged."
             )
-        if key == "people":
-            xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(
-                -1, 2
+        if msg.range_min > msg.range_max:
+            raise LogFormatError(
+                f"Log '{self.path}': a scan on '{topic}' at {t:.3f} s has range_min "
+                f"{msg.range_min:g} m above range_max {msg.range_max:g} m; the log is "
+                "damaged."
             )
-            return PeopleRecord(t, xy)
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        values = (p.x, p.y, q.x, q.y, q.z, q.w, msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+        kind: ScanKind = "sonar" if key == "sonar" else "laser"
+        return ScanRecord(
+            t,
+            kind,
+            self._ranges(msg.ranges, msg, kind, topic),
+            float(msg.angle_min),
+            float(msg.angle_increment),
+            float(msg.range_min),
+            float(msg.range_max),
+            float(msg.scan_time),
+        )
+
+    def _people(self, msg: tuple[int, int, NDArray[np.float64]]) -> PeopleRecord:
+        sec, nanosec, poses = msg
+        return PeopleRecord(sec + nanosec * 1e-9, np.ascontiguousarray(poses[:, :2]))
+
+    def _odometry(self, key: str, msg: cdr.OdometryFields, topic: str) -> OdomRecord:
+        t = msg.sec + msg.nanosec * 1e-9
+        values = (msg.x, msg.y, msg.qx, msg.qy, msg.qz, msg.qw, msg.v, msg.omega)
         if not all(math.isfinite(v) for v in values):
             raise LogFormatError(
                 f"Log '{self.path}': an odometry message on '{topic}' at "
                 f"{t:.3f} s has a non-finite pose or velocity; the log is damaged."
             )
         source: Literal["odom", "truth"] = "odom" if key == "odom" else "truth"
-        pc, tc = msg.pose.covariance, msg.twist.covariance
         return OdomRecord(
             t,
             source,
-            Pose(p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)),
-            float(msg.twist.twist.linear.x),
-            float(msg.twist.twist.angular.z),
-            (pc.item(0), pc.item(7), pc.item(35)),
-            (tc.item(0), tc.item(35)),
+            Pose(msg.x, msg.y, yaw_from_quaternion(msg.qx, msg.qy, msg.qz, msg.qw)),
+            float(msg.v),
+            float(msg.omega),
+            msg.pose_variance,
+            msg.twist_variance,
         )
 
     def _ranges(
-        self, ranges: NDArray[np.float32], msg: Any, kind: ScanKind, topic: str
+        self, ranges: NDArray[np.float32], msg: cdr.ScanFields, kind: ScanKind, topic: str
     ) -> NDArray[np.float32]:
         """Turn a scan's REP 117 ranges into the record's (see the module docstring); count."""
         top = np.float32(msg.range_max)
@@ -928,6 +924,72 @@ class LogReader:
         if kind == "sonar":
             ranges[no_return] = top
         return ranges
+
+
+def _scan_fields(msg: Any) -> cdr.ScanFields:
+    """Return a LaserScan that rosbags decoded as the fields the reader uses."""
+    return cdr.ScanFields(
+        msg.header.stamp.sec,
+        msg.header.stamp.nanosec,
+        msg.angle_min,
+        msg.angle_increment,
+        msg.scan_time,
+        msg.range_min,
+        msg.range_max,
+        np.array(msg.ranges, dtype=np.float32),
+    )
+
+
+def _odometry_fields(msg: Any) -> cdr.OdometryFields:
+    """Return an Odometry that rosbags decoded as the fields the reader uses."""
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    pc, tc = msg.pose.covariance, msg.twist.covariance
+    return cdr.OdometryFields(
+        msg.header.stamp.sec,
+        msg.header.stamp.nanosec,
+        p.x,
+        p.y,
+        q.x,
+        q.y,
+        q.z,
+        q.w,
+        msg.twist.twist.linear.x,
+        msg.twist.twist.angular.z,
+        (pc.item(0), pc.item(7), pc.item(35)),
+        (tc.item(0), tc.item(35)),
+    )
+
+
+def _pose_array_fields(msg: Any) -> tuple[int, int, NDArray[np.float64]]:
+    """Return a PoseArray that rosbags decoded as its stamp and (N, 7) poses."""
+    poses = [
+        (p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,
+         p.orientation.z, p.orientation.w)
+        for p in msg.poses
+    ]  # fmt: skip
+    return (
+        msg.header.stamp.sec,
+        msg.header.stamp.nanosec,
+        np.array(poses, dtype=np.float64).reshape(-1, 7),
+    )
+
+
+def _transform_fields(msg: Any) -> list[cdr.TransformFields]:
+    """Return a TFMessage that rosbags decoded as the fields the reader uses."""
+    out = []
+    for tf in msg.transforms:
+        p, q = tf.transform.translation, tf.transform.rotation
+        out.append(
+            cdr.TransformFields(
+                tf.header.stamp.sec,
+                tf.header.stamp.nanosec,
+                tf.header.frame_id,
+                tf.child_frame_id,
+                (p.x, p.y, p.z),
+                (q.x, q.y, q.z, q.w),
+            )
+        )
+    return out
 
 
 def _normalise_type(name: str) -> str:
