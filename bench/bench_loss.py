@@ -173,7 +173,12 @@ def part_campus() -> dict[str, Any]:
         with Client(cluster) as client:
             client.run(warm)
             shared = client.scatter(prepared.ctx, broadcast=True, hash=False)
-            client.gather(client.map(block_pairs, [shared], [pick[0]], pure=False))  # warm
+            # Warm: every worker unpickles the tables (0.6 GB for campus) on its first task.
+            workers = list(client.scheduler_info()["workers"])
+            client.gather(
+                [client.submit(block_pairs, shared, pick[0], workers=[w], pure=False)
+                 for w in workers]
+            )  # fmt: skip
             t = time.perf_counter()
             futures = client.map(block_pairs, [shared] * len(pick), pick, pure=False)
             dask_pairs = sum(r.experiments for r in client.gather(futures))
