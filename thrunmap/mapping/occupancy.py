@@ -20,6 +20,7 @@ import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -373,12 +374,65 @@ def _polar(k: int) -> _Tables:
 def _bilinear(
     image: NDArray[np.float32], rows: NDArray[np.float64], cols: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Bilinear samples of ``image`` at fractional (row, col); 0.5 outside the image."""
+    """Bilinear samples of ``image`` at fractional (row, col); 0.5 outside the image.
+
+    scipy's ``map_coordinates(order=1, mode="constant", cval=0.5)``, which is the reference
+    and the path where numba is missing; compiled, the same interpolation costs a twentieth
+    (scipy's goes through its general spline machinery point by point, about half of an
+    integration's time).
+    """
+    kernel = _bilinear_kernel()
+    if kernel is None:
+        return _bilinear_scipy(image, rows, cols)
+    out = np.empty(rows.shape)
+    kernel(np.ascontiguousarray(image, dtype=np.float64), rows.ravel(), cols.ravel(), out.ravel())
+    return out
+
+
+def _bilinear_scipy(
+    image: NDArray[np.float32], rows: NDArray[np.float64], cols: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Return :func:`_bilinear` by scipy (the reference)."""
     return np.asarray(
         ndimage.map_coordinates(
             image.astype(np.float64), [rows, cols], order=1, mode="constant", cval=0.5
         )
     )
+
+
+@functools.cache
+def _bilinear_kernel() -> Any:
+    """Return the compiled bilinear interpolation (cached on disk), or None without numba."""
+    try:
+        import numba
+    except ImportError:
+        return None
+
+    @numba.njit(cache=True, nogil=True)
+    def bilinear(
+        image: NDArray[np.float64],
+        rows: NDArray[np.float64],
+        cols: NDArray[np.float64],
+        out: NDArray[np.float64],
+    ) -> None:  # pragma: no cover - compiled
+        height, width = image.shape
+        for k in range(rows.shape[0]):
+            r, c = rows[k], cols[k]
+            # "constant": a sample beyond the first or last row or column is the constant;
+            # inside, the four neighbours (the last row or column weighs in alone on its edge).
+            if not (0.0 <= r <= height - 1 and 0.0 <= c <= width - 1):
+                out[k] = 0.5
+                continue
+            r0 = min(int(r), height - 2) if height > 1 else 0
+            c0 = min(int(c), width - 2) if width > 1 else 0
+            ar, ac = r - r0, c - c0
+            r1 = min(r0 + 1, height - 1)
+            c1 = min(c0 + 1, width - 1)
+            top = image[r0, c0] * (1.0 - ac) + image[r0, c1] * ac
+            bottom = image[r1, c0] * (1.0 - ac) + image[r1, c1] * ac
+            out[k] = top * (1.0 - ar) + bottom * ar
+
+    return bilinear
 
 
 def occupancy_grid(
