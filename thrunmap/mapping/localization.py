@@ -685,6 +685,7 @@ def localize(
     options: LocalizeOptions,
     start: Pose | None = None,
     dead_reckoning: OccupancyGrid | None = None,
+    written: OccupancyGrid | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> LocalizeResult:
     """Track the pose through a log's scans and build ``grid`` on the way ([Thr98] 2.3).
@@ -709,6 +710,10 @@ def localize(
     dead_reckoning : OccupancyGrid, optional
         When given, integrates the same local maps at the raw odometry poses (the map one
         would have without localization).
+    written : OccupancyGrid, optional
+        When given, integrates the same local maps at the corrected poses as they are found
+        (a map integrated otherwise than ``grid``, whose scans need no second
+        interpretation).
     progress : callable, optional
         Called with the number of scans tracked so far.
 
@@ -737,7 +742,9 @@ def localize(
         maps = interpreter.local_maps(np.stack([s.ranges for s in block]))
         for k, (scan, local) in enumerate(zip(block, maps, strict=True)):
             odom = odometry[base + k] if odometry is not None else None
-            tracker.step(scan.ranges, local, scan.t, odom)
+            pose = tracker.step(scan.ranges, local, scan.t, odom)
+            if written is not None:
+                written.integrate(local, pose, local_resolution=res)
             if dead_reckoning is not None and odom is not None:
                 dead_reckoning.integrate(local, odom, local_resolution=res)
         if progress is not None:

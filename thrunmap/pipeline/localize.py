@@ -340,6 +340,10 @@ def localize_log(
         )
 
     dead = new_grid() if odom is not None else None
+    paper = job.integration == "paper"
+    # Without smoothing the corrected poses are final as they are found: the written map is
+    # integrated on the way, from the tracker's own local maps.
+    written = new_grid() if not paper and not job.smooth else None
     used = [s for s, _ in usable]
     options = job.options or LocalizeOptions.tuned("laser" if job.sensor == "laser" else "sonar")
     result = localize(
@@ -349,6 +353,7 @@ def localize_log(
         grid=grid,
         options=options,
         dead_reckoning=dead,
+        written=written,
         progress=None if progress is None else _fraction(progress, len(usable)),
     )
     times, poses = result.times, result.poses
@@ -357,7 +362,6 @@ def localize_log(
     forward_poses = poses
     smoothed: SmoothResult | None = None
     forward_grid: OccupancyGrid | None = None
-    paper = job.integration == "paper"
     if job.smooth:
         smoothed = smooth(
             poses,
@@ -369,7 +373,10 @@ def localize_log(
         if not paper:
             forward_grid = new_grid()
             integrate_scans(interp, forward_grid, used, forward_poses)
-    if job.smooth or not paper:
+    if written is not None:
+        written.flush()
+        grid = written
+    elif job.smooth:
         # The written map: the scans folded in at the final poses.
         grid = new_grid()
         integrate_scans(interp, grid, used, poses)
