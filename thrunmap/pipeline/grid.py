@@ -200,7 +200,7 @@ def integrate_scans(
 ) -> None:
     """Integrate every scan's local map into ``grid`` at its pose, in order.
 
-    The scans are interpreted in blocks of 64 (the interpreter's batched path), the next block
+    The scans are interpreted in blocks of 256 (the interpreter's batched path), the next block
     in a thread while this one is integrated; the grid's held-back free evidence is flushed at
     the end.
 
@@ -219,7 +219,7 @@ def integrate_scans(
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    chunk = 64
+    chunk = 256
     starts = range(0, len(scans), chunk)
 
     def interpret(start: int) -> NDArray[np.float32]:
