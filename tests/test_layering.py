@@ -82,7 +82,13 @@ MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
 
 def test_every_module_is_in_a_known_layer() -> None:
     base = {m for m in MODULES if layer_of(m) == "base"}
-    assert base == {"thrunmap", "thrunmap.errors", "thrunmap.geometry", "thrunmap.trajectory"}, base
+    assert base == {
+        "thrunmap",
+        "thrunmap.errors",
+        "thrunmap.geometry",
+        "thrunmap.jit",
+        "thrunmap.trajectory",
+    }, base
 
 
 def test_layers_import_only_lower_layers() -> None:

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from ..geometry import Pose, wrap_angle
 from ..io.records import ScanRecord
+from ..jit import njit
 from ..sensing.local_grid import Interpreter
 from .occupancy import OccupancyGrid
 from .scanmatch import CloudTarget, PointMap, icp, scan_points, transform
@@ -384,12 +385,11 @@ def _correlation_kernel() -> Any:
     cells, weighted. Compiled, one evaluation is a few map look-ups per cell rather than some
     twenty numpy calls on small arrays, which were most of the search's time.
     """
-    try:
-        import numba
-    except ImportError:
+    compile_ = njit()
+    if compile_ is None:
         return None
 
-    @numba.njit(cache=True, nogil=True)
+    @compile_
     def correlation(
         values: NDArray[np.float64],
         origin_x: float,

@@ -28,6 +28,7 @@ from scipy import ndimage
 
 from ..errors import GridError, MapError
 from ..geometry import GridSpec, Pose
+from ..jit import njit
 
 __all__ = ["FREE_LAG", "FREE_STOP", "INTEGRATIONS", "OccupancyGrid", "occupancy_grid"]
 
@@ -403,12 +404,11 @@ def _bilinear_scipy(
 @functools.cache
 def _bilinear_kernel() -> Any:
     """Return the compiled bilinear interpolation (cached on disk), or None without numba."""
-    try:
-        import numba
-    except ImportError:
+    compile_ = njit()
+    if compile_ is None:
         return None
 
-    @numba.njit(cache=True, nogil=True)
+    @compile_
     def bilinear(
         image: NDArray[np.float64],
         rows: NDArray[np.float64],

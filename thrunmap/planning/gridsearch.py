@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
+from ..jit import njit
 from .grid import MOVES, _allowed, _shift, move_graph, restrict_graph
 
 __all__ = ["ENGINES", "GridSearch", "kernel_available", "warm"]
@@ -48,12 +49,11 @@ _SCIPY_BLOCK = 16
 @cache
 def _compiled() -> Any:
     """Return the numba kernel, compiled (and cached on disk) on first use; None without numba."""
-    try:
-        import numba
-    except ImportError:
+    compile_ = njit()
+    if compile_ is None:
         return None
 
-    @numba.njit(cache=True, nogil=True)
+    @compile_
     def lengths(
         moves: NDArray[np.uint8],
         offsets: NDArray[np.int64],
