@@ -19,15 +19,16 @@ they always did. Both are tested against rosbags, on random and on damaged messa
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import lru_cache
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
     "ScanFields",
+    "decode",
     "decode_odometry",
     "decode_pose_array",
     "decode_scan",
@@ -36,6 +37,10 @@ __all__ = [
     "encode_pose_array",
     "encode_scan",
     "encode_tf",
+    "odometry_of_message",
+    "pose_array_of_message",
+    "scan_of_message",
+    "transforms_of_message",
 ]
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little-endian
@@ -236,8 +241,7 @@ def decode_pose_array(data: bytes) -> tuple[int, int, NDArray[np.float64]] | Non
     head = _header(data)
     if head is None:
         return None
-    sec, nanosec, _, at = head
-    at += _pad(at - 4, 4)
+    sec, nanosec, at = head
     if at + 4 > len(data):
         return None
     (count,) = _U32.unpack_from(data, at)
@@ -265,15 +269,15 @@ def _read_string(data: bytes, at: int) -> tuple[str, int] | None:
         return None
 
 
-def _header(data: bytes) -> tuple[int, int, str, int] | None:
-    """Read the encapsulation and the header: stamp, frame id, offset after them."""
+def _header(data: bytes) -> tuple[int, int, int] | None:
+    """Read the encapsulation and the header: stamp, and the offset after them aligned to 4."""
     if len(data) < 16 or data[:2] != b"\x00\x01":
         return None
     sec, nanosec = _STAMP.unpack_from(data, 4)
     text = _read_string(data, 12)
     if text is None:
         return None
-    return sec, nanosec, text[0], text[1]
+    return sec, nanosec, text[1] + _pad(text[1] - 4, 4)
 
 
 def _complete(data: bytes, end: int) -> bool:
@@ -297,8 +301,7 @@ def decode_scan(data: bytes) -> ScanFields | None:
     head = _header(data)
     if head is None:
         return None
-    sec, nanosec, _, at = head
-    at += _pad(at - 4, 4)
+    sec, nanosec, at = head
     if at + _SCAN_FIELDS.size > len(data):
         return None
     a_min, _, a_inc, _, scan_time, r_min, r_max, n = _SCAN_FIELDS.unpack_from(data, at)
@@ -330,8 +333,7 @@ def decode_odometry(data: bytes) -> OdometryFields | None:
     head = _header(data)
     if head is None:
         return None
-    sec, nanosec, _, at = head
-    at += _pad(at - 4, 4)
+    sec, nanosec, at = head
     child = _read_string(data, at)
     if child is None:
         return None
@@ -384,3 +386,103 @@ def decode_tf(data: bytes) -> list[TransformFields] | None:
         at += _TRANSFORM.size
         out.append(TransformFields(sec, nanosec, frame[0], child[0], t[:3], t[3:]))
     return out if _complete(data, at) else None
+
+
+# The same fields from a message rosbags decoded (the reference path, and every message the
+# fixed layouts decline).
+
+
+def scan_of_message(msg: Any) -> ScanFields:
+    """Return a LaserScan that rosbags decoded as the fields the reader uses."""
+    return ScanFields(
+        msg.header.stamp.sec,
+        msg.header.stamp.nanosec,
+        msg.angle_min,
+        msg.angle_increment,
+        msg.scan_time,
+        msg.range_min,
+        msg.range_max,
+        np.array(msg.ranges, dtype=np.float32),
+    )
+
+
+def odometry_of_message(msg: Any) -> OdometryFields:
+    """Return an Odometry that rosbags decoded as the fields the reader uses."""
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    pc, tc = msg.pose.covariance, msg.twist.covariance
+    return OdometryFields(
+        msg.header.stamp.sec,
+        msg.header.stamp.nanosec,
+        p.x,
+        p.y,
+        q.x,
+        q.y,
+        q.z,
+        q.w,
+        msg.twist.twist.linear.x,
+        msg.twist.twist.angular.z,
+        (pc.item(0), pc.item(7), pc.item(35)),
+        (tc.item(0), tc.item(35)),
+    )
+
+
+def pose_array_of_message(msg: Any) -> tuple[int, int, NDArray[np.float64]]:
+    """Return a PoseArray that rosbags decoded as its stamp and (N, 7) poses."""
+    poses = [
+        (p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,
+         p.orientation.z, p.orientation.w)
+        for p in msg.poses
+    ]  # fmt: skip
+    return (
+        msg.header.stamp.sec,
+        msg.header.stamp.nanosec,
+        np.array(poses, dtype=np.float64).reshape(-1, 7),
+    )
+
+
+def transforms_of_message(msg: Any) -> list[TransformFields]:
+    """Return a TFMessage that rosbags decoded as the fields the reader uses."""
+    out = []
+    for tf in msg.transforms:
+        p, q = tf.transform.translation, tf.transform.rotation
+        out.append(
+            TransformFields(
+                tf.header.stamp.sec,
+                tf.header.stamp.nanosec,
+                tf.header.frame_id,
+                tf.child_frame_id,
+                (p.x, p.y, p.z),
+                (q.x, q.y, q.z, q.w),
+            )
+        )
+    return out
+
+
+_DECODERS: dict[str, tuple[Callable[[bytes], Any], Callable[[Any], Any]]] = {
+    "sensor_msgs/msg/LaserScan": (decode_scan, scan_of_message),
+    "nav_msgs/msg/Odometry": (decode_odometry, odometry_of_message),
+    "tf2_msgs/msg/TFMessage": (decode_tf, transforms_of_message),
+    "geometry_msgs/msg/PoseArray": (decode_pose_array, pose_array_of_message),
+}
+
+
+def decode(data: bytes, msgtype: str, deserialize: Callable[[bytes, str], Any]) -> Any:
+    """Return a message's fields: by its fixed layout, or from ``deserialize`` where declined.
+
+    Parameters
+    ----------
+    data : bytes
+        The CDR message.
+    msgtype : str
+        One of LaserScan, Odometry, TFMessage, PoseArray (full ROS 2 names).
+    deserialize : callable
+        rosbags' ``deserialize_cdr`` (it raises on bytes it cannot read).
+
+    Returns
+    -------
+    ScanFields, OdometryFields, list of TransformFields or (sec, nanosec, poses)
+        As the type's decoder returns them.
+    """
+    fast, of_message = _DECODERS[msgtype]
+    fields = fast(data)
+    return of_message(deserialize(data, msgtype)) if fields is None else fields

@@ -693,30 +693,20 @@ class LogReader:
                         return
                     _, channel, message = item
                     key, msgtype = wanted[channel.topic]
-                    # The common types by their fixed layouts (thrunmap.io.cdr); rosbags for
-                    # the rest, and for whatever those decline (so damage fails as it did).
-                    data = message.data
+                    # By the types' fixed layouts (thrunmap.io.cdr); rosbags for whatever
+                    # those decline (so damage fails as it did).
+                    fields = cdr.decode(message.data, msgtype, deserialize)
                     if msgtype == LASER_SCAN:
-                        scan = cdr.decode_scan(data) or _scan_fields(deserialize(data, msgtype))
-                        rec: Record = self._scan(key, scan, channel.topic)
+                        rec: Record = self._scan(key, fields, channel.topic)
                     elif msgtype == ODOMETRY:
-                        odom = cdr.decode_odometry(data)
-                        if odom is None:
-                            odom = _odometry_fields(deserialize(data, msgtype))
-                        rec = self._odometry(key, odom, channel.topic)
+                        rec = self._odometry(key, fields, channel.topic)
                     elif msgtype == TF_MESSAGE:
-                        tfs = cdr.decode_tf(data)
-                        if tfs is None:
-                            tfs = _transform_fields(deserialize(data, msgtype))
-                        found = self._from_tf(tfs, channel.topic)
+                        found = self._from_tf(fields, channel.topic)
                         if found is None:
                             continue
                         rec = found
                     else:
-                        people = cdr.decode_pose_array(data)
-                        if people is None:
-                            people = _pose_array_fields(deserialize(data, msgtype))
-                        rec = self._people(people)
+                        rec = self._people(fields)
                 except LogError:
                     raise
                 except Exception as err:
@@ -924,72 +914,6 @@ class LogReader:
         if kind == "sonar":
             ranges[no_return] = top
         return ranges
-
-
-def _scan_fields(msg: Any) -> cdr.ScanFields:
-    """Return a LaserScan that rosbags decoded as the fields the reader uses."""
-    return cdr.ScanFields(
-        msg.header.stamp.sec,
-        msg.header.stamp.nanosec,
-        msg.angle_min,
-        msg.angle_increment,
-        msg.scan_time,
-        msg.range_min,
-        msg.range_max,
-        np.array(msg.ranges, dtype=np.float32),
-    )
-
-
-def _odometry_fields(msg: Any) -> cdr.OdometryFields:
-    """Return an Odometry that rosbags decoded as the fields the reader uses."""
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    pc, tc = msg.pose.covariance, msg.twist.covariance
-    return cdr.OdometryFields(
-        msg.header.stamp.sec,
-        msg.header.stamp.nanosec,
-        p.x,
-        p.y,
-        q.x,
-        q.y,
-        q.z,
-        q.w,
-        msg.twist.twist.linear.x,
-        msg.twist.twist.angular.z,
-        (pc.item(0), pc.item(7), pc.item(35)),
-        (tc.item(0), tc.item(35)),
-    )
-
-
-def _pose_array_fields(msg: Any) -> tuple[int, int, NDArray[np.float64]]:
-    """Return a PoseArray that rosbags decoded as its stamp and (N, 7) poses."""
-    poses = [
-        (p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,
-         p.orientation.z, p.orientation.w)
-        for p in msg.poses
-    ]  # fmt: skip
-    return (
-        msg.header.stamp.sec,
-        msg.header.stamp.nanosec,
-        np.array(poses, dtype=np.float64).reshape(-1, 7),
-    )
-
-
-def _transform_fields(msg: Any) -> list[cdr.TransformFields]:
-    """Return a TFMessage that rosbags decoded as the fields the reader uses."""
-    out = []
-    for tf in msg.transforms:
-        p, q = tf.transform.translation, tf.transform.rotation
-        out.append(
-            cdr.TransformFields(
-                tf.header.stamp.sec,
-                tf.header.stamp.nanosec,
-                tf.header.frame_id,
-                tf.child_frame_id,
-                (p.x, p.y, p.z),
-                (q.x, q.y, q.z, q.w),
-            )
-        )
-    return out
 
 
 def _normalise_type(name: str) -> str:

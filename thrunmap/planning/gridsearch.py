@@ -1,9 +1,10 @@
-"""Exact grid-shortest lengths from many starts, for the loss experiment (issue: speed).
+"""Exact grid-shortest lengths from many starts, for the loss experiment.
 
 The cost model is the free-space one of :func:`~thrunmap.planning.grid.move_graph`: 8-connected
 moves of length 1 and sqrt 2 cells between free cells, no corner cutting. Every path length
 is then ``m + n sqrt 2`` for whole ``m`` (straight moves) and ``n`` (diagonal moves), and two
-paths of the same length have the same ``m`` and ``n`` (sqrt 2 is irrational). A length is
+paths of the same length have the same ``m`` and ``n`` (sqrt 2 is irrational); two different
+lengths under 10^5 cells differ by more than 3e-6 (|q sqrt 2 - p| > 1 / (3 q)). A length is
 reported in one canonical float, ``float(m) + float(n) * sqrt 2``, whichever engine found it,
 so that the loss report's bytes do not depend on the engine.
 
@@ -14,7 +15,7 @@ Two engines give the same numbers:
   bucket k has its final length: its predecessor on a shortest path is at least one cell
   nearer, so it was in an earlier bucket. Moves go one or two buckets on, so three buckets
   in a ring suffice, and every queue operation is O(1). No library offers this: scipy's
-  Dijkstra is a general heap over a sparse matrix (about five times slower here), and
+  Dijkstra is a general heap over a sparse matrix (several times slower here), and
   scikit-image's MCP allows corner cutting.
 - ``"scipy"``: scipy's Dijkstra on the move graph, the reference, and the fallback where numba
   is not installed. Its float sums depend on the order of the moves along the path it found;
@@ -35,12 +36,11 @@ from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
 from ..jit import njit
-from .grid import MOVES, _allowed, _shift, move_graph, restrict_graph
+from .grid import MOVES, SQRT2, _allowed, _shift, move_graph, restrict_graph
 
 __all__ = ["ENGINES", "GridSearch", "kernel_available", "warm"]
 
 ENGINES = ("auto", "kernel", "scipy")
-SQRT2 = math.sqrt(2.0)
 # Sources per scipy call on the fallback path: its predecessor matrices are sources x cells
 # int32, several at once.
 _SCIPY_BLOCK = 16
@@ -113,7 +113,7 @@ def _compiled() -> Any:
                             v = u + offsets[d]
                             cand = ku + step[d]
                             # Two sums of one length m + n sqrt 2 differ by rounding only;
-                            # two different lengths by more than 1e-6 (module docstring).
+                            # two different lengths by more than 3e-6 (module docstring).
                             if cand < key[v] - 1e-9:
                                 key[v] = cand
                                 diag[v] = nu + dn[d]

@@ -38,6 +38,7 @@ __all__ = [
     "path_length",
     "plan_query",
     "plan_triples",
+    "region_cells",
     "region_plans",
     "triplet_pointers",
 ]
@@ -344,6 +345,27 @@ def plan_query(
     return HierarchicalPlan(regions, path, optimal)
 
 
+def region_cells(labels: NDArray[np.int32], regions: int) -> list[NDArray[np.int64]]:
+    """Return the cells of each region, row-major indices in ascending order, from one sort.
+
+    Parameters
+    ----------
+    labels : (rows, cols) ndarray of int32
+        Region id per cell, -1 outside free space.
+    regions : int
+        Number of regions (ids 0 .. regions - 1).
+
+    Returns
+    -------
+    list of (K_r,) ndarray of int64
+        Per region, its cells.
+    """
+    flat = labels.ravel()
+    order = np.argsort(flat, kind="stable")
+    bounds = np.searchsorted(flat[order], np.arange(regions + 1))
+    return [np.asarray(order[bounds[r] : bounds[r + 1]], dtype=np.int64) for r in range(regions)]
+
+
 def build_tables(labels: NDArray[np.int32], neighbours: list[list[int]]) -> PlanTables:
     """All hop-count region plans and their triplet plans, for look-ups ([Thr98] section 3.2).
 
@@ -365,10 +387,7 @@ def build_tables(labels: NDArray[np.int32], neighbours: list[list[int]]) -> Plan
     plans = region_plans(neighbours)
     free = labels >= 0
     graph = move_graph(free).tocsr()  # type: ignore[attr-defined]
-    flat = labels.ravel()
-    order = np.argsort(flat, kind="stable")
-    bounds = np.searchsorted(flat[order], np.arange(len(neighbours) + 1))
-    cells_of = [order[bounds[r] : bounds[r + 1]] for r in range(len(neighbours))]  # sorted
+    cells_of = region_cells(labels, len(neighbours))
     moves: dict[tuple[int, int, int], tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
     toward: tuple[tuple[int, int], NDArray[np.int64], NDArray[np.float64]] | None = None
     # Grouped by (T_i+1, T_i+2): the distances to T_i+2 within those two regions serve every
@@ -493,15 +512,11 @@ def check_tables(
         The tables do not match; the message says to extract the topology again.
     """
     plans = region_plans(neighbours)
-    flat = labels.ravel()
     ok = tables.plans == plans and set(tables.moves) == plan_triples(plans)
     if ok:
-        # Each region's cells, sorted, from one sort (a map may have thousands of triples).
-        order = np.argsort(flat, kind="stable")
-        bounds = np.searchsorted(flat[order], np.arange(len(neighbours) + 1))
+        cells_of = region_cells(labels, len(neighbours))  # a map may have thousands of triples
         for (first, _, _), (cells, nxt) in tables.moves.items():
-            mine = order[bounds[first] : bounds[first + 1]]
-            if len(nxt) != len(cells) or not np.array_equal(cells, mine):
+            if len(nxt) != len(cells) or not np.array_equal(cells, cells_of[first]):
                 ok = False
                 break
     if not ok:

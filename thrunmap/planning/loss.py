@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..io.topology import PlanTables
+from .boundaries import Chains, Geometry, RegionBlocks, layered_lengths
 from .grid import SQRT2, move_graph
 from .hierarchy import check_tables, plan_triples, region_plans, triplet_pointers
 from .metric import LineGraph
@@ -512,7 +513,7 @@ def prepare_blocks(
     else:
         plans = region_plans(neighbours)
         triples = plan_triples(plans)
-    blocks = _Blocks(graph, flat_labels)
+    blocks = RegionBlocks(graph, labels, n_regions)
     local = np.full(len(flat_labels), -1, dtype=np.int64)
     for r in range(n_regions):
         cells_r = blocks.region(r)
@@ -535,7 +536,7 @@ def prepare_blocks(
     t0 = time.perf_counter()
     # Searches inside each region (the final-goal planner, the legs of the constrained paths).
     inside = [GridSearch(free, engine, within=labels == r) for r in range(n_regions)]
-    geometry = _Geometry(blocks, inside, local, neighbours)
+    geometry = Geometry(blocks, inside, local, neighbours)
     ctx = _Context(
         GridSearch(free, engine),
         samples,
@@ -656,9 +657,7 @@ def _pointers_from_table(
 
     The table holds the cells of the triple's first region, sorted, as ``cells`` are.
     """
-    stored, nxt_cells = moves
-    if not np.array_equal(stored, cells):  # check_tables has checked this; kept cheap
-        raise ValueError("a stored triplet plan does not cover its first region")
+    nxt_cells = moves[1]  # over ``cells``, as check_tables has made sure
     cols = shape[1]
     diagonal = (nxt_cells // cols != cells // cols) & (nxt_cells % cols != cells % cols)
     step = np.where(nxt_cells == cells, 0.0, np.where(diagonal, SQRT2, 1.0))
@@ -697,12 +696,10 @@ def _forked_block(task: tuple[int, int, int]) -> LossResult:
 
 @dataclass
 class _Block:
-    """One block of starts of region ``a``: sample indices, and distances inside ``a``."""
+    """One block of starts of a region: their sample indices, and the chains from them."""
 
-    a: int
     starts: NDArray[np.int64]
-    inside: NDArray[np.float64]
-    chains: Any
+    chains: Chains
 
 
 def block_pairs(ctx: _Context, task: tuple[int, int, int]) -> LossResult:
@@ -733,7 +730,7 @@ def block_pairs(ctx: _Context, task: tuple[int, int, int]) -> LossResult:
     # Distances inside a from the block's starts (the final-goal planner when the goal is in
     # a, and the first leg of every plan-constrained path).
     inside = ctx.geometry.inside[a].lengths(samples[starts], ctx.blocks.region(a))
-    blk = _Block(a, starts, inside, _Chains(ctx.geometry, inside, ctx.local))
+    blk = _Block(starts, Chains(ctx.geometry, inside, ctx.local))
     for b in range(len(by_region)):
         goals = by_region[b]
         if not len(goals):
@@ -809,7 +806,7 @@ def _measure(
     # Plan-constrained shortest: the layered graph of the plan's regions.
     tc = time.perf_counter()
     if reference:
-        constrained = _constrained(ctx.blocks, plan, s_cells, g_cells)
+        constrained = layered_lengths(ctx.blocks, plan, s_cells, g_cells)
     else:
         constrained = blk.chains.lengths(plan, g_cells)
         if keep is not None:
@@ -842,7 +839,7 @@ def _measure(
     final = np.full((len(s_cells), len(g_cells)), np.inf)
     there = ~stuck
     if len(plan) == 1:
-        final[there] = blk.inside[rows[there]][:, local[g_cells]]
+        final[there] = blk.chains.inside[rows[there]][:, local[g_cells]]
     elif there.any():
         cells, inverse = np.unique(pos[there], return_inverse=True)
         final[there] = geometry.inside_from(b, cells)[inverse][:, local[g_cells]]
@@ -909,161 +906,6 @@ def _measure(
         acc[0] += float(counts[k])
         acc[2] += float(topo_sum[k])
         acc[3] += float(trip_sum[k])
-
-
-class _Blocks:
-    """The move graph cut into region-to-region blocks, cut once and kept."""
-
-    def __init__(self, graph: Any, flat_labels: NDArray[np.int32]) -> None:
-        self.graph, self.labels = graph, flat_labels
-        self.cells: dict[int, NDArray[np.int64]] = {}
-        self.blocks: dict[tuple[int, int], Any] = {}
-
-    def region(self, r: int) -> NDArray[np.int64]:
-        """Return the cells of region ``r``, row-major indices."""
-        if r not in self.cells:
-            self.cells[r] = np.flatnonzero(self.labels == r)
-        return self.cells[r]
-
-    def block(self, a: int, b: int) -> Any:
-        """Return the moves from the cells of ``a`` to those of ``b``, a sparse matrix."""
-        if (a, b) not in self.blocks:
-            self.blocks[(a, b)] = self.graph[self.region(a)][:, self.region(b)]
-        return self.blocks[(a, b)]
-
-
-def _minplus(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return the (a x m) by (m x b) min-plus product."""
-    out = np.full((x.shape[0], y.shape[1]), np.inf)
-    for k in range(x.shape[1]):
-        np.minimum(out, x[:, k : k + 1] + y[k : k + 1, :], out=out)
-    return out
-
-
-class _Geometry:
-    """The region boundaries, computed once before the blocks and shared by them.
-
-    Per adjacent pair of regions, the crossing moves (exit cells, landing cells, costs); per
-    region, its search (``inside``) and the distances inside it from every cell a move from
-    a neighbour lands on.
-    """
-
-    def __init__(
-        self,
-        blocks: _Blocks,
-        inside: list[Any],
-        local: NDArray[np.int64],
-        neighbours: list[list[int]],
-    ) -> None:
-        self.blocks, self.inside, self.local = blocks, inside, local
-        self.cross: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.int64], Any]] = {}
-        for r, adjacent in enumerate(neighbours):
-            for q in adjacent:
-                block = blocks.block(r, q).tocoo()
-                exits = np.unique(block.row)
-                lands = np.unique(block.col)
-                cost = np.full((len(exits), len(lands)), np.inf)
-                cost[np.searchsorted(exits, block.row), np.searchsorted(lands, block.col)] = (
-                    block.data
-                )
-                self.cross[(r, q)] = (blocks.region(r)[exits], blocks.region(q)[lands], cost)
-        # Per region: its landing cells (sorted), and the distances inside it from them.
-        self.landings: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
-        for r, adjacent in enumerate(neighbours):
-            if not len(blocks.region(r)):
-                continue
-            order = np.unique(
-                np.concatenate([self.cross[(p, r)][1] for p in adjacent] or [np.zeros(0, int)])
-            ).astype(np.int64)
-            self.landings[r] = (order, inside[r].lengths(order, blocks.region(r)))
-
-    def crossing(self, r: int, q: int) -> tuple[NDArray[np.int64], NDArray[np.int64], Any]:
-        """Exit cells of r towards q, landing cells in q, and the move costs between them."""
-        return self.cross[(r, q)]
-
-    def inside_from(self, r: int, cells: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Distances inside r from some of its cells (sorted, unique) to all of its cells."""
-        order, dist = self.landings.get(r, (np.zeros(0, np.int64), np.zeros((0, 0))))
-        at = np.searchsorted(order, cells)
-        hit = at < len(order)
-        hit[hit] = order[at[hit]] == cells[hit]
-        if hit.all():
-            return dist[at]
-        # A cell entered otherwise (not by a move from a neighbour region): searched here.
-        out = np.empty((len(cells), len(self.blocks.region(r))))
-        out[hit] = dist[at[hit]]
-        out[~hit] = self.inside[r].lengths(cells[~hit], self.blocks.region(r))
-        return out
-
-
-class _Chains:
-    """Plan-constrained shortest lengths from one block of starts, by the region boundaries.
-
-    A path through the plan's regions crosses from each region to the next by one move, so
-    the lengths are min-plus products of small matrices: inside a region, from the cells it
-    was entered by to the cells it is left from (Dijkstra inside the region), and the
-    crossing moves themselves. Chains with the same plan prefix are computed once per block.
-    """
-
-    def __init__(
-        self, geometry: _Geometry, inside: NDArray[np.float64], local: NDArray[np.int64]
-    ) -> None:
-        self.geometry, self.inside, self.local = geometry, inside, local
-        self.prefix: dict[tuple[int, ...], NDArray[np.float64]] = {}
-
-    def _from_landings(self, r: int, lands: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Rows of r's landing distances for some of its landing cells."""
-        order, dist = self.geometry.landings[r]
-        return dist[np.searchsorted(order, lands)]
-
-    def lengths(self, plan: list[int], goals: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Return plan-constrained lengths (block starts x ``goals``), cells."""
-        if len(plan) == 1:
-            return self.inside[:, self.local[goals]]
-        u = self._landed(tuple(plan))
-        _, lands, _ = self.geometry.crossing(plan[-2], plan[-1])
-        return _minplus(u, self._from_landings(plan[-1], lands)[:, self.local[goals]])
-
-    def _landed(self, plan: tuple[int, ...]) -> NDArray[np.float64]:
-        """Costs from the block's starts to the landing cells of the plan's last crossing."""
-        if plan in self.prefix:
-            return self.prefix[plan]
-        exits, _, cost = self.geometry.crossing(plan[-2], plan[-1])
-        if len(plan) == 2:
-            before = self.inside[:, self.local[exits]]
-        else:
-            u = self._landed(plan[:-1])
-            _, prev_lands, _ = self.geometry.crossing(plan[-3], plan[-2])
-            before = _minplus(u, self._from_landings(plan[-2], prev_lands)[:, self.local[exits]])
-        self.prefix[plan] = _minplus(before, cost)
-        return self.prefix[plan]
-
-
-def _constrained(
-    blocks_of: _Blocks,
-    plan: list[int],
-    starts: NDArray[np.int64],
-    goals: NDArray[np.int64],
-) -> NDArray[np.float64]:
-    """Return shortest lengths (starts x goals) through the plan's regions, by a layered graph."""
-    from scipy.sparse import bmat, csr_matrix
-    from scipy.sparse.csgraph import dijkstra
-
-    cells = [blocks_of.region(r) for r in plan]
-    n = len(plan)
-    blocks: list[list[Any]] = [[None] * n for _ in range(n)]
-    for k in range(n):
-        blocks[k][k] = blocks_of.block(plan[k], plan[k])
-        if k + 1 < n:
-            blocks[k][k + 1] = blocks_of.block(plan[k], plan[k + 1])
-    layered = csr_matrix(bmat(blocks, format="csr"))
-    offset = np.cumsum([0] + [len(c) for c in cells])
-    first = {int(c): i for i, c in enumerate(cells[0])}
-    last = {int(c): i for i, c in enumerate(cells[-1])}
-    src = np.array([first[int(s)] for s in starts])
-    dst = np.array([offset[-2] + last[int(g)] for g in goals])
-    dist = dijkstra(layered, directed=True, indices=src)
-    return np.asarray(dist[:, dst], dtype=np.float64)
 
 
 def _report(
