@@ -1,6 +1,7 @@
 """Re-planning cost inside the mapping loop: every value-function update of two simulated runs
-done four ways on the same map, the selective reset with and without the bounding box and
-value iteration from scratch with and without it (the driver checks that all agree).
+done five ways on the same map, the robot's exact search from scratch (planning/values.py),
+the selective reset with and without the bounding box and value iteration from scratch with
+and without it (the driver checks that all agree).
 
 - exploring the door world (seed 1, doors open): V = 0 on every unexplored cell, so the zeros
   move with every scan and whole regions of V rise at once;
@@ -8,8 +9,8 @@ value iteration from scratch with and without it (the driver checks that all agr
   closed: one zero, small changes far from it, the case the paper's reset was made for.
 
 [Thr98]: under 0.1 s typically after a reset, seconds from scratch (on 1990s hardware).
-Prints milliseconds and backups per update, and each method's time as a ratio of the reset
-with the box.
+Prints milliseconds and backups per update, and each method's time as a ratio of the exact
+search.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ def _run(
 
 def _report(title: str, driver: MappingDriver, seconds: float) -> None:
     costs = {name: PlannerSummary.of(c) for name, c in driver.stats.planner.items()}
-    base = costs["reset+box"].seconds_mean
+    base = costs["exact"].seconds_mean
     assert base is not None
     print(f"{title}: {costs['reset+box'].updates} updates, run {seconds:.1f} s")
     for name, c in costs.items():

@@ -54,9 +54,11 @@ def test_exploration_covers_a_small_world_and_stops_by_itself() -> None:
     # Coverage over time never falls and ends where the final figure is.
     shares = [f for _, f in report.coverage_series]
     assert shares == sorted(shares) and shares[-1] == pytest.approx(report.coverage, abs=0.02)
-    # Every update was also done three other ways, and the selective reset agreed with value
-    # iteration from scratch each time (the driver raises otherwise).
-    assert set(report.planner) == {"reset+box", "reset", "scratch+box", "scratch"}
+    # Every update was also done the four other ways, and the paper's value iteration (the
+    # selective reset, from scratch, with and without the box) agreed with the robot's exact
+    # search each time (the driver raises otherwise).
+    assert set(report.planner) == {"exact", "reset+box", "reset", "scratch+box", "scratch"}
+    assert report.planner["exact"].updates == report.value_updates - 1
     assert report.planner["reset+box"].updates == report.value_updates - 1
 
 

@@ -7,11 +7,13 @@ A driver integrates every sonar scan into its own occupancy grid (the shipped ne
 Bayes with decay), at the scan's true pose or at the pose its own position tracker
 (:class:`thrunmap.localization.Tracker`, odometry + map matching + walls) estimates. Whenever the
 simulator asks for the next goal it brings the value function up to date: V = 0 on the goal
-cells (the unexplored cells worth a trip when exploring, the goal when navigating), value
-iteration over the other passable cells (a step into cell b costs ``step * (1 + k P(occupied
-at b))``; explored cells with strong evidence of occupancy are impassable, grown by the
-robot's radius), with the selective reset and the
-bounding box of :class:`thrunmap.planning.ValueIteration` after the first time. The next goal
+cells (the unexplored cells worth a trip when exploring, the goal when navigating), the
+cheapest cost to them from every other passable cell (a step into cell b costs ``step * (1 + k
+P(occupied at b))``; explored cells with strong evidence of occupancy are impassable, grown by
+the robot's radius). The paper finds it by value iteration with the selective reset and the
+bounding box (:class:`thrunmap.planning.ValueIteration`); the robot finds the same values by
+an exact search from scratch (:class:`thrunmap.planning.values.ExactValues`), far cheaper
+on a map that changes everywhere at every scan. The next goal
 is the point ``lookahead`` metres along the steepest descent from the robot's cell.
 
 The robot acts on its belief: the goal is handed to the simulator as a point relative to the
@@ -42,6 +44,7 @@ from ..io.records import OdomRecord, Record, ScanRecord
 from ..mapping.localization import LocalizeOptions, Tracker
 from ..mapping.occupancy import occupancy_grid
 from ..planning.grid import SweepStats, ValueIteration, descend_path
+from ..planning.values import ExactValues
 from ..sensing.network import SonarNetwork
 from .records import ExplorationStats, PlannerCost, ValueSnapshot
 
@@ -52,7 +55,13 @@ from .records import ExplorationStats, PlannerCost, ValueSnapshot
 EXPLORE_FREE_LAG = 30
 EXPLORE_FREE_NEAR = 1.0
 
+# The ways of keeping the value function up to date: the exact search from scratch
+# (planning/values.py), and the paper's value iteration with the selective reset, with and
+# without the bounding box, and from scratch with and without it.
+PLANNERS = ("exact", "reset+box", "reset", "scratch+box", "scratch")
+
 __all__ = [
+    "PLANNERS",
     "MappingDriver",
     "init_log_odds",
 ]
@@ -149,7 +158,7 @@ class MappingDriver:
     init : tuple of ((H, W) ndarray of float64, (H, W) ndarray of bool), optional
         An initial map's log-odds and explored mask on ``spec`` (:func:`init_log_odds`).
     compare_planners : bool
-        Also do every value-function update three other ways and time them.
+        Also do every value-function update the other ways of :data:`PLANNERS` and time them.
     snapshot_every : int
         Keep the value function of every n-th update for the picture.
     replan_every : int
@@ -160,6 +169,11 @@ class MappingDriver:
     free_lag : int
         Scans the "walls" integration holds a scan's free evidence back (beyond 1 m of the
         robot; 0: none held back).
+    planner : str
+        How the value function is kept up to date, one of :data:`PLANNERS`: "exact" (an
+        exact search from scratch, :class:`thrunmap.planning.values.ExactValues`) or the
+        paper's value iteration ("reset+box": the selective reset and the bounding box). All
+        give the same values; they differ in cost.
 
     Attributes
     ----------
@@ -201,6 +215,7 @@ class MappingDriver:
         replan_every: int = 5,
         integration: str = "walls",
         free_lag: int = EXPLORE_FREE_LAG,
+        planner: str = "exact",
     ) -> None:
         # The robot plans on its map as it goes: free evidence is held back only briefly.
         self.grid = occupancy_grid(
@@ -246,10 +261,14 @@ class MappingDriver:
                 local_resolution=interpreter.grid.resolution,
                 start=start,
             )
-        self.vi: ValueIteration | None = None
+        if planner not in PLANNERS:
+            raise ValueError(f"unknown planner {planner!r}; choose one of {PLANNERS}")
+        self.vi: ValueIteration | ExactValues | None = None
         self.stats = ExplorationStats()
         self.compare_planners = compare_planners
-        self._shadow: ValueIteration | None = None  # selective reset without the box
+        self.planner = planner
+        # With compare_planners, the other ways kept between updates (the selective resets).
+        self._shadows: dict[str, ValueIteration | ExactValues] = {}
         self.snapshot_every = snapshot_every
         self.replan_every = replan_every
         self.snapshots: list[ValueSnapshot] = []
@@ -383,7 +402,7 @@ class MappingDriver:
     def _update(self, passable: NDArray[np.bool_], goals: NDArray[np.bool_], weight: Any) -> None:
         t0 = time.perf_counter()
         if self.vi is None:
-            self.vi = ValueIteration(passable, goals, weight=weight)
+            self.vi = self._planner(self.planner, passable, goals, weight)
             sweep: SweepStats = self.vi.solve()
         else:
             sweep = self.vi.update_map(passable, goals, weight)
@@ -394,23 +413,36 @@ class MappingDriver:
         s.resets += sweep.resets
         if not self.compare_planners:
             return
-        # The same update three other ways, for the report: the reset without the box, and
-        # from scratch with and without the box. Their values must agree.
-        s.planner.setdefault("reset+box", PlannerCost()).add(sweep, used)
-        t0 = time.perf_counter()
-        if self._shadow is None:
-            self._shadow = ValueIteration(passable, goals, weight=weight, bounding_box=False)
-            shadow = self._shadow.solve()
-        else:
-            shadow = self._shadow.update_map(passable, goals, weight)
-        s.planner.setdefault("reset", PlannerCost()).add(shadow, time.perf_counter() - t0)
-        for name, box in (("scratch+box", True), ("scratch", False)):
+        # The same update the other ways, for the report: the exact search or the selective
+        # reset with the box (whichever the robot does not use), the reset without the box,
+        # and value iteration from scratch with and without the box. Their values must agree.
+        s.planner.setdefault(self.planner, PlannerCost()).add(sweep, used)
+        for name in PLANNERS:
+            if name == self.planner:
+                continue
             t0 = time.perf_counter()
-            fresh = ValueIteration(passable, goals, weight=weight, bounding_box=box)
-            sweep = fresh.solve()
-            s.planner.setdefault(name, PlannerCost()).add(sweep, time.perf_counter() - t0)
-        if not np.allclose(fresh.values, self.vi.values, rtol=0, atol=1e-6, equal_nan=True):
-            raise AssertionError("selective reset disagrees with value iteration from scratch")
+            kept = self._shadows.get(name)
+            if name.startswith("scratch") or kept is None:
+                kept = self._planner(name, passable, goals, weight)
+                cost = kept.solve()
+                if not name.startswith("scratch"):
+                    self._shadows[name] = kept
+            else:
+                cost = kept.update_map(passable, goals, weight)
+            s.planner.setdefault(name, PlannerCost()).add(cost, time.perf_counter() - t0)
+            if not np.allclose(kept.values, self.vi.values, rtol=0, atol=1e-6, equal_nan=True):
+                raise AssertionError(
+                    f"the value function by {name!r} disagrees with {self.planner!r}"
+                )
+
+    @staticmethod
+    def _planner(
+        name: str, passable: NDArray[np.bool_], goals: NDArray[np.bool_], weight: Any
+    ) -> ValueIteration | ExactValues:
+        """Return a fresh value function of the way ``name`` (one of :data:`PLANNERS`)."""
+        if name == "exact":
+            return ExactValues(passable, goals, weight=weight)
+        return ValueIteration(passable, goals, weight=weight, bounding_box=name.endswith("+box"))
 
     def _stamp(self, mask: NDArray[np.bool_], disc: NDArray[np.bool_], pose: Pose) -> None:
         """Set ``mask`` on ``disc`` (odd-sized, centred) around ``pose``'s cell, clipped."""

@@ -245,6 +245,9 @@ class TruthWatch:
         if d.stats.scans > before:
             assert self._truth is not None  # the driver integrates a scan only after a pose
             self.truths.append(self._truth)
+            if not self.door_cells:
+                self._note_coverage()
+                return
             p = d.grid.probabilities
             for name, cells in self.door_cells.items():
                 v = p[cells]

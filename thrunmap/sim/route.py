@@ -196,8 +196,11 @@ class PlanningGrid:
         a, b = self.xy(np.array([start, goal], dtype=np.int64))
         bound = 5.0 * (3.0 + float(np.hypot(*(a - b))))
         for limit in (bound, np.inf):
+            # ``cost`` is symmetric: a directed search over it is the undirected one, without
+            # the transposed copy scipy makes for an undirected search (most of a short leg's
+            # time on a large grid).
             _, pred = dijkstra(
-                self.cost, directed=False, indices=start, return_predecessors=True, limit=limit
+                self.cost, directed=True, indices=start, return_predecessors=True, limit=limit
             )
             if start == goal or pred[goal] >= 0:
                 break
@@ -242,6 +245,40 @@ def _tour_order(dist: NDArray[np.float64]) -> list[int]:
     return [int(v) for v in route]
 
 
+def start_grid(world: World, *, resolution: float = 0.1) -> tuple[PlanningGrid, int]:
+    """Build the planning grid of a world at time 0 and find the start's node in it.
+
+    Parameters
+    ----------
+    world : World
+        The world, planned on its ground truth at time 0.
+    resolution : float
+        Cell size, metres (raised for large worlds to keep the grid near 400,000 cells).
+
+    Returns
+    -------
+    grid : PlanningGrid
+        The planning grid.
+    start : int
+        The drivable node nearest the start.
+
+    Raises
+    ------
+    WorldError
+        When no drivable place lies within 1 m of the start.
+    """
+    area = (lambda b: (b[2] - b[0]) * (b[3] - b[1]))(world.bounds())
+    resolution = max(resolution, math.sqrt(area / 400_000.0))
+    grid = PlanningGrid.build(world, world.obstacles(0.0), resolution=resolution)
+    start = grid.node_near(world.start.x, world.start.y, within=1.0)
+    if start < 0:
+        raise WorldError(
+            f"World '{world.name}': no drivable place within 1 m of the start "
+            f"({world.start.x:.2f}, {world.start.y:.2f}); move the start into open space."
+        )
+    return grid, start
+
+
 def plan_tour(
     world: World,
     *,
@@ -282,15 +319,7 @@ def plan_tour(
     # Strategy: farthest-point sampling by geodesic distance over the cells with comfortable
     # clearance, one Dijkstra per new waypoint, until every such cell is within `cover`; the
     # waypoints' pairwise geodesic distances then order the visit (nearest neighbour + 2-opt).
-    area = (lambda b: (b[2] - b[0]) * (b[3] - b[1]))(world.bounds())
-    resolution = max(resolution, math.sqrt(area / 400_000.0))
-    grid = PlanningGrid.build(world, world.obstacles(0.0), resolution=resolution)
-    start = grid.node_near(world.start.x, world.start.y, within=1.0)
-    if start < 0:
-        raise WorldError(
-            f"World '{world.name}': no drivable place within 1 m of the start "
-            f"({world.start.x:.2f}, {world.start.y:.2f}); move the start into open space."
-        )
+    grid, start = start_grid(world, resolution=resolution)
     if world.tour:
         nodes = [start]
         for x, y in world.tour:

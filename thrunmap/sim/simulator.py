@@ -25,7 +25,7 @@ from ..errors import ThrunmapError
 from ..geometry import Pose, wrap_angle
 from ..io.records import OdomRecord, PeopleRecord, Record, ScanRecord
 from .robot import DriveLimits, Odometer, OdometryModel, integrate_arc
-from .route import PlanningGrid, plan_tour
+from .route import PlanningGrid, plan_tour, start_grid
 from .sonar import LaserModel, SonarModel, simulate_laser, simulate_sonar
 from .world import Obstacles, Person, World
 
@@ -415,12 +415,15 @@ class _Run:
         rng = np.random.default_rng(config.seed)
         self.sensor_rng = np.random.default_rng(rng.integers(2**63))
         odom_rng = np.random.default_rng(rng.integers(2**63))
-        grid, tour = plan_tour(world, resolution=config.plan_resolution)
-        self.resolution = grid.spec.resolution
-        self.grids: dict[tuple[bool, ...], PlanningGrid] = {_door_state(world, 0.0): grid}
         if driver is None:
+            grid, tour = plan_tour(world, resolution=config.plan_resolution)
             points = grid.xy(np.array(tour, dtype=np.int64))
             driver = TourDriver(points, repeat=config.duration is not None)
+        else:
+            # A driver of its own needs no tour, only the grid its legs are driven on.
+            grid, _ = start_grid(world, resolution=config.plan_resolution)
+        self.resolution = grid.spec.resolution
+        self.grids: dict[tuple[bool, ...], PlanningGrid] = {_door_state(world, 0.0): grid}
         self.driver = driver
 
         def emit(rec: Record) -> None:
