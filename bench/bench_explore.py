@@ -1,4 +1,11 @@
-"""Re-planning cost inside the mapping loop: every value-function update of two simulated runs
+"""Exploration at building scale, and re-planning cost inside the mapping loop.
+
+- campus (105 x 63 m, 15 cm cells) explored for one simulated hour: the share of its
+  reachable free C-space explored, the wall time, and one value-function update on the
+  robot's final map by the exact search (planning/values.py) against the paper's value
+  iteration from scratch (goals: >= 95 % explored, <= 20 minutes of wall time).
+
+Then every value-function update of two simulated runs
 done five ways on the same map, the robot's exact search from scratch (planning/values.py),
 the selective reset with and without the bounding box and value iteration from scratch with
 and without it (the driver checks that all agree).
@@ -20,14 +27,19 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from thrunmap.exploration import MappingDriver
 from thrunmap.pipeline.explore import (
     DriveOptions,
     PlannerSummary,
     TruthWatch,
+    driver_report,
     make_driver,
     write_driver_outputs,
 )
+from thrunmap.planning.grid import ValueIteration
+from thrunmap.planning.values import ExactValues
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.world import world_variant
 from thrunmap.sim.worlds import load_world
@@ -58,7 +70,37 @@ def _report(title: str, driver: MappingDriver, seconds: float) -> None:
         )
 
 
+def _campus() -> None:
+    """Explore campus for a simulated hour, then time one update on its final map both ways."""
+    watch, seconds = _run("campus", "open", DriveOptions(), 3600.0)
+    report = driver_report(watch)
+    print(
+        f"exploring campus for 3,600 simulated s: {report.coverage:.1%} of the reachable free "
+        f"C-space, {seconds:.0f} s of wall time ({seconds / 3600.0:.3f} s per simulated s)"
+    )
+    for share in ("90%", "95%"):
+        at = report.coverage_reached_at.get(share)
+        print(f"  {share} reached at {'-' if at is None else f'{at:.0f} s'}")
+    driver = watch.driver
+    passable, goals, weight = driver.planning_maps()
+    t0 = time.perf_counter()
+    exact = ExactValues(passable, goals, weight=weight)
+    exact.solve()
+    t_exact = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    paper = ValueIteration(passable, goals, weight=weight)
+    sweeps = paper.solve()
+    t_paper = time.perf_counter() - t0
+    assert np.allclose(exact.values, paper.values, rtol=0, atol=1e-6, equal_nan=True)
+    print(
+        f"  one value-function update on the final map ({passable.size:,} cells): exact search "
+        f"{t_exact * 1e3:.0f} ms, value iteration from scratch with the box {t_paper:.2f} s "
+        f"({sweeps.sweeps} sweeps); ratio {t_exact / t_paper:.3f}"
+    )
+
+
 def main() -> int:
+    _campus()
     explore, seconds = _run("door", "open", DriveOptions(compare_planners=True), 600.0)
     _report("exploring the door world", explore.driver, seconds)
     with tempfile.TemporaryDirectory() as tmp:

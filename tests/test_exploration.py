@@ -63,9 +63,10 @@ def test_exploration_covers_a_small_world_and_stops_by_itself() -> None:
 
 
 def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
-    # Unexplored cells beyond the outer wall (the map's margin) and cells the robot had within
-    # 2 m that the sonar still said nothing of are not goals: the same coverage in well under
-    # half the time of chasing every unexplored cell of the grid.
+    # Unexplored cells beyond the outer wall (the map's margin), cells the robot had within
+    # 2 m that the sonar still said nothing of, and unexplored cells off the frontier are not
+    # goals: the same coverage in well under half the time of chasing every unexplored cell
+    # of the grid (the paper's V = 0 on every unexplored cell).
     world = world_from_text(ROOMS, origin="test.yaml")
     watch, driver, summary, report = _run_world(world, DriveOptions())
     assert isinstance(driver, ExploreDriver)
@@ -74,8 +75,7 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     config = SimConfig(seed=2, duration=600.0)
     plain = make_driver(plain_world, config, DriveOptions())
     assert isinstance(plain, ExploreDriver)
-    plain.area[:] = True
-    plain._look_disc = np.ones((1, 1), dtype=bool)
+    plain._goals = lambda explored, passable: ~explored & passable  # type: ignore[method-assign]
     plain_watch = TruthWatch(plain_world, plain)
     plain_summary = run_simulation(plain_world, config, lambda rec: None, driver=plain_watch)
     plain_report = driver_report(plain_watch)
@@ -98,7 +98,7 @@ def test_the_trail_is_four_connected_and_never_left_out() -> None:
     assert pieces == 1
     shape = driver.grid.spec.shape
     driver.grid.set_log_odds(np.full(shape, 500.0), np.ones(shape, dtype=bool))  # all walls
-    passable, _, _ = driver._maps()
+    passable, _, _ = driver.planning_maps()
     assert passable[trail].all() and not passable[~trail].any()
 
 
@@ -106,7 +106,7 @@ def test_exploration_value_function_has_no_local_minima() -> None:
     # The map after 8 s of exploring (of about 17): steepest descent from every cell with a
     # finite value must end at an unexplored cell (V = 0), never stall on the way.
     _, driver, _, _ = _run(ROOMS, DriveOptions(), duration=8.0)
-    passable, goals, weight = driver._maps()
+    passable, goals, weight = driver.planning_maps()
     vi = ValueIteration(passable, goals, weight=weight)
     vi.solve()
     finite = np.argwhere(np.isfinite(vi.values) & ~goals)
@@ -281,3 +281,50 @@ def test_simulate_bad_driver_options(tmp_path: Path, args: list[str], code: int,
     assert result.exit_code == code, result.output
     assert text in result.output
     assert not (tmp_path / "x.mcap").exists()
+
+
+def _corridor_and_room() -> ExploreDriver:
+    """A robot's map of a corridor (rows 5-15, explored free) under a wall (rows 16-17)
+    with a doorway (columns 18-23, unexplored) into an unexplored room (rows 18-39), and a
+    band two cells thick left unexplored along the corridor's other wall (rows 3-4 beside
+    rows 0-2), of which one is clear of the wall by the robot's radius."""
+    from thrunmap.geometry import GridSpec, Pose
+    from thrunmap.sensing.network import SonarNetwork
+
+    spec = GridSpec(origin_x=0.0, origin_y=0.0, resolution=0.15, rows=40, cols=40)
+    net = SonarNetwork.load(count=24, resolution=0.15)
+    driver = ExploreDriver(spec, net, start=Pose(3.0, 1.5, 0.0))
+    log_odds = np.zeros(spec.shape)
+    explored = np.zeros(spec.shape, dtype=bool)
+    log_odds[5:16] = -5.0
+    explored[5:16] = True
+    log_odds[16:18] = log_odds[0:3] = 100.0
+    explored[16:18] = explored[0:3] = True
+    explored[16:18, 18:24] = False
+    log_odds[16:18, 18:24] = 0.0
+    driver.grid.set_log_odds(log_odds, explored)
+    return driver
+
+
+def test_exploration_goals_are_the_frontier_where_the_robot_fits() -> None:
+    driver = _corridor_and_room()
+    _, goals, _ = driver.planning_maps()
+    # The doorway's unexplored cells next to the corridor are the goals (those the robot's
+    # disc clears of the wall's ends) ...
+    assert goals[16, 19:23].all()
+    # ... not the room beyond the wall (reached through the doorway, not through the wall),
+    # nor the unexplored band along the other wall (too thin for the robot).
+    assert not goals[18:, :].any()
+    assert not goals[4].any()
+    assert goals.sum() == goals[16:18, 18:24].sum()
+
+
+def test_exploration_goals_widen_when_the_frontier_is_out_of_reach() -> None:
+    driver = _corridor_and_room()
+    driver._widen()
+    _, goals, _ = driver.planning_maps()
+    # Every unexplored cell worth a trip: the room and the band too.
+    assert goals[25, 5] and goals[4, 10]
+    driver._unwiden()
+    _, goals, _ = driver.planning_maps()
+    assert not goals[25, 5] and not goals[4, 10]

@@ -207,3 +207,23 @@ def test_free_evidence_next_to_the_robot_is_not_held_back() -> None:
     assert value_at(walled, 1.5, 0.0) == 0.0
     walled.flush()
     assert value_at(walled, 1.5, 0.0) == 0.0
+
+
+def test_pending_marks_the_free_evidence_still_held_back() -> None:
+    grid = OccupancyGrid(SPEC, gamma=1.0, free_stop=0.7, free_lag=5, free_near=0.5)
+    assert not grid.pending.any()
+    grid.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    held = grid.pending
+    # Held back beyond 0.5 m: pending and not yet explored; within it: explored at once.
+    r, c = grid.spec.cell_from_point(1.5, 0.0)
+    assert held[r, c] and not grid.explored[r, c]
+    r, c = grid.spec.cell_from_point(0.3, 0.0)
+    assert not held[r, c] and grid.explored[r, c]
+    grid.flush()
+    # Once in, nothing is pending and what was is explored.
+    assert not grid.pending.any()
+    assert grid.explored[held].all()
+    # Without a lag nothing is ever pending.
+    paper = OccupancyGrid(SPEC, gamma=1.0)
+    paper.integrate(_all_free(), Pose(0.0, 0.0, 0.0), local_resolution=0.1)
+    assert not paper.pending.any()

@@ -91,6 +91,7 @@ class _OneGoal:
 
     max_detour: tuple[float, float] | None = None
     leg_timeout: float = 240.0
+    handoff: float = 0.0
 
     def __init__(self, goal: tuple[float, float]) -> None:
         self.goal: tuple[float, float] | None = goal
@@ -173,3 +174,51 @@ def test_odometry_variances_grow_and_match_the_noise_model(two_rooms: World) -> 
     )
     spread, reported = _heading_spread(two_rooms, OdometryModel(0.0, 0.0, 0.0, sigma=0.02))
     assert 0.5 < spread / reported < 2.0
+
+
+class _Points:
+    """A driver that hands out points one by one, with a hand-off of its own."""
+
+    max_detour: tuple[float, float] | None = None
+    leg_timeout: float = 240.0
+
+    def __init__(self, points: list[tuple[float, float]], handoff: float) -> None:
+        self.points = list(points)
+        self.handoff = handoff
+
+    def observe(self, record: Record) -> None:
+        pass
+
+    def next_goal(self, pose: Pose, t: float) -> tuple[float, float] | None:
+        return self.points.pop(0) if self.points else None
+
+
+def test_a_leg_handed_off_keeps_the_robot_moving() -> None:
+    from thrunmap.sim.world import world_from_text
+
+    hall = world_from_text(
+        "format: thrunmap-world/1\nname: hall\nrobot: {start: {x: 1.0, y: 2.0, heading_deg: 0}}\n"
+        "walls:\n  - {points: [[0, 0], [14, 0], [14, 4], [0, 4]], closed: true, thickness: 0.2}\n",
+        origin="hall.yaml",
+    )
+    points = [(3.0 + 2.0 * i, 2.0) for i in range(5)]
+
+    def speeds(handoff: float) -> tuple[np.ndarray, SimSummary]:
+        records: list[Record] = []
+        config = SimConfig(seed=0, max_duration=60.0)
+        summary = run_simulation(hall, config, records.append, driver=_Points(points, handoff))
+        truth = [r for r in records if isinstance(r, OdomRecord) and r.source == "truth"]
+        t = np.array([r.t for r in truth])
+        xy = np.array([[r.pose.x, r.pose.y] for r in truth])
+        v = np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)
+        return v[(t[1:] > 3.0) & (xy[1:, 0] < 10.0)], summary
+
+    stop_and_go, stopped = speeds(0.0)
+    handed, moving = speeds(0.6)
+    assert stopped.waypoints_reached == moving.waypoints_reached == len(points)
+    # Driven to a stop on every point, the robot slows down between legs (0.43 m/s at
+    # worst, its acceleration limit keeps it from stopping); handed off, it keeps its
+    # top speed (0.9 m/s) and is done sooner.
+    assert stop_and_go.min() < 0.6
+    assert handed.min() > 0.85
+    assert moving.duration < stopped.duration - 1.0

@@ -194,6 +194,9 @@ class MappingDriver:
     max_detour: tuple[float, float] | None = (2.0, 1.0)
     # Asked for a goal again at the instant of the last one: that leg was refused.
     refused_at_once = True
+    # Metres of a leg left when the simulator asks for the next goal, at speed: the robot
+    # replans as it goes instead of stopping every ``lookahead`` metres.
+    handoff: float = 0.6
 
     def __init__(
         self,
@@ -380,7 +383,18 @@ class MappingDriver:
     def _done(self, *, reached: bool) -> None:
         self.stats.finished = True
 
-    def _maps(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
+    def planning_maps(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
+        """Return what the value function is computed over, from the map as it stands now.
+
+        Returns
+        -------
+        passable : (H, W) ndarray of bool
+            Cells the robot may occupy.
+        goals : (H, W) ndarray of bool
+            The value function's zeros.
+        weight : (H, W) ndarray of float64
+            Cost factor of entering each cell.
+        """
         explored = self.grid.explored
         p = self.grid.probabilities
         # A cell is an obstacle to the planner only when the evidence for it is strong (its
@@ -549,6 +563,9 @@ class MappingDriver:
         assert self.vi is not None
         s = self.stats
         seen = int(self.grid.explored.sum())
+        if not math.isfinite(self.vi.values[cell]) and self._widen():
+            # No goal within reach: try the wider set of goals (until the next goal).
+            passable, weight = self._refresh(me, t)
         if (
             not math.isfinite(self.vi.values[cell])
             and self._banned.any()
@@ -561,6 +578,7 @@ class MappingDriver:
             self._seen_at_unban = seen
             self._banned[:] = False
             passable, weight = self._refresh(me, t)
+        self._unwiden()
         if not math.isfinite(self.vi.values[cell]):
             self._done(reached=False)
             return None
@@ -577,7 +595,7 @@ class MappingDriver:
     def _refresh(self, me: Pose, t: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         """Bring the value function up to date; note coverage and now and then a snapshot."""
         cell = self.cell_of(me.x, me.y)
-        passable, goals, weight = self._maps()
+        passable, goals, weight = self.planning_maps()
         # Where the robot stands is free whatever the map's margins say: around it only the
         # obstacle cells themselves are out (else a robot close to a wall, in a doorway, would
         # find itself cut off).
@@ -595,3 +613,10 @@ class MappingDriver:
 
     def _early_done(self, me: Pose) -> bool:
         return False
+
+    def _widen(self) -> bool:
+        """Widen the goals for one refresh when none is in reach; False: nothing wider."""
+        return False
+
+    def _unwiden(self) -> None:
+        """Go back to the usual goals (after :meth:`_widen`)."""

@@ -162,6 +162,18 @@ class OccupancyGrid:
         p = 1.0 / (1.0 + np.exp(-np.clip(self.log_odds, -700.0, 700.0)))
         return np.clip(p, 1e-6, 1.0 - 1e-6)
 
+    @property
+    def pending(self) -> NDArray[np.bool_]:
+        """(rows, cols) cells whose free evidence is still held back (``free_lag``).
+
+        They become explored as that evidence goes in, unless a wall the map learns by then
+        hides them.
+        """
+        if self._held is None or not self._pending:
+            return np.zeros(self.spec.shape, dtype=bool)
+        # Free evidence is negative; what is left of it after rounding is far smaller.
+        return self._held < -1e-9
+
     def set_log_odds(self, log_odds: NDArray[np.floating], explored: NDArray[np.bool_]) -> None:
         """Start from given log-odds and explored mask (``--init-map``).
 

@@ -203,7 +203,7 @@ class TruthWatch:
         Per door, at each integrated scan: the scan's number (from 1), the smallest and
         largest probability of occupancy of its cells in the robot's map, and whether the map
         shuts them off for the planner.
-    max_detour, leg_timeout
+    max_detour, leg_timeout, handoff
         The driver's (the members of :class:`thrunmap.sim.simulator.Driver`).
     """
 
@@ -211,6 +211,7 @@ class TruthWatch:
         self.world, self.driver = world, driver
         self.max_detour: tuple[float, float] | None = driver.max_detour
         self.leg_timeout: float = driver.leg_timeout
+        self.handoff: float = driver.handoff
         spec = driver.grid.spec
         self.free = reachable_free(world, spec)
         self.door_cells: dict[str, Cells] = {}

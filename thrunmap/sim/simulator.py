@@ -163,10 +163,15 @@ class Driver(Protocol):
     leg_timeout : float
         Seconds a leg may take; after that the goal counts as skipped and :meth:`next_goal`
         is asked for another.
+    handoff : float
+        Metres: 0 drives every leg to a stop on its point (within 0.15 m); more ends a leg
+        once that little of its path is left, at speed, and asks for the next point then (a
+        driver that replans as it goes keeps the robot moving).
     """
 
     max_detour: tuple[float, float] | None
     leg_timeout: float
+    handoff: float
 
     def observe(self, record: Record) -> None:
         """Receive one record of the run, in time order, right after the log's sink.
@@ -214,6 +219,7 @@ class TourDriver:
     # The tour is planned on the ground truth: every leg has a true path, however long.
     max_detour: tuple[float, float] | None = None
     leg_timeout: float = 240.0
+    handoff: float = 0.0
 
     def __init__(self, points: NDArray[np.float64], *, repeat: bool) -> None:
         self.points = [(float(x), float(y)) for x, y in points]
@@ -315,9 +321,15 @@ class _Crowd:
 class _Follower:
     """Pure pursuit along a polyline with a lookahead, turning in place for large errors."""
 
-    def __init__(self, path: NDArray[np.float64], lookahead: float = 0.5) -> None:
+    def __init__(
+        self, path: NDArray[np.float64], lookahead: float = 0.5, handoff: float = 0.0
+    ) -> None:
         self.path = path
         self.lookahead = lookahead
+        # A leg shorter than twice the hand-off is driven to a stop: handed on at once, the
+        # robot would coast on without a path.
+        length = float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0
+        self.handoff = handoff if length > 2.0 * handoff else 0.0
         self.k = 0
 
     def command(self, pose: Pose, limits: DriveLimits) -> tuple[float, float, bool]:
@@ -332,13 +344,17 @@ class _Follower:
             return 0.0, 0.0, True
         seg = np.hypot(*np.diff(pts[self.k :], axis=0).T)
         along = np.concatenate([[0.0], np.cumsum(seg)])
+        if self.handoff > 0.0 and along[-1] + to_end < self.handoff:
+            # Handed on at speed: the next leg starts from here.
+            return 0.0, 0.0, True
         j = self.k + int(np.searchsorted(along, self.lookahead))
         target = pts[min(j, len(pts) - 1)]
         alpha = float(wrap_angle(math.atan2(target[1] - pose.y, target[0] - pose.x) - pose.theta))
         if abs(alpha) > math.radians(50):
             return 0.0, math.copysign(limits.max_turn_rate * 0.8, alpha), False
         dist = max(math.hypot(target[0] - pose.x, target[1] - pose.y), 1e-6)
-        v = limits.max_speed * (1.0 - abs(alpha) / math.radians(75)) * min(1.0, to_end / 0.6 + 0.25)
+        slow = 1.0 if self.handoff > 0.0 else min(1.0, to_end / 0.6 + 0.25)
+        v = limits.max_speed * (1.0 - abs(alpha) / math.radians(75)) * slow
         omega = 2.0 * v * math.sin(alpha) / dist
         if abs(omega) > limits.max_turn_rate:
             v *= limits.max_turn_rate / abs(omega)
@@ -546,7 +562,7 @@ class _Run:
             straight = math.hypot(target[0] - self.pose.x, target[1] - self.pose.y)
             if length > detour[0] * straight + detour[1]:
                 return None
-        return _Follower(pts)
+        return _Follower(pts, handoff=self.driver.handoff)
 
     def choose_leg(self, t: float) -> bool:
         """Make sure there is a path to follow; False when the driver has nowhere left to go."""
@@ -588,7 +604,10 @@ class _Run:
             else:
                 summary.waypoints_skipped += 1
             self.follower = None
-            cmd_v = cmd_w = 0.0
+            if arrived and self.driver.handoff > 0.0:
+                cmd_v, cmd_w = self.v, self.omega  # handed on at speed
+            else:
+                cmd_v = cmd_w = 0.0
         dv, dw = limits.max_accel * cfg.dt, limits.max_turn_accel * cfg.dt
         v = float(np.clip(cmd_v, self.v - dv, self.v + dv))
         omega = float(np.clip(cmd_w, self.omega - dw, self.omega + dw))
