@@ -82,9 +82,13 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     assert report.finished and plain_report.finished
     assert report.coverage > 0.97 and plain_report.coverage > 0.97
     assert summary.duration < 0.5 * plain_summary.duration
-    # The cells it gave up on are none of them free space the robot could stand in.
+    # What it gave up on holds no free C-space the robot would fit in: a stray unexplored
+    # cell in the open (a few at most) is not worth the trip.
     dropped = ~driver.grid.explored & (driver._looked | ~driver.area)
-    assert dropped.any() and not (dropped & watch.free).any()
+    assert dropped.any() and (dropped & watch.free).sum() <= 0.002 * watch.free.sum()
+    assert driver._disc is not None
+    left = ndimage.binary_opening(~driver.grid.explored & watch.free, structure=driver._disc)
+    assert not left.any()
 
 
 def test_the_trail_is_four_connected_and_never_left_out() -> None:
@@ -317,14 +321,3 @@ def test_exploration_goals_are_the_frontier_where_the_robot_fits() -> None:
     assert not goals[18:, :].any()
     assert not goals[4].any()
     assert goals.sum() == goals[16:18, 18:24].sum()
-
-
-def test_exploration_goals_widen_when_the_frontier_is_out_of_reach() -> None:
-    driver = _corridor_and_room()
-    driver._widen()
-    _, goals, _ = driver.planning_maps()
-    # Every unexplored cell worth a trip: the room and the band too.
-    assert goals[25, 5] and goals[4, 10]
-    driver._unwiden()
-    _, goals, _ = driver.planning_maps()
-    assert not goals[25, 5] and not goals[4, 10]

@@ -563,9 +563,6 @@ class MappingDriver:
         assert self.vi is not None
         s = self.stats
         seen = int(self.grid.explored.sum())
-        if not math.isfinite(self.vi.values[cell]) and self._widen():
-            # No goal within reach: try the wider set of goals (until the next goal).
-            passable, weight = self._refresh(me, t)
         if (
             not math.isfinite(self.vi.values[cell])
             and self._banned.any()
@@ -578,7 +575,6 @@ class MappingDriver:
             self._seen_at_unban = seen
             self._banned[:] = False
             passable, weight = self._refresh(me, t)
-        self._unwiden()
         if not math.isfinite(self.vi.values[cell]):
             self._done(reached=False)
             return None
@@ -613,10 +609,3 @@ class MappingDriver:
 
     def _early_done(self, me: Pose) -> bool:
         return False
-
-    def _widen(self) -> bool:
-        """Widen the goals for one refresh when none is in reach; False: nothing wider."""
-        return False
-
-    def _unwiden(self) -> None:
-        """Go back to the usual goals (after :meth:`_widen`)."""

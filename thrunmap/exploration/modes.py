@@ -31,9 +31,9 @@ class ExploreDriver(MappingDriver):
     V = 0 on the frontier: the unexplored cells of ``area`` (the region to explore; default
     the whole grid) that the robot has not yet had within ``look`` metres of itself, next to
     cells the map holds for free, in unexplored space the robot would fit in; free evidence
-    the map still holds back counts as seen. When no frontier cell is reachable, V = 0 on
-    every unexplored cell of ``area`` not yet within ``look`` of the robot (the paper's
-    rule); the run ends when none of those is reachable either.
+    the map still holds back counts as seen. Without a frontier (early on, when all free
+    evidence is still held back), V = 0 on all of that unexplored space, held back or not.
+    The run ends when no goal is reachable.
 
     Parameters
     ----------
@@ -68,7 +68,6 @@ class ExploreDriver(MappingDriver):
         # the far side of a thick one): going back to it again teaches nothing, and chasing
         # such cells along the walls cost map1 a thousand seconds for 0.1 % of its free space.
         self._looked = np.zeros(spec.shape, dtype=bool)
-        self._wide = False  # goals: every unexplored cell worth a trip, not the frontier only
 
     def observe(self, record: Record) -> None:
         """As :meth:`MappingDriver.observe`; a scan also marks the cells within ``look``."""
@@ -78,34 +77,25 @@ class ExploreDriver(MappingDriver):
 
     def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
         unexplored = ~explored & passable & ~self._looked & self.area
-        if self._wide:
-            return unexplored
         # What the map has seen counts the free evidence still held back: it goes in seconds
         # later, and a robot that waited for it would drive into rooms it has already seen.
         pending = self.grid.pending
-        unknown = unexplored & ~pending
+        unseen = unexplored & ~pending
         if self._disc is not None:
             # Worth a trip only where the robot would fit: unexplored space at least its
             # diameter across (an opening by its disc), not the thin bands the sonar leaves
             # along walls, which hold no free C-space.
-            unknown = ndimage.binary_opening(unknown, structure=self._disc)
+            unexplored = ndimage.binary_opening(unexplored, structure=self._disc)
+            unseen = ndimage.binary_opening(unseen, structure=self._disc)
         # The frontier ([Yam97]): the unexplored cells next to space the map holds for free.
         # Unexplored space beyond a wall is then reached through its doorway, not by way of
         # the wall's weak cells (passable at a cost, for doorways seen from the side).
         known_free = (explored & (self.grid.probabilities < self.occupied)) | pending
-        front = unknown & ndimage.binary_dilation(known_free, structure=np.ones((3, 3), bool))
-        # At the start all free evidence beyond 1 m is held back; and a frontier may be out
-        # of reach (:meth:`_widen`): then every unexplored cell worth a trip is a goal.
+        front = unseen & ndimage.binary_dilation(known_free, structure=np.ones((3, 3), bool))
+        # No frontier: at the start, when all free evidence beyond 1 m is held back, or when
+        # the unseen space left lies behind free evidence still held back. Then head for the
+        # unexplored space itself, held back or not.
         return front if front.any() else unexplored
-
-    def _widen(self) -> bool:
-        if self._wide:
-            return False
-        self._wide = True
-        return True
-
-    def _unwiden(self) -> None:
-        self._wide = False
 
 
 class GoalDriver(MappingDriver):
