@@ -141,6 +141,22 @@ def test_goal_navigation_reaches_the_goal_through_unknown_space() -> None:
     assert summary.distance < 9.0
 
 
+def test_navigation_through_the_bundled_door_world_with_the_door_open() -> None:
+    # The door experiment's first leg (docs/dynamic.md): straight through the open door. With
+    # the "walls" integration the free evidence stopped at the door cells the wide cone first
+    # called occupied, and the open door stayed closed in the robot's map.
+    from thrunmap.sim.worlds import load_world
+
+    world = world_variant(load_world("door"), doors="open")
+    goal = DriveOptions(mode="goal", goal=(3.0, 7.2))
+    _, driver, summary, report = _run_world(world, goal, seed=1, duration=60.0)
+    assert driver.grid.free_stop is None  # the paper's integration
+    assert report.reached and summary.distance < 10.0
+    walls = DriveOptions(mode="goal", goal=(3.0, 7.2), integration="walls")
+    _, _, _, stuck = _run_world(world, walls, seed=1, duration=60.0)
+    assert not stuck.reached
+
+
 def _true_map(world: World, folder: Path, strength: float = 50.0) -> None:
     """A map folder holding the world as a long run would leave it: +strength log-odds on
     obstacles, -strength on free cells."""

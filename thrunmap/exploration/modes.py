@@ -149,6 +149,10 @@ class GoalDriver(MappingDriver):
         # Nor is free evidence held back: a doorway the robot looks through must open at once,
         # or it routes round while the free evidence waits (the occupied evidence does not).
         kwargs.setdefault("free_lag", 0)
+        # And the paper's integration: the "walls" integration stops free evidence at the
+        # cells the wide cone first called occupied, so an open door seen from afar would
+        # stay closed in the map.
+        kwargs.setdefault("integration", "paper")
         super().__init__(spec, interpreter, **kwargs)
         self.goal, self.tolerance, self.hold, self.patience = goal, tolerance, hold, patience
         self._waiting_since: float | None = None

@@ -71,9 +71,12 @@ class DriveOptions:
         A map folder to start from instead of an empty map.
     compare_planners : bool
         Also time the other ways of re-planning beside the one the robot uses.
-    integration : str
-        How the robot's map folds scans in: "walls" (free evidence held back 10 scans and
-        stopped at walls the map holds) or "paper" ([Thr98] eq. 1).
+    integration : str or None
+        How the robot's map folds scans in: "walls" (free evidence held back and stopped at
+        walls the map holds) or "paper" ([Thr98] eq. 1). None: "walls" when exploring,
+        "paper" when navigating (a door that opens must clear from the map; the walls
+        integration stops the free evidence at the door cells the sonar's wide cone first
+        called occupied).
     """
 
     mode: Literal["explore", "goal"] = "explore"
@@ -83,7 +86,7 @@ class DriveOptions:
     resolution: float = RESOLUTION
     init_map: Path | None = None
     compare_planners: bool = False
-    integration: str = "walls"
+    integration: str | None = None
 
 
 def make_driver(world: World, config: SimConfig, options: DriveOptions) -> MappingDriver:
@@ -138,7 +141,7 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
         "init": init,
         "compare_planners": options.compare_planners,
         "radius": world.robot_radius,
-        "integration": options.integration,
+        "integration": options.integration or ("paper" if options.mode == "goal" else "walls"),
     }
     if options.mode == "goal":
         if options.goal is None:
