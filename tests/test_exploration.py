@@ -75,7 +75,7 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     config = SimConfig(seed=2, duration=600.0)
     plain = make_driver(plain_world, config, DriveOptions())
     assert isinstance(plain, ExploreDriver)
-    plain._goals = lambda explored, passable: ~explored & passable  # type: ignore[method-assign]
+    plain._goals = lambda explored, passable, p: ~explored & passable  # type: ignore[method-assign]
     plain_watch = TruthWatch(plain_world, plain)
     plain_summary = run_simulation(plain_world, config, lambda rec: None, driver=plain_watch)
     plain_report = driver_report(plain_watch)

@@ -377,7 +377,16 @@ class MappingDriver:
 
     # -- planning ------------------------------------------------------------------------
 
-    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    def _goals(
+        self,
+        explored: NDArray[np.bool_],
+        passable: NDArray[np.bool_],
+        p: NDArray[np.float64],
+    ) -> NDArray[np.bool_]:
+        """Return the value function's zeros.
+
+        From the map's explored cells, the passable cells and P(occupied) (``p``).
+        """
         raise NotImplementedError
 
     def _done(self, *, reached: bool) -> None:
@@ -409,7 +418,7 @@ class MappingDriver:
             # The robot is a disc: cells closer to an obstacle than its radius are out too.
             blocked = ndimage.binary_dilation(blocked, structure=self._disc)
         passable = (~blocked | self._traversed) & ~self._banned
-        goals = self._goals(explored, passable)
+        goals = self._goals(explored, passable, p)
         weight = np.where(explored, 1.0 + self.k * p, 1.0) + np.where(doubtful, self.doubt, 0.0)
         return passable, goals, weight
 

@@ -75,7 +75,12 @@ class ExploreDriver(MappingDriver):
             self._stamp(self._looked, self._look_disc, self.belief(self.true_pose))
         super().observe(record)
 
-    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    def _goals(
+        self,
+        explored: NDArray[np.bool_],
+        passable: NDArray[np.bool_],
+        p: NDArray[np.float64],
+    ) -> NDArray[np.bool_]:
         unexplored = ~explored & passable & ~self._looked & self.area
         # What the map has seen counts the free evidence still held back: it goes in seconds
         # later, and a robot that waited for it would drive into rooms it has already seen.
@@ -90,7 +95,7 @@ class ExploreDriver(MappingDriver):
         # The frontier ([Yam97]): the unexplored cells next to space the map holds for free.
         # Unexplored space beyond a wall is then reached through its doorway, not by way of
         # the wall's weak cells (passable at a cost, for doorways seen from the side).
-        known_free = (explored & (self.grid.probabilities < self.occupied)) | pending
+        known_free = (explored & (p < self.occupied)) | pending
         front = unseen & ndimage.binary_dilation(known_free, structure=np.ones((3, 3), bool))
         # No frontier: at the start, when all free evidence beyond 1 m is held back, or when
         # the unseen space left lies behind free evidence still held back. Then head for the
@@ -162,7 +167,12 @@ class GoalDriver(MappingDriver):
         r, c = self.cell_of(*goal)
         self._goal_cells[r, c] = True
 
-    def _goals(self, explored: NDArray[np.bool_], passable: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    def _goals(
+        self,
+        explored: NDArray[np.bool_],
+        passable: NDArray[np.bool_],
+        p: NDArray[np.float64],
+    ) -> NDArray[np.bool_]:
         passable |= self._goal_cells
         return self._goal_cells
 

@@ -249,11 +249,10 @@ class TruthWatch:
         if d.stats.scans > before:
             assert self._truth is not None  # the driver integrates a scan only after a pose
             self.truths.append(self._truth)
-            if not self.door_cells:
-                self._note_coverage()
-                return
-            p = d.grid.probabilities
+            # The probabilities only where there are doors to read them at.
+            p = d.grid.probabilities if self.door_cells else None
             for name, cells in self.door_cells.items():
+                assert p is not None
                 v = p[cells]
                 entry = (d.stats.scans, float(v.min()), float(v.max()), d.closed_for_planner(cells))
                 self.doors.setdefault(name, []).append(entry)
