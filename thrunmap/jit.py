@@ -6,10 +6,11 @@ as the fallback where numba is missing (docs/install.md).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["njit"]
+__all__ = ["loader", "njit"]
 
 
 def njit() -> Callable[[Any], Any] | None:
@@ -24,3 +25,18 @@ def njit() -> Callable[[Any], Any] | None:
     except ImportError:
         return None
     return numba.njit(cache=True, nogil=True)
+
+
+def loader(loop: Callable[..., Any]) -> Callable[[], Any]:
+    """Return a function that gives ``loop`` compiled by :func:`njit`, or None without numba.
+
+    The loop is compiled (or loaded from the disk cache) on the first call and kept; the
+    module that defines it imports without numba and without compiling.
+    """
+
+    @functools.cache
+    def load() -> Any:
+        compile_ = njit()
+        return None if compile_ is None else compile_(loop)
+
+    return load

@@ -18,14 +18,13 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import Pose, wrap_angle
 from ..io.records import ScanRecord
-from ..jit import njit
+from ..jit import loader
 from ..sensing.local_grid import Interpreter
 from .occupancy import OccupancyGrid
 from .scanmatch import CloudTarget, PointMap, icp, scan_points, transform
@@ -376,68 +375,62 @@ class Objective:
         return j, grad
 
 
-@lru_cache(maxsize=1)
-def _correlation_kernel() -> Any:
-    """Return corr and its gradient compiled (cached on disk), or None without numba.
+def _correlation_loop(
+    values: NDArray[np.float64],
+    origin_x: float,
+    origin_y: float,
+    resolution: float,
+    x: float,
+    y: float,
+    th: float,
+    qx: NDArray[np.float64],
+    qy: NDArray[np.float64],
+    w: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """Write corr and its gradient into ``out`` (compiled where numba imports).
 
     The same sums as :meth:`Objective.correlation`'s numpy path (the reference, tested equal
     to rounding): bilinear samples of the match field and its derivatives under the scan's
     cells, weighted. Compiled, one evaluation is a few map look-ups per cell rather than some
     twenty numpy calls on small arrays, which were most of the search's time.
     """
-    compile_ = njit()
-    if compile_ is None:
-        return None
+    rows, cols = values.shape
+    c, s = math.cos(th), math.sin(th)
+    corr = 0.0
+    gx_sum = 0.0
+    gy_sum = 0.0
+    gth_sum = 0.0
+    for k in range(qx.shape[0]):
+        wx = x + c * qx[k] - s * qy[k]
+        wy = y + s * qx[k] + c * qy[k]
+        fx = (wx - origin_x) / resolution - 0.5
+        fy = (wy - origin_y) / resolution - 0.5
+        c0 = math.floor(fx)
+        r0 = math.floor(fy)
+        if c0 < 0 or r0 < 0 or c0 + 1 >= cols or r0 + 1 >= rows:
+            continue  # outside the grid the field and its derivatives are 0
+        ax = fx - c0
+        ay = fy - r0
+        g00 = values[r0, c0]
+        g01 = values[r0, c0 + 1]
+        g10 = values[r0 + 1, c0]
+        g11 = values[r0 + 1, c0 + 1]
+        val = g00 * (1 - ax) * (1 - ay) + g01 * ax * (1 - ay) + g10 * (1 - ax) * ay
+        val += g11 * ax * ay
+        dgx = ((g01 - g00) * (1 - ay) + (g11 - g10) * ay) / resolution
+        dgy = ((g10 - g00) * (1 - ax) + (g11 - g01) * ax) / resolution
+        corr += val * w[k]
+        gx_sum += dgx * w[k]
+        gy_sum += dgy * w[k]
+        gth_sum += (dgx * (-s * qx[k] - c * qy[k]) + dgy * (c * qx[k] - s * qy[k])) * w[k]
+    out[0] = corr
+    out[1] = gx_sum
+    out[2] = gy_sum
+    out[3] = gth_sum
 
-    @compile_
-    def correlation(
-        values: NDArray[np.float64],
-        origin_x: float,
-        origin_y: float,
-        resolution: float,
-        x: float,
-        y: float,
-        th: float,
-        qx: NDArray[np.float64],
-        qy: NDArray[np.float64],
-        w: NDArray[np.float64],
-        out: NDArray[np.float64],
-    ) -> None:  # pragma: no cover - compiled
-        rows, cols = values.shape
-        c, s = math.cos(th), math.sin(th)
-        corr = 0.0
-        gx_sum = 0.0
-        gy_sum = 0.0
-        gth_sum = 0.0
-        for k in range(qx.shape[0]):
-            wx = x + c * qx[k] - s * qy[k]
-            wy = y + s * qx[k] + c * qy[k]
-            fx = (wx - origin_x) / resolution - 0.5
-            fy = (wy - origin_y) / resolution - 0.5
-            c0 = math.floor(fx)
-            r0 = math.floor(fy)
-            if c0 < 0 or r0 < 0 or c0 + 1 >= cols or r0 + 1 >= rows:
-                continue  # outside the grid the field and its derivatives are 0
-            ax = fx - c0
-            ay = fy - r0
-            g00 = values[r0, c0]
-            g01 = values[r0, c0 + 1]
-            g10 = values[r0 + 1, c0]
-            g11 = values[r0 + 1, c0 + 1]
-            val = g00 * (1 - ax) * (1 - ay) + g01 * ax * (1 - ay) + g10 * (1 - ax) * ay
-            val += g11 * ax * ay
-            dgx = ((g01 - g00) * (1 - ay) + (g11 - g10) * ay) / resolution
-            dgy = ((g10 - g00) * (1 - ax) + (g11 - g01) * ax) / resolution
-            corr += val * w[k]
-            gx_sum += dgx * w[k]
-            gy_sum += dgy * w[k]
-            gth_sum += (dgx * (-s * qx[k] - c * qy[k]) + dgy * (c * qx[k] - s * qy[k])) * w[k]
-        out[0] = corr
-        out[1] = gx_sum
-        out[2] = gy_sum
-        out[3] = gth_sum
 
-    return correlation
+_correlation_kernel = loader(_correlation_loop)
 
 
 def descend(objective: Objective, start: Pose, options: LocalizeOptions) -> Pose | None:

@@ -20,7 +20,6 @@ import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,7 +27,7 @@ from scipy import ndimage
 
 from ..errors import GridError, MapError
 from ..geometry import GridSpec, Pose
-from ..jit import njit
+from ..jit import loader
 
 __all__ = ["FREE_LAG", "FREE_STOP", "INTEGRATIONS", "OccupancyGrid", "occupancy_grid"]
 
@@ -413,38 +412,32 @@ def _bilinear_scipy(
     )
 
 
-@functools.cache
-def _bilinear_kernel() -> Any:
-    """Return the compiled bilinear interpolation (cached on disk), or None without numba."""
-    compile_ = njit()
-    if compile_ is None:
-        return None
+def _bilinear_loop(
+    image: NDArray[np.float64],
+    rows: NDArray[np.float64],
+    cols: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """Bilinear samples of ``image`` at (rows, cols) into ``out`` (0.5 off the image)."""
+    height, width = image.shape
+    for k in range(rows.shape[0]):
+        r, c = rows[k], cols[k]
+        # "constant": a sample beyond the first or last row or column is the constant;
+        # inside, the four neighbours (the last row or column weighs in alone on its edge).
+        if not (0.0 <= r <= height - 1 and 0.0 <= c <= width - 1):
+            out[k] = 0.5
+            continue
+        r0 = min(int(r), height - 2) if height > 1 else 0
+        c0 = min(int(c), width - 2) if width > 1 else 0
+        ar, ac = r - r0, c - c0
+        r1 = min(r0 + 1, height - 1)
+        c1 = min(c0 + 1, width - 1)
+        top = image[r0, c0] * (1.0 - ac) + image[r0, c1] * ac
+        bottom = image[r1, c0] * (1.0 - ac) + image[r1, c1] * ac
+        out[k] = top * (1.0 - ar) + bottom * ar
 
-    @compile_
-    def bilinear(
-        image: NDArray[np.float64],
-        rows: NDArray[np.float64],
-        cols: NDArray[np.float64],
-        out: NDArray[np.float64],
-    ) -> None:  # pragma: no cover - compiled
-        height, width = image.shape
-        for k in range(rows.shape[0]):
-            r, c = rows[k], cols[k]
-            # "constant": a sample beyond the first or last row or column is the constant;
-            # inside, the four neighbours (the last row or column weighs in alone on its edge).
-            if not (0.0 <= r <= height - 1 and 0.0 <= c <= width - 1):
-                out[k] = 0.5
-                continue
-            r0 = min(int(r), height - 2) if height > 1 else 0
-            c0 = min(int(c), width - 2) if width > 1 else 0
-            ar, ac = r - r0, c - c0
-            r1 = min(r0 + 1, height - 1)
-            c1 = min(c0 + 1, width - 1)
-            top = image[r0, c0] * (1.0 - ac) + image[r0, c1] * ac
-            bottom = image[r1, c0] * (1.0 - ac) + image[r1, c1] * ac
-            out[k] = top * (1.0 - ar) + bottom * ar
 
-    return bilinear
+_bilinear_kernel = loader(_bilinear_loop)
 
 
 def occupancy_grid(

@@ -28,14 +28,13 @@ Two engines give the same numbers:
 from __future__ import annotations
 
 import math
-from functools import cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
-from ..jit import njit
+from ..jit import loader
 from .grid import MOVES, SQRT2, _allowed, _shift, move_graph, restrict_graph
 
 __all__ = ["ENGINES", "GridSearch", "kernel_available", "warm"]
@@ -46,98 +45,92 @@ ENGINES = ("auto", "kernel", "scipy")
 _SCIPY_BLOCK = 16
 
 
-@cache
-def _compiled() -> Any:
-    """Return the numba kernel, compiled (and cached on disk) on first use; None without numba."""
-    compile_ = njit()
-    if compile_ is None:
-        return None
-
-    @compile_
-    def lengths(
-        moves: NDArray[np.uint8],
-        offsets: NDArray[np.int64],
-        diagonal: NDArray[np.bool_],
-        sources: NDArray[np.int64],
-        targets: NDArray[np.int64],
-        out: NDArray[np.float64],
-    ) -> None:  # pragma: no cover - compiled
-        n_cells = moves.shape[0]
-        root2 = math.sqrt(2.0)
-        key = np.empty(n_cells)  # the length found so far, summed along its path
-        diag = np.zeros(n_cells, np.int32)  # the diagonal moves of that path
-        # A cell enters a bucket once per improvement: at most once per neighbour.
-        ring = np.empty((3, 8 * n_cells + 1), np.int32)
-        count = np.zeros(3, np.int64)
-        step = np.empty(8)
-        dn = np.empty(8, np.int32)
-        for d in range(8):
-            step[d] = root2 if diagonal[d] else 1.0
-            dn[d] = 1 if diagonal[d] else 0
-        for i in range(sources.shape[0]):
-            s = sources[i]
-            key[:] = np.inf
-            key[s] = 0.0
-            diag[s] = 0
-            ring[0, 0] = s
-            count[0] = 1
-            count[1] = 0
-            count[2] = 0
-            bucket = 0
-            empty = 0
-            while empty < 3:
-                slot = bucket % 3
-                n_slot = count[slot]
-                if n_slot == 0:
-                    empty += 1
-                    bucket += 1
-                    continue
-                empty = 0
-                # A move lands one bucket on (below bucket + 2) or two.
-                near = (slot + 1) % 3
-                far = (slot + 2) % 3
-                lo = float(bucket)
-                hi = lo + 1.0
-                edge = lo + 2.0
-                n_near = count[near]
-                n_far = count[far]
-                for k in range(n_slot):
-                    u = ring[slot, k]
-                    ku = key[u]
-                    if ku < lo or ku >= hi:  # improved into an earlier bucket since
-                        continue
-                    bits = moves[u]
-                    nu = diag[u]
-                    for d in range(8):
-                        if (bits >> d) & 1:
-                            v = u + offsets[d]
-                            cand = ku + step[d]
-                            # Two sums of one length m + n sqrt 2 differ by rounding only;
-                            # two different lengths by more than 3e-6 (module docstring).
-                            if cand < key[v] - 1e-9:
-                                key[v] = cand
-                                diag[v] = nu + dn[d]
-                                if cand < edge:
-                                    ring[near, n_near] = v
-                                    n_near += 1
-                                else:
-                                    ring[far, n_far] = v
-                                    n_far += 1
-                count[near] = n_near
-                count[far] = n_far
-                count[slot] = 0
+def _lengths(
+    moves: NDArray[np.uint8],
+    offsets: NDArray[np.int64],
+    diagonal: NDArray[np.bool_],
+    sources: NDArray[np.int64],
+    targets: NDArray[np.int64],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """Dial's bucket-queue search from each source; the canonical lengths to the targets."""
+    n_cells = moves.shape[0]
+    root2 = math.sqrt(2.0)
+    key = np.empty(n_cells)  # the length found so far, summed along its path
+    diag = np.zeros(n_cells, np.int32)  # the diagonal moves of that path
+    # A cell enters a bucket once per improvement: at most once per neighbour.
+    ring = np.empty((3, 8 * n_cells + 1), np.int32)
+    count = np.zeros(3, np.int64)
+    step = np.empty(8)
+    dn = np.empty(8, np.int32)
+    for d in range(8):
+        step[d] = root2 if diagonal[d] else 1.0
+        dn[d] = 1 if diagonal[d] else 0
+    for i in range(sources.shape[0]):
+        s = sources[i]
+        key[:] = np.inf
+        key[s] = 0.0
+        diag[s] = 0
+        ring[0, 0] = s
+        count[0] = 1
+        count[1] = 0
+        count[2] = 0
+        bucket = 0
+        empty = 0
+        while empty < 3:
+            slot = bucket % 3
+            n_slot = count[slot]
+            if n_slot == 0:
+                empty += 1
                 bucket += 1
-            for j in range(targets.shape[0]):
-                t = targets[j]
-                kt = key[t]
-                if kt < np.inf:
-                    n = diag[t]
-                    m = np.floor(kt - n * root2 + 0.5)  # kt is m + n sqrt 2 within rounding
-                    out[i, j] = m + np.float64(n) * root2
-                else:
-                    out[i, j] = np.inf
+                continue
+            empty = 0
+            # A move lands one bucket on (below bucket + 2) or two.
+            near = (slot + 1) % 3
+            far = (slot + 2) % 3
+            lo = float(bucket)
+            hi = lo + 1.0
+            edge = lo + 2.0
+            n_near = count[near]
+            n_far = count[far]
+            for k in range(n_slot):
+                u = ring[slot, k]
+                ku = key[u]
+                if ku < lo or ku >= hi:  # improved into an earlier bucket since
+                    continue
+                bits = moves[u]
+                nu = diag[u]
+                for d in range(8):
+                    if (bits >> d) & 1:
+                        v = u + offsets[d]
+                        cand = ku + step[d]
+                        # Two sums of one length m + n sqrt 2 differ by rounding only;
+                        # two different lengths by more than 3e-6 (module docstring).
+                        if cand < key[v] - 1e-9:
+                            key[v] = cand
+                            diag[v] = nu + dn[d]
+                            if cand < edge:
+                                ring[near, n_near] = v
+                                n_near += 1
+                            else:
+                                ring[far, n_far] = v
+                                n_far += 1
+            count[near] = n_near
+            count[far] = n_far
+            count[slot] = 0
+            bucket += 1
+        for j in range(targets.shape[0]):
+            t = targets[j]
+            kt = key[t]
+            if kt < np.inf:
+                n = diag[t]
+                m = np.floor(kt - n * root2 + 0.5)  # kt is m + n sqrt 2 within rounding
+                out[i, j] = m + np.float64(n) * root2
+            else:
+                out[i, j] = np.inf
 
-    return lengths
+
+_compiled = loader(_lengths)
 
 
 def warm() -> None:

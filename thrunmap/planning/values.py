@@ -26,14 +26,12 @@ Two engines, the same floats:
 from __future__ import annotations
 
 import math
-from functools import cache
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ThrunmapError
-from ..jit import njit
+from ..jit import loader
 from .grid import MOVES, SweepStats, shortest_costs
 
 __all__ = ["VALUE_ENGINES", "ExactValues", "exact_values", "kernel_available"]
@@ -41,115 +39,109 @@ __all__ = ["VALUE_ENGINES", "ExactValues", "exact_values", "kernel_available"]
 VALUE_ENGINES = ("auto", "kernel", "scipy")
 
 
-@cache
-def _compiled() -> Any:
-    """Return the numba kernel, compiled (and cached on disk) on first use; None without numba."""
-    compile_ = njit()
-    if compile_ is None:
-        return None
-
-    @compile_
-    def search(
-        passable: NDArray[np.bool_],
-        clear: NDArray[np.bool_],
-        goals: NDArray[np.bool_],
-        weight: NDArray[np.float64],
-        moves: NDArray[np.float64],
-        out: NDArray[np.float64],
-    ) -> int:  # pragma: no cover - compiled
-        rows, cols = passable.shape
-        n = rows * cols
-        ok = passable.ravel()
-        side = clear.ravel()
-        goal = goals.ravel()
-        w = weight.ravel()
-        value = out.ravel()
-        value[:] = np.inf
-        # Binary min-heap of cells with their keys beside them; where[cell]: its slot, -1
-        # outside the heap.
-        heap = np.empty(n, np.int64)
-        keys = np.empty(n)
-        where = np.full(n, -1, np.int64)
-        size = 0
-        for a in range(n):
-            if goal[a] and ok[a]:
-                value[a] = 0.0
-                heap[size] = a
-                keys[size] = 0.0
-                where[a] = size
-                size += 1
-        n_moves = moves.shape[0]
-        drs = np.empty(n_moves, np.int64)
-        dcs = np.empty(n_moves, np.int64)
-        steps = np.empty(n_moves)
+def _search(
+    passable: NDArray[np.bool_],
+    clear: NDArray[np.bool_],
+    goals: NDArray[np.bool_],
+    weight: NDArray[np.float64],
+    moves: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> int:  # pragma: no cover - compiled
+    """Dijkstra from the goals over the reversed moves into ``out``; the cells settled."""
+    rows, cols = passable.shape
+    n = rows * cols
+    ok = passable.ravel()
+    side = clear.ravel()
+    goal = goals.ravel()
+    w = weight.ravel()
+    value = out.ravel()
+    value[:] = np.inf
+    # Binary min-heap of cells with their keys beside them; where[cell]: its slot, -1
+    # outside the heap.
+    heap = np.empty(n, np.int64)
+    keys = np.empty(n)
+    where = np.full(n, -1, np.int64)
+    size = 0
+    for a in range(n):
+        if goal[a] and ok[a]:
+            value[a] = 0.0
+            heap[size] = a
+            keys[size] = 0.0
+            where[a] = size
+            size += 1
+    n_moves = moves.shape[0]
+    drs = np.empty(n_moves, np.int64)
+    dcs = np.empty(n_moves, np.int64)
+    steps = np.empty(n_moves)
+    for d in range(n_moves):
+        drs[d] = int(moves[d, 0])
+        dcs[d] = int(moves[d, 1])
+        steps[d] = moves[d, 2]
+    settled = 0
+    while size > 0:
+        b = heap[0]
+        where[b] = -1
+        size -= 1
+        if size > 0:
+            # The last cell to the root, sifted down.
+            last = heap[size]
+            key = keys[size]
+            i = 0
+            while True:
+                j = 2 * i + 1
+                if j >= size:
+                    break
+                if j + 1 < size and keys[j + 1] < keys[j]:
+                    j += 1
+                if keys[j] >= key:
+                    break
+                heap[i] = heap[j]
+                keys[i] = keys[j]
+                where[heap[i]] = i
+                i = j
+            heap[i] = last
+            keys[i] = key
+            where[last] = i
+        settled += 1
+        rb = b // cols
+        cb = b - rb * cols
+        vb = value[b]
+        wb = w[b]
         for d in range(n_moves):
-            drs[d] = int(moves[d, 0])
-            dcs[d] = int(moves[d, 1])
-            steps[d] = moves[d, 2]
-        settled = 0
-        while size > 0:
-            b = heap[0]
-            where[b] = -1
-            size -= 1
-            if size > 0:
-                # The last cell to the root, sifted down.
-                last = heap[size]
-                key = keys[size]
-                i = 0
-                while True:
-                    j = 2 * i + 1
-                    if j >= size:
+            dr = drs[d]
+            dc = dcs[d]
+            # The cell a whose move (dr, dc) leads to b.
+            ra = rb - dr
+            ca = cb - dc
+            if ra < 0 or ra >= rows or ca < 0 or ca >= cols:
+                continue
+            a = b - dr * cols - dc
+            if not ok[a] or goal[a]:
+                continue
+            if dr != 0 and dc != 0 and not (side[a + dr * cols] and side[a + dc]):
+                continue  # no corner cutting
+            cand = vb + steps[d] * wb
+            if cand < value[a]:
+                value[a] = cand
+                i = where[a]
+                if i < 0:
+                    i = size
+                    size += 1
+                while i > 0:  # sift up
+                    p = (i - 1) // 2
+                    if keys[p] <= cand:
                         break
-                    if j + 1 < size and keys[j + 1] < keys[j]:
-                        j += 1
-                    if keys[j] >= key:
-                        break
-                    heap[i] = heap[j]
-                    keys[i] = keys[j]
+                    heap[i] = heap[p]
+                    keys[i] = keys[p]
                     where[heap[i]] = i
-                    i = j
-                heap[i] = last
-                keys[i] = key
-                where[last] = i
-            settled += 1
-            rb = b // cols
-            cb = b - rb * cols
-            vb = value[b]
-            wb = w[b]
-            for d in range(n_moves):
-                dr = drs[d]
-                dc = dcs[d]
-                # The cell a whose move (dr, dc) leads to b.
-                ra = rb - dr
-                ca = cb - dc
-                if ra < 0 or ra >= rows or ca < 0 or ca >= cols:
-                    continue
-                a = b - dr * cols - dc
-                if not ok[a] or goal[a]:
-                    continue
-                if dr != 0 and dc != 0 and not (side[a + dr * cols] and side[a + dc]):
-                    continue  # no corner cutting
-                cand = vb + steps[d] * wb
-                if cand < value[a]:
-                    value[a] = cand
-                    i = where[a]
-                    if i < 0:
-                        i = size
-                        size += 1
-                    while i > 0:  # sift up
-                        p = (i - 1) // 2
-                        if keys[p] <= cand:
-                            break
-                        heap[i] = heap[p]
-                        keys[i] = keys[p]
-                        where[heap[i]] = i
-                        i = p
-                    heap[i] = a
-                    keys[i] = cand
-                    where[a] = i
-        return settled
+                    i = p
+                heap[i] = a
+                keys[i] = cand
+                where[a] = i
+    return settled
 
-    return search
+
+_compiled = loader(_search)
 
 
 _MOVES = np.array(MOVES, dtype=np.float64)
