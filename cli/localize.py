@@ -230,9 +230,21 @@ def localize(
     help="How far (s) a relation's time may be from the nearer of the two trajectory poses "
     "it is interpolated between; raise it for trajectories with sparse poses.",
 )
+@click.option(
+    "--distinct-poses",
+    is_flag=True,
+    help="Skip relations with a time whose nearer trajectory pose is also the nearer pose of "
+    "another time of the file (the trajectory kept one scan of several the relations were "
+    "stamped at, so it cannot tell which).",
+)
 @json_option
 def score_relations(
-    trajectory: Path, relations: Path, time_offset: float, max_gap: float, as_json: bool
+    trajectory: Path,
+    relations: Path,
+    time_offset: float,
+    max_gap: float,
+    distinct_poses: bool,
+    as_json: bool,
 ) -> None:
     """Score a TUM trajectory by the relation metric of Kümmerle et al. (2009).
 
@@ -241,12 +253,15 @@ def score_relations(
     in heading), when both lie within the trajectory's time span and within MAX_GAP of a
     trajectory pose; prints how many relations were scored and why the others were not, and
     the mean and standard deviation of the translational (m) and rotational (deg) errors.
-    Fails (exit 1) when no relation can be scored.
+    Relations with a time that shares its nearer pose with another time of the file are
+    counted as "shared" (a trajectory that kept only some of the scans cannot tell those
+    times apart); --distinct-poses leaves them out. Fails (exit 1) when no relation can be
+    scored.
 
     \b
     Examples:
       thrunmap score-relations runs/intel/trajectory.tum intel.relations \\
-          --time-offset -976052857.337 --max-gap 1.5
+          --time-offset -976052857.337 --max-gap 0.02 --distinct-poses
     """
     from thrunmap.errors import ThrunmapError
     from thrunmap.evaluation.relations import relation_errors
@@ -258,13 +273,15 @@ def score_relations(
         read_relations(relations),
         time_offset=time_offset,
         max_gap=max_gap,
+        distinct_poses=distinct_poses,
     )
+    shared = f", {result.skipped_shared} at shared poses" if distinct_poses else ""
     if not result.scored:
         raise ThrunmapError(
             f"none of the {result.relations} relations could be scored on '{trajectory}' "
             f"({result.skipped_outside} outside the trajectory's time span, "
-            f"{result.skipped_gap} beyond --max-gap {max_gap:g} s); check --time-offset, "
-            "or raise --max-gap"
+            f"{result.skipped_gap} beyond --max-gap {max_gap:g} s{shared}); check "
+            "--time-offset, or raise --max-gap"
         )
     if as_json:
         emit_json(result.as_dict())
@@ -273,8 +290,13 @@ def score_relations(
     console.print(
         f"{result.scored} of {result.relations} relations scored "
         f"({result.skipped_outside} outside the trajectory, "
-        f"{result.skipped_gap} beyond --max-gap)"
+        f"{result.skipped_gap} beyond --max-gap{shared})"
     )
+    if result.shared and not distinct_poses:
+        console.print(
+            f"{result.shared} of them have a time sharing its nearer pose with another time "
+            "of the file; --distinct-poses leaves them out"
+        )
     console.print(
         f"translation {result.translation_mean:.3f} +/- {result.translation_std:.3f} m, "
         f"rotation {result.rotation_mean_deg:.2f} +/- {result.rotation_std_deg:.2f} deg"

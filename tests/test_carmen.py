@@ -300,6 +300,61 @@ def test_relations_beyond_max_gap_or_outside_are_skipped_and_counted() -> None:
         relation_errors(track, relations, max_gap=-1.0)
 
 
+def _kept_one_in_two() -> tuple[Trajectory, list[Relation], int]:
+    """A log that kept one scan of each burst the relations were stamped at.
+
+    The raw scans come in pairs stamped 5 ms apart (the second 0.3 m further on); the
+    trajectory holds the first of each pair. Relations join the two scans of a burst (at its
+    stamps, with the true motion between them), and kept scans with each other; one relation
+    joins a kept scan to a burst's second stamp. Returns the trajectory, the relations and how
+    many of them have a time that shares its nearer pose with another time.
+    """
+    kept = [2.0 * k for k in range(8)]
+    track = Trajectory.of(kept, [_motion(t) for t in kept])
+    burst = [Relation(t, t + 0.005, _motion(t + 0.75).relative_to(_motion(t))) for t in kept[1:5]]
+    plain = _relations_of(_motion, [(0.0, 2.0), (2.0, 14.0), (0.0, 14.0), (6.0, 14.0)])
+    # The second stamp of the burst at 8 s, on another kept scan's relation.
+    across = [Relation(0.0, 8.005, _motion(8.75).relative_to(_motion(0.0)))]
+    # 2.0 and 6.0 are burst stamps too: their plain relations share those poses.
+    return track, burst + plain + across, len(burst) + 3 + len(across)
+
+
+def test_relations_at_a_pose_shared_by_two_times_are_counted_and_skipped_on_request() -> None:
+    track, relations, shared = _kept_one_in_two()
+    every = relation_errors(track, relations, max_gap=0.02)
+    assert (every.scored, every.shared, every.skipped_shared) == (len(relations), shared, 0)
+    # The burst relations are scored at their full length: their times land on one pose.
+    assert every.translation_max is not None and every.translation_max > 0.3
+    distinct = relation_errors(track, relations, max_gap=0.02, distinct_poses=True)
+    assert (distinct.scored, distinct.skipped_shared) == (len(relations) - shared, shared)
+    assert distinct.relations == distinct.scored + distinct.skipped_shared
+    assert distinct.translation_max == pytest.approx(0.0, abs=1e-9)
+    # One time quoted by two relations is one time, not two: nothing is shared.
+    again = _relations_of(_motion, [(0.0, 4.0), (0.0, 10.0), (4.0, 10.0)])
+    assert relation_errors(track, again, max_gap=0.02, distinct_poses=True).shared == 0
+
+
+def test_score_relations_cli_distinct_poses(tmp_path: Path) -> None:
+    track, relations, shared = _kept_one_in_two()
+    tum, rel = tmp_path / "t.tum", tmp_path / "r.relations"
+    write_tum(tum, track)
+    rel.write_text(
+        "".join(
+            f"{r.t1!r} {r.t2!r} {r.delta.x!r} {r.delta.y!r} 0 0 0 {r.delta.theta!r}\n"
+            for r in relations
+        )
+    )
+    args = ("score-relations", tum, rel, "--max-gap", "0.02")
+    text = run(*args)
+    assert text.exit_code == 0, text.output
+    assert f"{shared} of them have a time sharing its nearer pose" in text.output
+    data = json.loads(run(*args, "--distinct-poses", "--json").output)
+    assert (data["skipped_shared"], data["scored"]) == (shared, len(relations) - shared)
+    assert data["translation_max"] == pytest.approx(0.0, abs=1e-6)
+    text = run(*args, "--distinct-poses")
+    assert f"{shared} at shared poses" in text.output
+
+
 def _write_hole_inputs(tmp_path: Path) -> tuple[Path, Path]:
     tum = tmp_path / "t.tum"
     write_tum(tum, _holey_track())

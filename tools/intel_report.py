@@ -24,12 +24,19 @@ from thrunmap.trajectory import Trajectory
 
 # The relations are stamped at the raw log's 13,631 scan times; this log keeps 910 of its
 # scans, so a relation is scored only where both its times lie within 0.02 s of a kept scan
-# (interpolation over the seconds between kept scans would measure the interpolation).
+# (interpolation over the seconds between kept scans would measure the interpolation), and
+# only where no other time of the file lies that close to the same scan: the file pairs stamps
+# 5-15 ms apart with 0.3 m of motion between them, and where the log kept one of such scans the
+# relation measures the stamps (every trajectory scores it at its full length).
 MAX_GAP = 0.02
 
 
-def _score(trajectory: Trajectory, relations: list[Relation], offset: float) -> RelationScore:
-    return relation_errors(trajectory, relations, time_offset=offset, max_gap=MAX_GAP)
+def _score(
+    trajectory: Trajectory, relations: list[Relation], offset: float, distinct: bool = True
+) -> RelationScore:
+    return relation_errors(
+        trajectory, relations, time_offset=offset, max_gap=MAX_GAP, distinct_poses=distinct
+    )
 
 
 # Kümmerle et al. (2009), Table 2 ("Intel"), absolute translational error in metres.
@@ -41,9 +48,19 @@ PUBLISHED = [
 
 
 def _seeds(
-    run: Path, source: Path, seeds: list[int], relations: list[Relation], offset: float
+    run: Path,
+    source: Path,
+    seeds: list[int],
+    relations: list[Relation],
+    offset: float,
+    first: tuple[float, float],
 ) -> list[str]:
-    """Import with drift from each seed, localize, and tabulate the relation errors."""
+    """Import with drift from each seed, localize, and tabulate the relation errors.
+
+    ``first`` is the main run's (forward, smoothed) translation error, for the mean over all
+    seeds.
+    """
+    forward, smoothed = [first[0]], [first[1]]
     out = [
         "",
         "## Other drift seeds",
@@ -74,6 +91,14 @@ def _seeds(
             f"{report['forward']['ate_rmse']:.2f} / {report['localized']['ate_rmse']:.2f} | "
             f"{report['smoothing']['closures_accepted']} |"
         )
+        forward.append(float(fwd.translation_mean or 0.0))
+        smoothed.append(float(loc.translation_mean or 0.0))
+    out += [
+        "",
+        f"Mean translation error over the {len(smoothed)} drift seeds (the run above and these): "
+        f"forward {sum(forward) / len(forward):.3f} m, smoothed "
+        f"{sum(smoothed) / len(smoothed):.3f} m.",
+    ]
     return out
 
 
@@ -91,6 +116,7 @@ def main() -> int:
             return 1
     relations = read_relations(relations_path)
     rows: dict[str, RelationScore] = {}
+    stamped: dict[str, RelationScore] = {}
     for name, path in (
         (
             "thrunmap localize --smooth (laser, drifted odometry)",
@@ -101,25 +127,37 @@ def main() -> int:
         ("the log's corrected poses (GMapping)", run / "reference.tum"),
     ):
         rows[name] = _score(read_tum(path), relations, offset)
-    scored = next(iter(rows.values())).scored
+        stamped[name] = _score(read_tum(path), relations, offset, distinct=False)
+    first = next(iter(rows.values()))
     lines = [
         "# Intel Research Lab: relation metric",
         "",
-        f"{scored} of {len(relations)} relations have both times among the log's scans "
-        f"(within {MAX_GAP} s); the published figures use all relations of the raw log.",
+        f"{first.scored + first.skipped_shared} of {len(relations)} relations have both times "
+        f"among the log's scans (within {MAX_GAP} s). {first.skipped_shared} of them have a "
+        "time that shares its scan with another time of the file (stamps 5-15 ms apart, 0.3 m "
+        f"of motion between them): the table scores the other {first.scored}, and gives the "
+        "score over all of them in its last column. The published figures use all relations "
+        "of the raw log.",
         "",
-        "| trajectory | translation (m) | rotation (deg) |",
-        "|---|---|---|",
+        "| trajectory | translation (m) | rotation (deg) | translation, shared scans too (m) |",
+        "|---|---|---|---|",
     ]
     for name, r in rows.items():
+        a = stamped[name]
         lines.append(
             f"| {name} | {r.translation_mean:.3f} +/- {r.translation_std:.3f} | "
-            f"{r.rotation_mean_deg:.2f} +/- {r.rotation_std_deg:.2f} |"
+            f"{r.rotation_mean_deg:.2f} +/- {r.rotation_std_deg:.2f} | "
+            f"{a.translation_mean:.3f} +/- {a.translation_std:.3f} |"
         )
     for name, value in PUBLISHED:
-        lines.append(f"| {name} | {value} | |")
+        lines.append(f"| {name} | {value} | | |")
     if len(sys.argv) > 4:
-        lines += _seeds(run, Path(sys.argv[4]), [int(s) for s in sys.argv[5:]], relations, offset)
+        main_run = (
+            float(rows["its forward pass"].translation_mean or 0.0),
+            float(first.translation_mean or 0.0),
+        )
+        seeds = [int(s) for s in sys.argv[5:]]
+        lines += _seeds(run, Path(sys.argv[4]), seeds, relations, offset, main_run)
     text = "\n".join(lines) + "\n"
     (run / "relations.md").write_text(text)
     table = {name: r.as_dict() for name, r in rows.items()}

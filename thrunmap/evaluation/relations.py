@@ -8,8 +8,16 @@ A relations file (:mod:`thrunmap.io.relations`) holds lines ``t1 t2 x y z roll p
 the pose of the robot at t2 in the frame of the robot at t1. The trajectory is interpolated at
 both times (after adding ``time_offset`` to the file's times): linearly in x and y, along the
 short arc in heading. A time is usable when it lies within the trajectory's time span and within
-``max_gap`` seconds of the nearer of its two bracketing poses. For each relation whose two times
-are both usable, the error is ``delta_ref^-1 (+) delta_est``; its translation norm and rotation
+``max_gap`` seconds of the nearer of its two bracketing poses.
+
+A trajectory may hold only some of the scans the relations were stamped at (a corrected log
+that kept one scan in several). Where two distinct times of the file both have the same pose as
+their nearer one within ``max_gap``, the trajectory cannot tell them apart, and a relation
+between such times measures the stamps, not the trajectory (the Intel Research Lab's relations
+pair stamps 5-15 ms apart with 0.3 m of motion between them). Such relations are counted as
+``shared``; with ``distinct_poses`` they are skipped. For each relation whose two times
+are both usable (and, with ``distinct_poses``, not shared), the error is
+``delta_ref^-1 (+) delta_est``; its translation norm and rotation
 angle are averaged over the relations (with standard deviations), as the benchmark's tables
 report.
 """
@@ -50,6 +58,11 @@ class RelationScore:
     skipped_gap : int
         Relations with both times inside the span but one farther than ``max_gap`` from the
         nearer of its bracketing poses.
+    shared : int
+        Relations with both times usable and one of them sharing its nearer pose with another
+        distinct time of the file (counted whether skipped or scored).
+    skipped_shared : int
+        Of those, the ones skipped (``distinct_poses``).
     translation_mean, translation_std : float or None
         Mean and standard deviation of the translational error, metres.
     rotation_mean_deg, rotation_std_deg : float or None
@@ -66,6 +79,8 @@ class RelationScore:
     scored: int
     skipped_outside: int = 0
     skipped_gap: int = 0
+    shared: int = 0
+    skipped_shared: int = 0
     translation_mean: float | None = None
     translation_std: float | None = None
     rotation_mean_deg: float | None = None
@@ -79,7 +94,8 @@ class RelationScore:
     def as_dict(self) -> dict[str, Any]:
         """Return the score as JSON values.
 
-        ``relations``, ``scored``, ``skipped_outside`` and ``skipped_gap``, then (when any
+        ``relations``, ``scored``, ``skipped_outside``, ``skipped_gap``, ``shared`` and
+        ``skipped_shared``, then (when any
         relation was scored) the error figures, keys as the field names.
 
         Returns
@@ -92,6 +108,8 @@ class RelationScore:
             "scored": self.scored,
             "skipped_outside": self.skipped_outside,
             "skipped_gap": self.skipped_gap,
+            "shared": self.shared,
+            "skipped_shared": self.skipped_shared,
         }
         if self.scored:
             out.update(
@@ -112,19 +130,21 @@ class RelationScore:
 
 def _interpolate(
     times: NDArray[np.float64], poses: NDArray[np.float64], query: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray[np.int64]]:
     """Interpolate ``poses`` (N, 3) at sorted ``times`` (N,) for each time of ``query``.
 
     Returns the (M, 3) poses (meaningless where outside), whether each query time lies within
-    [times[0], times[-1]], and its distance (s) to the nearer of its two bracketing poses.
+    [times[0], times[-1]], its distance (s) to the nearer of its two bracketing poses, and that
+    pose's index.
     """
     n = len(times)
+    nearest = np.zeros(query.shape, dtype=np.int64)
     if n == 0:
         empty = np.zeros(query.shape, dtype=np.float64)
-        return np.zeros((len(query), 3)), np.zeros(query.shape, dtype=bool), empty
+        return np.zeros((len(query), 3)), np.zeros(query.shape, dtype=bool), empty, nearest
     inside = (query >= times[0]) & (query <= times[-1])
     if n == 1:
-        return np.repeat(poses, len(query), axis=0), inside, np.zeros(query.shape)
+        return np.repeat(poses, len(query), axis=0), inside, np.zeros(query.shape), nearest
     # side="right" puts a time exactly on pose k into the interval [k, k + 1] (gap 0).
     hi = np.clip(np.searchsorted(times, query, side="right"), 1, n - 1)
     lo = hi - 1
@@ -136,8 +156,9 @@ def _interpolate(
     out = np.empty((len(query), 3), dtype=np.float64)
     out[:, :2] = p0[:, :2] + a[:, None] * (p1[:, :2] - p0[:, :2])
     out[:, 2] = wrap_angle(p0[:, 2] + a * wrap_angle(p1[:, 2] - p0[:, 2]))
-    gap = np.minimum(np.abs(query - t0), np.abs(t1 - query))
-    return out, inside, gap
+    before, after = np.abs(query - t0), np.abs(t1 - query)
+    gap = np.minimum(before, after)
+    return out, inside, gap, np.where(before <= after, lo, hi)
 
 
 def _stats(values: NDArray[np.float64]) -> tuple[float, float]:
@@ -151,6 +172,7 @@ def relation_errors(
     *,
     time_offset: float = 0.0,
     max_gap: float = DEFAULT_MAX_GAP,
+    distinct_poses: bool = False,
 ) -> RelationScore:
     """Score ``trajectory`` by its relation errors (Kümmerle et al. 2009).
 
@@ -177,6 +199,10 @@ def relation_errors(
         with sparse poses needs more to score relations between them: half the spacing of its
         poses scores every relation within its span (the Intel Research Lab's corrected log has
         a scan about every 3 s, so ``max_gap=1.5``).
+    distinct_poses : bool
+        Skip the relations with a time that shares its nearer pose with another distinct time
+        of the file (module docstring): for a trajectory that kept one scan in several of those
+        the relations were stamped at. Without it they are scored, and counted as ``shared``.
 
     Returns
     -------
@@ -197,16 +223,32 @@ def relation_errors(
     query = np.array(
         [[r.t1 + time_offset, r.t2 + time_offset] for r in relations], dtype=np.float64
     ).reshape(-1)
-    at, inside, gap = _interpolate(times, trajectory.array(), query)
+    at, inside, gap, nearest = _interpolate(times, trajectory.array(), query)
+    usable = inside & (gap <= max_gap)
     inside2 = inside.reshape(-1, 2).all(axis=1)
     near2 = (gap <= max_gap).reshape(-1, 2).all(axis=1)
     use = inside2 & near2
     skipped_outside = int((~inside2).sum())
     skipped_gap = int((inside2 & ~near2).sum())
+    # The poses that are the nearer one of two or more distinct usable times.
+    pairs = np.unique(np.stack([nearest[usable].astype(np.float64), query[usable]]), axis=1)
+    times_per_pose = np.bincount(pairs[0].astype(np.int64), minlength=max(len(times), 1))
+    shared_time = usable & (times_per_pose[nearest] > 1)
+    shared2 = shared_time.reshape(-1, 2).any(axis=1) & use
+    shared = int(shared2.sum())
+    skipped_shared = 0
+    if distinct_poses:
+        use = use & ~shared2
+        skipped_shared = shared
+    counts = {
+        "relations": count,
+        "skipped_outside": skipped_outside,
+        "skipped_gap": skipped_gap,
+        "shared": shared,
+        "skipped_shared": skipped_shared,
+    }
     if not use.any():
-        return RelationScore(
-            relations=count, scored=0, skipped_outside=skipped_outside, skipped_gap=skipped_gap
-        )
+        return RelationScore(scored=0, **counts)
     p = at.reshape(-1, 2, 3)[use]
     ref = np.array([[r.delta.x, r.delta.y, r.delta.theta] for r in relations], dtype=np.float64)
     ref = ref[use]
@@ -224,10 +266,8 @@ def relation_errors(
     t2_mean, t2_std = _stats(trans * trans)
     r2_mean, r2_std = _stats(rot * rot)
     return RelationScore(
-        relations=count,
         scored=int(use.sum()),
-        skipped_outside=skipped_outside,
-        skipped_gap=skipped_gap,
+        **counts,
         translation_mean=t_mean,
         translation_std=t_std,
         rotation_mean_deg=r_mean,
