@@ -431,9 +431,16 @@ def sample_run(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
 
 
 @pytest.mark.slow
-def test_localize_smooth_is_deterministic_on_sample_log(sample_run: Callable[..., Path]) -> None:
-    a = sample_run("loop_sonar_laser.mcap", "--sensor", "laser")
-    b = sample_run("loop_sonar_laser.mcap", "--sensor", "laser", copy=1)
+@pytest.mark.parametrize(
+    ("log", "flags"),
+    [("loop_sonar_laser.mcap", ("--sensor", "laser")), ("map1_sonar.mcap", ())],
+    ids=["laser", "sonar"],
+)
+def test_localize_smooth_is_deterministic_on_sample_log(
+    sample_run: Callable[..., Path], log: str, flags: tuple[str, ...]
+) -> None:
+    a = sample_run(log, *flags)
+    b = sample_run(log, *flags, copy=1)
     for name in ("trajectory.tum", "localize.json"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
 

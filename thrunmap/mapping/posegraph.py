@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from ..geometry import Pose, wrap_angle
 from .scanmatch import CloudTarget, correlative_search, icp, transform, voxel_filter
+from .submaps import Submap, build_submap, match_submaps
 
 __all__ = ["Closure", "SmoothOptions", "SmoothResult", "smooth"]
 
@@ -107,6 +108,19 @@ class SmoothOptions:
         The final gate on closures' whitened squared error.
     max_iterations : int
         Levenberg-Marquardt iterations per optimisation.
+    matcher : {"points", "submaps"}
+        How closures are matched: end-point clouds (correlative search and ICP), or occupancy
+        submaps (:mod:`.submaps`; needs the scans' local maps).
+    submap_travel : float
+        A submap holds the scans within this much driving of its keyframe, metres.
+    submap_half : float
+        Half the side of a submap, metres.
+    submap_resolution : float
+        Cell size of the submaps, metres.
+    min_score : float
+        Least correlation score of a submap match (of at most 0.25).
+    min_overlap : float
+        Least fraction of the source submap's informative cells on explored target cells.
     """
 
     keyframe_distance: float = 0.3
@@ -135,6 +149,12 @@ class SmoothOptions:
     robust: float = 1.0
     chi2: float = CHI2_3DOF_999
     max_iterations: int = 100
+    matcher: str = "points"
+    submap_travel: float = 3.0
+    submap_half: float = 6.0
+    submap_resolution: float = 0.1
+    min_score: float = 0.05
+    min_overlap: float = 0.5
 
     @classmethod
     def for_sensor(cls, sensor: str) -> SmoothOptions:
@@ -170,10 +190,13 @@ class SmoothOptions:
             min_inliers=0.6,
             max_rms=0.1,
             min_points=80,
-            max_ambiguity=0.85,
-            min_conditioning=0.15,
             closure_sigma=(0.15, 0.03),
             sequential_sigma=(0.02, 0.04, 0.01, 0.05),
+            # Closures between occupancy submaps; the gates were chosen on the training offices.
+            matcher="submaps",
+            min_score=0.2,
+            max_ambiguity=0.95,
+            min_conditioning=0.2,
         )
 
 
@@ -447,10 +470,34 @@ def _match(
     return match.pose, match.inliers, ""
 
 
+def _submap_match(
+    target: Submap,
+    source: Submap,
+    initial: Pose,
+    radius: float,
+    angle: float,
+    options: SmoothOptions,
+) -> tuple[Pose, float, str]:
+    """Match a keyframe's submap onto an older one: (pose, overlap, "" or the rejection)."""
+    match = match_submaps(
+        target, source, initial, window=radius, angle_window=angle, angle_step=math.radians(1.0)
+    )
+    if match.overlap < options.min_overlap or match.score < options.min_score:
+        return match.pose, match.overlap, "fit"
+    if match.runner_up > options.max_ambiguity * match.score:
+        return match.pose, match.overlap, "ambiguous"
+    if match.conditioning < options.min_conditioning:
+        return match.pose, match.overlap, "degenerate"
+    return match.pose, match.overlap, ""
+
+
 def smooth(
     poses: Sequence[Pose],
     points: Sequence[NDArray[np.float64]],
     options: SmoothOptions,
+    *,
+    local_maps: Sequence[NDArray[np.float32]] | None = None,
+    local_resolution: float = 0.0,
 ) -> SmoothResult:
     """Re-estimate tracked poses on a pose graph with loop closures (module docstring).
 
@@ -462,11 +509,20 @@ def smooth(
         Each scan's end points in the robot frame, metres (readings that hit something).
     options : SmoothOptions
         How to build and optimise the graph.
+    local_maps : sequence of (h, w) ndarray of float32, optional
+        Every scan's local map, for ``options.matcher == "submaps"``.
+    local_resolution : float
+        The local maps' cell size, metres.
 
     Returns
     -------
     SmoothResult
         The re-estimated pose of every scan, and what the graph did.
+
+    Raises
+    ------
+    ValueError
+        When the options ask for local maps that were not given.
     """
     t0 = time.perf_counter()
     gtsam = _gtsam()
@@ -475,19 +531,45 @@ def smooth(
         result.poses = list(poses)
         result.keyframes = list(range(len(poses)))
         return result
+    with_submaps = options.matcher == "submaps"
+    if with_submaps and (local_maps is None or len(local_maps) != len(poses)):
+        raise ValueError("matcher='submaps' needs every scan's local map")
     trimmed = [p[np.hypot(p[:, 0], p[:, 1]) < options.cloud_range] for p in points]
     keys = _keyframes(poses, options)
     travel_all = _travel(poses)
     travel = travel_all[keys]
     key_poses = [poses[k] for k in keys]
-    clouds = _clouds(trimmed, poses, keys, travel_all, options)
     graph = _Graph(gtsam, key_poses, options)
     result.error_before = float(graph.graph.error(graph.values))
     estimate = list(key_poses)
+    submaps: dict[int, Submap] = {}
+
+    def submap(k: int) -> Submap:
+        if k not in submaps:
+            assert local_maps is not None
+            s = keys[k]
+            lo = int(np.searchsorted(travel_all, travel_all[s] - options.submap_travel, "left"))
+            hi = int(np.searchsorted(travel_all, travel_all[s] + options.submap_travel, "right"))
+            base = poses[s].inverse()
+            submaps[k] = build_submap(
+                local_maps[lo:hi],
+                [base.compose(poses[t]) for t in range(lo, hi)],
+                half=options.submap_half,
+                resolution=options.submap_resolution,
+                local_resolution=local_resolution,
+            )
+        return submaps[k]
+
+    if with_submaps:
+        clouds: list[NDArray[np.float64]] = []
+        enough = [True] * len(keys)
+    else:
+        clouds = _clouds(trimmed, poses, keys, travel_all, options)
+        enough = [len(c) >= options.min_points for c in clouds]
     targets: dict[int, CloudTarget] = {}
     last_search = -math.inf
     for i in range(len(keys)):
-        if travel[i] - last_search < options.closure_every or len(clouds[i]) < options.min_points:
+        if travel[i] - last_search < options.closure_every or not enough[i]:
             continue
         last_search = float(travel[i])
         older = np.nonzero(travel <= travel[i] - options.min_loop_travel)[0]
@@ -504,7 +586,7 @@ def smooth(
         order = near[np.argsort(dist[within], kind="stable")]
         chosen: list[int] = []
         for j in order.tolist():
-            if len(clouds[j]) < options.min_points:
+            if not enough[j]:
                 continue
             if all(abs(travel[j] - travel[c]) >= options.min_loop_travel for c in chosen):
                 chosen.append(j)
@@ -513,12 +595,17 @@ def smooth(
         accepted = False
         for j in chosen:
             result.candidates += 1
-            if j not in targets:
-                targets[j] = CloudTarget(clouds[j])
             initial = here.relative_to(estimate[j])
-            rel, inliers, reason = _match(
-                targets[j], clouds[i], initial, float(radius[j]), float(angle[j]), options
-            )
+            if with_submaps:
+                rel, inliers, reason = _submap_match(
+                    submap(j), submap(i), initial, float(radius[j]), float(angle[j]), options
+                )
+            else:
+                if j not in targets:
+                    targets[j] = CloudTarget(clouds[j])
+                rel, inliers, reason = _match(
+                    targets[j], clouds[i], initial, float(radius[j]), float(angle[j]), options
+                )
             closure = Closure(i, j, rel, inliers, accepted=not reason, reason=reason)
             result.closures.append(closure)
             if closure.accepted:

@@ -363,10 +363,32 @@ def localize_log(
     smoothed: SmoothResult | None = None
     forward_grid: OccupancyGrid | None = None
     if job.smooth:
+        smooth_options = job.smooth_options or SmoothOptions.for_sensor(job.sensor)
+        local_maps = None
+        sub_interp = interp
+        if smooth_options.matcher == "submaps":
+            # The submaps' local maps at the submaps' own resolution, whatever the map's.
+            if not math.isclose(interp.grid.resolution, smooth_options.submap_resolution):
+                sub_interp = interpreter_for(
+                    log,
+                    scans[0],
+                    sensor=grid_options.sensor,
+                    model=grid_options.model,
+                    resolution=smooth_options.submap_resolution,
+                )
+            local_maps = [
+                m
+                for start in range(0, len(used), 256)
+                for m in sub_interp.local_maps(
+                    np.stack([sc.ranges for sc in used[start : start + 256]])
+                )
+            ]
         smoothed = smooth(
             poses,
             [scan_points(sc.ranges, sc.angles, sc.range_max) for sc in used],
-            job.smooth_options or SmoothOptions.for_sensor(job.sensor),
+            smooth_options,
+            local_maps=local_maps,
+            local_resolution=sub_interp.grid.resolution,
         )
         poses = smoothed.poses
         forward_grid = grid
