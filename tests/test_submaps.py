@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 import pytest
-from test_posegraph import (
+
+from tests.test_posegraph import (
     LOOP_SEGMENTS,
     angle_error_deg,
     drifted,
@@ -19,7 +20,6 @@ from test_posegraph import (
     ray_cast,
     rect,
 )
-
 from thrunmap.geometry import Pose
 from thrunmap.mapping.posegraph import SmoothOptions, smooth
 from thrunmap.mapping.submaps import Submap, build_submap, match_submaps
@@ -150,4 +150,5 @@ def test_smooth_with_submaps_needs_every_local_map() -> None:
     with pytest.raises(ValueError, match="local map"):
         smooth(poses, [np.zeros((0, 2))] * 5, options)
     with pytest.raises(ValueError, match="local map"):
-        smooth(poses, [np.zeros((0, 2))] * 5, options, local_maps=[np.zeros((3, 3))] * 4)
+        maps = [np.zeros((3, 3), dtype=np.float32)] * 4
+        smooth(poses, [np.zeros((0, 2))] * 5, options, local_maps=maps)
