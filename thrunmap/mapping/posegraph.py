@@ -16,6 +16,11 @@ poses become the nodes of a pose graph (one keyframe every ``keyframe_distance``
   fits (inliers, residual), is unambiguous (no second basin of similar height) and is
   well-determined in both directions (not a corridor's length).
 
+With sonar (``matcher="submaps"``) the closures are matched between occupancy submaps instead
+of end-point clouds (:mod:`.submaps`): the local maps of the scans around each keyframe, free
+space and walls, matched by correlation, with gates on the score, the runner-up and the
+conditioning of the score's curvature.
+
 The graph is optimised by Levenberg-Marquardt in GTSAM, the closures under a Cauchy kernel, as
 closures are found (so that later candidates are searched around corrected poses), and once
 more at the end, when closures whose error stays beyond the chi-square gate are dropped and the
@@ -194,7 +199,7 @@ class SmoothOptions:
             sequential_sigma=(0.02, 0.04, 0.01, 0.05),
             # Closures between occupancy submaps; the gates were chosen on the training offices.
             matcher="submaps",
-            min_score=0.2,
+            min_score=0.25,
             max_ambiguity=0.95,
             min_conditioning=0.2,
         )

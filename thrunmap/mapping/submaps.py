@@ -4,7 +4,8 @@ A sonar scan holds 16 to 24 wide readings, and the end points of two passes by t
 rarely agree to a decimetre, so clouds of end points match poorly (:mod:`.scanmatch`). A
 submap integrates the local maps of the scans around a keyframe (their free space as well as
 their walls) into a small occupancy grid in the keyframe's frame; two submaps are matched by
-the correlation of their ``P - 0.5`` values over a window of poses, the translations of each
+the correlation of the older one's ``P - 0.5`` under the newer one's walls over a window of
+poses, the translations of each
 heading at once by FFT cross-correlation, then refined by bilinear look-ups.
 
 The search is written here rather than taken from a library: the 2-D correlative scan
@@ -31,7 +32,7 @@ __all__ = ["GridMatch", "Submap", "build_submap", "match_submaps"]
 
 _F = NDArray[np.float64]
 
-#: Cells whose |P - 0.5| is below this say too little to be matched.
+#: Cells whose P - 0.5 is above this are the walls a submap is matched by.
 INFORMATIVE = 0.15
 
 
@@ -48,7 +49,7 @@ class Submap:
     resolution : float
         Cell size, metres.
     xy : (m, 2) ndarray of float64
-        The centres of the informative cells (|P - 0.5| > 0.15), metres.
+        The centres of the occupied cells (P - 0.5 > 0.15), metres: what is matched.
     weights : (m,) ndarray of float64
         Their ``P - 0.5``.
     """
@@ -61,7 +62,7 @@ class Submap:
 
     @property
     def informative(self) -> int:
-        """Return the number of informative cells."""
+        """Return the number of occupied cells that are matched."""
         return len(self.weights)
 
 
@@ -114,12 +115,13 @@ class GridMatch:
     pose : Pose
         The source submap's frame in the target's.
     score : float
-        The weighted mean of the target's ``P - 0.5`` under the source's informative cells,
-        each weighted by its own ``P - 0.5`` (at most 0.25).
+        The weighted mean of the target's ``P - 0.5`` under the source's occupied cells,
+        each weighted by its own ``P - 0.5`` (at most 0.5; walls laid on the target's free
+        space count against it).
     runner_up : float
         The best score at least ``separation`` metres or 3 degrees away from the best.
     overlap : float
-        Fraction of the source's informative cells on explored cells of the target.
+        Fraction of the source's occupied cells on explored cells of the target.
     conditioning : float
         How well the translation is determined: the ratio of the smaller to the larger
         curvature of the score around the best translation (at the best heading), 0 to 1.
@@ -158,7 +160,7 @@ def match_submaps(
     """Find the pose of ``source`` on ``target`` within a window around ``initial``.
 
     Every heading ``angle_step`` apart within ``initial.theta +/- angle_window`` is tried, and
-    for each the source's informative cells, rotated, are splatted onto the target's grid and
+    for each the source's occupied cells, rotated, are splatted onto the target's grid and
     cross-correlated with it by FFT over the translations within ``window`` metres of
     ``initial`` (to the cell). The best is refined by bilinear look-ups, a quarter of a cell
     and a quarter of ``angle_step`` at a time.
