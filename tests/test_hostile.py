@@ -352,7 +352,12 @@ def test_signals_leave_nothing(
     inputs: Inputs, tmp_path: Path, command: str, output: str, args: list[str], signum: int
 ) -> None:
     args = [str(inputs.log) if a == "LOG" else a for a in args]
-    code = "import sys; from thrunmap_cli.main import main; sys.exit(main())"
+    # SIGINT as in a terminal, even where the suite itself runs in the background (a shell
+    # starts background commands with SIGINT ignored, and Python keeps it ignored then).
+    code = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "from thrunmap_cli.main import main; sys.exit(main())"
+    )
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
     proc = subprocess.Popen(
         [sys.executable, "-c", code, *args],
