@@ -7,6 +7,7 @@ short-range ring sensor and drifting odometry.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -152,3 +153,5 @@ def test_smooth_with_submaps_needs_every_local_map() -> None:
     with pytest.raises(ValueError, match="local map"):
         maps = [np.zeros((3, 3), dtype=np.float32)] * 4
         smooth(poses, [np.zeros((0, 2))] * 5, options, local_maps=maps)
+    with pytest.raises(ValueError, match="matcher"):
+        smooth(poses, [np.zeros((0, 2))] * 5, replace(options, matcher="grid"))

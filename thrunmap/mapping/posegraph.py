@@ -49,6 +49,9 @@ __all__ = ["Closure", "SmoothOptions", "SmoothResult", "smooth"]
 # stays above it after optimisation disagrees with the rest of the graph.
 CHI2_3DOF_999 = 16.27
 
+#: The closure matchers of :attr:`SmoothOptions.matcher`.
+MATCHERS = ("points", "submaps")
+
 
 @dataclass(frozen=True)
 class SmoothOptions:
@@ -98,10 +101,12 @@ class SmoothOptions:
     min_points : int
         Least number of points in each cloud.
     max_ambiguity : float
-        Largest ratio of the runner-up's score to the best score of the correlative search.
+        Largest ratio of the runner-up's score to the best score of the correlative search
+        (with submaps: of the submap match, :class:`.submaps.GridMatch`).
     min_conditioning : float
         Least ratio of the smallest to the largest eigenvalue of the match's translational
-        information (a corridor leaves one direction undetermined).
+        information (with submaps: of the score's curvature), since a corridor leaves one
+        direction undetermined.
     closure_sigma : tuple of (float, float)
         Standard deviations of a closure, (metres, radians).
     sequential_sigma : tuple of (float, float, float, float)
@@ -527,7 +532,7 @@ def smooth(
     Raises
     ------
     ValueError
-        When the options ask for local maps that were not given.
+        When the options name an unknown matcher or ask for local maps that were not given.
     """
     t0 = time.perf_counter()
     gtsam = _gtsam()
@@ -536,10 +541,11 @@ def smooth(
         result.poses = list(poses)
         result.keyframes = list(range(len(poses)))
         return result
+    if options.matcher not in MATCHERS:
+        raise ValueError(f"matcher must be one of {MATCHERS}, not {options.matcher!r}")
     with_submaps = options.matcher == "submaps"
     if with_submaps and (local_maps is None or len(local_maps) != len(poses)):
         raise ValueError("matcher='submaps' needs every scan's local map")
-    trimmed = [p[np.hypot(p[:, 0], p[:, 1]) < options.cloud_range] for p in points]
     keys = _keyframes(poses, options)
     travel_all = _travel(poses)
     travel = travel_all[keys]
@@ -569,6 +575,7 @@ def smooth(
         clouds: list[NDArray[np.float64]] = []
         enough = [True] * len(keys)
     else:
+        trimmed = [p[np.hypot(p[:, 0], p[:, 1]) < options.cloud_range] for p in points]
         clouds = _clouds(trimmed, poses, keys, travel_all, options)
         enough = [len(c) >= options.min_points for c in clouds]
     targets: dict[int, CloudTarget] = {}

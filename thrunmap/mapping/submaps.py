@@ -198,8 +198,10 @@ def match_submaps(
     sep = max(1, round(separation / res))
     angles = initial.theta + np.arange(-angle_window, angle_window + 1e-12, angle_step)
     lags = (np.arange(-reach, reach + 1) - reach) % size
-    best = (-math.inf, 0.0, 0, 0)
-    per_angle: list[tuple[float, float, NDArray[np.float64], int, int]] = []
+    # Only shifts within the window (a disc).
+    dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
+    in_window = dr * dr + dc * dc <= reach * reach
+    per_angle: list[tuple[float, NDArray[np.float64]]] = []  # heading, scores of its shifts
     for theta in angles:
         c, s = math.cos(theta), math.sin(theta)
         x = c * source.xy[:, 0] - s * source.xy[:, 1] + initial.x
@@ -213,22 +215,17 @@ def match_submaps(
         # wrapping). A source cell at target cell p sits at image[p + reach], so the shift d
         # cells scores corr[d - reach]: row i of ``shifts`` is the shift i - reach.
         corr = sfft.irfft2(target_f * np.conj(sfft.rfft2(image)), s=(size, size))
-        shifts = corr[np.ix_(lags, lags)]
-        # Only shifts within the window (a disc).
-        dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
-        shifts = np.where(dr * dr + dc * dc <= reach * reach, shifts, -math.inf) / norm
-        k = int(np.argmax(shifts))
-        r, q = divmod(k, shifts.shape[1])
-        per_angle.append((float(theta), float(shifts[r, q]), shifts, r, q))
-        if shifts[r, q] > best[0]:
-            best = (float(shifts[r, q]), float(theta), r, q)
-    _, theta, r, q = best
-    best_shifts = next(sh for th, _, sh, _, _ in per_angle if th == theta)
+        shifts = np.where(in_window, corr[np.ix_(lags, lags)], -math.inf) / norm
+        per_angle.append((float(theta), shifts))
+    # The first heading with the best shift wins (argmax's order), as one pass would pick it.
+    tops = [float(shifts.max()) for _, shifts in per_angle]
+    theta, best_shifts = per_angle[int(np.argmax(tops))]
+    r, q = divmod(int(np.argmax(best_shifts)), best_shifts.shape[1])
     conditioning = _conditioning(best_shifts, r, q, max(1, round(_CURVATURE_STEP / res)))
     # The runner-up: the best of the shifts far from the best (any heading), and of the
     # headings more than 3 degrees from the best.
     runner = -math.inf
-    for th, top, shifts, _, _ in per_angle:
+    for (th, shifts), top in zip(per_angle, tops, strict=True):
         if abs(th - theta) > math.radians(3.0):
             runner = max(runner, top)
             continue

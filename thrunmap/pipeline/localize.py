@@ -40,6 +40,7 @@ from .sensors import interpreter_for
 
 if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
+    from ..sensing.local_grid import Interpreter
 
 
 @dataclass(frozen=True)
@@ -316,13 +317,18 @@ def localize_log(
                 f"({odom.start:.2f} .. {odom.end:.2f} s); check the log or pass --no-odometry."
             )
     grid_options = GridOptions(sensor=job.sensor, model=job.model, resolution=job.resolution)
-    interp = interpreter_for(
-        log,
-        scans[0],
-        sensor=grid_options.sensor,
-        model=grid_options.model,
-        resolution=grid_options.resolution,
-    )
+
+    def interpreter_at(resolution: float) -> Interpreter:
+        """Return the log's interpreter with local maps of ``resolution`` metres."""
+        return interpreter_for(
+            log,
+            scans[0],
+            sensor=grid_options.sensor,
+            model=grid_options.model,
+            resolution=resolution,
+        )
+
+    interp = interpreter_at(grid_options.resolution)
     odo_poses = [p for _, p in usable if p is not None] if odom is not None else None
     # Localized poses leave the odometry's box by its drift: leave room for that (without
     # odometry the map grows from the start, so give it room in every direction).
@@ -369,13 +375,7 @@ def localize_log(
         if smooth_options.matcher == "submaps":
             # The submaps' local maps at the submaps' own resolution, whatever the map's.
             if not math.isclose(interp.grid.resolution, smooth_options.submap_resolution):
-                sub_interp = interpreter_for(
-                    log,
-                    scans[0],
-                    sensor=grid_options.sensor,
-                    model=grid_options.model,
-                    resolution=smooth_options.submap_resolution,
-                )
+                sub_interp = interpreter_at(smooth_options.submap_resolution)
             local_maps = [
                 m
                 for start in range(0, len(used), 256)
