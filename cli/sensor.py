@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from thrunmap.sensing.training import EVALUATION_WORLDS, TrainConfig
+from thrunmap.sensing.training import EVALUATION_WORLDS, OBJECTIVES, TrainConfig
 
 from .options import (
     FiniteFloatRange,
@@ -118,6 +118,28 @@ _TRAIN = TrainConfig()  # the defaults of train-net, in one place
     help="Target of cells hidden behind the first surface: 0.5 (soft), their true occupancy "
     "(true), or 1 where occupied and 0.5 where free (cautious).",
 )
+@click.option(
+    "--objective",
+    type=click.Choice(list(OBJECTIVES)),
+    default=_TRAIN.objective,
+    show_default=True,
+    help="map: train scan by scan, then on the integrated maps of simulated tours of the "
+    "training worlds; scan: scan by scan only, as the paper.",
+)
+@click.option(
+    "--tour-cells",
+    type=click.IntRange(1, 1_000_000),
+    default=_TRAIN.tour_cells,
+    show_default=True,
+    help="World cells drawn per training tour (--objective map).",
+)
+@click.option(
+    "--map-epochs",
+    type=click.IntRange(1, 10_000),
+    default=_TRAIN.map_epochs,
+    show_default=True,
+    help="Epochs on the integrated maps (--objective map).",
+)
 @seed_option
 @force_option("Replace the model and its report if they exist.")
 @quiet_option
@@ -137,6 +159,9 @@ def train_net(
     resolution: float,
     test_worlds: str,
     hidden_target: str,
+    objective: str,
+    tour_cells: int,
+    map_epochs: int,
     seed: int,
     force: bool,
     quiet: bool,
@@ -147,13 +172,17 @@ def train_net(
     Simulates scans in procedural office worlds (never in the evaluation worlds map1, map2,
     map3, loop, campus, door), trains a small MLP on binary cross-entropy to give P(occupied)
     for each configuration-space cell from the four readings nearest in direction, stops early
-    on held-out worlds, and scores the result against the classic inverse sonar model. Writes
-    OUT (weights, normalisation, layout, provenance, scores) and OUT.report.json/.txt.
+    on held-out worlds, and scores the result against the classic inverse sonar model. With
+    --objective map (the default) it then simulates a tour of each world and trains on the
+    maps the local maps integrate to, so that many scans of one cell do not add up to a
+    confident error (docs/sensor_model.md). Writes OUT (weights, normalisation, layout,
+    provenance, scores) and OUT.report.json/.txt.
 
     \b
     Examples:
       thrunmap train-net --out sonar24.npz
       thrunmap train-net --sonars 16 --out sonar16.npz --seed 3
+      thrunmap train-net --objective scan --out paper_sonar24.npz
       thrunmap train-net --train-worlds 4 --scans-per-world 20 --epochs 3 --out tiny.npz
     """
     from thrunmap.pipeline import train_model
@@ -192,6 +221,9 @@ def train_net(
         seed=seed,
         hidden_target=hidden_target,
         test_worlds=tests,
+        objective=objective,
+        tour_cells=tour_cells,
+        map_epochs=map_epochs,
     )
     console = err_console(quiet or as_json)
     with progress_bar(1.0, "training", quiet=quiet) as tick:

@@ -24,6 +24,10 @@ TINY = [
     "none",
     "--hidden",
     "8",
+    "--tour-cells",
+    "100",
+    "--map-epochs",
+    "2",
 ]
 
 
@@ -36,7 +40,12 @@ def test_train_net_writes_model_and_report(tmp_path: Path) -> None:
     assert out.exists() and (tmp_path / "m.report.json").exists()
     assert "network" in (tmp_path / "m.report.txt").read_text()
     scores = data["scores"]["validation (held-out office worlds)"]
-    assert set(scores) == {"network", "classic"}
+    assert set(scores) == {"network", "network, scan objective", "classic"}
+    assert set(data["scores"]["validation tours (integrated maps)"]) == {
+        "network",
+        "network, scan objective",
+    }
+    assert len(data["map_history"]) == 2
     assert json.loads((tmp_path / "m.report.json").read_text())["examples"] == data["examples"]
     # Timings go to --json only: a second identical run writes the same report bytes.
     assert "seconds" in data and "seconds" not in json.loads(
@@ -60,6 +69,8 @@ def test_train_net_writes_model_and_report(tmp_path: Path) -> None:
         (["--test-worlds", "office:3"], "test worlds must be among"),
         (["--epochs", "0"], "Invalid value for '--epochs'"),
         (["--learning-rate", "0"], "Invalid value for '--learning-rate'"),
+        (["--objective", "maps"], "Invalid value for '--objective'"),
+        (["--map-epochs", "0"], "Invalid value for '--map-epochs'"),
     ],
 )
 def test_train_net_bad_options_are_usage_errors(

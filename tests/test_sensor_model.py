@@ -9,6 +9,7 @@ import pytest
 
 from thrunmap.errors import ModelError
 from thrunmap.evaluation.metrics import auc, cross_entropy
+from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.sensing.classic import ClassicSonarModel
 from thrunmap.sensing.laser import LaserBeamModel
 from thrunmap.sensing.local_grid import LocalGrid
@@ -66,9 +67,13 @@ def test_shipped_network_reads_a_wall_and_is_unsure_behind_it() -> None:
     ranges = np.full((1, 24), 6.5, dtype=np.float32)
     ranges[0, [22, 23, 0, 1, 2]] = 2.0  # a wall 2 m ahead, seen by five sensors
     maps = net.local_maps(ranges)
-    assert cell_value(maps, net.grid, 1.0, 0.0) < 0.25  # in front of the wall: free
-    assert cell_value(maps, net.grid, 2.0, 0.0) > 0.6  # at the echo: occupied
-    assert abs(cell_value(maps, net.grid, 4.5, 0.0) - 0.5) < 0.15  # hidden behind it
+    # Evidence as the occupancy grid takes it: free or occupied beyond the update margin, and
+    # nothing (within the margin of 0.5) behind the wall.
+    margin = OccupancyGrid.update_margin
+    for x in (0.5, 1.0, 1.5):  # in front of the wall: free
+        assert cell_value(maps, net.grid, x, 0.0) < 0.5 - margin
+    assert cell_value(maps, net.grid, 2.0, 0.0) > 0.5 + margin  # at the echo: occupied
+    assert abs(cell_value(maps, net.grid, 4.5, 0.0) - 0.5) < margin  # hidden behind it
 
 
 def test_shipped_network_is_unsure_where_readings_disagree() -> None:
@@ -143,7 +148,7 @@ walls:
 """
 
 
-def tiny_config(seed: int = 0) -> TrainConfig:
+def tiny_config(seed: int = 0, objective: str = "scan") -> TrainConfig:
     return TrainConfig(
         train_seeds=(0, 1),
         validation_seeds=(2,),
@@ -156,6 +161,10 @@ def tiny_config(seed: int = 0) -> TrainConfig:
         learning_rate=0.01,
         seed=seed,
         test_worlds=(),
+        objective=objective,
+        tour_cells=200,
+        map_epochs=2,
+        map_batch_cells=64,
     )
 
 
@@ -173,9 +182,9 @@ def test_network_learns_a_room_with_walls_at_known_distances() -> None:
 @pytest.mark.slow
 def test_training_is_deterministic_from_its_seed() -> None:
     world = world_from_text(WALL_WORLD, origin="room.yaml")
-    a, _ = train_network(tiny_config(3), worlds=lambda seed: world)
-    b, _ = train_network(tiny_config(3), worlds=lambda seed: world)
-    c, _ = train_network(tiny_config(4), worlds=lambda seed: world)
+    a, _ = train_network(tiny_config(3, "map"), worlds=lambda seed: world)
+    b, _ = train_network(tiny_config(3, "map"), worlds=lambda seed: world)
+    c, _ = train_network(tiny_config(4, "map"), worlds=lambda seed: world)
     for wa, wb in zip(a.weights, b.weights, strict=True):
         np.testing.assert_array_equal(wa, wb)
     assert not np.array_equal(a.weights[0], c.weights[0])

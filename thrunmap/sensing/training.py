@@ -28,14 +28,17 @@ from ..evaluation.metrics import accuracy, auc, cross_entropy
 from ..geometry import Pose
 from ..sim.raster import reachable_free, world_grid_spec
 from ..sim.raycast import cast_rays
+from ..sim.simulator import SimConfig
 from ..sim.sonar import SonarModel, simulate_sonar
 from ..sim.world import World
 from ..sim.worlds import load_world
 from .local_grid import Interpreter, LocalGrid
+from .map_objective import fine_tune_on_maps, join_tours, map_scores, tour_cells
 from .network import SonarNetwork, sonar_features
 
 __all__ = [
     "EVALUATION_WORLDS",
+    "OBJECTIVES",
     "ScanSet",
     "TrainConfig",
     "evaluate_interpreters",
@@ -46,6 +49,7 @@ __all__ = [
 # Worlds the network is judged on and never trained on.
 EVALUATION_WORLDS = ("map1", "map2", "map3", "loop", "campus", "door")
 _VISIBILITY_RAYS = 720
+OBJECTIVES = ("map", "scan")
 
 
 @dataclass(frozen=True)
@@ -235,11 +239,26 @@ class TrainConfig:
     hidden_target : str
         Target of cells the scan could not know (:meth:`ScanSet.targets`): "soft", "true"
         or "cautious".
+    objective : str
+        "map": train scan by scan, then on the integrated maps of simulated tours
+        (:mod:`thrunmap.sensing.map_objective`); "scan": scan by scan only, as [Thr98].
+    tour_cells : int
+        World cells drawn per tour for the map objective.
+    tour_stride : int
+        One scan in this many of each tour is kept for the map objective.
+    map_epochs : int
+        Epochs on the map objective (cosine learning-rate schedule; best validation kept).
+    map_learning_rate : float
+        Adam's starting learning rate on the map objective.
+    map_batch_cells : int
+        Cells per gradient step on the map objective.
+    scan_weight : float
+        Weight of the per-scan term in the map objective.
 
     Raises
     ------
     ThrunmapError
-        A test world is not one of :data:`EVALUATION_WORLDS`.
+        A test world is not one of :data:`EVALUATION_WORLDS`, or the objective is unknown.
     """
 
     sonars: int = 24
@@ -258,9 +277,20 @@ class TrainConfig:
     test_worlds: tuple[str, ...] = ("map1", "map2", "map3")
     test_scans_per_world: int = 60
     hidden_target: str = "soft"
+    objective: str = "map"
+    tour_cells: int = 3000
+    tour_stride: int = 5
+    map_epochs: int = 20
+    map_learning_rate: float = 1e-3
+    map_batch_cells: int = 256
+    scan_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        """Reject test worlds that are not evaluation worlds."""
+        """Reject test worlds that are not evaluation worlds, and unknown objectives."""
+        if self.objective not in OBJECTIVES:
+            raise ThrunmapError(
+                f"Unknown objective '{self.objective}'; use one of {', '.join(OBJECTIVES)}."
+            )
         bad = sorted(set(self.test_worlds) - set(EVALUATION_WORLDS))
         if bad:
             raise ThrunmapError(
@@ -285,6 +315,9 @@ class TrainReport:
         The epoch whose weights were kept (lowest validation loss).
     history : list of dict
         Per epoch: ``epoch``, ``train_loss`` and ``validation_loss`` (cross-entropy, nats).
+    map_history : list of dict
+        Per epoch of the map objective: ``epoch``, ``train_map_loss``, ``train_scan_loss``
+        and ``validation_map_loss`` (empty for the scan objective).
     seconds : float
         Wall-clock time of the whole run, seconds.
     scores : dict
@@ -298,6 +331,7 @@ class TrainReport:
     epochs_run: int = 0
     best_epoch: int = 0
     history: list[dict[str, float]] = field(default_factory=list)
+    map_history: list[dict[str, float]] = field(default_factory=list)
     seconds: float = 0.0
     scores: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
 
@@ -338,6 +372,12 @@ class TrainReport:
             f"trained on {self.examples:,} cells from {len(self.config['train_seeds'])} "
             f"office worlds{took}; best epoch {self.best_epoch} of {self.epochs_run}"
         ]
+        if self.map_history:
+            best = min(self.map_history, key=lambda h: h["validation_map_loss"])
+            lines[0] += (
+                f"; then {len(self.map_history)} epochs on the integrated maps of "
+                f"{len(self.config['train_seeds'])} tours, best epoch {int(best['epoch'])}"
+            )
         for where, by_model in self.scores.items():
             parts = [
                 f"{name}: CE {m['cross_entropy']:.3f}, AUC {m['auc']:.3f}, acc {m['accuracy']:.3f}"
@@ -502,6 +542,18 @@ def train_network(
             p.copy_(saved)
     report.best_epoch = best[1]
     linear = [m for m in net if isinstance(m, torch.nn.Linear)]
+
+    def snapshot(meta: dict[str, Any]) -> SonarNetwork:
+        """Return the network as it stands, as a numpy model."""
+        return SonarNetwork(
+            [m.weight.detach().numpy().astype(np.float32).copy() for m in linear],
+            [m.bias.detach().numpy().astype(np.float32).copy() for m in linear],
+            mean.astype(np.float32),
+            std.astype(np.float32),
+            meta,
+            config.resolution,
+        )
+
     metadata = {
         "count": sonar.count,
         "max_range": sonar.max_range,
@@ -513,19 +565,58 @@ def train_network(
         "sonar": sonar.as_dict(),
         "examples": len(y_train),
         "hidden_target": config.hidden_target,
+        "objective": config.objective,
     }
-    model = SonarNetwork(
-        [m.weight.detach().numpy().astype(np.float32).copy() for m in linear],
-        [m.bias.detach().numpy().astype(np.float32).copy() for m in linear],
-        mean.astype(np.float32),
-        std.astype(np.float32),
-        metadata,
-        config.resolution,
-    )
-    classic = ClassicSonarModel(
+    judges: dict[str, Interpreter] = {}
+    tour_scores: dict[str, dict[str, float]] = {}
+    if config.objective == "map":
+        scan_model = snapshot(dict(metadata, objective="scan"))
+        tours = []
+        for stage, seeds in (
+            ("training tours", config.train_seeds),
+            ("validation tours", config.validation_seeds),
+        ):
+            sets = []
+            for i, s in enumerate(seeds):
+                tour = SimConfig(seed=int(rng.integers(2**31)))
+                sets.append(
+                    tour_cells(
+                        make_world(s),
+                        sonar,
+                        tour,
+                        rng,
+                        resolution=config.resolution,
+                        cells=config.tour_cells,
+                        stride=config.tour_stride,
+                    )
+                )
+                tick(stage, i + 1, len(seeds))
+            tours.append(join_tours(sets))
+        report.map_history = fine_tune_on_maps(
+            net,
+            mean.astype(np.float32),
+            std.astype(np.float32),
+            tours[0],
+            tours[1],
+            rng,
+            epochs=config.map_epochs,
+            learning_rate=config.map_learning_rate,
+            batch_cells=config.map_batch_cells,
+            scan_weight=config.scan_weight,
+            progress=lambda epoch: tick("map epochs", epoch, config.map_epochs),
+        )
+        model = snapshot(metadata)
+        tour_scores = {
+            "network": map_scores(model, tours[1]),
+            "network, scan objective": map_scores(scan_model, tours[1]),
+        }
+        judges = {"network": model, "network, scan objective": scan_model}
+    else:
+        model = snapshot(metadata)
+        judges = {"network": model}
+    judges["classic"] = ClassicSonarModel(
         count=sonar.count, max_range=sonar.max_range, resolution=config.resolution
     )
-    judges: dict[str, Interpreter] = {"network": model, "classic": classic}
     report.scores["validation (held-out office worlds)"] = evaluate_interpreters(judges, val_sets)
     if config.test_worlds:
         test_sets = scan_sets(
@@ -534,6 +625,8 @@ def train_network(
         report.scores[f"test ({', '.join(config.test_worlds)})"] = evaluate_interpreters(
             judges, test_sets
         )
+    if tour_scores:
+        report.scores["validation tours (integrated maps)"] = tour_scores
     report.seconds = time.perf_counter() - t0
     model.metadata["validation"] = report.scores
     return model, report
