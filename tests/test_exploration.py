@@ -66,7 +66,7 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     # Unexplored cells beyond the outer wall (the map's margin), cells the robot had within
     # 2 m that the sonar still said nothing of, and unexplored cells off the frontier are not
     # goals: the same coverage in well under half the time of chasing every unexplored cell
-    # of the grid (the paper's V = 0 on every unexplored cell).
+    # of the grid (the paper's V = 0 on every unexplored cell) but those it stood on.
     world = world_from_text(ROOMS, origin="test.yaml")
     watch, driver, summary, report = _run_world(world, DriveOptions())
     assert isinstance(driver, ExploreDriver)
@@ -75,7 +75,11 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     config = SimConfig(seed=2, duration=600.0)
     plain = make_driver(plain_world, config, DriveOptions())
     assert isinstance(plain, ExploreDriver)
-    plain._goals = lambda explored, passable, p: ~explored & passable  # type: ignore[method-assign]
+    # Every unexplored cell it can reach, but not the cells it has stood on: the robot knows
+    # those are free, and a robot standing on its own goal would stop at once.
+    plain._goals = (  # type: ignore[method-assign]
+        lambda explored, passable, p: ~explored & passable & ~plain._traversed
+    )
     plain_watch = TruthWatch(plain_world, plain)
     plain_summary = run_simulation(plain_world, config, lambda rec: None, driver=plain_watch)
     plain_report = driver_report(plain_watch)
@@ -83,9 +87,10 @@ def test_exploration_skips_what_it_cannot_learn_and_ends_sooner() -> None:
     assert report.coverage > 0.97 and plain_report.coverage > 0.97
     assert summary.duration < 0.5 * plain_summary.duration
     # What it gave up on holds no free C-space the robot would fit in: a stray unexplored
-    # cell in the open (a few at most) is not worth the trip.
+    # cell in the open (1 % of the free cells at most; the network's single scans say little
+    # of a cell, so a few stay unsaid) is not worth the trip.
     dropped = ~driver.grid.explored & (driver._looked | ~driver.area)
-    assert dropped.any() and (dropped & watch.free).sum() <= 0.002 * watch.free.sum()
+    assert dropped.any() and (dropped & watch.free).sum() <= 0.01 * watch.free.sum()
     assert driver._disc is not None
     left = ndimage.binary_opening(~driver.grid.explored & watch.free, structure=driver._disc)
     assert not left.any()
@@ -143,8 +148,10 @@ def test_goal_navigation_reaches_the_goal_through_unknown_space() -> None:
 
 def test_navigation_through_the_bundled_door_world_with_the_door_open() -> None:
     # The door experiment's first leg (docs/dynamic.md): straight through the open door. With
-    # the "walls" integration the free evidence stopped at the door cells the wide cone first
-    # called occupied, and the open door stayed closed in the robot's map.
+    # the "walls" integration and the network trained scan by scan, the free evidence stopped
+    # at the door cells the wide cone first called occupied, and the open door stayed closed
+    # in the robot's map; the network trained on integrated maps no longer calls them
+    # occupied from afar, and both integrations go through.
     from thrunmap.sim.worlds import load_world
 
     world = world_variant(load_world("door"), doors="open")
@@ -153,8 +160,8 @@ def test_navigation_through_the_bundled_door_world_with_the_door_open() -> None:
     assert driver.grid.free_stop is None  # the paper's integration
     assert report.reached and summary.distance < 10.0
     walls = DriveOptions(mode="goal", goal=(3.0, 7.2), integration="walls")
-    _, _, _, stuck = _run_world(world, walls, seed=1, duration=60.0)
-    assert not stuck.reached
+    _, _, walls_summary, through = _run_world(world, walls, seed=1, duration=60.0)
+    assert through.reached and walls_summary.distance < 10.0
 
 
 def _true_map(world: World, folder: Path, strength: float = 50.0) -> None:

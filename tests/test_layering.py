@@ -36,7 +36,11 @@ MAPPING_SIDE = {"io", "sensing", "mapping", "planning", "topology", "exploration
 EXTRA: dict[str, set[str]] = {
     # The network is trained on scans simulated in generated worlds and scored with the metrics.
     "thrunmap.sensing.training": {"sim", "evaluation"},
+    # So is its integrated-map objective, on simulated tours.
+    "thrunmap.sensing.map_objective": {"sim", "evaluation"},
 }
+# The modules that train the network, the only ones that may import torch.
+TRAINING = {"training", "map_objective"}
 
 
 def layer_of(module: str) -> str:
@@ -133,7 +137,7 @@ def test_the_checker_sees_relative_and_function_level_imports(tmp_path: Path) ->
 
 def test_torch_only_in_training() -> None:
     for path in PACKAGE.rglob("*.py"):
-        if path.stem != "training":
+        if path.stem not in TRAINING:
             assert "import torch" not in path.read_text(), path
 
 
