@@ -59,7 +59,7 @@ def _print_score(console: Any, score: MapScore) -> None:
         f"for planning: {score.false_free_beyond_fraction:.1%} of the free cells beyond walls, "
         f"wall recall {score.wall_recall:.1%}, {score.false_openings} false opening(s), "
         f"largest free piece {score.largest_free_component:,} cells "
-        f"(true free C-space {score.truth_free_cells:,})"
+        f"(true free C-space {score.grid_free_cells:,} cells of this grid)"
     )
 
 

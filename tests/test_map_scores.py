@@ -71,7 +71,7 @@ def test_a_perfect_map_scores_perfectly() -> None:
     assert score.false_openings == 0
     assert score.wall_recall == 1.0
     assert score.margin_recall > 0.99  # cell centres near the margin's edge may round apart
-    assert score.largest_free_component == pytest.approx(score.truth_free_cells, rel=0.01)
+    assert score.largest_free_component == pytest.approx(score.grid_free_cells, rel=0.01)
     assert score.accuracy > 0.99
 
 
@@ -115,5 +115,5 @@ def test_a_closed_door_shrinks_the_largest_free_component() -> None:
     pad = 0.6
     shut = free & ~_box(spec, x0 - pad, y0 - pad, x1 + pad, y1 + pad)
     score = _score(plan, spec, shut)
-    assert score.largest_free_component < 0.97 * score.truth_free_cells
+    assert score.largest_free_component < 0.97 * score.grid_free_cells
     assert score.false_openings == 0

@@ -91,7 +91,7 @@ def table(scores: dict[str, Any]) -> list[str]:
                 cells = []
                 for key, _, fmt in MEASURES:
                     if fmt is None:
-                        cells.append(f"{s[key] / s['truth_free_cells']:.3f}")
+                        cells.append(f"{s[key] / s['grid_free_cells']:.3f}")
                         continue
                     text = fmt.format(s[key])
                     if key in PER_CELL and _better(key, s[key], other[key]):

@@ -88,6 +88,11 @@ class MapScore:
         Pieces of false free space that join true free cells the truth keeps apart.
     largest_free_component : int
         Cells of the map's largest 4-connected piece of free cells.
+    grid_free_cells : int
+        Cells of the map's own grid whose centre lies in the reachable free C-space: what
+        ``largest_free_component`` is compared with. (``truth_free_cells`` counts a grid laid
+        on the world's bounds; where walls are thin against the cell size the two grids'
+        offsets alone move the count: 20,594 against 19,650 for map2 at 10 cm.)
     """
 
     explored_cells: int
@@ -105,6 +110,7 @@ class MapScore:
     margin_recall: float = 1.0
     false_openings: int = 0
     largest_free_component: int = 0
+    grid_free_cells: int = 0
 
     @property
     def false_free_beyond_fraction(self) -> float:
@@ -136,6 +142,7 @@ class MapScore:
             "margin_recall": self.margin_recall,
             "false_openings": self.false_openings,
             "largest_free_component": self.largest_free_component,
+            "grid_free_cells": self.grid_free_cells,
         }
 
 
@@ -229,6 +236,7 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
         ),
         false_openings=false_openings(map_free, gap, spec),
         largest_free_component=int(sizes.max()) if len(sizes) else 0,
+        grid_free_cells=int(true_free.sum()),
     )
 
 
