@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from thrunmap.geometry import Pose
+from thrunmap.io.records import OdomRecord, Record, ScanRecord
 from thrunmap.mapping.occupancy import OccupancyGrid
 from thrunmap.sensing.map_objective import (
     P_CLIP,
@@ -53,10 +54,10 @@ def test_tour_cells_sum_what_the_occupancy_grid_integrates() -> None:
     cells = tour_cells(world, sonar, config, np.random.default_rng(0), cells=400, stride=1)
     assert len(cells.occupied) == 400 and cells.occupied.any() and (~cells.occupied).any()
     assert np.all(np.diff(cells.cell) >= 0)
-    records: list[object] = []
+    records: list[Record] = []
     run_simulation(world, config, records.append)
-    truth = {r.t: r.pose for r in records if getattr(r, "source", None) == "truth"}
-    scans = [r for r in records if getattr(r, "kind", None) == "sonar" and r.t in truth]
+    truth = {r.t: r.pose for r in records if isinstance(r, OdomRecord) and r.source == "truth"}
+    scans = [r for r in records if isinstance(r, ScanRecord) and r.t in truth]
     spec = world_grid_spec(world, 0.15)
     grid = OccupancyGrid(spec, gamma=1.0)
     for scan in scans:
