@@ -125,3 +125,11 @@ def test_unknown_objective_is_refused() -> None:
 
     with pytest.raises(ThrunmapError, match="objective"):
         TrainConfig(objective="maps")
+    for bad, message in (
+        ({"tour_stride": 0}, "tour_stride"),
+        ({"map_epochs": 0}, "map_epochs"),
+        ({"map_learning_rate": math.nan}, "map_learning_rate"),
+        ({"scan_weight": -1.0}, "scan_weight"),
+    ):
+        with pytest.raises(ThrunmapError, match=message):
+            TrainConfig(**bad)

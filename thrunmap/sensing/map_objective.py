@@ -34,12 +34,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from ..geometry import Pose
 from ..io.records import OdomRecord, Record, ScanRecord
 from ..sim.raster import reachable_free, world_grid_spec
 from ..sim.raycast import cast_rays
 from ..sim.simulator import SimConfig, run_simulation
 from ..sim.sonar import SonarModel
-from ..sim.world import World
+from ..sim.world import Obstacles, World
 from .network import SonarNetwork, sonar_features
 
 if TYPE_CHECKING:
@@ -53,6 +54,7 @@ __all__ = [
     "join_tours",
     "map_scores",
     "tour_cells",
+    "visible",
 ]
 
 # The occupancy grid's evidence rule (thrunmap.mapping.occupancy.OccupancyGrid's defaults; a
@@ -164,8 +166,6 @@ def tour_cells(
     px, py = cx[pick], cy[pick]
     occupied = ~fine.lookup(free, px, py, outside=False)
     obstacles = world.obstacles(0.0)
-    step = 2 * math.pi / _VISIBILITY_RAYS
-    angles = np.arange(_VISIBILITY_RAYS, dtype=np.float64) * step
     ids, inputs, seen = [], [], []
     for t, (x, y, theta) in enumerate(poses):
         dx, dy = px - x, py - y
@@ -178,16 +178,17 @@ def tour_cells(
             bearing, distance[idx], ranges[t : t + 1], count=sonar.count, max_range=sonar.max_range
         )
         ok = ~np.isnan(feats[0]).any(axis=1)  # the network says 0.5 there: no evidence
-        hit, _ = cast_rays(
+        known = visible(
             obstacles,
-            np.repeat([[x, y]], _VISIBILITY_RAYS, axis=0),
-            theta + angles,
-            max_range=sonar.max_range + 1.0,
+            Pose(float(x), float(y), float(theta)),
+            bearing,
+            distance[idx],
+            max_range=sonar.max_range,
+            radius=world.robot_radius,
         )
-        ray = np.rint(bearing / step).astype(np.int64) % _VISIBILITY_RAYS
         ids.append(idx[ok])
         inputs.append(feats[0][ok])
-        seen.append((distance[idx] <= hit[ray] + world.robot_radius)[ok])
+        seen.append(known[ok])
     cell = np.concatenate(ids) if ids else np.zeros(0, dtype=np.int64)
     order = np.argsort(cell, kind="stable")
     return TourCells(
@@ -198,6 +199,49 @@ def tour_cells(
         centres=np.stack([px, py], axis=1),
         stride=stride,
     )
+
+
+def visible(
+    obstacles: Obstacles,
+    pose: Pose,
+    bearing: NDArray[np.float64],
+    distance: NDArray[np.float64],
+    *,
+    max_range: float,
+    radius: float,
+) -> NDArray[np.bool_]:
+    """Tell which cells a scan at ``pose`` could know: at most ``radius`` behind the first surface.
+
+    The first surface in each cell's direction comes from 720 rays cast from the pose against
+    the true obstacles, out to ``max_range`` plus 1 m.
+
+    Parameters
+    ----------
+    obstacles : Obstacles
+        The world's obstacles.
+    pose : Pose
+        The scan's pose, world frame.
+    bearing, distance : (C,) ndarray of float64
+        Each cell's direction from the heading (radians in [0, 2 pi)) and distance (metres).
+    max_range : float
+        The sensor's range, metres.
+    radius : float
+        The robot's radius, metres.
+
+    Returns
+    -------
+    (C,) ndarray of bool
+        Whether each cell is within ``radius`` behind the first surface, or before it.
+    """
+    step = 2 * math.pi / _VISIBILITY_RAYS
+    hit, _ = cast_rays(
+        obstacles,
+        np.repeat([[pose.x, pose.y]], _VISIBILITY_RAYS, axis=0),
+        pose.theta + np.arange(_VISIBILITY_RAYS, dtype=np.float64) * step,
+        max_range=max_range + 1.0,
+    )
+    ray = np.rint(bearing / step).astype(np.int64) % _VISIBILITY_RAYS
+    return np.asarray(distance <= hit[ray] + radius)
 
 
 def join_tours(sets: Sequence[TourCells]) -> TourCells:

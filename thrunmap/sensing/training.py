@@ -27,13 +27,19 @@ from ..errors import ThrunmapError
 from ..evaluation.metrics import accuracy, auc, cross_entropy
 from ..geometry import Pose
 from ..sim.raster import reachable_free, world_grid_spec
-from ..sim.raycast import cast_rays
 from ..sim.simulator import SimConfig
 from ..sim.sonar import SonarModel, simulate_sonar
 from ..sim.world import World
 from ..sim.worlds import load_world
 from .local_grid import Interpreter, LocalGrid
-from .map_objective import fine_tune_on_maps, join_tours, map_scores, tour_cells
+from .map_objective import (
+    TourCells,
+    fine_tune_on_maps,
+    join_tours,
+    map_scores,
+    tour_cells,
+    visible,
+)
 from .network import SonarNetwork, sonar_features
 
 __all__ = [
@@ -48,7 +54,6 @@ __all__ = [
 
 # Worlds the network is judged on and never trained on.
 EVALUATION_WORLDS = ("map1", "map2", "map3", "loop", "campus", "door")
-_VISIBILITY_RAYS = 720
 OBJECTIVES = ("map", "scan")
 
 
@@ -149,9 +154,6 @@ def sample_scans(
     xs = spec.xs_of_cols(cols) + jitter[:, 0]
     ys = spec.ys_of_rows(rows) + jitter[:, 1]
     thetas = rng.uniform(-math.pi, math.pi, size=count)
-    ray_step = 2 * math.pi / _VISIBILITY_RAYS
-    ray_angles = np.arange(_VISIBILITY_RAYS, dtype=np.float64) * ray_step
-    ray_of_cell = np.rint(grid.bearing / ray_step).astype(np.int64) % _VISIBILITY_RAYS
     ranges = np.empty((count, sonar.count), dtype=np.float32)
     occupied_all = np.empty((count, len(grid.distance)), dtype=bool)
     seen_all = np.empty((count, len(grid.distance)), dtype=bool)
@@ -162,16 +164,15 @@ def sample_scans(
         wx = pose.x + c * grid.x - s * grid.y
         wy = pose.y + s * grid.x + c * grid.y
         occupied = ~spec.lookup(free, wx, wy, outside=False)
-        # What the scan could know: cells at most a robot radius behind the first surface.
-        hit, _ = cast_rays(
-            obstacles,
-            np.repeat([[pose.x, pose.y]], _VISIBILITY_RAYS, axis=0),
-            pose.theta + ray_angles,
-            max_range=grid.max_range + 1.0,
-        )
-        seen = grid.distance <= hit[ray_of_cell] + world.robot_radius
         occupied_all[i] = occupied
-        seen_all[i] = seen
+        seen_all[i] = visible(
+            obstacles,
+            pose,
+            grid.bearing,
+            grid.distance,
+            max_range=grid.max_range,
+            radius=world.robot_radius,
+        )
     poses = np.stack([xs, ys, thetas], axis=1)
     return ScanSet(ranges, occupied_all, seen_all, poses, grid)
 
@@ -291,6 +292,13 @@ class TrainConfig:
             raise ThrunmapError(
                 f"Unknown objective '{self.objective}'; use one of {', '.join(OBJECTIVES)}."
             )
+        for name in ("tour_cells", "tour_stride", "map_epochs", "map_batch_cells"):
+            if getattr(self, name) < 1:
+                raise ThrunmapError(f"{name} must be at least 1, got {getattr(self, name)}.")
+        if not (math.isfinite(self.map_learning_rate) and self.map_learning_rate > 0):
+            raise ThrunmapError(f"map_learning_rate must be > 0, got {self.map_learning_rate}.")
+        if not (math.isfinite(self.scan_weight) and self.scan_weight >= 0):
+            raise ThrunmapError(f"scan_weight must be >= 0, got {self.scan_weight}.")
         bad = sorted(set(self.test_worlds) - set(EVALUATION_WORLDS))
         if bad:
             raise ThrunmapError(
@@ -485,6 +493,24 @@ def train_network(
             tick(stage, i + 1, len(seeds))
         return out
 
+    def tour_set(seeds: Sequence[int], stage: str) -> TourCells:
+        """Simulate a tour of each world ``make_world`` makes of a seed; join their cells."""
+        out = []
+        for i, s in enumerate(seeds):
+            out.append(
+                tour_cells(
+                    make_world(s),
+                    sonar,
+                    SimConfig(seed=int(rng.integers(2**31))),
+                    rng,
+                    resolution=config.resolution,
+                    cells=config.tour_cells,
+                    stride=config.tour_stride,
+                )
+            )
+            tick(stage, i + 1, len(seeds))
+        return join_tours(out)
+
     train_sets = scan_sets(config.train_seeds, config.scans_per_world, "training scans", make_world)
     val_sets = scan_sets(
         config.validation_seeds, config.validation_scans_per_world, "validation scans", make_world
@@ -571,33 +597,14 @@ def train_network(
     tour_scores: dict[str, dict[str, float]] = {}
     if config.objective == "map":
         scan_model = snapshot(dict(metadata, objective="scan"))
-        tours = []
-        for stage, seeds in (
-            ("training tours", config.train_seeds),
-            ("validation tours", config.validation_seeds),
-        ):
-            sets = []
-            for i, s in enumerate(seeds):
-                tour = SimConfig(seed=int(rng.integers(2**31)))
-                sets.append(
-                    tour_cells(
-                        make_world(s),
-                        sonar,
-                        tour,
-                        rng,
-                        resolution=config.resolution,
-                        cells=config.tour_cells,
-                        stride=config.tour_stride,
-                    )
-                )
-                tick(stage, i + 1, len(seeds))
-            tours.append(join_tours(sets))
+        train_tours = tour_set(config.train_seeds, "training tours")
+        val_tours = tour_set(config.validation_seeds, "validation tours")
         report.map_history = fine_tune_on_maps(
             net,
-            mean.astype(np.float32),
-            std.astype(np.float32),
-            tours[0],
-            tours[1],
+            mean,
+            std,
+            train_tours,
+            val_tours,
             rng,
             epochs=config.map_epochs,
             learning_rate=config.map_learning_rate,
@@ -605,15 +612,14 @@ def train_network(
             scan_weight=config.scan_weight,
             progress=lambda epoch: tick("map epochs", epoch, config.map_epochs),
         )
-        model = snapshot(metadata)
+        judges["network, scan objective"] = scan_model
+    model = snapshot(metadata)
+    if config.objective == "map":
         tour_scores = {
-            "network": map_scores(model, tours[1]),
-            "network, scan objective": map_scores(scan_model, tours[1]),
+            "network": map_scores(model, val_tours),
+            "network, scan objective": map_scores(scan_model, val_tours),
         }
-        judges = {"network": model, "network, scan objective": scan_model}
-    else:
-        model = snapshot(metadata)
-        judges = {"network": model}
+    judges = {"network": model, **judges}
     judges["classic"] = ClassicSonarModel(
         count=sonar.count, max_range=sonar.max_range, resolution=config.resolution
     )
