@@ -50,6 +50,48 @@ def test_integration_with_the_compiled_interpolation_matches_scipys(
     assert np.abs(build() - fast).max() < 1e-9
 
 
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"integration": "paper"},
+        {"integration": "walls"},
+        {"integration": "walls", "free_lag": 0},
+        {"integration": "walls", "free_lag": 7, "free_near": 1.0},
+    ],
+)
+def test_compiled_integration_equals_the_numpy_one(
+    monkeypatch: pytest.MonkeyPatch, settings: dict[str, object]
+) -> None:
+    """Every way of folding scans in, bit for bit: log-odds, explored and held-back cells.
+
+    The local maps hold a free band and an occupied band, so walls build up, stop free
+    evidence and are seen through; poses run off the grid's edges.
+    """
+    rng = np.random.default_rng(11)
+    locals_ = rng.random((120, 41, 41)).astype(np.float32)
+    locals_[:, :, :12] = 0.1
+    locals_[:, 30:, :] = 0.95
+    poses = [Pose(float(x), float(y), float(t)) for x, y, t in rng.uniform(-1.5, 11.5, (120, 3))]
+
+    def build() -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        grid = occupancy_grid(GridSpec(0.15, 0.0, 0.0, 70, 75), gamma=0.999, **settings)  # type: ignore[arg-type]
+        pending = []
+        for local, pose in zip(locals_, poses, strict=True):
+            grid.integrate(local, pose, local_resolution=0.15)
+            pending.append(grid.pending.copy())
+        grid.flush()
+        return grid.log_odds, grid.explored, pending
+
+    fast = build()
+    monkeypatch.setattr(occupancy, "_fold_kernel", lambda: None)
+    slow = build()
+    assert np.array_equal(fast[0], slow[0])
+    assert np.array_equal(fast[1], slow[1])
+    assert all(np.array_equal(a, b) for a, b in zip(fast[2], slow[2], strict=True))
+    # Not a vacuous comparison: walls stopped some free evidence, and some was held back.
+    assert fast[1].any() and (fast[0] > 2.0).any() and (fast[0] < -2.0).any()
+
+
 def test_compiled_correlation_equals_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
     """corr and its gradient, the scan partly off the grid."""
     rng = np.random.default_rng(2)
@@ -70,3 +112,56 @@ def test_compiled_correlation_equals_the_numpy_one(monkeypatch: pytest.MonkeyPat
         ref_corr, ref_grad = objective.correlation(pose)
         assert abs(corr - ref_corr) < 1e-12
         assert np.abs(grad - ref_grad).max() < 1e-9
+
+
+def _objective(rng: np.random.Generator, lines: int) -> tuple[localization.Objective, Pose]:
+    """A scan's J over a random match field, with wall lines; and its prediction."""
+    match = localization.MatchField.__new__(localization.MatchField)
+    match.spec = GridSpec(0.15, -3.0, -2.0, 80, 90)
+    match.values = rng.random((80, 90))
+    local = np.full((41, 41), 0.5, dtype=np.float32)
+    local[rng.integers(0, 41, 60), rng.integers(0, 41, 60)] = 0.95
+    prediction = Pose(*(float(v) for v in rng.uniform([2, 2, -3], [9, 8, 3])))
+    objective = localization.Objective(
+        match,
+        local,
+        0.15,
+        prediction,
+        rng.uniform(-np.pi, np.pi, lines),
+        float(rng.uniform(-0.7, 0.7)),
+        localization.LocalizeOptions(),
+    )
+    return objective, prediction
+
+
+@pytest.mark.parametrize("lines", [0, 3, 7, 20])
+def test_compiled_descent_equals_the_python_one(
+    monkeypatch: pytest.MonkeyPatch, lines: int
+) -> None:
+    """The same search (J, gradient, steps), from the prediction and from off it."""
+    rng = np.random.default_rng(lines)
+    problems = [_objective(rng, lines) for _ in range(25)]
+    starts = [Pose(p.x + 0.2, p.y - 0.1, p.theta + 0.05) for _, p in problems]
+
+    def run() -> list[Pose | None]:
+        options = localization.LocalizeOptions()
+        return [
+            localization.descend(o, s, options) for (o, _), s in zip(problems, starts, strict=True)
+        ]
+
+    fast = run()
+    monkeypatch.setattr(localization, "_descend_kernel", lambda: None)
+    slow = run()
+    assert all(f is not None and s is not None for f, s in zip(fast, slow, strict=True))
+    moved = [abs(s.x - st.x) + abs(s.y - st.y) for s, st in zip(slow, starts, strict=True)]
+    assert max(moved) > 0.01  # the searches went somewhere
+    for f, s in zip(fast, slow, strict=True):
+        assert f is not None and s is not None
+        assert abs(f.x - s.x) < 1e-9 and abs(f.y - s.y) < 1e-9 and abs(f.theta - s.theta) < 1e-9
+
+
+def test_compiled_descent_gives_up_where_the_field_is_not_finite() -> None:
+    objective, prediction = _objective(np.random.default_rng(3), 4)
+    assert objective.match is not None
+    objective.match.values[:] = np.nan
+    assert localization.descend(objective, prediction, localization.LocalizeOptions()) is None

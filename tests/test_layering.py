@@ -91,6 +91,7 @@ def test_every_module_is_in_a_known_layer() -> None:
         "thrunmap.errors",
         "thrunmap.geometry",
         "thrunmap.jit",
+        "thrunmap.threads",
         "thrunmap.trajectory",
     }, base
 

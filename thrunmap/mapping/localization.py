@@ -15,9 +15,12 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +29,7 @@ from ..geometry import Pose, wrap_angle
 from ..io.records import ScanRecord
 from ..jit import loader
 from ..sensing.local_grid import Interpreter
+from ..threads import cores, one_blas_thread
 from .occupancy import OccupancyGrid
 from .scanmatch import CloudTarget, PointMap, icp, scan_points, transform
 from .walls import scan_lines, wall_direction, wall_term
@@ -457,6 +461,9 @@ def descend(objective: Objective, start: Pose, options: LocalizeOptions) -> Pose
         The best pose found, heading wrapped into [-pi, pi); None when J or its gradient is
         not finite.
     """
+    kernel = _descend_kernel() if isinstance(objective, Objective) else None
+    if kernel is not None:
+        return _descend_compiled(kernel, objective, start, options)
     p = np.array([start.x, start.y, start.theta])
     j, g = objective(p)
     if not (math.isfinite(j) and np.isfinite(g).all()):
@@ -730,21 +737,227 @@ def localize(
         start=start,
     )
     chunk = 32
-    for base in range(0, len(scans), chunk):
-        block = scans[base : base + chunk]
-        maps = interpreter.local_maps(np.stack([s.ranges for s in block]))
-        for k, (scan, local) in enumerate(zip(block, maps, strict=True)):
-            odom = odometry[base + k] if odometry is not None else None
-            pose = tracker.step(scan.ranges, local, scan.t, odom)
+    starts = range(0, len(scans), chunk)
+    workers = min(4, cores())
+
+    def interpret(base: int) -> NDArray[np.float32]:
+        return interpreter.local_maps(np.stack([s.ranges for s in scans[base : base + chunk]]))
+
+    def side_maps(maps: NDArray[np.float32], poses: list[Pose], odoms: list[Pose | None]) -> None:
+        """Fold a block into the maps the tracker does not read, in order."""
+        for local, pose, odom in zip(maps, poses, odoms, strict=True):
             if written is not None:
                 written.integrate(local, pose, local_resolution=res)
             if dead_reckoning is not None and odom is not None:
                 dead_reckoning.integrate(local, odom, local_resolution=res)
-        if progress is not None:
-            progress(min(base + chunk, len(scans)))
+
+    # The local maps do not depend on the poses: the next blocks are interpreted in threads
+    # (BLAS at one thread each, thrunmap/threads.py) while this one is tracked, and the maps
+    # the tracker does not read are built in one more thread, block after block in order.
+    # The search itself is sequential (each scan is matched against the map of the scans
+    # before it), so the poses and maps are those of one block after the other.
+    with (
+        one_blas_thread(),
+        ThreadPoolExecutor(max_workers=workers, thread_name_prefix="interpret") as pool,
+        ThreadPoolExecutor(max_workers=1, thread_name_prefix="side-maps") as side,
+    ):
+        ahead: deque[Future[NDArray[np.float32]]] = deque()
+        queued = iter(starts)
+        folding: Future[None] | None = None
+        for base in starts:
+            while len(ahead) < workers + 1:
+                nxt = next(queued, None)
+                if nxt is None:
+                    break
+                ahead.append(pool.submit(interpret, nxt))
+            block = scans[base : base + chunk]
+            maps = ahead.popleft().result()
+            poses: list[Pose] = []
+            odoms: list[Pose | None] = []
+            for k, (scan, local) in enumerate(zip(block, maps, strict=True)):
+                odom = odometry[base + k] if odometry is not None else None
+                poses.append(tracker.step(scan.ranges, local, scan.t, odom))
+                odoms.append(odom)
+            if written is not None or dead_reckoning is not None:
+                if folding is not None:
+                    folding.result()
+                folding = side.submit(side_maps, maps, poses, odoms)
+            if progress is not None:
+                progress(min(base + chunk, len(scans)))
+        if folding is not None:
+            folding.result()
     result = tracker.result
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _descend_compiled(
+    kernel: Any, objective: Objective, start: Pose, options: LocalizeOptions
+) -> Pose | None:
+    """Return :func:`descend`'s result by the compiled loop (the same steps, to rounding)."""
+    o, p = options, objective.prediction
+    m = objective.match
+    use_corr = bool(o.map_matching and o.a3 and m is not None and len(objective.w))
+    values = m.values if m is not None else _NO_FIELD
+    spec = m.spec if m is not None else None
+    lines = np.ascontiguousarray(objective.lines, dtype=np.float64)
+    use_walls = bool(o.walls and objective.theta_wall is not None and len(lines))
+    out = np.empty(3)
+    ok = kernel(
+        values,
+        spec.origin_x if spec is not None else 0.0,
+        spec.origin_y if spec is not None else 0.0,
+        spec.resolution if spec is not None else 1.0,
+        use_corr,
+        objective.qx.astype(np.float64),
+        objective.qy.astype(np.float64),
+        np.asarray(objective.w_norm, dtype=np.float64),
+        p.x, p.y, p.theta, o.a1, o.a2, o.a3, o.a4,
+        use_walls,
+        lines,
+        objective.theta_wall if objective.theta_wall is not None else 0.0,
+        start.x, start.y, start.theta,
+        o.step[0], o.step[1], o.iterations, out,
+    )  # fmt: skip
+    if not ok:
+        return None
+    return Pose(float(out[0]), float(out[1]), float(wrap_angle(float(out[2]))))
+
+
+_NO_FIELD = np.zeros((1, 1))
+
+
+def _descend_loop(
+    values: NDArray[np.float64],
+    origin_x: float,
+    origin_y: float,
+    resolution: float,
+    use_corr: bool,
+    qx: NDArray[np.float64],
+    qy: NDArray[np.float64],
+    w: NDArray[np.float64],
+    px: float,
+    py: float,
+    pth: float,
+    a1: float,
+    a2: float,
+    a3: float,
+    a4: float,
+    use_walls: bool,
+    lines: NDArray[np.float64],
+    theta_wall: float,
+    x: float,
+    y: float,
+    th: float,
+    step_xy: float,
+    step_th: float,
+    iterations: int,
+    out: NDArray[np.float64],
+) -> bool:  # pragma: no cover - compiled
+    """:func:`descend` with J of :meth:`Objective.__call__`, compiled (where numba imports).
+
+    The same J, gradient and steps as the Python loop over :class:`Objective` (its
+    reference, tested equal to rounding: the sums here run in order, numpy's pairwise). One
+    evaluation is the correlation's map look-ups and the wall term's few lines, without the
+    Python calls around them that were most of a scan's search. Writes the best (x, y,
+    theta) into ``out``; False when J or its gradient is not finite.
+    """
+    quarter = math.pi / 2
+    window = math.radians(15.0)
+    rows, cols = values.shape
+    grad = np.empty(3)
+    trial_grad = np.empty(3)
+
+    def objective(x: float, y: float, th: float, g: NDArray[np.float64]) -> float:
+        dth = (th - pth + math.pi) % (2 * math.pi) - math.pi
+        j = a1 * ((x - px) ** 2 + (y - py) ** 2) + a2 * dth**2
+        g[0] = 2 * a1 * (x - px)
+        g[1] = 2 * a1 * (y - py)
+        g[2] = 2 * a2 * dth
+        if use_corr:
+            c, s = math.cos(th), math.sin(th)
+            corr = 0.0
+            gx_sum = 0.0
+            gy_sum = 0.0
+            gth_sum = 0.0
+            for k in range(qx.shape[0]):
+                wx = x + c * qx[k] - s * qy[k]
+                wy = y + s * qx[k] + c * qy[k]
+                fx = (wx - origin_x) / resolution - 0.5
+                fy = (wy - origin_y) / resolution - 0.5
+                c0 = math.floor(fx)
+                r0 = math.floor(fy)
+                if c0 < 0 or r0 < 0 or c0 + 1 >= cols or r0 + 1 >= rows:
+                    continue
+                ax = fx - c0
+                ay = fy - r0
+                g00 = values[r0, c0]
+                g01 = values[r0, c0 + 1]
+                g10 = values[r0 + 1, c0]
+                g11 = values[r0 + 1, c0 + 1]
+                val = g00 * (1 - ax) * (1 - ay) + g01 * ax * (1 - ay) + g10 * (1 - ax) * ay
+                val += g11 * ax * ay
+                dgx = ((g01 - g00) * (1 - ay) + (g11 - g10) * ay) / resolution
+                dgy = ((g10 - g00) * (1 - ax) + (g11 - g01) * ax) / resolution
+                corr += val * w[k]
+                gx_sum += dgx * w[k]
+                gy_sum += dgy * w[k]
+                gth_sum += (dgx * (-s * qx[k] - c * qy[k]) + dgy * (c * qx[k] - s * qy[k])) * w[k]
+            j -= a3 * corr
+            g[0] = g[0] - a3 * gx_sum
+            g[1] = g[1] - a3 * gy_sum
+            g[2] = g[2] - a3 * gth_sum
+        if use_walls:
+            phi = 0.0
+            dphi = 0.0
+            for n in range(lines.shape[0]):
+                delta = (th + lines[n] - theta_wall + quarter / 2) % quarter - quarter / 2
+                if abs(delta) <= window:
+                    gap = abs(delta) - window
+                    phi += gap**2
+                    dphi += 2.0 * gap * (1.0 if delta > 0 else -1.0 if delta < 0 else 0.0)
+            j -= a4 * phi
+            g[2] -= a4 * dphi
+        return j
+
+    def finite(j: float, g: NDArray[np.float64]) -> bool:
+        return (
+            math.isfinite(j)
+            and math.isfinite(g[0])
+            and math.isfinite(g[1])
+            and (math.isfinite(g[2]))
+        )
+
+    j = objective(x, y, th, grad)
+    if not finite(j, grad):
+        return False
+    sx, sy, st = step_xy, step_xy, step_th
+    for _ in range(iterations):
+        tx = x - sx * np.sign(grad[0])
+        ty = y - sy * np.sign(grad[1])
+        tt = th - st * np.sign(grad[2])
+        jt = objective(tx, ty, tt, trial_grad)
+        if not finite(jt, trial_grad):
+            return False
+        if jt < j:
+            x, y, th, j = tx, ty, tt, jt
+            grad[:] = trial_grad
+            sx *= 1.3
+            sy *= 1.3
+            st *= 1.3
+        else:
+            sx *= 0.5
+            sy *= 0.5
+            st *= 0.5
+            if max(sx, sy, st) < 1e-5:
+                break
+    out[0] = x
+    out[1] = y
+    out[2] = th
+    return True
+
+
+_descend_kernel = loader(_descend_loop)
 
 
 def _too_far(pose: Pose, prediction: Pose, options: LocalizeOptions) -> bool:

@@ -20,6 +20,7 @@ import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -224,6 +225,10 @@ class OccupancyGrid:
         if self.scale < self._RENORMALISE:
             self.values *= self.scale
             self.scale = 1.0
+        kernel = _fold_kernel()
+        if kernel is not None:
+            self._fold_compiled(kernel, local, pose, local_resolution)
+            return
         window = self._window(local, pose, local_resolution)
         if window is None:
             return
@@ -276,6 +281,19 @@ class OccupancyGrid:
         """Add a held-back scan's free evidence where no strongly occupied cell hides it."""
         r0, r1, c0, c1 = item.box
         assert self._held is not None
+        kernel = _fold_kernel()
+        if kernel is not None:
+            subtract = bool(self._pending)
+            if not subtract:
+                self._held[...] = 0.0  # no rounding left behind
+            tables, k = self._tables(item.reach)
+            kernel(
+                _APPLY, self.values, self.explored, self._held, _NO_LOCAL, _NO_AXIS, _NO_AXIS,
+                1.0, 0.0, 1.0, 0, item.evidence, item.free, item.free, r0, c0, self.p_clip,
+                self.update_margin, self.scale, self.gamma ** (self.scans - item.scan) / self.scale,
+                self._threshold(), -1.0, subtract, *tables, k, item.cell[0], item.cell[1],
+            )  # fmt: skip
+            return
         self._held[r0:r1, c0:c1] -= item.evidence
         if not self._pending:
             self._held[...] = 0.0  # no rounding left behind
@@ -284,6 +302,55 @@ class OccupancyGrid:
         weight = self.gamma ** (self.scans - item.scan) / self.scale
         self.values[r0:r1, c0:c1] += item.evidence * seen * weight
         self.explored[r0:r1, c0:c1] |= item.free & seen
+
+    def _threshold(self) -> float:
+        """Log-odds from which a cell stops free evidence (``free_stop``'s)."""
+        stop = self.free_stop if self.free_stop is not None else FREE_STOP
+        return math.log(stop / (1.0 - stop))
+
+    def _tables(self, reach: float) -> tuple[_Tables, int]:
+        """Return :func:`_polar`'s tables for ``reach`` and their square's half width."""
+        tables = _polar(math.ceil(reach / self.spec.resolution) + 2)
+        return tables, (tables[3].shape[0] - 1) // 2
+
+    def _fold_compiled(
+        self, kernel: Any, local: NDArray[np.float32], pose: Pose, local_resolution: float
+    ) -> None:
+        """Fold one scan in with the compiled loop: cell for cell the numpy path's arithmetic."""
+        placed = self._place(local, pose, local_resolution)
+        if placed is None:
+            return
+        (r0, r1, c0, c1), gx, gy = placed
+        half = local.shape[0] // 2
+        reach = (half + 1) * local_resolution
+        cell = self.spec.cell_from_point(pose.x, pose.y)
+        tables, k = self._tables(reach)
+        if self.free_stop is None:
+            mode = _PAPER
+        else:
+            mode = _WALLS_NOW if self.free_lag == 0 else _WALLS_HELD
+        if mode == _PAPER:
+            held = _NO_HELD
+        else:
+            if self._held is None:
+                # Nothing held back yet: zeros, which leave the shadow test as it was.
+                self._held = np.zeros(self.spec.shape, dtype=np.float64)
+            held = self._held
+        shape = (r1 - r0, c1 - c0)
+        evidence = np.empty(shape)
+        free = np.empty(shape, dtype=bool)
+        near = self.free_near / self.spec.resolution if self.free_near > 0.0 else -1.0
+        kernel(
+            mode, self.values, self.explored, held, np.ascontiguousarray(local), gx, gy,
+            math.cos(pose.theta), math.sin(pose.theta), local_resolution, half, evidence, free,
+            np.empty(shape, dtype=bool), r0, c0, self.p_clip, self.update_margin, self.scale, 1.0,
+            self._threshold(), near, True, *tables, k, cell[0], cell[1],
+        )  # fmt: skip
+        if mode != _WALLS_HELD:
+            return
+        self._pending.append(_Pending((r0, r1, c0, c1), free, evidence, cell, reach, self.scans))
+        while len(self._pending) > self.free_lag:
+            self._apply_free(self._pending.popleft())
 
     def _evidence(self, p: NDArray[np.float64], said: NDArray[np.bool_]) -> NDArray[np.float64]:
         """Return the log-odds of ``p`` (clipped) where ``said``, 0 elsewhere."""
@@ -340,12 +407,16 @@ class OccupancyGrid:
         first = np.where(hit[rays, index], along[rays, index], np.inf)
         return np.asarray(distance[at] > first[ray_of[at]] + 1.0)
 
-    def _window(
+    def _place(
         self, local: NDArray[np.float32], pose: Pose, local_resolution: float
-    ) -> tuple[tuple[int, int, int, int], NDArray[np.float64]] | None:
+    ) -> tuple[tuple[int, int, int, int], NDArray[np.float64], NDArray[np.float64]] | None:
+        """Return the grid window a local map at ``pose`` covers and its cells' offsets.
+
+        The offsets are the window's column centres' x and row centres' y less the pose's;
+        None when the window lies off the grid.
+        """
         spec = self.spec
-        half = local.shape[0] // 2
-        reach = (half + 1) * local_resolution
+        reach = (local.shape[0] // 2 + 1) * local_resolution
         r0 = max(0, math.floor((pose.y - reach - spec.origin_y) / spec.resolution))
         r1 = min(spec.rows, math.ceil((pose.y + reach - spec.origin_y) / spec.resolution) + 1)
         c0 = max(0, math.floor((pose.x - reach - spec.origin_x) / spec.resolution))
@@ -354,11 +425,22 @@ class OccupancyGrid:
             return None
         gx = spec.xs_of_cols(np.arange(c0, c1)) - pose.x
         gy = spec.ys_of_rows(np.arange(r0, r1)) - pose.y
+        return (r0, r1, c0, c1), gx, gy
+
+    def _window(
+        self, local: NDArray[np.float32], pose: Pose, local_resolution: float
+    ) -> tuple[tuple[int, int, int, int], NDArray[np.float64]] | None:
+        """Return the window and the local map's P(occupied) on it, bilinear."""
+        placed = self._place(local, pose, local_resolution)
+        if placed is None:
+            return None
+        box, gx, gy = placed
+        half = local.shape[0] // 2
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         # Global offsets into the robot frame, then into fractional local cell indices.
         lx = (c * gx[None, :] + s * gy[:, None]) / local_resolution + half
         ly = (-s * gx[None, :] + c * gy[:, None]) / local_resolution + half
-        return (r0, r1, c0, c1), _bilinear(local, ly, lx)
+        return box, _bilinear(local, ly, lx)
 
 
 @functools.cache
@@ -438,6 +520,131 @@ def _bilinear_loop(
 
 
 _bilinear_kernel = loader(_bilinear_loop)
+
+# What _fold_loop does: fold a window in by [Thr98] eq. 1; by "walls" without a lag; by
+# "walls" with the free evidence held back; or add a held-back scan's free evidence.
+_PAPER, _WALLS_NOW, _WALLS_HELD, _APPLY = 0, 1, 2, 3
+_NO_HELD = np.zeros((1, 1))  # the paper's integration holds nothing back
+_NO_LOCAL = np.zeros((1, 1), dtype=np.float32)  # mode 3 samples no local map
+_NO_AXIS = np.zeros(0)
+
+
+def _fold_loop(
+    mode: int,
+    values: NDArray[np.float64],
+    explored: NDArray[np.bool_],
+    held: NDArray[np.float64],
+    local: NDArray[np.float32],
+    gx: NDArray[np.float64],
+    gy: NDArray[np.float64],
+    cos_t: float,
+    sin_t: float,
+    local_resolution: float,
+    half: int,
+    evidence: NDArray[np.float64],
+    free: NDArray[np.bool_],
+    said: NDArray[np.bool_],
+    r0: int,
+    c0: int,
+    p_clip: float,
+    margin: float,
+    scale: float,
+    weight: float,
+    threshold: float,
+    near: float,
+    subtract: bool,
+    samples: NDArray[np.int64],
+    along: NDArray[np.float64],
+    ray_of: NDArray[np.int64],
+    distance: NDArray[np.float64],
+    k: int,
+    cell_r: int,
+    cell_c: int,
+) -> None:  # pragma: no cover - compiled
+    """One scan's window into the grid, cell for cell the arithmetic of the numpy path.
+
+    Modes 0-2 sample the local map on the window (``gx``, ``gy``: the window's offsets from
+    the pose, as :meth:`OccupancyGrid._window`), then fold its evidence in (``said`` and
+    ``free`` are scratch); mode 2 also writes the free evidence it holds back into
+    ``evidence`` and ``free`` and adds it to ``held``. Mode 3 folds in a held-back scan's
+    ``evidence`` where ``free``.
+    """
+    rows, cols = evidence.shape
+    side = 2 * k + 1
+    height, width = local.shape
+    if mode == 3 and subtract:
+        for i in range(rows):
+            for j in range(cols):
+                held[r0 + i, c0 + j] -= evidence[i, j]
+    if mode != 3:
+        for i in range(rows):
+            for j in range(cols):
+                # The bilinear sample of _bilinear_loop at the cell's place in the local map.
+                lx = (cos_t * gx[j] + sin_t * gy[i]) / local_resolution + half
+                ly = (-sin_t * gx[j] + cos_t * gy[i]) / local_resolution + half
+                if not (0.0 <= ly <= height - 1 and 0.0 <= lx <= width - 1):
+                    q = 0.5
+                else:
+                    a0 = min(int(ly), height - 2) if height > 1 else 0
+                    b0 = min(int(lx), width - 2) if width > 1 else 0
+                    ar, ac = ly - a0, lx - b0
+                    a1, b1 = min(a0 + 1, height - 1), min(b0 + 1, width - 1)
+                    top = np.float64(local[a0, b0]) * (1.0 - ac) + np.float64(local[a0, b1]) * ac
+                    bottom = np.float64(local[a1, b0]) * (1.0 - ac) + np.float64(local[a1, b1]) * ac
+                    q = top * (1.0 - ar) + bottom * ar
+                s = abs(q - 0.5) > margin
+                said[i, j] = s
+                free[i, j] = s and q < 0.5
+                q = min(max(q, p_clip), 1.0 - p_clip)
+                evidence[i, j] = math.log(q / (1.0 - q)) if s else 0.0
+        if mode == 0:
+            for i in range(rows):
+                for j in range(cols):
+                    values[r0 + i, c0 + j] += evidence[i, j] / scale
+                    if said[i, j]:
+                        explored[r0 + i, c0 + j] = True
+            return
+    # The shadow (OccupancyGrid._shadowed): the first strongly occupied sample of each ray.
+    first = np.full(samples.shape[0], np.inf)
+    if mode == 1 or mode == 3 or near >= 0.0:
+        strong = np.zeros(side * side, dtype=np.bool_)
+        for i in range(rows):
+            for j in range(cols):
+                if values[r0 + i, c0 + j] * scale + held[r0 + i, c0 + j] >= threshold:
+                    strong[(r0 + i - cell_r + k) * side + (c0 + j - cell_c + k)] = True
+        for ray in range(samples.shape[0]):
+            for n in range(samples.shape[1]):
+                if strong[samples[ray, n]]:
+                    first[ray] = along[ray, n]
+                    break
+    for i in range(rows):
+        for j in range(cols):
+            sr, sc = r0 + i - cell_r + k, c0 + j - cell_c + k
+            seen = distance[sr, sc] <= first[ray_of[sr, sc]] + 1.0
+            e = evidence[i, j]
+            if mode == 3:
+                values[r0 + i, c0 + j] += e * (1.0 if seen else 0.0) * weight
+                if free[i, j] and seen:
+                    explored[r0 + i, c0 + j] = True
+                continue
+            s = said[i, j]
+            f = free[i, j]
+            if mode == 1:
+                s = s and (seen or not f)
+                f = False
+            elif near >= 0.0 and f and seen and distance[sr, sc] <= near:
+                f = False
+            now = s and not f
+            values[r0 + i, c0 + j] += (e if now else 0.0) / scale
+            if now:
+                explored[r0 + i, c0 + j] = True
+            if mode == 2:
+                free[i, j] = f
+                evidence[i, j] = e if f else 0.0
+                held[r0 + i, c0 + j] += evidence[i, j]
+
+
+_fold_kernel = loader(_fold_loop)
 
 
 def occupancy_grid(

@@ -200,9 +200,10 @@ def integrate_scans(
 ) -> None:
     """Integrate every scan's local map into ``grid`` at its pose, in order.
 
-    The scans are interpreted in blocks of 256 (the interpreter's batched path), the next block
-    in a thread while this one is integrated; the grid's held-back free evidence is flushed at
-    the end.
+    The scans are interpreted in blocks of 128 (the interpreter's batched path), the next
+    blocks in threads (one per core) while this one is integrated; the grid's held-back free
+    evidence is flushed at the end. The interpreter must be safe to call from threads (the
+    bundled ones keep no state between calls).
 
     Parameters
     ----------
@@ -217,24 +218,37 @@ def integrate_scans(
     progress : callable, optional
         Called with the fraction of the scans integrated so far (0 to 1).
     """
-    from concurrent.futures import ThreadPoolExecutor
+    from collections import deque
+    from concurrent.futures import Future, ThreadPoolExecutor
 
-    chunk = 256
+    from ..threads import cores, one_blas_thread
+
+    chunk = 128
     starts = range(0, len(scans), chunk)
+    # One interpreting thread per core (at most four), each with BLAS at one thread
+    # (thrunmap/threads.py); the integration of a block is compiled and lets go of the
+    # interpreter lock, so it costs a fraction of a core beside them.
+    workers = min(4, cores())
 
     def interpret(start: int) -> NDArray[np.float32]:
         return interp.local_maps(np.stack([s.ranges for s in scans[start : start + chunk]]))
 
-    # Pipelined: the next block is interpreted in a thread while this one is integrated (both
-    # are mostly numpy, which lets go of the interpreter lock), so on two cores the
-    # integration hides behind the interpretation. The order of integration, and so the map,
-    # is the same as one block after the other.
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="interpret") as pool:
-        pending = pool.submit(interpret, starts[0]) if len(starts) else None
-        for k, start in enumerate(starts):
-            assert pending is not None
-            maps = pending.result()
-            pending = pool.submit(interpret, starts[k + 1]) if k + 1 < len(starts) else None
+    # Pipelined: the next blocks are interpreted in threads while this one is integrated
+    # (both are numpy or compiled loops, which let go of the interpreter lock). The order of
+    # integration, and so the map, is the same as one block after the other.
+    with (
+        one_blas_thread(),
+        ThreadPoolExecutor(max_workers=workers, thread_name_prefix="interpret") as pool,
+    ):
+        ahead: deque[Future[NDArray[np.float32]]] = deque()
+        queued = iter(starts)
+        for start in starts:
+            while len(ahead) < workers + 1:
+                nxt = next(queued, None)
+                if nxt is None:
+                    break
+                ahead.append(pool.submit(interpret, nxt))
+            maps = ahead.popleft().result()
             for local, pose in zip(maps, poses[start : start + chunk], strict=True):
                 grid.integrate(local, pose, local_resolution=interp.grid.resolution)
             if progress is not None:
