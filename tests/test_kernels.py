@@ -152,8 +152,9 @@ def test_compiled_descent_equals_the_python_one(
     fast = run()
     monkeypatch.setattr(localization, "_descend_kernel", lambda: None)
     slow = run()
-    assert all(f is not None and s is not None for f, s in zip(fast, slow, strict=True))
-    moved = [abs(s.x - st.x) + abs(s.y - st.y) for s, st in zip(slow, starts, strict=True)]
+    found = [s for s in slow if s is not None]
+    assert len(found) == len(slow) and all(f is not None for f in fast)
+    moved = [abs(s.x - st.x) + abs(s.y - st.y) for s, st in zip(found, starts, strict=True)]
     assert max(moved) > 0.01  # the searches went somewhere
     for f, s in zip(fast, slow, strict=True):
         assert f is not None and s is not None
@@ -165,3 +166,91 @@ def test_compiled_descent_gives_up_where_the_field_is_not_finite() -> None:
     assert objective.match is not None
     objective.match.values[:] = np.nan
     assert localization.descend(objective, prediction, localization.LocalizeOptions()) is None
+
+
+def _grid_with_walls(seed: int) -> occupancy.OccupancyGrid:
+    rng = np.random.default_rng(seed)
+    grid = occupancy_grid(GridSpec(0.15, 0.0, 0.0, 90, 110), integration="paper")
+    for _ in range(40):
+        local = np.full((41, 41), 0.3, dtype=np.float32)
+        local[rng.integers(0, 41, 80), rng.integers(0, 41, 80)] = 0.97
+        pose = Pose(*(float(v) for v in rng.uniform([0, 0, -3], [16, 13, 3])))
+        grid.integrate(local, pose, local_resolution=0.15)
+    return grid
+
+
+@pytest.mark.parametrize("centre", [(45, 55), (2, 3), (88, 108), (45, 0)])
+def test_a_windowed_match_field_has_the_whole_fields_values(centre: tuple[int, int]) -> None:
+    """Inside the window, to the bit (also where it meets the grid's edges); beyond it, an error."""
+    grid = _grid_with_walls(1)
+    whole = localization.MatchField(grid, 1.5)
+    part = localization.MatchField(grid, 1.5, around=centre, half=12)
+    rows, cols = part.values.shape
+    assert not part.whole and rows <= 25 and cols <= 25
+    window = whole.values[part.row0 : part.row0 + rows, part.col0 : part.col0 + cols]
+    assert np.array_equal(part.values, window) and window.any()
+    spec = grid.spec
+    cx, cy = spec.point_from_cell(*centre)
+    wx, wy = np.array([cx, cx + 0.4]), np.array([cy, cy - 0.3])
+    assert all(
+        np.array_equal(a, b) for a, b in zip(part.sample(wx, wy), whole.sample(wx, wy), strict=True)
+    )
+    inward = 3.0 if centre[1] < 55 else -3.0  # towards the grid's middle: on the grid
+    with pytest.raises(localization.LeftWindow):
+        part.sample(np.array([cx + inward]), np.array([cy]))
+
+
+def test_tracking_on_windows_of_the_field_equals_tracking_on_the_whole_field(
+    monkeypatch: pytest.MonkeyPatch, two_rooms: object
+) -> None:
+    """The default window, windows so small that most searches leave them (and are done again
+    on the whole field), and the whole field: the same poses."""
+    from thrunmap.io.records import OdomRecord, ScanRecord
+    from thrunmap.sensing.network import SonarNetwork
+    from thrunmap.sim.simulator import SimConfig, run_simulation
+
+    records: list[object] = []
+    run_simulation(two_rooms, SimConfig(seed=2, duration=25.0), records.append)  # type: ignore[arg-type]
+    scans = [r for r in records if isinstance(r, ScanRecord) and r.kind == "sonar"]
+    odom = {r.t: r.pose for r in records if isinstance(r, OdomRecord) and r.source == "odom"}
+    times = sorted(odom)
+    at = [odom[max(t for t in times if t <= s.t)] for s in scans]
+    net = SonarNetwork.load(count=24, resolution=0.15)
+
+    def track() -> list[Pose]:
+        grid = occupancy_grid(GridSpec(0.15, -12.0, -12.0, 160, 160), integration="paper")
+        result = localization.localize(
+            scans, at, interpreter=net, grid=grid, options=localization.LocalizeOptions()
+        )
+        return result.poses
+
+    default = track()
+    original_field, original_descend = localization.Tracker._field, localization.descend
+    left = 0
+
+    def tiny(self: localization.Tracker, local: np.ndarray, prediction: Pose) -> object:
+        cell = self.grid.spec.cell_from_point(prediction.x, prediction.y)
+        return localization.MatchField(self.grid, self.options.smoothing, around=cell, half=2)
+
+    def counting(*args: object, **kwargs: object) -> object:
+        nonlocal left
+        try:
+            return original_descend(*args, **kwargs)  # type: ignore[arg-type]
+        except localization.LeftWindow:
+            left += 1
+            raise
+
+    monkeypatch.setattr(localization.Tracker, "_field", tiny)
+    monkeypatch.setattr(localization, "descend", counting)
+    small = track()
+    monkeypatch.setattr(
+        localization.Tracker,
+        "_field",
+        lambda self, local, prediction: localization.MatchField(self.grid, self.options.smoothing),
+    )
+    full = track()
+    monkeypatch.setattr(localization.Tracker, "_field", original_field)
+    assert len(default) == len(scans) > 50
+    assert left > 5  # the small windows were left, and the searches done again
+    assert default == full
+    assert small == full

@@ -183,6 +183,10 @@ class LocalizeResult:
     seconds: float = 0.0
 
 
+class LeftWindow(Exception):
+    """A search sampled a :class:`MatchField` outside the square it was computed on."""
+
+
 class MatchField:
     """The global map as scans are matched against it.
 
@@ -196,23 +200,65 @@ class MatchField:
         The global map built so far.
     sigma : float
         Standard deviation of the Gaussian, cells (0: no smoothing).
+    around : tuple of (int, int), optional
+        Compute the field only on the grid's cells within ``half`` cells (a square) of this
+        cell (row, col): the same values there as on the whole grid. A sample that needs a
+        cell of the grid outside that square raises :class:`LeftWindow`.
+    half : int
+        Half the side of that square, cells.
 
     Attributes
     ----------
     spec : GridSpec
         The map's layout, its frame, metres.
     values : (rows, cols) ndarray of float64
-        The smoothed field.
+        The smoothed field, on the square's cells (the whole grid without ``around``).
+    row0, col0 : int
+        The grid cell of ``values[0, 0]``.
     """
 
-    def __init__(self, grid: OccupancyGrid, sigma: float) -> None:
+    row0: int = 0
+    col0: int = 0
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        sigma: float,
+        *,
+        around: tuple[int, int] | None = None,
+        half: int = 0,
+    ) -> None:
         from scipy import ndimage
 
-        occ = np.where(grid.explored, np.maximum(grid.probabilities - 0.5, 0.0), 0.0)
+        self.spec = grid.spec
+        rows, cols = grid.spec.shape
+        e0, e1, f0, f1 = 0, rows, 0, cols
+        if around is not None:
+            e0, e1 = max(0, around[0] - half), min(rows, around[0] + half + 1)
+            f0, f1 = max(0, around[1] - half), min(cols, around[1] + half + 1)
+            if e0 >= e1 or f0 >= f1:
+                e0, e1, f0, f1 = 0, rows, 0, cols
+        # Strategy: the Gaussian reaches int(4 sigma + 0.5) cells (scipy's truncate of 4), so
+        # the field on the square is computed from the map on the square grown by that much
+        # and cut back: every value the same as on the whole grid (scipy sums each output's
+        # taps in the same order whatever the line's length; at the grid's own edges both
+        # reflect alike). Tracking then costs a window of the map per refresh, not all of it.
+        grow = int(4.0 * sigma + 0.5) + 1 if sigma > 0 else 0
+        a0, a1 = max(0, e0 - grow), min(rows, e1 + grow)
+        b0, b1 = max(0, f0 - grow), min(cols, f1 + grow)
+        box = (slice(a0, a1), slice(b0, b1))
+        log_odds = grid.values[box] * grid.scale
+        p = np.clip(1.0 / (1.0 + np.exp(-np.clip(log_odds, -700.0, 700.0))), 1e-6, 1.0 - 1e-6)
+        occ = np.where(grid.explored[box], np.maximum(p - 0.5, 0.0), 0.0)
         if sigma > 0:
             occ = ndimage.gaussian_filter(occ, sigma)
-        self.spec = grid.spec
-        self.values = np.asarray(occ, dtype=np.float64)
+        self.values = np.ascontiguousarray(occ[e0 - a0 : e1 - a0, f0 - b0 : f1 - b0], np.float64)
+        self.row0, self.col0 = e0, f0
+
+    @property
+    def whole(self) -> bool:
+        """Whether the field covers the whole grid."""
+        return self.values.shape == self.spec.shape
 
     def sample(
         self, wx: NDArray[np.float64], wy: NDArray[np.float64]
@@ -243,8 +289,13 @@ class MatchField:
         r0 = np.floor(fy).astype(np.int64)
         ax, ay = fx - c0, fy - r0
         inside = (c0 >= 0) & (r0 >= 0) & (c0 + 1 < spec.cols) & (r0 + 1 < spec.rows)
-        c0, r0 = np.where(inside, c0, 0), np.where(inside, r0, 0)
+        c0, r0 = np.where(inside, c0 - self.col0, 0), np.where(inside, r0 - self.row0, 0)
         f = self.values
+        if (
+            not self.whole
+            and ((c0 < 0) | (r0 < 0) | (c0 + 1 >= f.shape[1]) | (r0 + 1 >= f.shape[0])).any()
+        ):
+            raise LeftWindow
         g00, g01 = f[r0, c0], f[r0, c0 + 1]
         g10, g11 = f[r0 + 1, c0], f[r0 + 1, c0 + 1]
         val = g00 * (1 - ax) * (1 - ay) + g01 * ax * (1 - ay) + g10 * (1 - ax) * ay + g11 * ax * ay
@@ -327,7 +378,7 @@ class Objective:
         if self.match is None or len(self.w) == 0:
             return 0.0, np.zeros(3)
         x, y, th = (float(v) for v in pose)
-        kernel = _correlation_kernel()
+        kernel = _correlation_kernel() if self.match.whole else None
         if kernel is not None:
             m = self.match
             spec = m.spec
@@ -548,6 +599,24 @@ class Tracker:
         spacing = abs(float(angles[1] - angles[0])) if len(angles) > 1 else math.pi
         self.window = max(5, math.ceil(math.radians(10.0) / spacing) + 1)
 
+    def _field(self, local: NDArray[np.float32], prediction: Pose) -> MatchField:
+        """Return the match field for the next scans (around the prediction, compiled search).
+
+        The window holds the local map's reach and 3 m more on each side, for the motion
+        until the next refresh and the search's own steps; a search that leaves it is done
+        again on the whole grid (:class:`LeftWindow`). Without numba, the whole grid.
+        """
+        if _descend_kernel() is None:
+            return MatchField(self.grid, self.options.smoothing)
+        spec = self.grid.spec
+        reach = (local.shape[0] // 2 + 1) * self.res + 3.0
+        return MatchField(
+            self.grid,
+            self.options.smoothing,
+            around=spec.cell_from_point(prediction.x, prediction.y),
+            half=math.ceil(reach / spec.resolution),
+        )
+
     def _match_points(
         self, ranges: NDArray[np.float32], prediction: Pose, odom: Pose | None, i: int
     ) -> Pose:
@@ -650,7 +719,7 @@ class Tracker:
             pose = self._match_points(ranges, prediction, odom, i)
         elif i > 0 and (self.use_map or theta_wall is not None):
             if self.use_map and (self._match is None or i - self._field_at >= options.field_every):
-                self._match, self._field_at = MatchField(self.grid, options.smoothing), i
+                self._match, self._field_at = self._field(local, prediction), i
             objective = Objective(
                 self._match if self.use_map else None,
                 local,
@@ -660,7 +729,13 @@ class Tracker:
                 theta_wall,
                 options,
             )
-            found = descend(objective, prediction, options)
+            try:
+                found = descend(objective, prediction, options)
+            except LeftWindow:
+                # The search went beyond the window the field was computed on: the same field
+                # on the whole grid (equal values on the window), and the same search again.
+                self._match = objective.match = MatchField(self.grid, options.smoothing)
+                found = descend(objective, prediction, options)
             if found is None or _too_far(found, prediction, options):
                 result.diverged += 1
             else:
@@ -803,8 +878,12 @@ def _descend_compiled(
     lines = np.ascontiguousarray(objective.lines, dtype=np.float64)
     use_walls = bool(o.walls and objective.theta_wall is not None and len(lines))
     out = np.empty(3)
-    ok = kernel(
+    status = kernel(
         values,
+        m.row0 if m is not None else 0,
+        m.col0 if m is not None else 0,
+        spec.rows if spec is not None else 1,
+        spec.cols if spec is not None else 1,
         spec.origin_x if spec is not None else 0.0,
         spec.origin_y if spec is not None else 0.0,
         spec.resolution if spec is not None else 1.0,
@@ -819,16 +898,24 @@ def _descend_compiled(
         start.x, start.y, start.theta,
         o.step[0], o.step[1], o.iterations, out,
     )  # fmt: skip
-    if not ok:
+    if status == _LEFT_WINDOW:
+        raise LeftWindow
+    if status == _NOT_FINITE:
         return None
     return Pose(float(out[0]), float(out[1]), float(wrap_angle(float(out[2]))))
 
 
 _NO_FIELD = np.zeros((1, 1))
+# What _descend_loop returns.
+_NOT_FINITE, _FOUND, _LEFT_WINDOW = 0, 1, 2
 
 
 def _descend_loop(
     values: NDArray[np.float64],
+    row0: int,
+    col0: int,
+    grid_rows: int,
+    grid_cols: int,
     origin_x: float,
     origin_y: float,
     resolution: float,
@@ -853,20 +940,23 @@ def _descend_loop(
     step_th: float,
     iterations: int,
     out: NDArray[np.float64],
-) -> bool:  # pragma: no cover - compiled
+) -> int:  # pragma: no cover - compiled
     """:func:`descend` with J of :meth:`Objective.__call__`, compiled (where numba imports).
 
     The same J, gradient and steps as the Python loop over :class:`Objective` (its
     reference, tested equal to rounding: the sums here run in order, numpy's pairwise). One
     evaluation is the correlation's map look-ups and the wall term's few lines, without the
-    Python calls around them that were most of a scan's search. Writes the best (x, y,
-    theta) into ``out``; False when J or its gradient is not finite.
+    Python calls around them that were most of a scan's search. ``values`` is the field on
+    the grid's cells from (``row0``, ``col0``) on. Writes the best (x, y, theta) into
+    ``out`` and returns 1; 0 when J or its gradient is not finite; 2 when a sample needed a
+    grid cell outside ``values``.
     """
     quarter = math.pi / 2
     window = math.radians(15.0)
     rows, cols = values.shape
     grad = np.empty(3)
     trial_grad = np.empty(3)
+    left = np.zeros(1, dtype=np.bool_)
 
     def objective(x: float, y: float, th: float, g: NDArray[np.float64]) -> float:
         dth = (th - pth + math.pi) % (2 * math.pi) - math.pi
@@ -887,10 +977,15 @@ def _descend_loop(
                 fy = (wy - origin_y) / resolution - 0.5
                 c0 = math.floor(fx)
                 r0 = math.floor(fy)
-                if c0 < 0 or r0 < 0 or c0 + 1 >= cols or r0 + 1 >= rows:
-                    continue
+                if c0 < 0 or r0 < 0 or c0 + 1 >= grid_cols or r0 + 1 >= grid_rows:
+                    continue  # outside the grid the field and its derivatives are 0
                 ax = fx - c0
                 ay = fy - r0
+                c0 -= col0
+                r0 -= row0
+                if c0 < 0 or r0 < 0 or c0 + 1 >= cols or r0 + 1 >= rows:
+                    left[0] = True
+                    continue
                 g00 = values[r0, c0]
                 g01 = values[r0, c0 + 1]
                 g10 = values[r0 + 1, c0]
@@ -929,16 +1024,20 @@ def _descend_loop(
         )
 
     j = objective(x, y, th, grad)
+    if left[0]:
+        return 2
     if not finite(j, grad):
-        return False
+        return 0
     sx, sy, st = step_xy, step_xy, step_th
     for _ in range(iterations):
         tx = x - sx * np.sign(grad[0])
         ty = y - sy * np.sign(grad[1])
         tt = th - st * np.sign(grad[2])
         jt = objective(tx, ty, tt, trial_grad)
+        if left[0]:
+            return 2
         if not finite(jt, trial_grad):
-            return False
+            return 0
         if jt < j:
             x, y, th, j = tx, ty, tt, jt
             grad[:] = trial_grad
@@ -954,7 +1053,7 @@ def _descend_loop(
     out[0] = x
     out[1] = y
     out[2] = th
-    return True
+    return 1
 
 
 _descend_kernel = loader(_descend_loop)
