@@ -3,16 +3,20 @@
 The sonar network's layers are small matrix products (thousands of cells by 32 or 16 units).
 OpenBLAS splits each over every core and gains nothing on them: on two cores the network
 interprets a log in the same wall time with one BLAS thread as with two, while the second
-thread spins a whole core. A pipeline that interprets blocks of scans in threads of its own
-(one per core) therefore runs with BLAS at one thread (threadpoolctl's ``threadpool_limits``),
-and gains the cores back.
+thread spins a whole core. And the split changes the sums' order: the local maps differed in
+the last bits of float32 with the number of cores. So the network always interprets with
+BLAS at one thread (threadpoolctl, the library made for this), the same bits on every
+machine, and a pipeline that interprets blocks of scans in threads of its own (one per core)
+holds that limit around them and gains the cores back.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 from collections.abc import Iterator
+from typing import Any
 
 __all__ = ["cores", "one_blas_thread"]
 
@@ -24,14 +28,22 @@ def cores() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+@functools.cache
+def _controller() -> Any:
+    """Return the BLAS libraries loaded (found once: looking them up costs milliseconds)."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
 @contextlib.contextmanager
 def one_blas_thread() -> Iterator[None]:
     """Hold the BLAS libraries numpy loaded to one thread each while the block runs.
 
-    The limit is the process's (BLAS keeps one setting), and the previous one comes back at
-    the end of the block.
+    The limit is the process's (BLAS keeps one setting), and the setting it found comes back
+    at the end of the block; blocks nest. Threads that each enter it must run inside an
+    outer block that holds the limit for them all, or one thread's end of the block lifts
+    the limit under another.
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _controller().limit(limits=1, user_api="blas"):
         yield

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from ..errors import ModelError
 from ..io._text import json_object, load_npz
+from ..threads import one_blas_thread
 from .local_grid import LocalGrid, check_ranges
 
 __all__ = [
@@ -177,9 +178,10 @@ class SonarNetwork:
             P(occupied) per input, in configuration space.
         """
         h = (x - self.mean) / self.std
-        for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
-            h = np.maximum(h @ w.T + b, 0.0)
-        z = h @ self.weights[-1].T + self.biases[-1]
+        with one_blas_thread():  # the same bits on every machine (thrunmap/threads.py)
+            for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
+                h = np.maximum(h @ w.T + b, 0.0)
+            z = h @ self.weights[-1].T + self.biases[-1]
         return (1.0 / (1.0 + np.exp(-z[..., 0]))).astype(np.float32)
 
     def local_maps(self, ranges: NDArray[np.float32], *, chunk: int = 8) -> NDArray[np.float32]:
@@ -204,6 +206,11 @@ class SonarNetwork:
             The scans do not have ``count`` beams.
         """
         r = check_ranges(ranges, self.count, f"The {self.count}-sonar network")
+        with one_blas_thread():  # the same bits on every machine (thrunmap/threads.py)
+            return self.grid.unflatten(self._interpret(r, chunk))
+
+    def _interpret(self, r: NDArray[np.float32], chunk: int) -> NDArray[np.float32]:
+        """Return P(occupied) of checked ranges ``r`` on the local grid's cells, flat."""
         out = np.empty((r.shape[0], len(self._group)), dtype=np.float32)
         w1 = self.weights[0][:, 2:]
         mean, std = self.mean[2:], self.std[2:]
@@ -221,7 +228,7 @@ class SonarNetwork:
             bad = invalid[:, self._group] > 0
             p[bad] = 0.5
             out[start : start + chunk] = p
-        return self.grid.unflatten(out)
+        return out
 
     # -- files ---------------------------------------------------------------------------
 

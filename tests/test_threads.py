@@ -1,0 +1,56 @@
+"""BLAS at one thread: the network's local maps do not depend on the machine's cores."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from threadpoolctl import threadpool_info, threadpool_limits
+
+from thrunmap.pipeline import GridOptions, build_grid
+from thrunmap.sensing.network import SonarNetwork
+from thrunmap.threads import one_blas_thread
+
+
+def _threads() -> list[int]:
+    return [int(i["num_threads"]) for i in threadpool_info() if i["user_api"] == "blas"]
+
+
+def test_local_maps_are_the_same_whatever_blas_was_set_to() -> None:
+    rng = np.random.default_rng(0)
+    ranges = rng.uniform(0.3, 6.0, (64, 24)).astype(np.float32)
+    net = SonarNetwork.load(count=24)
+    with threadpool_limits(limits=1, user_api="blas"):
+        one = net.local_maps(ranges)
+        one_p = net.predict(rng.random((5000, 6)).astype(np.float32))
+    rng = np.random.default_rng(0)
+    ranges = rng.uniform(0.3, 6.0, (64, 24)).astype(np.float32)
+    with threadpool_limits(limits=4, user_api="blas"):
+        four = net.local_maps(ranges)
+        four_p = net.predict(rng.random((5000, 6)).astype(np.float32))
+    assert np.array_equal(one, four)
+    assert np.array_equal(one_p, four_p)
+
+
+def test_the_limit_nests_and_gives_the_setting_back() -> None:
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = _threads()
+        with one_blas_thread():
+            assert set(_threads()) <= {1}
+            with one_blas_thread():
+                assert set(_threads()) <= {1}
+            assert set(_threads()) <= {1}
+        assert _threads() == before
+
+
+def test_build_grid_writes_the_same_map_with_one_or_four_interpreting_threads(
+    small_log: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    options = GridOptions(poses="truth", score=False, force=True)
+    out = {}
+    for workers in (1, 4):
+        monkeypatch.setattr("thrunmap.threads.cores", lambda w=workers: w)
+        build_grid(small_log, tmp_path / f"m{workers}", options)
+        out[workers] = (tmp_path / f"m{workers}" / "map.npz").read_bytes()
+    assert out[1] == out[4]
