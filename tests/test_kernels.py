@@ -11,12 +11,12 @@ from thrunmap.geometry import GridSpec, Pose
 from thrunmap.mapping.occupancy import occupancy_grid
 
 pytestmark = pytest.mark.skipif(
-    occupancy._bilinear_kernel() is None, reason="the compiled loops need numba"
+    occupancy._fold_kernel() is None, reason="the compiled loops need numba"
 )
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_compiled_bilinear_equals_scipys(seed: int) -> None:
+def test_the_bilinear_reference_equals_scipys(seed: int) -> None:
     """Inside, on the edges and beyond them (the constant 0.5), as map_coordinates gives."""
     rng = np.random.default_rng(seed)
     for _ in range(40):
@@ -31,9 +31,10 @@ def test_compiled_bilinear_equals_scipys(seed: int) -> None:
         assert np.abs(ours - scipy).max() < 1e-12
 
 
-def test_integration_with_the_compiled_interpolation_matches_scipys(
+def test_integration_matches_one_with_scipys_interpolation(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    """The compiled integration against the numpy path with scipy's map_coordinates."""
     rng = np.random.default_rng(5)
     locals_ = rng.random((30, 41, 41)).astype(np.float32)
     poses = [Pose(float(x), float(y), float(t)) for x, y, t in rng.uniform(1, 9, (30, 3))]
@@ -46,7 +47,8 @@ def test_integration_with_the_compiled_interpolation_matches_scipys(
         return grid.probabilities
 
     fast = build()
-    monkeypatch.setattr(occupancy, "_bilinear_kernel", lambda: None)
+    monkeypatch.setattr(occupancy, "_fold_kernel", lambda: None)
+    monkeypatch.setattr(occupancy, "_bilinear", occupancy._bilinear_scipy)
     assert np.abs(build() - fast).max() < 1e-9
 
 
@@ -90,28 +92,6 @@ def test_compiled_integration_equals_the_numpy_one(
     assert all(np.array_equal(a, b) for a, b in zip(fast[2], slow[2], strict=True))
     # Not a vacuous comparison: walls stopped some free evidence, and some was held back.
     assert fast[1].any() and (fast[0] > 2.0).any() and (fast[0] < -2.0).any()
-
-
-def test_compiled_correlation_equals_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
-    """corr and its gradient, the scan partly off the grid."""
-    rng = np.random.default_rng(2)
-    match = localization.MatchField.__new__(localization.MatchField)
-    match.spec = GridSpec(0.15, -3.0, -2.0, 80, 90)
-    match.values = rng.random((80, 90))
-    objective = localization.Objective.__new__(localization.Objective)
-    objective.match = match
-    objective.qx, objective.qy = rng.uniform(-4, 4, (2, 400))
-    objective.w = rng.random(400)
-    objective.w_norm = objective.w / objective.w.sum()
-    poses = np.column_stack(
-        [rng.uniform(-2, 14, 100), rng.uniform(-2, 12, 100), rng.uniform(-3, 3, 100)]
-    )
-    fast = [objective.correlation(p) for p in poses]
-    monkeypatch.setattr(localization, "_correlation_kernel", lambda: None)
-    for pose, (corr, grad) in zip(poses, fast, strict=True):
-        ref_corr, ref_grad = objective.correlation(pose)
-        assert abs(corr - ref_corr) < 1e-12
-        assert np.abs(grad - ref_grad).max() < 1e-9
 
 
 def _objective(rng: np.random.Generator, lines: int) -> tuple[localization.Objective, Pose]:

@@ -378,16 +378,6 @@ class Objective:
         if self.match is None or len(self.w) == 0:
             return 0.0, np.zeros(3)
         x, y, th = (float(v) for v in pose)
-        kernel = _correlation_kernel() if self.match.whole else None
-        if kernel is not None:
-            m = self.match
-            spec = m.spec
-            out = np.empty(4)
-            kernel(
-                m.values, spec.origin_x, spec.origin_y, spec.resolution,
-                x, y, th, self.qx, self.qy, self.w_norm, out,
-            )  # fmt: skip
-            return float(out[0]), out[1:].copy()
         c, s = math.cos(th), math.sin(th)
         wx = x + c * self.qx - s * self.qy
         wy = y + s * self.qx + c * self.qy
@@ -428,64 +418,6 @@ class Objective:
             j -= o.a4 * phi
             grad[2] -= o.a4 * dphi
         return j, grad
-
-
-def _correlation_loop(
-    values: NDArray[np.float64],
-    origin_x: float,
-    origin_y: float,
-    resolution: float,
-    x: float,
-    y: float,
-    th: float,
-    qx: NDArray[np.float64],
-    qy: NDArray[np.float64],
-    w: NDArray[np.float64],
-    out: NDArray[np.float64],
-) -> None:  # pragma: no cover - compiled
-    """Write corr and its gradient into ``out`` (compiled where numba imports).
-
-    The same sums as :meth:`Objective.correlation`'s numpy path (the reference, tested equal
-    to rounding): bilinear samples of the match field and its derivatives under the scan's
-    cells, weighted. Compiled, one evaluation is a few map look-ups per cell rather than some
-    twenty numpy calls on small arrays, which were most of the search's time.
-    """
-    rows, cols = values.shape
-    c, s = math.cos(th), math.sin(th)
-    corr = 0.0
-    gx_sum = 0.0
-    gy_sum = 0.0
-    gth_sum = 0.0
-    for k in range(qx.shape[0]):
-        wx = x + c * qx[k] - s * qy[k]
-        wy = y + s * qx[k] + c * qy[k]
-        fx = (wx - origin_x) / resolution - 0.5
-        fy = (wy - origin_y) / resolution - 0.5
-        c0 = math.floor(fx)
-        r0 = math.floor(fy)
-        if c0 < 0 or r0 < 0 or c0 + 1 >= cols or r0 + 1 >= rows:
-            continue  # outside the grid the field and its derivatives are 0
-        ax = fx - c0
-        ay = fy - r0
-        g00 = values[r0, c0]
-        g01 = values[r0, c0 + 1]
-        g10 = values[r0 + 1, c0]
-        g11 = values[r0 + 1, c0 + 1]
-        val = g00 * (1 - ax) * (1 - ay) + g01 * ax * (1 - ay) + g10 * (1 - ax) * ay
-        val += g11 * ax * ay
-        dgx = ((g01 - g00) * (1 - ay) + (g11 - g10) * ay) / resolution
-        dgy = ((g10 - g00) * (1 - ax) + (g11 - g01) * ax) / resolution
-        corr += val * w[k]
-        gx_sum += dgx * w[k]
-        gy_sum += dgy * w[k]
-        gth_sum += (dgx * (-s * qx[k] - c * qy[k]) + dgy * (c * qx[k] - s * qy[k])) * w[k]
-    out[0] = corr
-    out[1] = gx_sum
-    out[2] = gy_sum
-    out[3] = gth_sum
-
-
-_correlation_kernel = loader(_correlation_loop)
 
 
 def descend(objective: Objective, start: Pose, options: LocalizeOptions) -> Pose | None:

@@ -470,56 +470,36 @@ def _bilinear(
 ) -> NDArray[np.float64]:
     """Bilinear samples of ``image`` at fractional (row, col); 0.5 outside the image.
 
-    scipy's ``map_coordinates(order=1, mode="constant", cval=0.5)``, which is the reference
-    and the path where numba is missing; compiled, the same interpolation costs a twentieth
-    (scipy's goes through its general spline machinery point by point, about half of an
-    integration's time).
+    scipy's ``map_coordinates(order=1, mode="constant", cval=0.5)`` to rounding (tested), in
+    the arithmetic of the compiled :func:`_fold_loop`, so that the integration's numpy path
+    (its reference, and the path without numba) gives the same map to the bit: a sample
+    beyond the first or last row or column is the constant; inside, the four neighbours (the
+    last row or column weighs in alone on its edge).
     """
-    kernel = _bilinear_kernel()
-    if kernel is None:
-        return _bilinear_scipy(image, rows, cols)
-    out = np.empty(rows.shape)
-    kernel(np.ascontiguousarray(image, dtype=np.float64), rows.ravel(), cols.ravel(), out.ravel())
-    return out
+    img = np.asarray(image, dtype=np.float64)
+    height, width = img.shape
+    inside = (rows >= 0.0) & (rows <= height - 1) & (cols >= 0.0) & (cols <= width - 1)
+    r = np.where(inside, rows, 0.0)
+    c = np.where(inside, cols, 0.0)
+    r0 = np.minimum(r.astype(np.int64), height - 2) if height > 1 else np.zeros(r.shape, int)
+    c0 = np.minimum(c.astype(np.int64), width - 2) if width > 1 else np.zeros(c.shape, int)
+    ar, ac = r - r0, c - c0
+    r1, c1 = np.minimum(r0 + 1, height - 1), np.minimum(c0 + 1, width - 1)
+    top = img[r0, c0] * (1.0 - ac) + img[r0, c1] * ac
+    bottom = img[r1, c0] * (1.0 - ac) + img[r1, c1] * ac
+    return np.where(inside, top * (1.0 - ar) + bottom * ar, 0.5)
 
 
 def _bilinear_scipy(
     image: NDArray[np.float32], rows: NDArray[np.float64], cols: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Return :func:`_bilinear` by scipy (the reference)."""
+    """Return :func:`_bilinear` by scipy (the check)."""
     return np.asarray(
         ndimage.map_coordinates(
             image.astype(np.float64), [rows, cols], order=1, mode="constant", cval=0.5
         )
     )
 
-
-def _bilinear_loop(
-    image: NDArray[np.float64],
-    rows: NDArray[np.float64],
-    cols: NDArray[np.float64],
-    out: NDArray[np.float64],
-) -> None:  # pragma: no cover - compiled
-    """Bilinear samples of ``image`` at (rows, cols) into ``out`` (0.5 off the image)."""
-    height, width = image.shape
-    for k in range(rows.shape[0]):
-        r, c = rows[k], cols[k]
-        # "constant": a sample beyond the first or last row or column is the constant;
-        # inside, the four neighbours (the last row or column weighs in alone on its edge).
-        if not (0.0 <= r <= height - 1 and 0.0 <= c <= width - 1):
-            out[k] = 0.5
-            continue
-        r0 = min(int(r), height - 2) if height > 1 else 0
-        c0 = min(int(c), width - 2) if width > 1 else 0
-        ar, ac = r - r0, c - c0
-        r1 = min(r0 + 1, height - 1)
-        c1 = min(c0 + 1, width - 1)
-        top = image[r0, c0] * (1.0 - ac) + image[r0, c1] * ac
-        bottom = image[r1, c0] * (1.0 - ac) + image[r1, c1] * ac
-        out[k] = top * (1.0 - ar) + bottom * ar
-
-
-_bilinear_kernel = loader(_bilinear_loop)
 
 # What _fold_loop does: fold a window in by [Thr98] eq. 1; by "walls" without a lag; by
 # "walls" with the free evidence held back; or add a held-back scan's free evidence.
@@ -579,7 +559,7 @@ def _fold_loop(
     if mode != 3:
         for i in range(rows):
             for j in range(cols):
-                # The bilinear sample of _bilinear_loop at the cell's place in the local map.
+                # The bilinear sample of _bilinear at the cell's place in the local map.
                 lx = (cos_t * gx[j] + sin_t * gy[i]) / local_resolution + half
                 ly = (-sin_t * gx[j] + cos_t * gy[i]) / local_resolution + half
                 if not (0.0 <= ly <= height - 1 and 0.0 <= lx <= width - 1):
