@@ -491,3 +491,100 @@ def test_chunks_out_of_time_order_are_merged(tmp_path: Path) -> None:
     path = raw_mcap(tmp_path / "merged.mcap", messages, chunk_size=300)
     recs = list(LogReader(path).records())
     assert [r.t for r in recs] == sorted(r.t for r in recs) and len(recs) == 20
+
+
+def _rewrite(source_log: Path, out: Path, **writer_options: Any) -> None:
+    """Copy a log's messages into a new MCAP written with ``writer_options``."""
+    with source_log.open("rb") as src, out.open("wb") as f:
+        source = make_reader(src)
+        writer = Writer(f, **writer_options)
+        writer.start(profile="ros2")
+        ids: dict[int, int] = {}
+        for schema, channel, message in source.iter_messages():
+            assert schema is not None
+            if channel.id not in ids:
+                sid = writer.register_schema(schema.name, schema.encoding, schema.data)
+                ids[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, sid
+                )
+            writer.add_message(
+                ids[channel.id],
+                log_time=message.log_time,
+                data=message.data,
+                publish_time=message.publish_time,
+            )
+        writer.finish()
+
+
+@pytest.mark.parametrize(
+    ("compression", "index", "chunk"),
+    [
+        ("ZSTD", "ALL", 4096),
+        ("LZ4", "ALL", 1 << 20),
+        ("NONE", "NONE", 2048),
+        ("ZSTD", "CHUNK", 8192),
+    ],
+)
+def test_chunks_read_in_file_order_give_what_mcaps_reader_gives(
+    tmp_path: Path, small_log: Path, compression: str, index: str, chunk: int
+) -> None:
+    """The log's own parsing of chunked messages: the same messages in the same order as
+    mcap's iter_messages(log_time_order=False), for every topic selection, with and without
+    message indexes, compressed every way mcap writes."""
+    from itertools import combinations
+
+    from mcap.writer import CompressionType, IndexType
+
+    out = tmp_path / "rewritten.mcap"
+    _rewrite(
+        small_log,
+        out,
+        chunk_size=chunk,
+        compression=CompressionType[compression],
+        index_types=IndexType[index],
+    )
+    log = LogReader(out)
+    topics = sorted(log.topic_info)
+    assert len(topics) >= 3
+    for k in (1, 2, len(topics)):
+        for chosen in combinations(topics, k):
+            with out.open("rb") as f:
+                theirs = [
+                    (c.topic, m.log_time, bytes(m.data))
+                    for _, c, m in make_reader(f).iter_messages(
+                        topics=list(chosen), log_time_order=False
+                    )
+                ]
+            with log._open_file() as (f, reader):
+                ours = [
+                    (c.topic, m.log_time, m.data)
+                    for _, c, m in log._in_file_order(f, reader, list(chosen))
+                ]
+            assert ours == theirs and ours
+
+
+def test_a_chunk_cut_short_inside_is_a_format_error(tmp_path: Path, small_log: Path) -> None:
+    """A message record whose length runs past its chunk (CRCs off, so the parsing itself
+    must notice): one clear error, no traceback."""
+    from mcap.writer import CompressionType
+
+    log = tmp_path / "cut.mcap"
+    _rewrite(small_log, log, compression=CompressionType.NONE, enable_crcs=False)
+    with log.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    first = min(c.chunk_start_offset for c in summary.chunk_indexes)
+    raw = bytearray(log.read_bytes())
+    # The chunk's records start after its opcode, length, start and end times, sizes, CRC,
+    # its (empty) compression's name and the records' length; walk to the first message.
+    at = first + 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8
+    while raw[at] != 0x05:
+        at += 9 + int.from_bytes(raw[at + 1 : at + 9], "little")
+    raw[at + 1 : at + 9] = (1 << 40).to_bytes(8, "little")
+    log.write_bytes(bytes(raw))
+    reader = LogReader(log)
+    with pytest.raises(LogFormatError, match="not a valid MCAP log"):
+        list(reader.records())
+    # Found by the chunk's parsing, not later by a message decoded from the wrong bytes.
+    with reader._open_file() as (f, mcap), pytest.raises(ValueError, match="is cut"):
+        list(reader._in_file_order(f, mcap, sorted(reader.topic_info)))

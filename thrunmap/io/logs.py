@@ -47,6 +47,7 @@ from __future__ import annotations
 import heapq
 import math
 import os
+import struct
 import warnings
 from collections.abc import Iterator, Mapping
 from contextlib import ExitStack, contextmanager
@@ -55,9 +56,10 @@ from functools import lru_cache
 from itertools import pairwise
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any, Literal
+from typing import IO, Any, Literal, NamedTuple
 
 import numpy as np
+from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from numpy.typing import NDArray
@@ -529,12 +531,18 @@ class LogReader:
 
     @contextmanager
     def _open(self) -> Iterator[Any]:
+        with self._open_file() as (_, reader):
+            yield reader
+
+    @contextmanager
+    def _open_file(self) -> Iterator[tuple[IO[bytes], Any]]:
+        """Open the log; yield the file and mcap's reader of it (CRCs checked)."""
         try:
             f = open(self.path, "rb")  # noqa: SIM115 - closed below
         except OSError as err:
             raise LogError(f"Log '{self.path}' cannot be read: {err.strerror}.") from err
         try:
-            yield self._guard(make_reader, f, validate_crcs=True)
+            yield f, self._guard(make_reader, f, validate_crcs=True)
         finally:
             f.close()
 
@@ -746,19 +754,33 @@ class LogReader:
         order it was recorded.
         """
         if self._sequential or len(topics) == 1:
-            with self._open() as reader:
-                yield self._guard(reader.iter_messages, topics=topics, log_time_order=False)
+            with self._open_file() as (f, reader):
+                yield self._in_file_order(f, reader, topics)
             return
         with ExitStack() as stack:
             streams = [
-                self._guard(
-                    stack.enter_context(self._open()).iter_messages,
-                    topics=[topic],
-                    log_time_order=False,
-                )
+                self._in_file_order(*stack.enter_context(self._open_file()), [topic])
                 for topic in topics
             ]
             yield heapq.merge(*streams, key=lambda item: item[2].log_time)
+
+    def _in_file_order(self, f: IO[bytes], reader: Any, topics: list[str]) -> Iterator[Any]:
+        """Messages of ``topics`` in file order: mcap's ``iter_messages(log_time_order=False)``.
+
+        Where the summary indexes chunks (every log an MCAP writer finishes), the chunks are
+        read by mcap's own records and decompressed as mcap does (CRCs checked), but their
+        message records are parsed here, straight from the chunk's bytes, and those of other
+        channels skipped without an object: mcap's reader parses every field of every record
+        through a stream object, which was most of a log's reading time. The same messages in
+        the same order (tests/test_logs.py); damage fails as a LogFormatError either way.
+        """
+        summary = self._guard(reader.get_summary)
+        if summary is None or not summary.chunk_indexes:
+            messages: Iterator[Any] = self._guard(
+                reader.iter_messages, topics=topics, log_time_order=False
+            )
+            return messages
+        return _chunk_messages(f, summary, set(topics))
 
     def read(
         self, scans: ScanKind | None = None, *, odometry: bool = False, truth: bool = False
@@ -914,6 +936,71 @@ class LogReader:
         if kind == "sonar":
             ranges[no_return] = top
         return ranges
+
+
+class _Message(NamedTuple):
+    """A message's log time (ns) and CDR bytes, as mcap's Message gives them."""
+
+    log_time: int
+    data: bytes
+
+
+_MESSAGE_OPCODE = 0x05
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode, content length
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+
+
+def _chunk_messages(f: IO[bytes], summary: Any, topics: set[str]) -> Iterator[Any]:
+    """Yield (schema, channel, message) of ``topics`` from the summary's chunks, in file order.
+
+    The chunks that may hold them (by their message indexes; all of a chunk without any, as
+    mcap's reader does), each read and decompressed by mcap, CRC checked; the message records
+    parsed from the bytes with every length checked.
+    """
+    from mcap.records import Chunk
+    from mcap.stream_reader import get_chunk_data_stream
+
+    channels = summary.channels
+    wanted = {cid for cid, channel in channels.items() if channel.topic in topics}
+
+    def may_hold(index: Any) -> bool:
+        offsets = index.message_index_offsets
+        return not offsets or any(
+            channels[cid].topic in topics for cid in offsets if cid in channels
+        )
+
+    chunks = sorted(
+        (c for c in summary.chunk_indexes if may_hold(c)), key=lambda c: c.chunk_start_offset
+    )
+    for index in chunks:
+        f.seek(index.chunk_start_offset + 1 + 8)
+        chunk = Chunk.read(ReadDataStream(f))
+        data, size = get_chunk_data_stream(chunk, validate_crc=True)
+        buf = data.read(size)
+        if len(buf) != size:
+            raise ValueError(f"chunk at {index.chunk_start_offset} is short of its records")
+        view = memoryview(buf)
+        pos = 0
+        while pos < size:
+            if pos + _RECORD_HEAD.size > size:
+                raise ValueError(f"a record in the chunk at {index.chunk_start_offset} is cut")
+            opcode, length = _RECORD_HEAD.unpack_from(view, pos)
+            start = pos + _RECORD_HEAD.size
+            pos = start + length
+            if pos > size:
+                raise ValueError(f"a record in the chunk at {index.chunk_start_offset} is cut")
+            if opcode != _MESSAGE_OPCODE:
+                continue
+            if length < _MESSAGE_HEAD.size:
+                raise ValueError("a message record is shorter than its header")
+            cid, _, log_time, _ = _MESSAGE_HEAD.unpack_from(view, start)
+            if cid not in wanted:
+                if cid not in channels:
+                    raise ValueError(f"a message names channel {cid}, which the log lacks")
+                continue
+            channel = channels[cid]
+            schema = summary.schemas.get(channel.schema_id) if channel.schema_id else None
+            yield schema, channel, _Message(log_time, bytes(view[start + _MESSAGE_HEAD.size : pos]))
 
 
 def _normalise_type(name: str) -> str:
