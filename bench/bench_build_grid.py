@@ -4,7 +4,8 @@ End to end (read the log, interpret, integrate, write the map folder) with the d
 integration and with the paper's, and the inner stages measured apart in the same run:
 interpretation alone (the network's local maps) is the baseline the integration adds to.
 Peak memory of the whole run by tracemalloc.
-Target: at least 500 scans/s on 2 cores (100 times real time at 5 scans/s).
+Targets: at least 500 scans/s on 2 cores (100 times real time at 5 scans/s), and end to end at
+least 0.8 of the interpretation alone.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from thrunmap.sensing.network import SonarNetwork
 from thrunmap.sim.simulator import SimConfig
 
 TARGET = 500.0
+RATIO = 0.8  # end to end against interpretation alone
 
 
 def main() -> int:
@@ -85,6 +87,8 @@ def main() -> int:
     print(f"walls / paper, end to end: {t_paper / t_all:.2f}")
     print(f"peak traced memory of an end-to-end run: {peak / 1e6:.1f} MB")
     print(f"target {TARGET:,.0f} scans/s: {'met' if n / t_all >= TARGET else 'NOT met'}")
+    verdict = "met" if t_interp / t_all >= RATIO else "NOT met"
+    print(f"target end to end >= {RATIO} of interpretation alone: {verdict}")
     return 0
 
 

@@ -3,7 +3,8 @@
 End to end (read the log, interpret, localize and map, write the folder with both maps and
 the picture), against build-grid on the same log in the same process (the same interpretation
 and integration without the search): the ratio is what position tracking costs. Also the
-search alone per scan. Target: at least 100 scans/s on 2 cores ([Thr98] took 0.3 s a match).
+search alone per scan. Targets: at least 100 scans/s on 2 cores ([Thr98] took 0.3 s a match),
+and localize within 1.5 times build-grid's time.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from thrunmap.pipeline import GridOptions, LocalizeJob, build_grid, localize_log
 from thrunmap.sim.simulator import SimConfig
 
 TARGET = 100.0
+RATIO = 1.5  # localize time against build-grid's on the same log
 
 
 def _best(run: object, repeat: int = 2) -> float:
@@ -50,6 +52,8 @@ def main() -> int:
     print(f"localize / build-grid time: {t_loc / t_grid:.2f}")
     print(f"tracking loop alone (interpretation, search, two maps): {1000 * search / n:.2f} ms")
     print(f"target {TARGET:,.0f} scans/s: {'met' if n / t_loc >= TARGET else 'NOT met'}")
+    ok = t_loc / t_grid <= RATIO
+    print(f"target localize / build-grid <= {RATIO}: {'met' if ok else 'NOT met'}")
     return 0
 
 

@@ -22,6 +22,8 @@ from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.worlds import load_world
 
 TARGET = 50_000
+WRITE_RATIO = 0.7  # against the bare mcap writer
+READ_RATIO = 0.8  # against rosbags' Reader with its CDR decoding
 
 
 def best_of(runs: int, fn) -> float:  # type: ignore[no-untyped-def]
@@ -116,6 +118,11 @@ def main() -> int:
     print(f"read peak Python memory: {peak / 1e6:.1f} MB")
     ok = w_rate >= TARGET and r_rate >= TARGET
     print(f"target {TARGET:,} msg/s each way: {'met' if ok else 'NOT met'}")
+    for what, ratio, want in (
+        ("write", t_write_raw / t_write, WRITE_RATIO),
+        ("read", t_read_rb / t_read, READ_RATIO),
+    ):
+        print(f"target {what} ratio >= {want}: {'met' if ratio >= want else 'NOT met'}")
     return 0
 
 
