@@ -54,3 +54,14 @@ def test_build_grid_writes_the_same_map_with_one_or_four_interpreting_threads(
         build_grid(small_log, tmp_path / f"m{workers}", options)
         out[workers] = (tmp_path / f"m{workers}" / "map.npz").read_bytes()
     assert out[1] == out[4]
+
+
+def test_without_threadpoolctl_the_network_interprets(monkeypatch: pytest.MonkeyPatch) -> None:
+    import thrunmap.threads as threads
+
+    ranges = np.full((3, 24), 2.0, dtype=np.float32)
+    want = SonarNetwork.load(count=24).local_maps(ranges)
+    monkeypatch.setattr(threads, "_controller", lambda: None)
+    # BLAS keeps its own threads then: the same maps to float32 rounding, maybe not to the bit.
+    got = SonarNetwork.load(count=24).local_maps(ranges)
+    assert np.abs(got - want).max() < 1e-5

@@ -30,9 +30,16 @@ def cores() -> int:
 
 @functools.cache
 def _controller() -> Any:
-    """Return the BLAS libraries loaded (found once: looking them up costs milliseconds)."""
-    from threadpoolctl import ThreadpoolController
+    """Return the BLAS libraries loaded (found once: looking them up costs milliseconds).
 
+    None without threadpoolctl (an install with ``--no-deps``): BLAS then keeps its own
+    setting, and only the last bits of the local maps and the speed of the pipelines'
+    threads depend on it.
+    """
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:
+        return None
     return ThreadpoolController()
 
 
@@ -45,5 +52,9 @@ def one_blas_thread() -> Iterator[None]:
     outer block that holds the limit for them all, or one thread's end of the block lifts
     the limit under another.
     """
-    with _controller().limit(limits=1, user_api="blas"):
+    controller = _controller()
+    if controller is None:
+        yield
+        return
+    with controller.limit(limits=1, user_api="blas"):
         yield
