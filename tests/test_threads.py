@@ -65,3 +65,20 @@ def test_without_threadpoolctl_the_network_interprets(monkeypatch: pytest.Monkey
     # BLAS keeps its own threads then: the same maps to float32 rounding, maybe not to the bit.
     got = SonarNetwork.load(count=24).local_maps(ranges)
     assert np.abs(got - want).max() < 1e-5
+
+
+def test_ahead_gives_every_result_in_order_with_blas_held_at_one_thread() -> None:
+    from thrunmap.threads import ahead
+
+    seen_threads: list[list[int]] = []
+
+    def work(k: int) -> int:
+        seen_threads.append(_threads())
+        return k * k
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = _threads()
+        assert list(ahead(work, range(23), name="test")) == [k * k for k in range(23)]
+        assert list(ahead(work, [], name="test")) == []
+        assert _threads() == before
+    assert all(set(t) <= {1} for t in seen_threads) and len(seen_threads) == 23

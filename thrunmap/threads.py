@@ -15,10 +15,15 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
-from collections.abc import Iterator
-from typing import Any
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any, TypeVar
 
-__all__ = ["cores", "one_blas_thread"]
+__all__ = ["ahead", "cores", "one_blas_thread"]
+
+_In = TypeVar("_In")
+_Out = TypeVar("_Out")
 
 
 def cores() -> int:
@@ -58,3 +63,38 @@ def one_blas_thread() -> Iterator[None]:
         return
     with controller.limit(limits=1, user_api="blas"):
         yield
+
+
+def ahead(fn: Callable[[_In], _Out], items: Iterable[_In], *, name: str) -> Iterator[_Out]:
+    """Yield ``fn(item)`` for each item in order, computed ahead in one thread per core.
+
+    At most four threads, and one item more than threads in flight; BLAS is held at one
+    thread (:func:`one_blas_thread`) until the last result is taken, so ``fn`` must be safe to
+    call from threads. The consumer works on a result while the next ones are computed.
+
+    Parameters
+    ----------
+    fn : callable
+        The work per item (numpy or compiled code, which lets go of the interpreter lock).
+    items : iterable
+        Its inputs.
+    name : str
+        Prefix of the threads' names.
+
+    Yields
+    ------
+    object
+        ``fn``'s results, in the order of ``items``.
+    """
+    workers = min(4, cores())
+    with (
+        one_blas_thread(),
+        ThreadPoolExecutor(max_workers=workers, thread_name_prefix=name) as pool,
+    ):
+        pending: deque[Future[_Out]] = deque()
+        for item in items:
+            pending.append(pool.submit(fn, item))
+            if len(pending) > workers:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()

@@ -961,7 +961,12 @@ def _chunk_messages(f: IO[bytes], summary: Any, topics: set[str]) -> Iterator[An
     from mcap.stream_reader import get_chunk_data_stream
 
     channels = summary.channels
-    wanted = {cid for cid, channel in channels.items() if channel.topic in topics}
+    # Per channel asked for, what every one of its messages comes with.
+    wanted = {
+        cid: (summary.schemas.get(channel.schema_id) if channel.schema_id else None, channel)
+        for cid, channel in channels.items()
+        if channel.topic in topics
+    }
 
     def may_hold(index: Any) -> bool:
         offsets = index.message_index_offsets
@@ -998,8 +1003,7 @@ def _chunk_messages(f: IO[bytes], summary: Any, topics: set[str]) -> Iterator[An
                 if cid not in channels:
                     raise ValueError(f"a message names channel {cid}, which the log lacks")
                 continue
-            channel = channels[cid]
-            schema = summary.schemas.get(channel.schema_id) if channel.schema_id else None
+            schema, channel = wanted[cid]
             yield schema, channel, _Message(log_time, bytes(view[start + _MESSAGE_HEAD.size : pos]))
 
 

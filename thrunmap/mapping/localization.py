@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -29,7 +28,7 @@ from ..geometry import Pose, wrap_angle
 from ..io.records import ScanRecord
 from ..jit import loader
 from ..sensing.local_grid import Interpreter
-from ..threads import cores, one_blas_thread
+from ..threads import ahead
 from .occupancy import OccupancyGrid
 from .scanmatch import CloudTarget, PointMap, icp, scan_points, transform
 from .walls import scan_lines, wall_direction, wall_term
@@ -745,7 +744,6 @@ def localize(
     )
     chunk = 32
     starts = range(0, len(scans), chunk)
-    workers = min(4, cores())
 
     def interpret(base: int) -> NDArray[np.float32]:
         return interpreter.local_maps(np.stack([s.ranges for s in scans[base : base + chunk]]))
@@ -759,29 +757,16 @@ def localize(
                 dead_reckoning.integrate(local, odom, local_resolution=res)
 
     # The local maps do not depend on the poses: the next blocks are interpreted in threads
-    # (BLAS at one thread each, thrunmap/threads.py) while this one is tracked, and the maps
-    # the tracker does not read are built in one more thread, block after block in order.
-    # The search itself is sequential (each scan is matched against the map of the scans
-    # before it), so the poses and maps are those of one block after the other.
-    with (
-        one_blas_thread(),
-        ThreadPoolExecutor(max_workers=workers, thread_name_prefix="interpret") as pool,
-        ThreadPoolExecutor(max_workers=1, thread_name_prefix="side-maps") as side,
-    ):
-        ahead: deque[Future[NDArray[np.float32]]] = deque()
-        queued = iter(starts)
+    # (thrunmap/threads.py) while this one is tracked, and the maps the tracker does not read
+    # are built in one more thread, block after block in order. The search itself is
+    # sequential (each scan is matched against the map of the scans before it), so the poses
+    # and maps are those of one block after the other.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="side-maps") as side:
         folding: Future[None] | None = None
-        for base in starts:
-            while len(ahead) < workers + 1:
-                nxt = next(queued, None)
-                if nxt is None:
-                    break
-                ahead.append(pool.submit(interpret, nxt))
-            block = scans[base : base + chunk]
-            maps = ahead.popleft().result()
+        for base, maps in zip(starts, ahead(interpret, starts, name="interpret"), strict=True):
             poses: list[Pose] = []
             odoms: list[Pose | None] = []
-            for k, (scan, local) in enumerate(zip(block, maps, strict=True)):
+            for k, (scan, local) in enumerate(zip(scans[base : base + chunk], maps, strict=True)):
                 odom = odometry[base + k] if odometry is not None else None
                 poses.append(tracker.step(scan.ranges, local, scan.t, odom))
                 odoms.append(odom)
@@ -802,33 +787,23 @@ def _descend_compiled(
     kernel: Any, objective: Objective, start: Pose, options: LocalizeOptions
 ) -> Pose | None:
     """Return :func:`descend`'s result by the compiled loop (the same steps, to rounding)."""
-    o, p = options, objective.prediction
-    m = objective.match
-    use_corr = bool(o.map_matching and o.a3 and m is not None and len(objective.w))
-    values = m.values if m is not None else _NO_FIELD
-    spec = m.spec if m is not None else None
+    o, p, m = options, objective.prediction, objective.match
     lines = np.ascontiguousarray(objective.lines, dtype=np.float64)
     use_walls = bool(o.walls and objective.theta_wall is not None and len(lines))
+    if m is not None:
+        spec = m.spec
+        field = (m.values, m.row0, m.col0, spec.rows, spec.cols)
+        frame = (spec.origin_x, spec.origin_y, spec.resolution)
+    else:
+        field, frame = (_NO_FIELD, 0, 0, 1, 1), (0.0, 0.0, 1.0)
     out = np.empty(3)
     status = kernel(
-        values,
-        m.row0 if m is not None else 0,
-        m.col0 if m is not None else 0,
-        spec.rows if spec is not None else 1,
-        spec.cols if spec is not None else 1,
-        spec.origin_x if spec is not None else 0.0,
-        spec.origin_y if spec is not None else 0.0,
-        spec.resolution if spec is not None else 1.0,
-        use_corr,
-        objective.qx.astype(np.float64),
-        objective.qy.astype(np.float64),
-        np.asarray(objective.w_norm, dtype=np.float64),
+        *field, *frame,
+        bool(o.map_matching and o.a3 and m is not None and len(objective.w)),
+        objective.qx, objective.qy, np.asarray(objective.w_norm, dtype=np.float64),
         p.x, p.y, p.theta, o.a1, o.a2, o.a3, o.a4,
-        use_walls,
-        lines,
-        objective.theta_wall if objective.theta_wall is not None else 0.0,
-        start.x, start.y, start.theta,
-        o.step[0], o.step[1], o.iterations, out,
+        use_walls, lines, objective.theta_wall if objective.theta_wall is not None else 0.0,
+        start.x, start.y, start.theta, o.step[0], o.step[1], o.iterations, out,
     )  # fmt: skip
     if status == _LEFT_WINDOW:
         raise LeftWindow

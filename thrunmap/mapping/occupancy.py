@@ -264,9 +264,7 @@ class OccupancyGrid:
         if self._held is None:
             self._held = np.zeros(self.spec.shape, dtype=np.float64)
         self._held[r0:r1, c0:c1] += held
-        self._pending.append(_Pending(box, free, held, cell, reach, self.scans))
-        while len(self._pending) > self.free_lag:
-            self._apply_free(self._pending.popleft())
+        self._hold(_Pending(box, free, held, cell, reach, self.scans))
 
     def flush(self) -> None:
         """Fold in the free evidence still held back by ``free_lag``, oldest first.
@@ -304,9 +302,18 @@ class OccupancyGrid:
         self.explored[r0:r1, c0:c1] |= item.free & seen
 
     def _threshold(self) -> float:
-        """Log-odds from which a cell stops free evidence (``free_stop``'s)."""
+        """Return the log-odds from which a cell stops free evidence (``free_stop``'s).
+
+        Without ``free_stop`` (nothing is stopped) the default's, which the loop ignores.
+        """
         stop = self.free_stop if self.free_stop is not None else FREE_STOP
         return math.log(stop / (1.0 - stop))
+
+    def _hold(self, item: _Pending) -> None:
+        """Hold a scan's free evidence back; fold in what has been held ``free_lag`` scans."""
+        self._pending.append(item)
+        while len(self._pending) > self.free_lag:
+            self._apply_free(self._pending.popleft())
 
     def _tables(self, reach: float) -> tuple[_Tables, int]:
         """Return :func:`_polar`'s tables for ``reach`` and their square's half width."""
@@ -326,12 +333,9 @@ class OccupancyGrid:
         cell = self.spec.cell_from_point(pose.x, pose.y)
         tables, k = self._tables(reach)
         if self.free_stop is None:
-            mode = _PAPER
+            mode, held = _PAPER, _NO_HELD
         else:
             mode = _WALLS_NOW if self.free_lag == 0 else _WALLS_HELD
-        if mode == _PAPER:
-            held = _NO_HELD
-        else:
             if self._held is None:
                 # Nothing held back yet: zeros, which leave the shadow test as it was.
                 self._held = np.zeros(self.spec.shape, dtype=np.float64)
@@ -348,9 +352,7 @@ class OccupancyGrid:
         )  # fmt: skip
         if mode != _WALLS_HELD:
             return
-        self._pending.append(_Pending((r0, r1, c0, c1), free, evidence, cell, reach, self.scans))
-        while len(self._pending) > self.free_lag:
-            self._apply_free(self._pending.popleft())
+        self._hold(_Pending((r0, r1, c0, c1), free, evidence, cell, reach, self.scans))
 
     def _evidence(self, p: NDArray[np.float64], said: NDArray[np.bool_]) -> NDArray[np.float64]:
         """Return the log-odds of ``p`` (clipped) where ``said``, 0 elsewhere."""
@@ -366,8 +368,7 @@ class OccupancyGrid:
 
         The tables' square holds the offsets around the robot's ``cell``.
         """
-        tables = _polar(math.ceil(reach / self.spec.resolution) + 2)
-        k = (tables[3].shape[0] - 1) // 2
+        tables, k = self._tables(reach)
         r0, r1, c0, c1 = window
         return tables, (
             slice(r0 - cell[0] + k, r1 - cell[0] + k),
@@ -386,7 +387,7 @@ class OccupancyGrid:
         """
         r0, r1, c0, c1 = window
         assert self.free_stop is not None
-        threshold = math.log(self.free_stop / (1.0 - self.free_stop))
+        threshold = self._threshold()
         # The map as it will stand once the free evidence held back is in.
         log_odds = self.values[r0:r1, c0:c1] * self.scale
         if self._held is not None:

@@ -218,41 +218,23 @@ def integrate_scans(
     progress : callable, optional
         Called with the fraction of the scans integrated so far (0 to 1).
     """
-    from collections import deque
-    from concurrent.futures import Future, ThreadPoolExecutor
-
-    from ..threads import cores, one_blas_thread
+    from ..threads import ahead
 
     chunk = 128
     starts = range(0, len(scans), chunk)
-    # One interpreting thread per core (at most four), each with BLAS at one thread
-    # (thrunmap/threads.py); the integration of a block is compiled and lets go of the
-    # interpreter lock, so it costs a fraction of a core beside them.
-    workers = min(4, cores())
 
     def interpret(start: int) -> NDArray[np.float32]:
         return interp.local_maps(np.stack([s.ranges for s in scans[start : start + chunk]]))
 
-    # Pipelined: the next blocks are interpreted in threads while this one is integrated
-    # (both are numpy or compiled loops, which let go of the interpreter lock). The order of
-    # integration, and so the map, is the same as one block after the other.
-    with (
-        one_blas_thread(),
-        ThreadPoolExecutor(max_workers=workers, thread_name_prefix="interpret") as pool,
-    ):
-        ahead: deque[Future[NDArray[np.float32]]] = deque()
-        queued = iter(starts)
-        for start in starts:
-            while len(ahead) < workers + 1:
-                nxt = next(queued, None)
-                if nxt is None:
-                    break
-                ahead.append(pool.submit(interpret, nxt))
-            maps = ahead.popleft().result()
-            for local, pose in zip(maps, poses[start : start + chunk], strict=True):
-                grid.integrate(local, pose, local_resolution=interp.grid.resolution)
-            if progress is not None:
-                progress(min(start + chunk, len(scans)) / len(scans))
+    # Pipelined: the next blocks are interpreted in threads (one per core, BLAS at one
+    # thread; thrunmap/threads.py) while this one is integrated, by a compiled loop that lets
+    # go of the interpreter lock. The order of integration, and so the map, is the same as
+    # one block after the other.
+    for start, maps in zip(starts, ahead(interpret, starts, name="interpret"), strict=True):
+        for local, pose in zip(maps, poses[start : start + chunk], strict=True):
+            grid.integrate(local, pose, local_resolution=interp.grid.resolution)
+        if progress is not None:
+            progress(min(start + chunk, len(scans)) / len(scans))
     grid.flush()
 
 
