@@ -10,8 +10,9 @@ timed in the same process (the work the experiment would do per start with scipy
    <= 1 GB: the parent's peak RSS plus 2 x the largest worker's (an upper bound: forked
    workers share the parent's pages).
 3. Dask: a LocalCluster of 2 single-threaded workers against the 2-process run, at the
-   paper's count: already started (as a running cluster is), and started and stopped in the
-   run (--scheduler local); target <= 1.3; the reports must be identical.
+   paper's count: worker processes already started (as a running cluster is), and started and
+   stopped in the run: worker threads (--scheduler local) and worker processes
+   (--scheduler local-processes, no target); target <= 1.3; the reports must be identical.
 4. campus at 15 cm, all pairs (4.6e10): a sample of blocks timed in one process, then the
    whole extrapolated (starts x per-start cost / 2 workers), beside the same sample measured
    on the 2-worker LocalCluster and its own extrapolation.
@@ -111,6 +112,9 @@ def part_paper() -> dict[str, Any]:
     t = time.perf_counter()
     started = evaluate_loss(*args, jobs=JOBS, scheduler="local", **kw)
     started_s = time.perf_counter() - t
+    t = time.perf_counter()
+    processes = evaluate_loss(*args, jobs=JOBS, scheduler="local-processes", **kw)
+    processes_s = time.perf_counter() - t
     return {
         "samples": local.samples,
         "experiments": local.experiments,
@@ -119,7 +123,8 @@ def part_paper() -> dict[str, Any]:
         "single_s": single,
         "running_s": running_s,
         "started_s": started_s,
-        "identical": _report_json(local) == _report_json(running) == _report_json(started),
+        "processes_s": processes_s,
+        "identical": len({_report_json(r) for r in (local, running, started, processes)}) == 1,
     }
 
 
@@ -229,13 +234,19 @@ def main() -> int:
         f"  grid search {1000 * per_start:.2f} ms per start on one core; ratio to one scipy "
         f"Dijkstra {per_start / p['single_s']:.2f}"
     )
-    for name, key in (("already running", "running_s"), ("started in the run", "started_s")):
+    runs = (
+        ("worker processes already running", "running_s", True),
+        ("worker threads started in the run (--scheduler local)", "started_s", True),
+        ("worker processes started in the run (local-processes)", "processes_s", False),
+    )
+    for name, key, target in runs:
         r = p[key] / p["local_s"]
+        verdict = f" (target <= 1.3: {'met' if r <= 1.3 else 'NOT met'})" if target else ""
         print(
             f"  Dask LocalCluster, {JOBS} workers, {name}: {p[key]:.1f} s, ratio to the "
-            f"{JOBS}-process run {r:.2f} (target <= 1.3: {'met' if r <= 1.3 else 'NOT met'})"
+            f"{JOBS}-process run {r:.2f}{verdict}"
         )
-    print(f"  reports identical (local, Dask running, Dask local): {p['identical']}")
+    print(f"  reports identical (local and the three Dask runs): {p['identical']}")
 
     a = _child("all-pairs")
     ratio = a["wall_s"] / (a["cells"] * a["single_s"])

@@ -131,11 +131,12 @@ def plan(
 )
 @click.option(
     "--scheduler",
-    metavar="ADDRESS|local",
+    metavar="ADDRESS|local|local-processes",
     default=None,
     help="Run the blocks of starts as tasks on Dask: the address of a running scheduler "
-    "(tcp://host:8786; its workers need this thrunmap installed), or 'local' for a "
-    "LocalCluster of --jobs workers. Same results as a local run.",
+    "(tcp://host:8786; its workers need this thrunmap installed), 'local' for a "
+    "LocalCluster of --jobs worker threads in this process (the searches release the GIL), "
+    "or 'local-processes' for --jobs worker processes. Same results as a local run.",
 )
 @click.option(
     "--engine",

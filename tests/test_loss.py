@@ -216,8 +216,12 @@ def test_blocks_of_any_size_measure_the_same_pairs(
         assert b[key] == (pytest.approx(value, rel=1e-12) if isinstance(value, float) else value)
 
 
-def test_dask_local_cluster_gives_the_local_result(tmp_path: Path) -> None:
-    """evaluate-loss --scheduler local: the blocks as Dask tasks, loss.json byte-identical."""
+@pytest.mark.parametrize("scheduler", ["local", "local-processes"])
+def test_dask_local_cluster_gives_the_local_result(tmp_path: Path, scheduler: str) -> None:
+    """evaluate-loss --scheduler local: the blocks as Dask tasks, loss.json byte-identical.
+
+    Both kinds of LocalCluster: worker threads in this process and worker processes.
+    """
     pytest.importorskip("distributed")
     from click.testing import CliRunner
 
@@ -231,7 +235,7 @@ def test_dask_local_cluster_gives_the_local_result(tmp_path: Path) -> None:
     local = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "a"), "--jobs", "1"])
     assert local.exit_code == 0, local.output
     dask = CliRunner().invoke(
-        main, [*args, "--out", str(tmp_path / "b"), "--scheduler", "local", "--jobs", "2"]
+        main, [*args, "--out", str(tmp_path / "b"), "--scheduler", scheduler, "--jobs", "2"]
     )
     assert dask.exit_code == 0, dask.output
     for name in ("loss.json", "loss.csv", "loss.md"):

@@ -351,14 +351,14 @@ def evaluate_loss_files(
         Replace ``out`` if it exists.
     jobs : int
         Processes for the searches (workers of the local Dask cluster with
-        ``scheduler="local"``).
+        a local ``scheduler``).
     metric : bool
         Plan each pair's region sequence with the metric planner (docs/planning.md).
     progress : callable, optional
         Called with the fraction of the start samples done (0 to 1).
     scheduler : str, optional
-        Run the blocks of starts on Dask: a scheduler's address, or ``"local"``
-        (docs/planning.md, "Scale").
+        Run the blocks of starts on Dask: a scheduler's address, ``"local"`` or
+        ``"local-processes"`` (docs/planning.md, "Scale").
     engine : {"auto", "kernel", "scipy"}
         The grid-shortest search (:mod:`thrunmap.planning.gridsearch`).
 

@@ -5,6 +5,13 @@ worker once (``Client.scatter(..., broadcast=True)``); each block of starts is o
 returns its sums (:func:`thrunmap.planning.loss.block_pairs`). The results come back in any
 order and are merged in block order, so the report is the same to the bit as a local run.
 The workers need the same thrunmap (and numpy, scipy, numba) as the client.
+
+``--scheduler local`` runs the workers as threads of this process (``LocalCluster(processes=
+False)``): a block spends most of its time in the compiled search and in numpy, which release
+the GIL (two threads run the paper's map1 experiment 1.85 times faster than one), and a
+cluster of threads starts in milliseconds where worker processes take more than a second to
+import numpy, scipy and numba. ``local-processes`` starts worker processes instead, for many
+cores, where the few per cent of a block that holds the GIL would limit threads.
 """
 
 from __future__ import annotations
@@ -18,11 +25,13 @@ from ..errors import ThrunmapError
 if TYPE_CHECKING:
     from .loss import LossResult
 
-__all__ = ["local_cluster", "run_blocks"]
+__all__ = ["LOCAL_SCHEDULERS", "local_cluster", "run_blocks"]
 
 # How long to wait for a scheduler given by address before giving up.
 CONNECT_TIMEOUT = "20s"
 _TRIM_KEY = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+# The --scheduler values that start a cluster here, and whether its workers are processes.
+LOCAL_SCHEDULERS = {"local": False, "local-processes": True}
 
 
 def _imports() -> Any:
@@ -36,18 +45,20 @@ def _imports() -> Any:
     return distributed
 
 
-def local_cluster(workers: int) -> Any:
-    """Start a LocalCluster of single-threaded worker processes for the blocks.
+def local_cluster(workers: int, *, processes: bool = True) -> Any:
+    """Start a LocalCluster of single-threaded workers for the blocks.
 
-    Dask's nanny sets MALLOC_TRIM_THRESHOLD_ for its workers, which turns off glibc's adaptive
-    mmap threshold: every block's arrays are then fresh pages, faulted in and zeroed, and the
-    blocks ran 1.4 times slower. It is unset for the workers started here (docs/planning.md
-    says how to do the same on a cluster).
+    With processes, Dask's nanny sets MALLOC_TRIM_THRESHOLD_ for its workers, which turns off
+    glibc's adaptive mmap threshold: every block's arrays are then fresh pages, faulted in and
+    zeroed, and the blocks ran 1.4 times slower. It is unset for the workers started here
+    (docs/planning.md says how to do the same on a cluster).
 
     Parameters
     ----------
     workers : int
-        Worker processes.
+        Workers.
+    processes : bool
+        Worker processes; otherwise worker threads in this process.
 
     Returns
     -------
@@ -61,7 +72,7 @@ def local_cluster(workers: int) -> Any:
         return distributed.LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
-            processes=True,
+            processes=processes,
             dashboard_address=None,
             silence_logs=logging.ERROR,
         )
@@ -83,8 +94,9 @@ def run_blocks(
     tasks : list of (int, int, int)
         The blocks: start region, first and one-past-last of its samples.
     scheduler : str
-        ``"local"``: a LocalCluster of ``jobs`` single-threaded worker processes, started and
-        stopped here; otherwise the address of a running scheduler (``tcp://host:8786``).
+        ``"local"``: a LocalCluster of ``jobs`` worker threads, started and stopped here;
+        ``"local-processes"``: the same with worker processes; otherwise the address of a
+        running scheduler (``tcp://host:8786``).
     jobs : int
         Workers of the local cluster (a running cluster keeps its own).
     tick : callable
@@ -107,8 +119,8 @@ def run_blocks(
     cluster = None
     client = None
     try:
-        if scheduler == "local":
-            cluster = local_cluster(jobs)
+        if scheduler in LOCAL_SCHEDULERS:
+            cluster = local_cluster(jobs, processes=LOCAL_SCHEDULERS[scheduler])
             client = distributed.Client(cluster)
         else:
             try:

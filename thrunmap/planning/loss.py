@@ -361,7 +361,7 @@ def evaluate_loss(
     reference : bool
         Plan-constrained lengths by the layered-graph Dijkstra (slow; for tests).
     jobs : int
-        Processes for the blocks (workers of a local Dask cluster with ``scheduler="local"``).
+        Processes for the blocks (the workers of a local Dask cluster, ``scheduler="local"``).
     metric : LineGraph, optional
         The line graph of ``labels`` (:class:`~thrunmap.planning.metric.LineGraph`): each
         pair's region plan is the metric planner's for its two cells; hop count without.
@@ -375,7 +375,8 @@ def evaluate_loss(
         The grid-shortest search (:mod:`thrunmap.planning.gridsearch`); the same lengths.
     scheduler : str, optional
         Run the blocks on Dask (:mod:`thrunmap.planning.distributed`): a scheduler's address
-        (``tcp://host:8786``), or ``"local"`` for a LocalCluster of ``jobs`` workers.
+        (``tcp://host:8786``), ``"local"`` for a LocalCluster of ``jobs`` worker threads or
+        ``"local-processes"`` for one of worker processes.
 
     Returns
     -------
