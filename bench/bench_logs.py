@@ -1,6 +1,6 @@
 """Log write and read throughput, against baselines run in the same process.
 
-Write: thrunmap's LogWriter (building ROS 2 messages, CDR through rosbags, MCAP chunks) against
+Write: thrunmap's LogWriter (packing ROS 2 messages as CDR, MCAP chunks) against
 the mcap Writer alone given the same CDR bytes pre-serialised (the floor any writer pays).
 Read: LogReader.records() (typed, validated, time-ordered records) against rosbags' own Reader
 with deserialize_cdr on the same file (an independent, widely used reader).

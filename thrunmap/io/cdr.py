@@ -66,6 +66,18 @@ def _string(text: str) -> bytes:
     return _U32.pack(len(data)) + data
 
 
+@lru_cache(maxsize=64)
+def _frames(offset: int, frame_id: str, child_frame_id: str) -> bytes:
+    """Return a header's frame id and a child frame id as CDR strings, then padding to 8.
+
+    ``offset`` is where the first string starts, modulo 8: the bytes depend only on it and the
+    names, so an encoder pays for them once per log.
+    """
+    out = _string(frame_id)
+    out += b"\x00" * _pad(offset + len(out), 4) + _string(child_frame_id)
+    return out + b"\x00" * _pad(offset + len(out), 8)
+
+
 class ScanFields(NamedTuple):
     """The fields of a LaserScan that the log reader uses."""
 
@@ -172,10 +184,14 @@ def encode_odometry(
     bytes
         As rosbags' ``serialize_cdr`` writes them.
     """
-    head = _STAMP.pack(sec, nanosec) + _string(frame_id)
-    head += b"\x00" * _pad(len(head), 4) + _string(child_frame_id)
-    head += b"\x00" * _pad(len(head), 8)
-    return _ENCAPSULATION + head + _ODOM_VALUES.pack(*values)
+    return b"".join(
+        (
+            _ENCAPSULATION,
+            _STAMP.pack(sec, nanosec),
+            _frames(_STAMP.size, frame_id, child_frame_id),
+            _ODOM_VALUES.pack(*values),
+        )
+    )
 
 
 def encode_tf(transforms: Sequence[TransformFields]) -> bytes:
@@ -194,9 +210,8 @@ def encode_tf(transforms: Sequence[TransformFields]) -> bytes:
     out = bytearray(_U32.pack(len(transforms)))
     for tf in transforms:
         out += b"\x00" * _pad(len(out), 4)
-        out += _STAMP.pack(tf.sec, tf.nanosec) + _string(tf.frame_id)
-        out += b"\x00" * _pad(len(out), 4) + _string(tf.child_frame_id)
-        out += b"\x00" * _pad(len(out), 8)
+        out += _STAMP.pack(tf.sec, tf.nanosec)
+        out += _frames(len(out) % 8, tf.frame_id, tf.child_frame_id)
         out += _TRANSFORM.pack(*tf.translation, *tf.rotation)
     return _ENCAPSULATION + bytes(out)
 

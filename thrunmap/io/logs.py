@@ -61,7 +61,6 @@ from typing import IO, Any, Literal, NamedTuple
 import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
 from numpy.typing import NDArray
 from rosbags.typesys import Stores, get_typestore
 
@@ -69,6 +68,7 @@ from ..errors import LogError, LogFormatError, ThrunmapWarning
 from ..geometry import GridSpec, Pose, quaternion_from_yaw, yaw_from_quaternion
 from ..trajectory import Trajectory
 from . import cdr
+from .mcapwrite import ChunkWriter
 from .records import (
     LogData,
     OdomRecord,
@@ -170,7 +170,7 @@ class LogWriter:
         self.world_text = world_text
         self.count = 0
         self._file: IO[bytes] | None = None
-        self._writer: Writer | None = None
+        self._writer: ChunkWriter | None = None
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
         ts = _typestore()
@@ -182,7 +182,7 @@ class LogWriter:
         # unknown for odometry, exact for truth.
         unmeasured = np.zeros((6, 6))
         unmeasured[[2, 3, 4], [2, 3, 4]] = UNMEASURED_VARIANCE
-        self._covariance = {"odom": unmeasured.ravel(), "truth": np.zeros(36)}
+        self._covariance = {"odom": unmeasured.ravel().tolist(), "truth": [0.0] * 36}
 
     def __enter__(self) -> LogWriter:
         """Open ``path.part`` and start the MCAP file."""
@@ -190,7 +190,7 @@ class LogWriter:
             self._file = open(self.part, "wb")
         except OSError as err:
             raise LogError(f"Cannot write log '{self.path}': {err.strerror}.") from err
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer = ChunkWriter(self._file)
         self._writer.start(profile="ros2", library="thrunmap")
         return self
 
@@ -241,14 +241,11 @@ class LogWriter:
 
     def _write(self, topic: str, msgtype: str, t: float, data: bytes) -> None:
         assert self._writer is not None
-        ns = _ns(t)
-        self._writer.add_message(
-            self._channel(topic, msgtype),
-            log_time=ns,
-            data=data,
-            publish_time=ns,
-            sequence=self.count,
-        )
+        channel = self._channels.get(topic)
+        if channel is None:
+            channel = self._channel(topic, msgtype)
+        ns = round(t * 1e9)
+        self._writer.add_message(channel, ns, data, ns, self.count)
         self.count += 1
 
     def _header(self, t: float, frame: str) -> Any:
@@ -325,15 +322,15 @@ class LogWriter:
         pose_cov = twist_cov = self._covariance[rec.source]  # row-major 6 x 6, diagonal
         if any(rec.pose_variance):
             pose_cov = pose_cov.copy()
-            pose_cov[0], pose_cov[7], pose_cov[35] = rec.pose_variance
+            pose_cov[0], pose_cov[7], pose_cov[35] = map(float, rec.pose_variance)
         if any(rec.twist_variance):
             twist_cov = twist_cov.copy()
-            twist_cov[0], twist_cov[35] = rec.twist_variance
+            twist_cov[0], twist_cov[35] = map(float, rec.twist_variance)
         qx, qy, qz, qw = quaternion_from_yaw(rec.pose.theta)
         x, y = rec.pose.x, rec.pose.y
         sec, nsec = _stamp(rec.t)
-        values = [x, y, 0.0, qx, qy, qz, qw, *pose_cov.tolist()]
-        values += [rec.v, 0.0, 0.0, 0.0, 0.0, rec.omega, *twist_cov.tolist()]
+        values = [x, y, 0.0, qx, qy, qz, qw, *pose_cov]
+        values += [rec.v, 0.0, 0.0, 0.0, 0.0, rec.omega, *twist_cov]
         data = cdr.encode_odometry(sec, nsec, frame, "base_link", values)
         topic = self.topics.odom if rec.source == "odom" else self.topics.truth
         self._write(topic, ODOMETRY, rec.t, data)
