@@ -234,3 +234,68 @@ def test_tracking_on_windows_of_the_field_equals_tracking_on_the_whole_field(
     assert left > 5  # the small windows were left, and the searches done again
     assert default == full
     assert small == full
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"integration": "paper"},
+        {"integration": "walls"},
+        {"integration": "walls", "free_lag": 0},
+        {"integration": "walls", "free_lag": 7, "free_near": 1.0},
+    ],
+)
+def test_a_grid_folding_in_another_grids_samples_builds_the_same_map(
+    settings: dict[str, object],
+) -> None:
+    """Samples kept by the tracker's (paper) grid, folded into a grid of any integration."""
+    rng = np.random.default_rng(4)
+    locals_ = rng.random((60, 41, 41)).astype(np.float32)
+    locals_[:, :, :12] = 0.1
+    locals_[:, 30:, :] = 0.95
+    poses = [Pose(float(x), float(y), float(t)) for x, y, t in rng.uniform(-1.5, 11.5, (60, 3))]
+    spec = GridSpec(0.15, 0.0, 0.0, 70, 75)
+    tracking = occupancy_grid(spec, integration="paper")
+    shared = occupancy_grid(spec, **settings)  # type: ignore[arg-type]
+    again = occupancy_grid(spec, **settings)  # type: ignore[arg-type]  # the same samples
+    alone = occupancy_grid(spec, **settings)  # type: ignore[arg-type]
+    kept = 0
+    for local, pose in zip(locals_, poses, strict=True):
+        sample = tracking.integrate(local, pose, local_resolution=0.15, keep=True)
+        kept += sample is not None
+        shared.integrate(local, pose, local_resolution=0.15, sample=sample)
+        again.integrate(local, pose, local_resolution=0.15, sample=sample)
+        alone.integrate(local, pose, local_resolution=0.15)
+        assert np.array_equal(shared.log_odds, alone.log_odds)
+        assert np.array_equal(shared.pending, alone.pending)
+    for grid in (shared, again, alone):
+        grid.flush()
+    assert kept > 40  # the poses off the grid keep none
+    for grid in (shared, again):
+        assert np.array_equal(grid.log_odds, alone.log_odds)
+        assert np.array_equal(grid.explored, alone.explored) and alone.explored.any()
+
+
+def test_a_sample_of_another_scan_or_grid_is_refused() -> None:
+    spec = GridSpec(0.15, 0.0, 0.0, 70, 75)
+    local = np.full((41, 41), 0.9, dtype=np.float32)
+    pose = Pose(5.0, 5.0, 0.3)
+    sample = occupancy_grid(spec, integration="paper").integrate(
+        local, pose, local_resolution=0.15, keep=True
+    )
+    assert sample is not None
+    other = occupancy_grid(spec)
+    for args in (
+        (local.copy(), pose, spec),
+        (local, Pose(5.0, 5.1, 0.3), spec),
+        (local, pose, GridSpec(0.15, 0.0, 0.0, 70, 76)),
+    ):
+        with pytest.raises(ValueError, match="another scan"):
+            occupancy_grid(args[2]).integrate(
+                args[0], args[1], local_resolution=0.15, sample=sample
+            )
+    with pytest.raises(ValueError, match="another scan"):
+        occupancy_grid(spec, update_margin=0.2).integrate(
+            local, pose, local_resolution=0.15, sample=sample
+        )
+    other.integrate(local[:, :], pose, local_resolution=0.15, sample=sample)  # a view: the same

@@ -271,3 +271,33 @@ def test_sonar_log_without_odometry_topic_is_a_clear_error(tmp_path: Path) -> No
         localize_log(log, tmp_path / "out", LocalizeJob())
     assert not (tmp_path / "out").exists()
     assert LogReader(log).has("/sonar")
+
+
+def test_block_features_are_those_of_each_scan_alone() -> None:
+    """Lines and matched cells computed for a block at once, to the bit, as one at a time."""
+    from thrunmap.mapping.localization import matched_cells
+    from thrunmap.mapping.walls import scan_lines, scan_lines_block
+
+    rng = np.random.default_rng(8)
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    ranges = rng.uniform(0.3, 4.0, (40, 24)).astype(np.float32)
+    ranges[:, 5:12] = 2.0 / np.abs(np.cos(angles[5:12] - angles[8])).astype(np.float32)  # a wall
+    ranges[3, 2] = np.nan
+    ranges[4, :] = 6.0  # no echo anywhere
+    block = scan_lines_block(ranges, angles, max_range=6.0)
+    alone = [scan_lines(r, angles, max_range=6.0) for r in ranges]
+    assert sum(len(a) for a in alone) > 20
+    assert all(np.array_equal(a, b) for a, b in zip(block, alone, strict=True))
+    local = rng.random((7, 41, 41)).astype(np.float32)
+    local[2] = 0.5  # nothing to match
+    options = LocalizeOptions()
+    cells = matched_cells(local, 0.15, options)
+    assert len(cells[2][0]) == 0 and all(len(c[0]) > 20 for k, c in enumerate(cells) if k != 2)
+    half, size = 20, 41
+    ring = np.hypot(*np.mgrid[-half : size - half, -half : size - half]) * 0.15
+    reach = ring <= half * 0.15 - options.match_margin
+    for one, (qx, qy, w) in zip(local, cells, strict=True):
+        rows, cols = np.nonzero((one - 0.5 > options.informative) & reach)  # one scan alone
+        assert np.array_equal(qx, (cols - half) * 0.15)
+        assert np.array_equal(qy, (rows - half) * 0.15)
+        assert np.array_equal(w, one[rows, cols].astype(np.float64) - 0.5)

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,15 +29,16 @@ from ..io.records import ScanRecord
 from ..jit import loader
 from ..sensing.local_grid import Interpreter
 from ..threads import ahead
-from .occupancy import OccupancyGrid
+from .occupancy import OccupancyGrid, Sample
 from .scanmatch import CloudTarget, PointMap, icp, scan_points, transform
-from .walls import scan_lines, wall_direction, wall_term
+from .walls import scan_lines_block, wall_direction, wall_term
 
 __all__ = [
     "LocalizeOptions",
     "LocalizeResult",
     "MatchField",
     "Objective",
+    "ScanFeatures",
     "Tracker",
     "descend",
     "localize",
@@ -311,6 +312,57 @@ def _reach(size: int, resolution: float, margin: float) -> NDArray[np.bool_]:
     return np.asarray(ring <= half * resolution - margin)
 
 
+def matched_cells(
+    local: NDArray[np.float32], local_resolution: float, options: LocalizeOptions
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]]:
+    """Return the local cells each scan's match places in the map, with their weights.
+
+    The cells more than ``options.informative`` above P = 0.5 and ``options.match_margin``
+    inside the local map's range. They do not depend on the scan's pose, so a block of scans
+    is done at once, ahead of the search.
+
+    Parameters
+    ----------
+    local : (N, size, size) ndarray of float32
+        N local maps, P(occupied), robot frame, robot at the middle cell.
+    local_resolution : float
+        Cell size of the local maps, metres.
+    options : LocalizeOptions
+        ``informative`` and ``match_margin``.
+
+    Returns
+    -------
+    list of (qx, qy, w)
+        Per scan: the cells' x and y in the robot frame (metres) and their weights P - 0.5,
+        each a (K,) ndarray of float64, in row-major cell order.
+    """
+    size = local.shape[1]
+    half = size // 2
+    reach = _reach(size, local_resolution, options.match_margin)
+    scan, rows, cols = np.nonzero((local - 0.5 > options.informative) & reach)
+    qx = (cols - half) * local_resolution
+    qy = (rows - half) * local_resolution
+    w = local[scan, rows, cols].astype(np.float64) - 0.5
+    cuts = np.searchsorted(scan, np.arange(1, len(local)))
+    return list(zip(np.split(qx, cuts), np.split(qy, cuts), np.split(w, cuts), strict=True))
+
+
+class ScanFeatures(NamedTuple):
+    """What a scan's match needs that does not depend on its pose (:meth:`Tracker.features`).
+
+    Attributes
+    ----------
+    lines : (L,) ndarray of float64 or None
+        The scan's wall lines, robot frame (None when the tracker uses no wall term).
+    cells : tuple of three ndarray of float64 or None
+        Its matched cells, as :func:`matched_cells` gives them (None when the tracker does not
+        match against the map).
+    """
+
+    lines: NDArray[np.float64] | None
+    cells: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None
+
+
 class Objective:
     """J and its gradient for one scan (see the module docstring).
 
@@ -336,6 +388,9 @@ class Objective:
         The building's wall direction, radians; None leaves the wall term out.
     options : LocalizeOptions
         Gains and switches.
+    cells : tuple of three ndarray of float64, optional
+        The scan's matched cells as :func:`matched_cells` gives them (computed from ``local``
+        when not given).
     """
 
     def __init__(
@@ -347,14 +402,12 @@ class Objective:
         lines: NDArray[np.float64],
         theta_wall: float | None,
         options: LocalizeOptions,
+        cells: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> None:
         self.match, self.prediction, self.options = match, prediction, options
-        half = local.shape[0] // 2
-        reach = _reach(local.shape[0], local_resolution, options.match_margin)
-        rows, cols = np.nonzero((local - 0.5 > options.informative) & reach)
-        self.qx = (cols - half) * local_resolution
-        self.qy = (rows - half) * local_resolution
-        self.w = local[rows, cols].astype(np.float64) - 0.5
+        if cells is None:
+            cells = matched_cells(local[None], local_resolution, options)[0]
+        self.qx, self.qy, self.w = cells
         self.w_norm = self.w / self.w.sum() if len(self.w) else self.w
         self.lines = lines
         self.theta_wall = theta_wall
@@ -497,7 +550,15 @@ class Tracker:
         The poses so far and what happened.
     est : Pose or None
         The last corrected pose; None before the first scan.
+    keep_samples : bool
+        Keep each scan's :class:`~thrunmap.mapping.occupancy.Sample` of the grid in
+        ``last_sample``, for another map of the same layout at the same poses.
+    last_sample : Sample or None
+        The last scan's, with ``keep_samples``.
     """
+
+    keep_samples: bool = False
+    last_sample: Sample | None = None
 
     def __init__(
         self,
@@ -601,8 +662,43 @@ class Tracker:
         self._cloud.add(transform(points, pose))
         return pose
 
+    def features(
+        self, ranges: NDArray[np.float32], local: NDArray[np.float32]
+    ) -> list[ScanFeatures]:
+        """Return the pose-free parts of a block of scans' matches, for :meth:`step`.
+
+        Thread-safe: :func:`localize` computes them ahead of the search, with the local maps.
+
+        Parameters
+        ----------
+        ranges : (N, B) ndarray of float32
+            The scans' ranges, metres.
+        local : (N, size, size) ndarray of float32
+            Their local maps, P(occupied), robot frame.
+
+        Returns
+        -------
+        list of ScanFeatures
+            One per scan.
+        """
+        n = len(ranges)
+        lines: list[NDArray[np.float64] | None] = [None] * n
+        cells: list[Any] = [None] * n
+        if self.use_walls:
+            lines = list(
+                scan_lines_block(ranges, self.angles, max_range=self.max_range, window=self.window)
+            )
+        if not self.points_mode and (self.use_map or self.use_walls):
+            cells = matched_cells(local, self.res, self.options)
+        return [ScanFeatures(a, b) for a, b in zip(lines, cells, strict=True)]
+
     def step(
-        self, ranges: NDArray[np.float32], local: NDArray[np.float32], t: float, odom: Pose | None
+        self,
+        ranges: NDArray[np.float32],
+        local: NDArray[np.float32],
+        t: float,
+        odom: Pose | None,
+        features: ScanFeatures | None = None,
     ) -> Pose:
         """Track one scan, integrate it into the grid at the corrected pose, return that pose.
 
@@ -616,6 +712,8 @@ class Tracker:
             The scan's time, seconds.
         odom : Pose or None
             The odometry pose at ``t``, frame ``odom``; None without odometry.
+        features : ScanFeatures, optional
+            The scan's :meth:`features`, when computed ahead (else computed here).
 
         Returns
         -------
@@ -633,11 +731,9 @@ class Tracker:
                 prediction = self.est.compose(odom.relative_to(self._last_odom))
             else:
                 prediction = self.est.compose(self._last_step)
-        lines = (
-            scan_lines(ranges, self.angles, max_range=self.max_range, window=self.window)
-            if self.use_walls
-            else None
-        )
+        if features is None:
+            features = self.features(np.asarray(ranges)[None], np.asarray(local)[None])[0]
+        lines = features.lines
         result.lines += 0 if lines is None else len(lines)
         theta_wall = result.theta_wall
         if self.use_walls and theta_wall is None and lines is not None:
@@ -659,6 +755,7 @@ class Tracker:
                 lines if lines is not None else np.zeros(0),
                 theta_wall,
                 options,
+                features.cells,
             )
             try:
                 found = descend(objective, prediction, options)
@@ -676,7 +773,9 @@ class Tracker:
             self._last_step = pose.relative_to(self.est)
         self.est = pose
         self._last_odom = odom
-        self.grid.integrate(local, pose, local_resolution=self.res)
+        self.last_sample = self.grid.integrate(
+            local, pose, local_resolution=self.res, keep=self.keep_samples
+        )
         result.times.append(float(t))
         result.poses.append(pose)
         return pose
@@ -742,38 +841,59 @@ def localize(
         local_resolution=res,
         start=start,
     )
-    chunk = 32
+    chunk = 128
     starts = range(0, len(scans), chunk)
 
-    def interpret(base: int) -> NDArray[np.float32]:
-        return interpreter.local_maps(np.stack([s.ranges for s in scans[base : base + chunk]]))
+    def interpret(base: int) -> tuple[NDArray[np.float32], list[ScanFeatures]]:
+        ranges = np.stack([s.ranges for s in scans[base : base + chunk]])
+        maps = interpreter.local_maps(ranges)
+        return maps, tracker.features(ranges, maps)
 
-    def side_maps(maps: NDArray[np.float32], poses: list[Pose], odoms: list[Pose | None]) -> None:
+    # The written map shares the tracking map's layout and evidence settings where it can:
+    # it folds each scan in from the tracker's own sample of it.
+    share = written is not None and (written.spec, written.p_clip, written.update_margin) == (
+        grid.spec,
+        grid.p_clip,
+        grid.update_margin,
+    )
+    tracker.keep_samples = share
+
+    def side_maps(
+        maps: NDArray[np.float32],
+        poses: list[Pose],
+        odoms: list[Pose | None],
+        samples: list[Sample | None],
+    ) -> None:
         """Fold a block into the maps the tracker does not read, in order."""
-        for local, pose, odom in zip(maps, poses, odoms, strict=True):
+        for local, pose, odom, sample in zip(maps, poses, odoms, samples, strict=True):
             if written is not None:
-                written.integrate(local, pose, local_resolution=res)
+                written.integrate(local, pose, local_resolution=res, sample=sample)
             if dead_reckoning is not None and odom is not None:
                 dead_reckoning.integrate(local, odom, local_resolution=res)
 
-    # The local maps do not depend on the poses: the next blocks are interpreted in threads
-    # (thrunmap/threads.py) while this one is tracked, and the maps the tracker does not read
+    # The local maps do not depend on the poses, nor do the scans' wall lines and matched
+    # cells: the next blocks are interpreted in threads (thrunmap/threads.py), and their
+    # features computed there, while this one is tracked, and the maps the tracker does not read
     # are built in one more thread, block after block in order. The search itself is
     # sequential (each scan is matched against the map of the scans before it), so the poses
     # and maps are those of one block after the other.
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="side-maps") as side:
         folding: Future[None] | None = None
-        for base, maps in zip(starts, ahead(interpret, starts, name="interpret"), strict=True):
+        blocks = ahead(interpret, starts, name="interpret")
+        for base, (maps, features) in zip(starts, blocks, strict=True):
             poses: list[Pose] = []
             odoms: list[Pose | None] = []
-            for k, (scan, local) in enumerate(zip(scans[base : base + chunk], maps, strict=True)):
+            samples: list[Sample | None] = []
+            block = zip(scans[base : base + chunk], maps, features, strict=True)
+            for k, (scan, local, feature) in enumerate(block):
                 odom = odometry[base + k] if odometry is not None else None
-                poses.append(tracker.step(scan.ranges, local, scan.t, odom))
+                poses.append(tracker.step(scan.ranges, local, scan.t, odom, feature))
                 odoms.append(odom)
+                samples.append(tracker.last_sample)
             if written is not None or dead_reckoning is not None:
                 if folding is not None:
                     folding.result()
-                folding = side.submit(side_maps, maps, poses, odoms)
+                folding = side.submit(side_maps, maps, poses, odoms, samples)
             if progress is not None:
                 progress(min(base + chunk, len(scans)))
         if folding is not None:

@@ -30,7 +30,7 @@ from ..errors import GridError, MapError
 from ..geometry import GridSpec, Pose
 from ..jit import loader
 
-__all__ = ["FREE_LAG", "FREE_STOP", "INTEGRATIONS", "OccupancyGrid", "occupancy_grid"]
+__all__ = ["FREE_LAG", "FREE_STOP", "INTEGRATIONS", "OccupancyGrid", "Sample", "occupancy_grid"]
 
 # How scans are folded in (docs/occupancy.md, "Integration"): "walls", a scan's free evidence
 # is held back FREE_LAG scans and then stops at cells with P(occupied) >= FREE_STOP on its
@@ -54,6 +54,49 @@ class _Pending:
     cell: tuple[int, int]
     reach: float
     scan: int
+
+
+@dataclass(frozen=True)
+class Sample:
+    """A scan's local map sampled on a grid's window: the first half of an integration.
+
+    :meth:`OccupancyGrid.integrate` returns it with ``keep=True``, and another grid of the
+    same layout and evidence settings integrates the same scan at the same pose from it
+    without sampling again (``sample=``): the map that the tracker builds and the map that
+    localize writes take one bilinear pass between them.
+
+    Attributes
+    ----------
+    local : ndarray of float32
+        The local map sampled (checked by its memory: the same array or a view of it).
+    pose : Pose
+        Where it was placed.
+    local_resolution : float
+        Its cell size, metres.
+    settings : tuple
+        The grid's spec, ``p_clip`` and ``update_margin``.
+    evidence, said, free : ndarray
+        Per window cell: the log-odds evidence (0 where nothing is said), whether the scan
+        says something, and whether it says free.
+    """
+
+    local: NDArray[np.float32]
+    pose: Pose
+    local_resolution: float
+    settings: tuple[GridSpec, float, float]
+    evidence: NDArray[np.float64]
+    said: NDArray[np.bool_]
+    free: NDArray[np.bool_]
+
+
+def _same_array(a: NDArray[Any], b: NDArray[Any]) -> bool:
+    """Whether two arrays are the same memory seen alike (an array and a view of it, say)."""
+    return bool(
+        a.__array_interface__["data"][0] == b.__array_interface__["data"][0]
+        and a.shape == b.shape
+        and a.strides == b.strides
+        and a.dtype == b.dtype
+    )
 
 
 @dataclass
@@ -200,7 +243,15 @@ class OccupancyGrid:
         self.explored = np.asarray(explored, dtype=bool).copy()
         self.scale = 1.0
 
-    def integrate(self, local: NDArray[np.float32], pose: Pose, *, local_resolution: float) -> None:
+    def integrate(
+        self,
+        local: NDArray[np.float32],
+        pose: Pose,
+        *,
+        local_resolution: float,
+        keep: bool = False,
+        sample: Sample | None = None,
+    ) -> Sample | None:
         """Fold one scan's local map in at ``pose``: decay by gamma, add the scan's evidence.
 
         The local map is size x size, robot frame, robot at the middle cell; ``pose`` is in
@@ -219,7 +270,29 @@ class OccupancyGrid:
             The robot's pose in the grid's frame, metres and radians.
         local_resolution : float
             Cell size of the local map, metres.
+        keep : bool
+            Return the scan's :class:`Sample` (compiled integration only), for another grid.
+        sample : Sample, optional
+            This scan's sample from another grid of the same layout and evidence settings
+            (``keep=True`` there): the same map as sampling again, without the pass.
+
+        Returns
+        -------
+        Sample or None
+            With ``keep`` and the compiled integration, the scan's sample; else None.
+
+        Raises
+        ------
+        ValueError
+            When ``sample`` belongs to another scan, pose or kind of grid.
         """
+        if sample is not None and (
+            not _same_array(sample.local, local)
+            or sample.pose != pose
+            or sample.local_resolution != local_resolution
+            or sample.settings != (self.spec, self.p_clip, self.update_margin)
+        ):
+            raise ValueError("The sample is of another scan, pose or grid; integrate without it.")
         self.scale *= self.gamma
         self.scans += 1
         if self.scale < self._RENORMALISE:
@@ -227,11 +300,10 @@ class OccupancyGrid:
             self.scale = 1.0
         kernel = _fold_kernel()
         if kernel is not None:
-            self._fold_compiled(kernel, local, pose, local_resolution)
-            return
+            return self._fold_compiled(kernel, local, pose, local_resolution, keep, sample)
         window = self._window(local, pose, local_resolution)
         if window is None:
-            return
+            return None
         box, p = window
         said = np.abs(p - 0.5) > self.update_margin
         evidence = self._evidence(p, said)
@@ -239,7 +311,7 @@ class OccupancyGrid:
         if self.free_stop is None:
             self.values[r0:r1, c0:c1] += evidence / self.scale
             self.explored[r0:r1, c0:c1] |= said
-            return
+            return None
         # Occupied evidence now; free evidence after the lag, where no wall hides it then.
         # Without a lag, or next to the robot, free evidence goes in now where no wall hides
         # it now.
@@ -259,12 +331,13 @@ class OccupancyGrid:
         self.values[r0:r1, c0:c1] += np.where(now, evidence, 0.0) / self.scale
         self.explored[r0:r1, c0:c1] |= now
         if self.free_lag == 0:
-            return
+            return None
         held = np.where(free, evidence, 0.0)
         if self._held is None:
             self._held = np.zeros(self.spec.shape, dtype=np.float64)
         self._held[r0:r1, c0:c1] += held
         self._hold(_Pending(box, free, held, cell, reach, self.scans))
+        return None
 
     def flush(self) -> None:
         """Fold in the free evidence still held back by ``free_lag``, oldest first.
@@ -286,10 +359,11 @@ class OccupancyGrid:
                 self._held[...] = 0.0  # no rounding left behind
             tables, k = self._tables(item.reach)
             kernel(
-                _APPLY, self.values, self.explored, self._held, _NO_LOCAL, _NO_AXIS, _NO_AXIS,
-                1.0, 0.0, 1.0, 0, item.evidence, item.free, item.free, r0, c0, self.p_clip,
-                self.update_margin, self.scale, self.gamma ** (self.scans - item.scan) / self.scale,
-                self._threshold(), -1.0, subtract, *tables, k, item.cell[0], item.cell[1],
+                _APPLY, False, self.values, self.explored, self._held, _NO_LOCAL, _NO_AXIS,
+                _NO_AXIS, 1.0, 0.0, 1.0, 0, item.evidence, item.free, item.free, r0, c0,
+                self.p_clip, self.update_margin, self.scale,
+                self.gamma ** (self.scans - item.scan) / self.scale, self._threshold(), -1.0,
+                subtract, *tables, k, item.cell[0], item.cell[1],
             )  # fmt: skip
             return
         self._held[r0:r1, c0:c1] -= item.evidence
@@ -321,12 +395,18 @@ class OccupancyGrid:
         return tables, (tables[3].shape[0] - 1) // 2
 
     def _fold_compiled(
-        self, kernel: Any, local: NDArray[np.float32], pose: Pose, local_resolution: float
-    ) -> None:
+        self,
+        kernel: Any,
+        local: NDArray[np.float32],
+        pose: Pose,
+        local_resolution: float,
+        keep: bool,
+        sample: Sample | None,
+    ) -> Sample | None:
         """Fold one scan in with the compiled loop: cell for cell the numpy path's arithmetic."""
         placed = self._place(local, pose, local_resolution)
         if placed is None:
-            return
+            return None
         (r0, r1, c0, c1), gx, gy = placed
         half = local.shape[0] // 2
         reach = (half + 1) * local_resolution
@@ -341,18 +421,30 @@ class OccupancyGrid:
                 self._held = np.zeros(self.spec.shape, dtype=np.float64)
             held = self._held
         shape = (r1 - r0, c1 - c0)
-        evidence = np.empty(shape)
-        free = np.empty(shape, dtype=bool)
+        if sample is not None:
+            # The held-back mode keeps and changes its free evidence: its own copies.
+            copy = mode == _WALLS_HELD
+            evidence = sample.evidence.copy() if copy else sample.evidence
+            free = sample.free.copy() if copy else sample.free
+            said = sample.said
+        else:
+            evidence = np.empty(shape)
+            free = np.empty(shape, dtype=bool)
+            said = np.empty(shape, dtype=bool)
         near = self.free_near / self.spec.resolution if self.free_near > 0.0 else -1.0
         kernel(
-            mode, self.values, self.explored, held, np.ascontiguousarray(local), gx, gy,
-            math.cos(pose.theta), math.sin(pose.theta), local_resolution, half, evidence, free,
-            np.empty(shape, dtype=bool), r0, c0, self.p_clip, self.update_margin, self.scale, 1.0,
+            mode, sample is not None, self.values, self.explored, held, np.ascontiguousarray(local),
+            gx, gy, math.cos(pose.theta), math.sin(pose.theta), local_resolution, half, evidence,
+            free, said, r0, c0, self.p_clip, self.update_margin, self.scale, 1.0,
             self._threshold(), near, True, *tables, k, cell[0], cell[1],
         )  # fmt: skip
-        if mode != _WALLS_HELD:
-            return
-        self._hold(_Pending((r0, r1, c0, c1), free, evidence, cell, reach, self.scans))
+        kept = None
+        if keep and mode != _WALLS_HELD:
+            settings = (self.spec, self.p_clip, self.update_margin)
+            kept = Sample(local, pose, local_resolution, settings, evidence, said, free)
+        if mode == _WALLS_HELD:
+            self._hold(_Pending((r0, r1, c0, c1), free, evidence, cell, reach, self.scans))
+        return kept
 
     def _evidence(self, p: NDArray[np.float64], said: NDArray[np.bool_]) -> NDArray[np.float64]:
         """Return the log-odds of ``p`` (clipped) where ``said``, 0 elsewhere."""
@@ -512,6 +604,7 @@ _NO_AXIS = np.zeros(0)
 
 def _fold_loop(
     mode: int,
+    sampled: bool,
     values: NDArray[np.float64],
     explored: NDArray[np.bool_],
     held: NDArray[np.float64],
@@ -545,9 +638,10 @@ def _fold_loop(
     """One scan's window into the grid, cell for cell the arithmetic of the numpy path.
 
     Modes 0-2 sample the local map on the window (``gx``, ``gy``: the window's offsets from
-    the pose, as :meth:`OccupancyGrid._window`), then fold its evidence in (``said`` and
-    ``free`` are scratch); mode 2 also writes the free evidence it holds back into
-    ``evidence`` and ``free`` and adds it to ``held``. Mode 3 folds in a held-back scan's
+    the pose, as :meth:`OccupancyGrid._window`) into ``evidence``, ``said`` and ``free``
+    (unless ``sampled``: they hold the sample already), then fold its evidence in; mode 2
+    also writes the free evidence it holds back into ``evidence`` and ``free`` and adds it to
+    ``held``. Mode 3 folds in a held-back scan's
     ``evidence`` where ``free``.
     """
     rows, cols = evidence.shape
@@ -557,7 +651,7 @@ def _fold_loop(
         for i in range(rows):
             for j in range(cols):
                 held[r0 + i, c0 + j] -= evidence[i, j]
-    if mode != 3:
+    if mode != 3 and not sampled:
         for i in range(rows):
             for j in range(cols):
                 # The bilinear sample of _bilinear at the cell's place in the local map.
@@ -578,13 +672,13 @@ def _fold_loop(
                 free[i, j] = s and q < 0.5
                 q = min(max(q, p_clip), 1.0 - p_clip)
                 evidence[i, j] = math.log(q / (1.0 - q)) if s else 0.0
-        if mode == 0:
-            for i in range(rows):
-                for j in range(cols):
-                    values[r0 + i, c0 + j] += evidence[i, j] / scale
-                    if said[i, j]:
-                        explored[r0 + i, c0 + j] = True
-            return
+    if mode == 0:
+        for i in range(rows):
+            for j in range(cols):
+                values[r0 + i, c0 + j] += evidence[i, j] / scale
+                if said[i, j]:
+                    explored[r0 + i, c0 + j] = True
+        return
     # The shadow (OccupancyGrid._shadowed): the first strongly occupied sample of each ray.
     first = np.full(samples.shape[0], np.inf)
     if mode == 1 or mode == 3 or near >= 0.0:

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["fold", "scan_lines", "wall_direction", "wall_term"]
+__all__ = ["fold", "scan_lines", "scan_lines_block", "wall_direction", "wall_term"]
 
 _QUARTER = math.pi / 2
 _WINDOW = math.radians(15.0)
@@ -76,27 +76,57 @@ def scan_lines(
         Direction of each line found, radians, robot frame, folded modulo 180 degrees into
         [-90, 90) degrees.
     """
+    block = np.asarray(ranges)[None]
+    return scan_lines_block(
+        block, angles, max_range=max_range, window=window, max_rms=max_rms, min_length=min_length
+    )[0]
+
+
+def scan_lines_block(
+    ranges: NDArray[np.float32],
+    angles: NDArray[np.float64],
+    *,
+    max_range: float,
+    window: int = 5,
+    max_rms: float = 0.05,
+    min_length: float = 0.5,
+) -> list[NDArray[np.float64]]:
+    """:func:`scan_lines` of every scan of a block at once (the same lines, to the bit).
+
+    Parameters
+    ----------
+    ranges : (N, B) ndarray of float32
+        N scans of the same beams.
+    angles, max_range, window, max_rms, min_length
+        As :func:`scan_lines`.
+
+    Returns
+    -------
+    list of (L,) ndarray of float64
+        Each scan's line directions, as :func:`scan_lines` returns them.
+    """
     r = np.asarray(ranges, dtype=np.float64)
+    if r.shape[1] < window:
+        return [np.zeros(0, dtype=np.float64) for _ in range(len(r))]
     ok = np.isfinite(r) & (r < max_range - 1e-6)
-    if len(r) < window:
-        return np.zeros(0, dtype=np.float64)
     r = np.where(ok, r, 0.0)
     # Every window of adjacent readings at once: the 2 x 2 covariance of its end points in
     # closed form, its eigenvalues and the direction of the larger one.
     view = np.lib.stride_tricks.sliding_window_view
-    px, py = view(r * np.cos(angles), window), view(r * np.sin(angles), window)
-    dx = px - px.mean(axis=1, keepdims=True)
-    dy = py - py.mean(axis=1, keepdims=True)
-    sxx, syy, sxy = (dx * dx).mean(axis=1), (dy * dy).mean(axis=1), (dx * dy).mean(axis=1)
+    px, py = view(r * np.cos(angles), window, axis=1), view(r * np.sin(angles), window, axis=1)
+    dx = px - px.mean(axis=2, keepdims=True)
+    dy = py - py.mean(axis=2, keepdims=True)
+    sxx, syy, sxy = (dx * dx).mean(axis=2), (dy * dy).mean(axis=2), (dx * dy).mean(axis=2)
     mid, rad = (sxx + syy) / 2, np.hypot((sxx - syy) / 2, sxy)
     small, large = np.maximum(mid - rad, 0.0), np.maximum(mid + rad, 0.0)
     keep = (
-        view(ok, window).all(axis=1)
+        view(ok, window, axis=1).all(axis=2)
         & (np.sqrt(small) <= max_rms)
         & (2.0 * np.sqrt(3.0 * large) >= min_length)
     )
     direction = 0.5 * np.arctan2(2 * sxy[keep], (sxx - syy)[keep])
-    return np.asarray((direction + math.pi / 2) % math.pi - math.pi / 2, dtype=np.float64)
+    folded = np.asarray((direction + math.pi / 2) % math.pi - math.pi / 2, dtype=np.float64)
+    return np.split(folded, np.cumsum(keep.sum(axis=1))[:-1])
 
 
 def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:
