@@ -14,6 +14,15 @@ pytestmark = pytest.mark.skipif(
     occupancy._fold_kernel() is None, reason="the compiled loops need numba"
 )
 
+# Every way of folding scans in: the paper's, "walls" with its lag, without, and with free
+# evidence near the robot at once.
+INTEGRATIONS = [
+    {"integration": "paper"},
+    {"integration": "walls"},
+    {"integration": "walls", "free_lag": 0},
+    {"integration": "walls", "free_lag": 7, "free_near": 1.0},
+]
+
 
 @pytest.mark.parametrize("seed", range(4))
 def test_the_bilinear_reference_equals_scipys(seed: int) -> None:
@@ -52,15 +61,7 @@ def test_integration_matches_one_with_scipys_interpolation(
     assert np.abs(build() - fast).max() < 1e-9
 
 
-@pytest.mark.parametrize(
-    "settings",
-    [
-        {"integration": "paper"},
-        {"integration": "walls"},
-        {"integration": "walls", "free_lag": 0},
-        {"integration": "walls", "free_lag": 7, "free_near": 1.0},
-    ],
-)
+@pytest.mark.parametrize("settings", INTEGRATIONS)
 def test_compiled_integration_equals_the_numpy_one(
     monkeypatch: pytest.MonkeyPatch, settings: dict[str, object]
 ) -> None:
@@ -236,15 +237,7 @@ def test_tracking_on_windows_of_the_field_equals_tracking_on_the_whole_field(
     assert small == full
 
 
-@pytest.mark.parametrize(
-    "settings",
-    [
-        {"integration": "paper"},
-        {"integration": "walls"},
-        {"integration": "walls", "free_lag": 0},
-        {"integration": "walls", "free_lag": 7, "free_near": 1.0},
-    ],
-)
+@pytest.mark.parametrize("settings", INTEGRATIONS)
 def test_a_grid_folding_in_another_grids_samples_builds_the_same_map(
     settings: dict[str, object],
 ) -> None:
