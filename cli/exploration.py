@@ -14,6 +14,7 @@ from .options import (
     err_console,
     json_option,
     mapping_robot_options,
+    model_option,
     out_option,
     parse_point,
     progress_bar,
@@ -37,6 +38,7 @@ if TYPE_CHECKING:
 @duration_option("Seconds to explore at most; default: until nothing is left (at most two hours).")
 @robot_options(no_sonar=False)
 @mapping_robot_options()
+@model_option
 @quiet_option
 @json_option
 def explore(
@@ -52,6 +54,7 @@ def explore(
     png: Path | None,
     compare_planners: bool,
     force: bool,
+    model: Path | None,
     quiet: bool,
     as_json: bool,
     **robot: Any,
@@ -69,6 +72,7 @@ def explore(
       thrunmap explore --world map1 --out explore.mcap
       thrunmap explore --world map1 --poses estimated --png fig12.png --out e.mcap
       thrunmap explore --world door --doors open --map-out maps/door --out d1.mcap
+      thrunmap explore --world map1 --model my24.npz --map-out maps/mine --out e.mcap
     """
     w, config = sim_setup(world, seed=seed, duration=duration, **robot)
     drive = drive_options(
@@ -79,6 +83,7 @@ def explore(
         resolution=resolution,
         init_map=init_map,
         compare_planners=compare_planners,
+        model=model,
     )
     run_robot(
         w,
@@ -107,6 +112,7 @@ def explore(
 @duration_option("Seconds to drive at most; default: until there (at most two hours).")
 @robot_options(no_sonar=False)
 @mapping_robot_options()
+@model_option
 @quiet_option
 @json_option
 def navigate(
@@ -123,6 +129,7 @@ def navigate(
     png: Path | None,
     compare_planners: bool,
     force: bool,
+    model: Path | None,
     quiet: bool,
     as_json: bool,
     **robot: Any,
@@ -149,6 +156,7 @@ def navigate(
         resolution=resolution,
         init_map=init_map,
         compare_planners=compare_planners,
+        model=model,
     )
     run_robot(
         w,
@@ -172,6 +180,7 @@ def drive_options(
     resolution: float,
     init_map: Path | None,
     compare_planners: bool,
+    model: Path | None = None,
 ) -> DriveOptions:
     """The mapping robot's options from the command line's (explore, navigate, simulate)."""
     from thrunmap.pipeline.explore import DriveOptions
@@ -184,6 +193,7 @@ def drive_options(
         resolution=resolution,
         init_map=init_map,
         compare_planners=compare_planners,
+        model=model,
     )
 
 

@@ -102,3 +102,38 @@ def test_navigate_to_a_bad_goal_is_a_one_line_error(tmp_path: Path) -> None:
     )
     assert result.exit_code == 1, result.output
     assert "in an obstacle" in result.output and "Traceback" not in result.output
+
+
+def test_explore_with_a_model_file(tmp_path: Path) -> None:
+    """--model: the shipped file gives the run without it; another network another run; a
+    damaged file is a one-line error before anything is written."""
+    from thrunmap.io.maps import read_map
+    from thrunmap.sensing.network import SonarNetwork, default_model_path
+
+    world = tmp_path / "rooms.yaml"
+    world.write_text(ROOMS)
+    other = SonarNetwork.load(default_model_path(24))
+    other.biases[-1] = other.biases[-1] - 1.0  # says "occupied" less often
+    other.save(tmp_path / "other.npz")
+    (tmp_path / "bad.npz").write_bytes(b"not a model")
+    common = ["explore", "--world", str(world), "--seed", "2", "--duration", "6", "--json"]
+    runs: dict[str, tuple[bytes, dict[str, object], dict[str, object]]] = {}
+    for name, model in (("none", None), ("shipped", default_model_path(24)), ("other", None)):
+        out, folder = tmp_path / f"{name}.mcap", tmp_path / f"{name}_map"
+        args = [*common, "--out", str(out), "--map-out", str(folder)]
+        if name != "none":
+            args += ["--model", str(model if name == "shipped" else tmp_path / "other.npz")]
+        result = _invoke(args)
+        assert result.exit_code == 0, result.output
+        meta = read_map(folder).metadata
+        runs[name] = (out.read_bytes(), json.loads(result.stdout)["exploration"], meta)
+    shipped = str(default_model_path(24))
+    assert runs["shipped"][0] == runs["none"][0]
+    assert "model" not in runs["none"][1] and runs["shipped"][1]["model"] == shipped
+    assert "model" not in runs["none"][2] and runs["shipped"][2]["model"] == shipped
+    assert runs["other"][0] != runs["none"][0]
+    bad = ["--out", str(tmp_path / "x.mcap"), "--model", str(tmp_path / "bad.npz")]
+    result = _invoke([*common, *bad])
+    assert result.exit_code == 1, result.output
+    assert "bad.npz" in result.output and "Traceback" not in result.output
+    assert not any(p.name.startswith("x.mcap") for p in tmp_path.iterdir())

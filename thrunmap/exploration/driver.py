@@ -197,6 +197,8 @@ class MappingDriver:
     # Metres of a leg left when the simulator asks for the next goal, at speed: the robot
     # replans as it goes instead of stopping every ``lookahead`` metres.
     handoff: float = 0.6
+    # The network model file the driver's maker loaded, for the reports (None: the shipped one).
+    model_file: str | None = None
 
     def __init__(
         self,

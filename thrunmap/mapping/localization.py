@@ -42,6 +42,7 @@ __all__ = [
     "Tracker",
     "descend",
     "localize",
+    "matched_cells",
 ]
 
 

@@ -77,6 +77,9 @@ class DriveOptions:
         "paper" when navigating (a door that opens must clear from the map; the walls
         integration stops the free evidence at the door cells the sonar's wide cone first
         called occupied).
+    model : Path, optional
+        The sonar network the robot interprets its scans with (a ``train-net`` model for
+        the simulated ring); default the shipped one.
     """
 
     mode: Literal["explore", "goal"] = "explore"
@@ -87,6 +90,7 @@ class DriveOptions:
     init_map: Path | None = None
     compare_planners: bool = False
     integration: str | None = None
+    model: Path | None = None
 
 
 def make_driver(world: World, config: SimConfig, options: DriveOptions) -> MappingDriver:
@@ -133,7 +137,7 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
     init = None
     if options.init_map is not None:
         init = init_log_odds(read_map(options.init_map), spec)
-    net = SonarNetwork.load(count=config.sonar.count, resolution=options.resolution)
+    net = SonarNetwork.load(options.model, count=config.sonar.count, resolution=options.resolution)
     common: dict[str, Any] = {
         "start": start,
         "poses": options.poses,
@@ -167,13 +171,16 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
             raise ThrunmapError(
                 f"Goal ({gx:g}, {gy:g}) {why}; the nearest reachable point is ({nx:.2f}, {ny:.2f})."
             )
-        return GoalDriver(spec, net, (gx, gy), **common)
-    # The robot is told the extent of the region to explore (its map's extent less the
-    # margin): the cells beyond the outer wall are not worth a trip.
-    x0, y0, x1, y1 = world.bounds()
-    cx, cy = spec.cell_centres()
-    area = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1)
-    return ExploreDriver(spec, net, area=area, **common)
+        driver: MappingDriver = GoalDriver(spec, net, (gx, gy), **common)
+    else:
+        # The robot is told the extent of the region to explore (its map's extent less the
+        # margin): the cells beyond the outer wall are not worth a trip.
+        x0, y0, x1, y1 = world.bounds()
+        cx, cy = spec.cell_centres()
+        area = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1)
+        driver = ExploreDriver(spec, net, area=area, **common)
+    driver.model_file = None if options.model is None else str(options.model)
+    return driver
 
 
 class TruthWatch:
@@ -466,6 +473,8 @@ class DriverReport:
         With compared planners, the cost of each way of re-planning; empty otherwise.
     doors : dict of str to DoorWatch
         ``door0``, ``door1``, ...: each door of the world; empty without doors.
+    model : str or None
+        The network model file given (``--model``); None for the shipped one.
     """
 
     mode: str
@@ -487,12 +496,13 @@ class DriverReport:
     position_error: PositionError | None = None
     planner: dict[str, PlannerSummary] = field(default_factory=dict)
     doors: dict[str, DoorWatch] = field(default_factory=dict)
+    model: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """Return the report as JSON values.
 
         Keys are the field names; ``goal``, ``reached`` and ``unreachable`` only navigating,
-        ``position_error``, ``planner`` and ``doors`` only when there is one (nested
+        ``position_error``, ``planner``, ``doors`` and ``model`` only when there is one (nested
         dataclasses as their own dicts, tuples as lists).
 
         Returns
@@ -525,6 +535,8 @@ class DriverReport:
             out["planner"] = {name: cost.as_dict() for name, cost in self.planner.items()}
         if self.doors:
             out["doors"] = {name: door.as_dict() for name, door in self.doors.items()}
+        if self.model is not None:
+            out["model"] = self.model
         return out
 
 
@@ -604,6 +616,7 @@ def driver_report(watch: TruthWatch, threshold: float = 0.5) -> DriverReport:
         position_error=position_error,
         planner={name: PlannerSummary.of(cost) for name, cost in s.planner.items()},
         doors=doors,
+        model=driver.model_file,
     )
 
 
@@ -646,6 +659,8 @@ def write_driver_outputs(
             "gamma": driver.grid.gamma,
             "scans": s.scans,
         }
+        if driver.model_file is not None:
+            metadata["model"] = driver.model_file
         picture = render_map(
             driver.grid.probabilities, driver.grid.explored, path_xy=est_xy, spec=driver.grid.spec
         )
