@@ -50,7 +50,7 @@ def main() -> int:
     print(f"localize end to end        {n / t_loc:8,.0f} scans/s  ({t_loc:.2f} s)")
     print(f"build-grid (odometry)      {n / t_grid:8,.0f} scans/s  (baseline)")
     print(f"localize / build-grid time: {t_loc / t_grid:.2f}")
-    print(f"tracking loop alone (interpretation, search, two maps): {1000 * search / n:.2f} ms")
+    print(f"tracking loop (interpretation, search, three maps): {1000 * search / n:.2f} ms")
     print(f"target {TARGET:,.0f} scans/s: {'met' if n / t_loc >= TARGET else 'NOT met'}")
     ok = t_loc / t_grid <= RATIO
     print(f"target localize / build-grid <= {RATIO}: {'met' if ok else 'NOT met'}")
