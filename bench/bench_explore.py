@@ -3,7 +3,10 @@
 - campus (105 x 63 m, 15 cm cells) explored for one simulated hour: the share of its
   reachable free C-space explored, the wall time, and one value-function update on the
   robot's final map by the exact search (planning/values.py) against the paper's value
-  iteration from scratch (goals: >= 95 % explored, <= 20 minutes of wall time).
+  iteration from scratch (goals: >= 95 % explored, <= 20 minutes of wall time); and what
+  bounds the share: the floor explored per metre driven, the share of the distance driven
+  between frontiers (10 s stretches that explored under 0.2 m^2 per metre), and the share the
+  hour would reach at that rate at top speed, or without the travel at the run's pace.
 
 Then every value-function update of two simulated runs
 done five ways on the same map, the robot's exact search from scratch (planning/values.py),
@@ -30,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from thrunmap.exploration import MappingDriver
+from thrunmap.io.records import OdomRecord
 from thrunmap.pipeline.explore import (
     DriveOptions,
     PlannerSummary,
@@ -44,16 +48,60 @@ from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.world import world_variant
 from thrunmap.sim.worlds import load_world
 
+TRAVEL = 0.2  # m^2 per metre: a 10 s stretch exploring less than this is travel
+STRETCH = 10.0  # seconds
+
 
 def _run(
-    world_name: str, doors: str, options: DriveOptions, duration: float
+    world_name: str,
+    doors: str,
+    options: DriveOptions,
+    duration: float,
+    path: list[tuple[float, float, float]] | None = None,
 ) -> tuple[TruthWatch, float]:
     world = world_variant(load_world(world_name), doors=doors)
     config = SimConfig(seed=1, duration=duration)
     watch = TruthWatch(world, make_driver(world, config, options))
+
+    def sink(rec: object) -> None:
+        if path is not None and isinstance(rec, OdomRecord) and rec.source == "truth":
+            path.append((rec.t, rec.pose.x, rec.pose.y))
+
     t0 = time.perf_counter()
-    run_simulation(world, config, lambda rec: None, driver=watch)
+    run_simulation(world, config, sink, driver=watch)
     return watch, time.perf_counter() - t0
+
+
+def _distance_split(
+    path: list[tuple[float, float, float]],
+    series: tuple[tuple[float, float], ...],
+    area: float,
+    duration: float,
+    top_speed: float,
+) -> None:
+    """Print what bounds the coverage: floor explored per metre, and the travel's share."""
+    t, x, y = (np.array(v) for v in zip(*path, strict=True))
+    driven = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    cov = np.array(series)
+    edges = np.arange(0.0, duration + STRETCH, STRETCH)
+    explored = np.interp(edges, cov[:, 0], cov[:, 1]) * area
+    moved = np.diff(np.interp(edges, t, driven))
+    rate = np.diff(explored) / np.maximum(moved, 1e-9)
+    per_metre = explored[-1] / driven[-1]
+    busy = rate >= TRAVEL
+    travel = float(moved[~busy].sum() / moved.sum())
+    # Floor per metre over the stretches that explored: the rate without the travel.
+    exploring = float(np.diff(explored)[busy].sum() / moved[busy].sum())
+    print(
+        f"  driven {driven[-1]:,.0f} m ({driven[-1] / duration:.2f} m/s); "
+        f"{per_metre:.2f} m^2 explored per metre; {travel:.0%} of the distance between "
+        f"frontiers (10 s stretches under {TRAVEL} m^2/m); {exploring:.2f} m^2/m where exploring"
+    )
+    print(
+        f"  at that rate the hour at top speed ({top_speed} m/s) would explore "
+        f"{min(1.0, per_metre * top_speed * duration / area):.0%}; without the travel, at the "
+        f"run's pace, {min(1.0, exploring * driven[-1] / area):.0%}"
+    )
 
 
 def _report(title: str, driver: MappingDriver, seconds: float) -> None:
@@ -72,7 +120,8 @@ def _report(title: str, driver: MappingDriver, seconds: float) -> None:
 
 def _campus() -> None:
     """Explore campus for a simulated hour, then time one update on its final map both ways."""
-    watch, seconds = _run("campus", "open", DriveOptions(), 3600.0)
+    path: list[tuple[float, float, float]] = []
+    watch, seconds = _run("campus", "open", DriveOptions(), 3600.0, path)
     report = driver_report(watch)
     print(
         f"exploring campus for 3,600 simulated s: {report.coverage:.1%} of the reachable free "
@@ -82,6 +131,9 @@ def _campus() -> None:
         at = report.coverage_reached_at.get(share)
         print(f"  {share} reached at {'-' if at is None else f'{at:.0f} s'}")
     driver = watch.driver
+    area = float(watch.free.sum()) * driver.grid.spec.resolution**2
+    top = SimConfig(seed=1).limits.max_speed
+    _distance_split(path, report.coverage_series, area, 3600.0, top)
     passable, goals, weight = driver.planning_maps()
     t0 = time.perf_counter()
     exact = ExactValues(passable, goals, weight=weight)
