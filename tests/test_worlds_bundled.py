@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from itertools import pairwise
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -165,3 +166,16 @@ def test_office_everything_reachable(seed: int) -> None:
 def test_office_cycles_flag(seed: int) -> None:
     assert grid_stats(office_world(seed, cycles=True), 0.2).cycles >= 1
     assert grid_stats(office_world(seed, cycles=False), 0.2).cycles == 0
+
+
+def test_a_folder_named_like_a_bundled_world_does_not_hide_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`--world campus` in a folder that holds a folder 'campus' (a run's outputs) loads the
+    bundled world; any other folder is a clear error."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "map1").mkdir()
+    (tmp_path / "runs").mkdir()
+    assert load_world("map1").name == "map1"
+    with pytest.raises(WorldError, match="is a folder"):
+        load_world("runs")

@@ -54,7 +54,15 @@ def load_world(spec: str | Path) -> World:
             ) from None
         return office_world(seed)
     path = Path(text_spec)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    names = bundled_world_names()
+    if path.is_dir():
+        # A folder named like a bundled world (a run's output, say) does not hide the world.
+        if text_spec not in names:
+            raise WorldError(
+                f"World '{path}' is a folder; give a world file (.yaml), a bundled name "
+                f"({', '.join(names)}) or office:SEED."
+            )
+    elif path.suffix in (".yaml", ".yml") or path.exists():
         try:
             text = path.read_text()
         except FileNotFoundError:
@@ -62,7 +70,6 @@ def load_world(spec: str | Path) -> World:
         except (OSError, UnicodeDecodeError) as err:
             raise WorldError(f"World file '{path}' cannot be read: {err}.") from err
         return world_from_text(text, origin=str(path))
-    names = bundled_world_names()
     if text_spec not in names:
         raise WorldError(
             f"Unknown world '{text_spec}'; bundled: {', '.join(names)}; "
