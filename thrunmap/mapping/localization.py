@@ -852,11 +852,7 @@ def localize(
 
     # The written map shares the tracking map's layout and evidence settings where it can:
     # it folds each scan in from the tracker's own sample of it.
-    share = written is not None and (written.spec, written.p_clip, written.update_margin) == (
-        grid.spec,
-        grid.p_clip,
-        grid.update_margin,
-    )
+    share = written is not None and written.sample_settings == grid.sample_settings
     tracker.keep_samples = share
 
     def side_maps(

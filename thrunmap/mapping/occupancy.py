@@ -74,7 +74,7 @@ class Sample:
     local_resolution : float
         Its cell size, metres.
     settings : tuple
-        The grid's spec, ``p_clip`` and ``update_margin``.
+        The grid's :attr:`OccupancyGrid.sample_settings`.
     evidence, said, free : ndarray
         Per window cell: the log-odds evidence (0 where nothing is said), whether the scan
         says something, and whether it says free.
@@ -195,6 +195,14 @@ class OccupancyGrid:
     _RENORMALISE = 1e-3
 
     @property
+    def sample_settings(self) -> tuple[GridSpec, float, float]:
+        """What a :class:`Sample` depends on besides its scan: the spec, ``p_clip``, margin.
+
+        Grids with equal settings can fold in each other's samples.
+        """
+        return (self.spec, self.p_clip, self.update_margin)
+
+    @property
     def log_odds(self) -> NDArray[np.float64]:
         """(rows, cols) log-odds of occupancy (prior 0.5)."""
         return self.values * self.scale
@@ -290,7 +298,7 @@ class OccupancyGrid:
             not _same_array(sample.local, local)
             or sample.pose != pose
             or sample.local_resolution != local_resolution
-            or sample.settings != (self.spec, self.p_clip, self.update_margin)
+            or sample.settings != self.sample_settings
         ):
             raise ValueError("The sample is of another scan, pose or grid; integrate without it.")
         self.scale *= self.gamma
@@ -440,8 +448,7 @@ class OccupancyGrid:
         )  # fmt: skip
         kept = None
         if keep and mode != _WALLS_HELD:
-            settings = (self.spec, self.p_clip, self.update_margin)
-            kept = Sample(local, pose, local_resolution, settings, evidence, said, free)
+            kept = Sample(local, pose, local_resolution, self.sample_settings, evidence, said, free)
         if mode == _WALLS_HELD:
             self._hold(_Pending((r0, r1, c0, c1), free, evidence, cell, reach, self.scans))
         return kept
