@@ -70,7 +70,11 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
 @_gain("a1", "Gain of the odometry position term (per m^2).")
 @_gain("a2", "Gain of the odometry heading term (per rad^2).")
 @_gain("a3", "Gain of the map correlation.")
-@_gain("a4", "Gain of the wall-orientation reward (per rad^2 and line).")
+@_gain(
+    "a4",
+    "Gain of the wall-orientation reward (per rad^2 and line); with the laser, the weight of "
+    "the walls' heading on each match (1: at its measured precision).",
+)
 @click.option(
     "--iterations",
     type=click.IntRange(1, 10_000),
@@ -129,12 +133,13 @@ def localize(
     J = a1 |xy - xy*|^2 + a2 (theta - theta*)^2 - a3 corr - a4 sum phi: the odometry terms,
     the correlation of the scan's local map with the map built so far, and the reward for
     walls parallel or orthogonal to the building's wall direction. The scan is then
-    integrated at the corrected pose. Writes OUT/trajectory.tum (TUM, at scan times),
-    OUT/dead_reckoning.tum, the map as build-grid writes it, OUT/localize.json (the report:
-    with ground truth, position error RMSE, maximum and final, and final heading error, for
-    localization and dead reckoning, and both maps' scores) and OUT/localize.png (the
-    dead-reckoning map beside the localized one, true path green, odometry orange, estimate
-    blue). With --smooth the poses are then re-estimated on a pose graph (sequential edges
+    integrated at the corrected pose. With the laser the search is point-to-line ICP against
+    the scans' end points, refined by the walls' heading. Writes OUT/trajectory.tum (TUM, at
+    scan times), OUT/dead_reckoning.tum, the map as build-grid writes it, OUT/localize.json
+    (the report: with ground truth, position error RMSE, maximum and final, and final heading
+    error, for localization and dead reckoning, and both maps' scores) and OUT/localize.png
+    (the dead-reckoning map beside the localized one, true path green, odometry orange,
+    estimate blue). With --smooth the poses are then re-estimated on a pose graph (sequential edges
     from the tracking, loop closures by scan matching against older parts of the map,
     optimised by GTSAM) and the map rebuilt from them; OUT/forward.tum and OUT/smooth.png
     (the forward map beside the smoothed one, closures red) keep the forward pass. The

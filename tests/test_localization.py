@@ -12,7 +12,7 @@ from thrunmap.io.logs import LogReader
 from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.mapping.localization import LocalizeOptions, MatchField, Objective, descend, localize
 from thrunmap.mapping.occupancy import OccupancyGrid
-from thrunmap.mapping.walls import fold, scan_lines, wall_direction, wall_term
+from thrunmap.mapping.walls import fold, scan_lines, wall_direction, wall_heading, wall_term
 from thrunmap.sensing.laser import LaserBeamModel
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.sonar import LaserModel
@@ -97,6 +97,33 @@ def test_wall_direction_is_the_dominant_direction_modulo_ninety() -> None:
     theta = wall_direction(lines)
     assert theta is not None and math.degrees(theta) == pytest.approx(3.0, abs=0.2)
     assert wall_direction(np.zeros(0)) is None
+
+
+def test_wall_direction_median_ignores_a_corner_window() -> None:
+    # Twenty lines along the walls and two windows that span a corner, 12 degrees off.
+    lines = np.radians([0.0] * 10 + [90.0] * 10 + [12.0, 12.0])
+    mean, median = wall_direction(lines), wall_direction(lines, median=True)
+    assert mean is not None and median is not None
+    assert math.degrees(mean) > 0.9
+    assert abs(math.degrees(median)) < 1e-9
+
+
+def test_wall_heading_lines_the_scan_up_with_the_walls() -> None:
+    # Walls at 0 and 90 degrees; the robot at 20 degrees sees four of them, and two stray
+    # lines (furniture at 30 and 33 degrees in the world).
+    true = math.radians(20.0)
+    psi = np.radians([-20.0, 70.0, -110.0, 160.0, 10.0, 13.0])
+    for off in (0.4, -1.5, 4.0):
+        found = wall_heading(true + math.radians(off), psi, 0.0)
+        assert found is not None
+        heading, n = found
+        # The four walls within the window give the true heading, whatever the prediction.
+        assert n == 4
+        assert heading == pytest.approx(true, abs=1e-12)
+    # Beyond the window the walls are not recognised.
+    assert wall_heading(true + math.radians(6.0), psi, 0.0) is None
+    # Too few lines: no measurement.
+    assert wall_heading(true, psi[:2], 0.0) is None
 
 
 def test_wall_term_matches_its_formula_and_derivative() -> None:
@@ -301,3 +328,19 @@ def test_block_features_are_those_of_each_scan_alone() -> None:
         assert np.array_equal(qx, (cols - half) * 0.15)
         assert np.array_equal(qy, (rows - half) * 0.15)
         assert np.array_equal(w, one[rows, cols].astype(np.float64) - 0.5)
+
+
+@pytest.mark.slow
+def test_laser_tour_of_the_loop_stays_consistent(tmp_path: Path) -> None:
+    """One tour of the 156 m corridor loop with a laser: no pose 0.2 m off (the loop's
+    corridors are 2 m wide and featureless for up to 17 m, and the tour never closes the
+    loop, so only the forward tracker keeps the map consistent)."""
+    from thrunmap.pipeline import LocalizeJob, localize_log, simulate_to_log
+
+    log = tmp_path / "loop.mcap"
+    simulate_to_log("loop", log, SimConfig(seed=2, laser=LaserModel()))
+    report = localize_log(log, tmp_path / "loc", LocalizeJob(sensor="laser")).as_dict()
+    # Measured: 0.061 m (seeds 1-15: 0.027-0.128 m); 0.22 m in the previous release, 0.21
+    # m without the walls' heading (a4 = 0).
+    assert report["localized"]["max_position"] < 0.2
+    assert report["diverged"] == 0

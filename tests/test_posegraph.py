@@ -27,6 +27,7 @@ from thrunmap.mapping.scanmatch import (
     CloudTarget,
     correlative_search,
     icp,
+    scan_normals,
     scan_points,
     transform,
 )
@@ -134,6 +135,87 @@ def test_icp_in_corridor_without_degeneracy_handling_creeps() -> None:
     assert abs(free.pose.x - start.x) > 0.002
     # The lateral offset and heading are corrected either way.
     assert abs(free.pose.y - t.y) < 0.002
+
+
+def _views_towards(points: np.ndarray, origin: tuple[float, float]) -> np.ndarray:
+    v = np.asarray(origin, dtype=np.float64) - points
+    out: np.ndarray = v / np.hypot(v[:, 0], v[:, 1])[:, None]
+    return out
+
+
+def test_icp_does_not_pull_a_wall_onto_its_far_face() -> None:
+    """A 15 cm wall whose far face the map holds (seen from the next room): the scan of its
+    near face matches nothing there, and the pose stays where the other walls put it."""
+    inside = wall_points([(-3, -3, -3, 2), (3, -3, 3, 2), (-3, -3, 3, -3)], 0.01)
+    far = wall_points([(-3, 2.15, 3, 2.15)], 0.01)
+    points = np.concatenate([inside, far])
+    views = np.concatenate([_views_towards(inside, (0, 0)), _views_towards(far, (0, 4))])
+    true = Pose(0.2, -0.4, 0.1)
+    near = wall_points([(-3, 2, 3, 2)], 0.013)
+    seen = np.concatenate(
+        [wall_points([(-3, -3, -3, 2), (3, -3, 3, 2), (-3, -3, 3, -3)], 0.013), near]
+    )
+    source = transform(seen, true.inverse())
+    info = np.diag([0.05**-2, 0.05**-2, 0.02**-2])
+    sided = icp(CloudTarget(points, views=views), source, true, prior=true, prior_information=info)
+    plain = icp(CloudTarget(points), source, true, prior=true, prior_information=info)
+    # Measured: 0.4 um with the sides, 6.0 cm without (pulled towards the far face).
+    assert math.hypot(sided.pose.x - true.x, sided.pose.y - true.y) < 0.002
+    assert plain.pose.y - true.y > 0.03
+    # The near face's points are left unmatched: the other three walls' are all matched.
+    assert sided.inliers == pytest.approx(1 - len(near) / len(seen), abs=0.01)
+
+
+def test_a_surface_seen_at_a_grazing_angle_faces_either_way() -> None:
+    """A wall first seen along its length may be matched from either side later."""
+    wall = wall_points([(0.0, 0.0, 4.0, 0.0)], 0.01)
+    # Seen from far along the wall, 1 degree off its line.
+    target = CloudTarget(wall, views=_views_towards(wall, (60.0, 1.0)))
+    assert not target.sided.any()
+    seen_from_below = CloudTarget(wall, views=_views_towards(wall, (2.0, -2.0)))
+    assert seen_from_below.sided.all()
+    assert (seen_from_below.normals[:, 1] < 0).all()
+
+
+def test_scan_normals_are_those_of_the_walls_and_unknown_at_a_corner() -> None:
+    # A scan's end points along two walls meeting at (2, 1), in beam order.
+    along = np.column_stack([np.linspace(0.0, 2.0, 41), np.full(41, 1.0)])
+    down = np.column_stack([np.full(20, 2.0), np.linspace(0.95, 0.0, 20)])
+    normals = scan_normals(np.concatenate([along, down]))
+    known = ~np.isnan(normals[:, 0])
+    # The first wall's normals are vertical, the second's horizontal.
+    assert np.allclose(np.abs(normals[2:38, 1]), 1.0)
+    assert np.allclose(np.abs(normals[44:58, 0]), 1.0)
+    # The window centred on the corner gives none, nor do the scan's two ends; the windows
+    # with one point round the corner lean less than 15 degrees.
+    assert not known[40]
+    assert not known[[0, 1, -2, -1]].any()
+    assert abs(normals[39, 1]) > math.cos(math.radians(15.0))
+    assert abs(normals[41, 0]) > math.cos(math.radians(15.0))
+
+
+def test_icp_does_not_match_a_point_to_a_surface_across_its_own() -> None:
+    """A wall's end near the wall round a corner: without the normals' check, its points are
+    matched to that wall and pull the pose along the first wall."""
+    corner = wall_points([(0.3, -1.0, 0.3, 1.0)], 0.01)
+    target = CloudTarget(corner)
+    # The source sees only a wall along x, ending 5 cm before the other wall.
+    source = wall_points([(-1.0, 0.0, 0.25, 0.0)], 0.01)
+    start = Pose(0.0, 0.0, 0.0)
+    plain = icp(target, source, start, prior=start, prior_information=np.eye(3))
+    checked = icp(
+        target,
+        source,
+        start,
+        prior=start,
+        prior_information=np.eye(3),
+        source_normals=scan_normals(source),
+    )
+    # Measured: the plain match lays the wall onto the other one (0.3 m along x, turned 90
+    # degrees); with the check nothing is matched, and the pose stays.
+    assert abs(plain.pose.x) > 0.05
+    assert checked.inliers < 0.05
+    assert abs(checked.pose.x) < 1e-6
 
 
 @pytest.mark.parametrize(

@@ -6,6 +6,7 @@ RMSE) over the runs, best first. ``make tune-localize`` runs it; docs/localizati
 the result and the defaults in thrunmap/localization.py follow it.
 
     python tools/tune_localize.py [--seeds 0,1,2,3] [--duration 300] [--out results/tune]
+        [--sensors network,laser]
 """
 
 from __future__ import annotations
@@ -23,9 +24,11 @@ from thrunmap.pipeline import LocalizeJob, localize_log, simulate_to_log
 from thrunmap.sim.simulator import SimConfig
 from thrunmap.sim.sonar import LaserModel
 
+# The laser's points matcher uses a4 alone (the walls' heading); a1 and a3 weigh the grid
+# matcher's terms.
 GRIDS = {
     "network": {"a1": (40.0, 200.0, 1000.0), "a3": (0.0, 0.3, 1.0), "a4": (1.0, 3.0)},
-    "laser": {"a1": (40.0, 200.0, 1000.0), "a3": (0.0, 1.0, 3.0), "a4": (1.0,)},
+    "laser": {"a4": (0.0, 0.1, 0.3, 1.0, 3.0, 10.0)},
 }
 
 
@@ -58,14 +61,22 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=300.0)
     parser.add_argument("--out", type=Path, default=Path("results/tune_localize"))
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument(
+        "--sensors", default=",".join(GRIDS), help="Comma-separated: network, laser."
+    )
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
+    sensors = args.sensors.split(",")
+    unknown = sorted(set(sensors) - set(GRIDS))
+    if unknown:
+        parser.error(f"unknown sensor {unknown[0]!r} in --sensors; choose from {', '.join(GRIDS)}")
     args.out.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(args.jobs) as pool:
         logs = list(pool.map(_simulate, [(s, args.duration, args.out) for s in seeds]))
         work = [
             (log, sensor, dict(zip(grid, values, strict=True)), args.out)
             for sensor, grid in GRIDS.items()
+            if sensor in sensors
             for values in itertools.product(*grid.values())
             for log in logs
         ]

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -30,8 +31,8 @@ from ..jit import loader
 from ..sensing.local_grid import Interpreter
 from ..threads import ahead
 from .occupancy import OccupancyGrid, Sample
-from .scanmatch import CloudTarget, PointMap, icp, scan_points, transform
-from .walls import scan_lines_block, wall_direction, wall_term
+from .scanmatch import CloudTarget, Match, PointMap, icp, scan_normals, scan_points, transform
+from .walls import scan_lines_block, wall_direction, wall_heading, wall_term
 
 __all__ = [
     "LocalizeOptions",
@@ -73,7 +74,10 @@ class LocalizeOptions:
     a3 : float
         Gain of the map correlation.
     a4 : float
-        Gain of the wall-orientation reward, per rad^2 and line.
+        "grid": gain of the wall-orientation reward, per rad^2 and line. "points": weight of
+        the walls' heading measurement (:func:`thrunmap.mapping.walls.wall_heading`), whose
+        information is ``a4 / sigma^2``, sigma its measured precision (``Tracker``); 0 leaves
+        it out.
     iterations : int
         Evaluations of J per scan (the anytime budget).
     map_matching : bool
@@ -99,7 +103,8 @@ class LocalizeOptions:
         correlated with the global map, by anytime descent); "points", point-to-line ICP of the
         scan's end points against the end points of the scans before, with the odometry
         prediction as a Gaussian prior (laser only: a sonar's few wide readings give no
-        usable lines). The gains a1..a4 and ``iterations`` belong to "grid".
+        usable lines), and the walls' heading weighted by ``a4``. The gains a1..a3 and
+        ``iterations`` belong to "grid".
     point_radius : float
         "points": end points within this distance of the prediction form the target, metres.
     point_voxel : float
@@ -148,11 +153,27 @@ class LocalizeOptions:
         )
 
 
+# The laser's wall heading ("points" matcher): the scans over which its precision is
+# measured (about 3 minutes at 5 scans/s), its sigma until 50 scans gave one (about one
+# line's spread about the walls in the training offices, 0.52-0.57 degrees with true poses),
+# and the floor (the bare loop's per-scan disagreement is about 0.03 degrees).
+WALL_SIGMA_WINDOW = 1000
+WALL_SIGMA_SCANS = 50
+WALL_SIGMA_START = math.radians(0.5)
+WALL_SIGMA_MIN = math.radians(0.02)
+# The gate on its disagreement with the match: 3 sigma, and at least 1 degree (a wall
+# direction's drift over a corner or two).
+WALL_GATE_SIGMAS = 3.0
+WALL_GATE_MIN = math.radians(1.0)
+
+
 # The best of a grid of gains by mean position error over three 5-minute runs in training
-# worlds (office:0..2), tools/tune_localize.py: sonar 0.335 m, laser 0.071 m.
+# worlds (office:0..2), tools/tune_localize.py: sonar 0.335 m. The laser's a4 (its points
+# matcher uses no other gain; a1 and a3 are the grid matcher's): office:0..3, a4 0, 0.1 and
+# 0.3 all 0.011 m, 1 0.015 m, 10 0.017 m; the largest of the best.
 TUNED: dict[str, dict[str, float]] = {
     "sonar": {"a1": 200.0, "a2": 8.0, "a3": 0.3, "a4": 3.0},
-    "laser": {"a1": 1000.0, "a2": 8.0, "a3": 3.0, "a4": 1.0},
+    "laser": {"a1": 1000.0, "a2": 8.0, "a3": 3.0, "a4": 0.3},
 }
 
 
@@ -582,11 +603,12 @@ class Tracker:
         self._match: MatchField | None = None
         self._field_at = 0
         self.points_mode = options.matcher == "points"
-        self.use_walls = options.walls and options.a4 > 0 and not self.points_mode
+        self.use_walls = options.walls and options.a4 > 0
         self.use_map = options.map_matching and options.a3 > 0 and not self.points_mode
         self._cloud = PointMap(options.point_voxel) if self.points_mode else None
         self._target: CloudTarget | None = None
         self._target_at: tuple[int, Pose] | None = None
+        self._wall_misfit: deque[float] = deque(maxlen=WALL_SIGMA_WINDOW)
         # Lines through five or more adjacent readings ([Thr98]); for a laser's dense beams, as
         # many as span 10 degrees, so that a line is long enough to give a direction.
         spacing = abs(float(angles[1] - angles[0])) if len(angles) > 1 else math.pi
@@ -611,7 +633,13 @@ class Tracker:
         )
 
     def _match_points(
-        self, ranges: NDArray[np.float32], prediction: Pose, odom: Pose | None, i: int
+        self,
+        ranges: NDArray[np.float32],
+        prediction: Pose,
+        odom: Pose | None,
+        i: int,
+        lines: NDArray[np.float64] | None = None,
+        theta_wall: float | None = None,
     ) -> Pose:
         """Match the scan's end points against the point map by ICP; add them at the result."""
         assert self._cloud is not None
@@ -634,6 +662,7 @@ class Tracker:
                 self._target = self._cloud.near(prediction, options.point_radius)
                 self._target_at = (i, prediction)
             assert self._target is not None
+            normals = scan_normals(points)
             prior_info = None
             if odom is not None and self._last_odom is not None:
                 # The odometry's uncertainty over this step: 5 cm and 0.02 rad plus a tenth of
@@ -650,18 +679,79 @@ class Tracker:
                 prior=prediction if prior_info is not None else None,
                 prior_information=prior_info,
                 gate=(0.5, 0.1),
+                source_normals=normals,
             )
             ok = (
                 found.inliers * len(points) >= 10
                 and math.isfinite(found.pose.x)
                 and not _too_far(found.pose, prediction, options)
             )
+            if ok and theta_wall is not None and lines is not None and len(lines):
+                found = self._wall_refine(
+                    found, points, normals, prediction, prior_info, lines, theta_wall
+                )
             if ok:
                 pose = found.pose
             else:
                 self.result.diverged += 1
-        self._cloud.add(transform(points, pose))
+        self._cloud.add(transform(points, pose), (pose.x, pose.y))
         return pose
+
+    def _wall_refine(
+        self,
+        found: Match,
+        points: NDArray[np.float64],
+        normals: NDArray[np.float64] | None,
+        prediction: Pose,
+        prior_info: NDArray[np.float64] | None,
+        lines: NDArray[np.float64],
+        theta_wall: float,
+    ) -> Match:
+        """Refine a laser match with the walls' heading, where the walls agree with it.
+
+        The paper's wall term for the laser: the heading at which the scan's lines are
+        parallel or orthogonal to the walls is a measurement of the heading in the building's
+        frame, which the point map, built by the tracker itself, is not (its heading error
+        grows with every corner). It is taken at the match's heading, not the prediction's
+        (odometry can be off by more than the 5 degree window when the robot turns fast
+        between scans, and the lines in the window are then not walls), and used only where it
+        lies within WALL_GATE_SIGMAS of its own measured sigma (and at least WALL_GATE_MIN) of
+        the match. Its weight is ``a4 / sigma^2``, sigma the spread of its disagreement with
+        the match over the recent scans (:meth:`_wall_sigma`), so that a building less square
+        than assumed weakens it by itself.
+        """
+        measured = wall_heading(found.pose.theta, lines, theta_wall)
+        if measured is None or self._target is None:
+            return found
+        misfit = float(wrap_angle(measured[0] - found.pose.theta))
+        sigma = self._wall_sigma()
+        self._wall_misfit.append(abs(misfit))
+        if abs(misfit) > max(WALL_GATE_SIGMAS * sigma, WALL_GATE_MIN):
+            return found
+        refined = icp(
+            self._target,
+            points,
+            found.pose,
+            prior=prediction if prior_info is not None else None,
+            prior_information=prior_info,
+            gate=(0.1, 0.1),
+            heading=(measured[0], self.options.a4 / sigma**2),
+            source_normals=normals,
+        )
+        good = refined.inliers * len(points) >= 10 and math.isfinite(refined.pose.x)
+        return refined if good and not _too_far(refined.pose, prediction, self.options) else found
+
+    def _wall_sigma(self) -> float:
+        """Return the walls' heading measurement's standard deviation, radians.
+
+        1.4826 times the median of its recent absolute disagreements with the tracked heading
+        (the MAD estimate of a Gaussian's sigma, robust to the scans whose lines were not
+        walls), at least WALL_SIGMA_MIN; WALL_SIGMA_START until WALL_SIGMA_SCANS scans gave
+        one.
+        """
+        if len(self._wall_misfit) < WALL_SIGMA_SCANS:
+            return WALL_SIGMA_START
+        return max(1.4826 * float(np.median(self._wall_misfit)), WALL_SIGMA_MIN)
 
     def features(
         self, ranges: NDArray[np.float32], local: NDArray[np.float32]
@@ -737,14 +827,20 @@ class Tracker:
         lines = features.lines
         result.lines += 0 if lines is None else len(lines)
         theta_wall = result.theta_wall
-        if self.use_walls and theta_wall is None and lines is not None:
+        if self.use_walls and theta_wall is None and lines is not None and not self.points_mode:
             # The wall direction comes from the first scans, placed by odometry alone.
             self._init_lines.append(lines + prediction.theta)
             if i + 1 >= options.wall_init_scans:
                 result.theta_wall = wall_direction(np.concatenate(self._init_lines))
         pose = prediction
         if self._cloud is not None:
-            pose = self._match_points(ranges, prediction, odom, i)
+            pose = self._match_points(ranges, prediction, odom, i, lines, theta_wall)
+            if self.use_walls and theta_wall is None and lines is not None:
+                self._init_lines.append(lines + pose.theta)
+                if i + 1 >= options.wall_init_scans:
+                    result.theta_wall = wall_direction(
+                        np.concatenate(self._init_lines), median=True
+                    )
         elif i > 0 and (self.use_map or theta_wall is not None):
             if self.use_map and (self._match is None or i - self._field_at >= options.field_every):
                 self._match, self._field_at = self._field(local, prediction), i

@@ -65,6 +65,40 @@ def scan_points(ranges: NDArray[np.float32], angles: NDArray[np.float64], max_ra
     return np.column_stack([r[keep] * np.cos(a), r[keep] * np.sin(a)])
 
 
+def scan_normals(points: _F, *, window: int = 5, max_span: float = 1.0) -> _F:
+    """Return the unit normals of a scan's end points from their neighbours in beam order.
+
+    PCA over ``window`` consecutive end points centred on each (closed form, as for the
+    map's normals); NaN where the neighbourhood is not line-like or spans more than
+    ``max_span`` metres (a corner, a jump between surfaces, an edge of the scan).
+
+    Parameters
+    ----------
+    points : (N, 2) ndarray of float64
+        End points in beam order (:func:`scan_points`), metres.
+    window : int
+        Odd number of consecutive points per neighbourhood.
+    max_span : float
+        Largest distance between a neighbourhood's first and last point, metres.
+
+    Returns
+    -------
+    (N, 2) ndarray of float64
+        The normals, NaN where unknown.
+    """
+    n = len(points)
+    out = np.full((n, 2), np.nan)
+    if n < window:
+        return out
+    half = window // 2
+    nb = np.lib.stride_tricks.sliding_window_view(points, window, axis=0).transpose(0, 2, 1)
+    normals, ok = _pca_normals(nb)
+    span = np.hypot(*(nb[:, -1] - nb[:, 0]).T)
+    ok &= span <= max_span
+    out[half : n - half][ok] = normals[ok]
+    return out
+
+
 def transform(points: _F, pose: Pose) -> _F:
     """Return ``points`` (in ``pose``'s frame) in the parent frame.
 
@@ -137,6 +171,14 @@ def _pca_normals(nb: _F) -> tuple[_F, NDArray[np.bool_]]:
     return normals, small <= 0.1 * np.maximum(large, 1e-12)
 
 
+# sin(3 degrees): a surface seen at a steeper angle than this shows which side it faces.
+# Chosen on the training offices (localize ATE over office:0-3, 5 minutes, laser: 0.011 m at
+# 1 or 3 degrees, 0.021-0.030 m at 10, 0.08-0.84 m without the check).
+_SIDED = math.sin(math.radians(3.0))
+# cos(30 degrees): the largest angle between a point's normal and its match's.
+_NORMAL_AGREE = math.cos(math.radians(30.0))
+
+
 class CloudTarget:
     """A point cloud prepared for matching: a k-d tree, normals, and a likelihood field.
 
@@ -147,16 +189,22 @@ class CloudTarget:
     normals : (N, 2) ndarray of float64, optional
         Their unit normals, when known; by default estimated by PCA over each point's
         nearest neighbours, keeping the points on line-like surfaces.
+    views : (N, 2) ndarray of float64, optional
+        For each point, the direction from it towards the sensor that saw it. The normals are
+        then turned to face that sensor, and a match pairs a point only with target points
+        whose surface faces the sensor now (see :func:`icp`).
 
     Attributes
     ----------
     points : (N, 2) ndarray of float64
         The points with a usable normal (line-like neighbourhoods), metres.
     normals : (N, 2) ndarray of float64
-        Their unit normals.
+        Their unit normals (facing the sensor that saw them, with ``views``).
+    oriented : bool
+        Whether the normals face their sensors (``views`` was given).
     """
 
-    def __init__(self, points: _F, normals: _F | None = None) -> None:
+    def __init__(self, points: _F, normals: _F | None = None, views: _F | None = None) -> None:
         from scipy.spatial import cKDTree
 
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -167,7 +215,15 @@ class CloudTarget:
             normals, ok = _normals(pts, cKDTree(pts))
         else:
             normals, ok = np.zeros((0, 2)), np.zeros(0, dtype=bool)
-        self.points, self.normals = pts[ok], np.asarray(normals)[ok]
+        normals = np.asarray(normals)
+        self.oriented = views is not None
+        sided = np.zeros(len(pts), dtype=bool)
+        if views is not None:
+            facing = (normals * np.asarray(views).reshape(-1, 2)).sum(axis=1)
+            normals = np.where((facing < 0)[:, None], -normals, normals)
+            # Seen at a grazing angle, the side a point's surface faces is not known.
+            sided = np.abs(facing) > _SIDED
+        self.points, self.normals, self.sided = pts[ok], normals[ok], sided[ok]
         self.tree = cKDTree(self.points) if len(self.points) else None
         self._fields: dict[float, tuple[_F, float, float, float]] = {}
 
@@ -213,10 +269,12 @@ class PointMap:
         self.voxel = voxel
         self._seen: set[int] = set()
         self._chunks: list[_F] = []
+        self._view_chunks: list[_F] = []
         self._all: _F | None = None
+        self._views: _F | None = None
 
-    def add(self, points: _F) -> None:
-        """Add world-frame points (N, 2), metres, to the squares not yet held."""
+    def add(self, points: _F, origin: tuple[float, float]) -> None:
+        """Add world-frame points (N, 2), metres, seen from ``origin``, to new squares."""
         if len(points) == 0:
             return
         keys = np.floor(points / self.voxel).astype(np.int64)
@@ -230,7 +288,11 @@ class PointMap:
                 seen.add(code)
                 fresh[k] = True
         if fresh.any():
-            self._chunks.append(points[fresh])
+            kept = points[fresh]
+            toward = np.asarray(origin, dtype=np.float64) - kept
+            toward /= np.maximum(np.hypot(toward[:, 0], toward[:, 1]), 1e-9)[:, None]
+            self._chunks.append(kept)
+            self._view_chunks.append(toward)
             self._all = None
 
     def near(self, pose: Pose, radius: float) -> CloudTarget:
@@ -240,11 +302,14 @@ class PointMap:
         square: measured on the loop, single-scan normals lost the wall ends and left 0.14 m
         of position error where the map's give 0.04 m.)
         """
-        if self._all is None:
+        if self._all is None or self._views is None:
             self._all = np.concatenate(self._chunks) if self._chunks else np.zeros((0, 2))
+            self._views = (
+                np.concatenate(self._view_chunks) if self._view_chunks else np.zeros((0, 2))
+            )
         pts = self._all
         close = (pts[:, 0] - pose.x) ** 2 + (pts[:, 1] - pose.y) ** 2 <= radius**2
-        return CloudTarget(pts[close])
+        return CloudTarget(pts[close], views=self._views[close])
 
 
 @dataclass(frozen=True)
@@ -297,13 +362,16 @@ def icp(
     gate: tuple[float, float] = (0.5, 0.1),
     iterations: int = 15,
     degenerate: float = 0.02,
+    heading: tuple[float, float] | None = None,
+    source_normals: _F | None = None,
 ) -> Match:
     """Point-to-line ICP of ``source`` (in its own frame) onto ``target`` from ``initial``.
 
-    Minimises sum rho(n_q . (R p + t - q)) / sigma^2 + (pose - prior)^T Lambda (pose - prior),
-    rho the Huber loss at 2 sigma, over the correspondences of each iteration (each source
-    point with its nearest target point within the gate, which shrinks linearly from
-    ``gate[0]`` to ``gate[1]`` metres over the first six iterations; the search stops after
+    Minimises sum rho(n_q . (R p + t - q)) / sigma^2 + (pose - prior)^T Lambda (pose - prior)
+    (+ w (theta - theta_h)^2 with a ``heading`` measurement (theta_h, w)), rho the Huber loss
+    at 2 sigma, over the correspondences of each iteration (each source point with its nearest
+    target point within the gate, which shrinks linearly from ``gate[0]`` to ``gate[1]``
+    metres over the first six iterations; the search stops after
     half the iterations once a step moves less than 0.01 mm and 0.01 mrad).
 
     Parameters
@@ -330,6 +398,13 @@ def icp(
         determine it, and letting noise in the correspondences move the pose there is what
         makes trackers creep along corridors (Zhang et al. 2016, "On degeneracy of
         optimization-based state estimation problems"). 0 keeps every direction.
+    heading : (float, float), optional
+        A measurement of the heading, radians, and its information, 1/rad^2 (the walls'
+        directions, :func:`thrunmap.mapping.walls.wall_heading`).
+    source_normals : (N, 2) ndarray of float64, optional
+        The source points' normals in the source frame (:func:`scan_normals`, NaN where
+        unknown): a point is matched only to a target point whose normal lies within 30
+        degrees of its own.
 
     Returns
     -------
@@ -343,7 +418,7 @@ def icp(
     for it in range(iterations):
         done = it + 1
         g = gate[0] + (gate[1] - gate[0]) * min(1.0, it / 6)
-        inl, res, jac = _linearise(target, source, x, g)
+        inl, res, jac = _linearise(target, source, x, g, source_normals)
         if inl.sum() < 3:
             break
         # Huber weights at 2 sigma.
@@ -357,6 +432,9 @@ def icp(
             d[2] = float(wrap_angle(d[2]))
             hess = hess + prior_information
             grad = grad + prior_information @ d
+        if heading is not None:
+            hess = hess + np.diag([0.0, 0.0, heading[1]])
+            grad = grad + np.array([0.0, 0.0, heading[1] * float(wrap_angle(x[2] - heading[0]))])
         try:
             step = -np.linalg.solve(hess + 1e-9 * np.eye(3), grad)
         except np.linalg.LinAlgError:
@@ -365,14 +443,14 @@ def icp(
         if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5 and it >= iterations // 2:
             break
     # The fit at the final pose, with the final gate.
-    inl, res, jac = _linearise(target, source, x, gate[1])
+    inl, res, jac = _linearise(target, source, x, gate[1], source_normals)
     rms = float(np.sqrt(np.mean(res**2))) if inl.any() else math.inf
     pose = Pose(float(x[0]), float(x[1]), float(wrap_angle(x[2])))
     return Match(pose, float(inl.mean()), rms, jac.T @ jac, done)
 
 
 def _linearise(
-    target: CloudTarget, source: _F, x: _F, gate: float
+    target: CloudTarget, source: _F, x: _F, gate: float, source_normals: _F | None = None
 ) -> tuple[NDArray[np.bool_], _F, _F]:
     """Correspondences within ``gate`` at pose ``x``, their point-to-line residuals, Jacobian.
 
@@ -386,6 +464,26 @@ def _linearise(
     wy = x[1] + s * px + c * py
     dist, idx = target.tree.query(np.column_stack([wx, wy]), distance_upper_bound=gate)
     inl = np.isfinite(dist)
+    if target.oriented:
+        # A surface seen from its other side (the far face of a thin wall, seen from the
+        # next room) is no match for a point the sensor sees now: without this, the near
+        # face of a wall seen for the first time is pulled onto its far face, a wall's
+        # thickness away, and the heading with it. Only clear cases count, either way: a
+        # surface seen or seen now at a grazing angle may face either side.
+        near = np.where(inl, idx, 0)
+        nb = target.normals[near]
+        tx, ty = x[0] - wx, x[1] - wy
+        facing = (nb[:, 0] * tx + nb[:, 1] * ty) / np.maximum(np.hypot(tx, ty), 1e-9)
+        inl &= ~(target.sided[near] & (facing < -_SIDED))
+    if source_normals is not None:
+        # A point and its match must lie on surfaces of about the same direction: a wall's
+        # end matched to the wall round the corner, or to a normal that PCA tilted there,
+        # pulls along the first wall, the direction a corridor leaves weakest.
+        near = np.where(inl, idx, 0)
+        nt = target.normals[near]
+        snx, sny = source_normals[:, 0], source_normals[:, 1]
+        agree = np.abs((c * snx - s * sny) * nt[:, 0] + (s * snx + c * sny) * nt[:, 1])
+        inl &= ~(agree < _NORMAL_AGREE)  # NaN (no source normal) keeps the match
     q = target.points[idx[inl]]
     n = target.normals[idx[inl]]
     res = n[:, 0] * (wx[inl] - q[:, 0]) + n[:, 1] * (wy[inl] - q[:, 1])

@@ -18,10 +18,21 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["fold", "scan_lines", "scan_lines_block", "wall_direction", "wall_term"]
+__all__ = [
+    "fold",
+    "scan_lines",
+    "scan_lines_block",
+    "wall_direction",
+    "wall_heading",
+    "wall_term",
+]
 
 _QUARTER = math.pi / 2
 _WINDOW = math.radians(15.0)
+
+# Lines farther than this from the wall directions are not walls of the grid (furniture, a
+# skewed wall, a corner's two sides in one window) and say nothing about the heading.
+HEADING_WINDOW = math.radians(5.0)
 
 
 def fold(angle: NDArray[np.float64] | float) -> NDArray[np.float64]:
@@ -129,7 +140,7 @@ def scan_lines_block(
     return np.split(folded, np.cumsum(keep.sum(axis=1))[:-1])
 
 
-def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:
+def wall_direction(line_angles_world: NDArray[np.float64], *, median: bool = False) -> float | None:
     """Estimate the dominant wall direction modulo 90 degrees ([Thr98] section 2.3).
 
     The circular mean of four times the angles, then the mean again over the lines within 15
@@ -139,6 +150,10 @@ def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:
     ----------
     line_angles_world : (L,) ndarray of float64
         Line directions, radians, world frame.
+    median : bool
+        Refine with the median instead of the mean. For the laser's precise lines: the few
+        windows that span a corner tilt the mean (loop, first 25 scans at the true poses: mean
+        -0.14 degrees, median 0.001).
 
     Returns
     -------
@@ -155,8 +170,49 @@ def wall_direction(line_angles_world: NDArray[np.float64]) -> float | None:
     first = math.atan2(s, c) / 4.0
     near = a[np.abs(fold(a - first)) <= _WINDOW]
     if len(near):
-        first += float(np.mean(fold(near - first)))
+        first += float(np.median(fold(near - first)) if median else np.mean(fold(near - first)))
     return float(fold(first))
+
+
+def wall_heading(
+    theta: float,
+    line_angles: NDArray[np.float64],
+    theta_wall: float,
+    *,
+    window: float = HEADING_WINDOW,
+    min_lines: int = 3,
+) -> tuple[float, int] | None:
+    """Return the heading that lines the scan's lines up with the walls, and the lines used.
+
+    The heading is ``theta - median(Delta)`` over the lines whose ``Delta = theta + psi -
+    theta_wall`` (folded into [-45, 45) degrees) lies within ``window``; it does not depend on
+    ``theta`` as long as ``theta`` is within ``window`` of the truth. The median, because the
+    windows spanning a corner or a door jamb give stray directions.
+
+    Parameters
+    ----------
+    theta : float
+        The predicted heading, radians, world frame.
+    line_angles : (L,) ndarray of float64
+        Directions psi of the scan's lines, radians, robot frame.
+    theta_wall : float
+        The wall direction, radians, world frame.
+    window : float
+        Largest ``|Delta|`` of a line that counts, radians.
+    min_lines : int
+        Fewest lines that give a heading.
+
+    Returns
+    -------
+    (float, int) or None
+        The heading (radians, ``theta``'s branch) and the number of lines within the window;
+        None when fewer than ``min_lines`` are.
+    """
+    delta = fold(theta + np.asarray(line_angles) - theta_wall)
+    near = delta[np.abs(delta) <= window]
+    if len(near) < min_lines:
+        return None
+    return theta - float(np.median(near)), len(near)
 
 
 def wall_term(
