@@ -546,3 +546,31 @@ def test_smoothing_never_worsens_sample_logs(
     assert sm["keyframes"] > 0
     assert sm["closures_accepted"] + sum(sm["closures_rejected"].values()) == sm["closures_matched"]
     assert report["localized"]["ate_rmse"] <= report["forward"]["ate_rmse"] + 1e-9
+
+
+def test_compiled_match_gives_the_numpy_path_correspondences(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import thrunmap.mapping.scanmatch as scanmatch
+
+    if scanmatch._match_kernel() is None:
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(3)
+    inside = wall_points(ROOM, 0.01)
+    views = _views_towards(inside, (2.0, 2.0))
+    # Some of the views reversed: those points' surfaces face away from the sensor.
+    views[rng.random(len(views)) < 0.2] *= -1
+    target = CloudTarget(inside, views=views)
+    source = transform(wall_points(ROOM, 0.013), ROOM_TRUE.inverse())
+    source += rng.normal(0.0, 0.01, source.shape)
+    normals = scan_normals(source)
+    x = np.array([ROOM_TRUE.x + 0.03, ROOM_TRUE.y - 0.02, ROOM_TRUE.theta + 0.01])
+    for sn in (normals, None):
+        compiled = scanmatch._linearise(target, source, x, 0.1, sn)
+        monkeypatch.setattr(scanmatch, "_match_kernel", lambda: None)
+        reference = scanmatch._linearise(target, source, x, 0.1, sn)
+        monkeypatch.undo()
+        assert compiled[0].sum() > 100
+        assert (compiled[0] == reference[0]).all()
+        np.testing.assert_allclose(compiled[1], reference[1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(compiled[2], reference[2], rtol=0, atol=1e-12)

@@ -18,7 +18,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any, NamedTuple
 
@@ -31,7 +31,17 @@ from ..jit import loader
 from ..sensing.local_grid import Interpreter
 from ..threads import ahead
 from .occupancy import OccupancyGrid, Sample
-from .scanmatch import CloudTarget, Match, PointMap, icp, scan_normals, scan_points, transform
+from .scanmatch import (
+    DEGENERATE,
+    CloudTarget,
+    Match,
+    PointMap,
+    drop_degenerate,
+    icp,
+    scan_normals,
+    scan_points,
+    transform,
+)
 from .walls import scan_lines_block, wall_direction, wall_heading, wall_term
 
 __all__ = [
@@ -161,6 +171,8 @@ WALL_SIGMA_WINDOW = 1000
 WALL_SIGMA_SCANS = 50
 WALL_SIGMA_START = math.radians(0.5)
 WALL_SIGMA_MIN = math.radians(0.02)
+# icp's sigma of a point-to-line residual (its default), metres.
+ICP_SIGMA = 0.03
 # The gate on its disagreement with the match: 3 sigma, and at least 1 degree (a wall
 # direction's drift over a corner or two).
 WALL_GATE_SIGMAS = 3.0
@@ -728,18 +740,31 @@ class Tracker:
         self._wall_misfit.append(abs(misfit))
         if abs(misfit) > max(WALL_GATE_SIGMAS * sigma, WALL_GATE_MIN):
             return found
-        refined = icp(
-            self._target,
-            points,
-            found.pose,
-            prior=prediction if prior_info is not None else None,
-            prior_information=prior_info,
-            gate=(0.1, 0.1),
-            heading=(measured[0], self.options.a4 / sigma**2),
-            source_normals=normals,
+        # The match and the measurement combined as two Gaussians, by one Gauss-Newton step
+        # at the match's correspondences: its information (the point-to-line residuals' at
+        # ICP's sigma, and the odometry prior's) and the measurement's on the heading. The
+        # heading's correlation with the position moves the position with it. (A second ICP
+        # from the match gave the same poses to a few millimetres at 1.4 times the cost.)
+        weight = self.options.a4 / sigma**2
+        # (ICP's own rule for a direction the scan does not determine: left to the prior.)
+        info, _ = drop_degenerate(found.information / ICP_SIGMA**2, np.zeros(3), DEGENERATE)
+        if prior_info is not None:
+            info = info + prior_info
+        info[2, 2] += weight
+        try:
+            step = np.linalg.solve(info, np.array([0.0, 0.0, weight * misfit]))
+        except np.linalg.LinAlgError:
+            return found
+        pose = Pose(
+            found.pose.x + float(step[0]),
+            found.pose.y + float(step[1]),
+            float(wrap_angle(found.pose.theta + float(step[2]))),
         )
-        good = refined.inliers * len(points) >= 10 and math.isfinite(refined.pose.x)
-        return refined if good and not _too_far(refined.pose, prediction, self.options) else found
+        if not all(map(math.isfinite, (pose.x, pose.y, pose.theta))):
+            return found
+        if _too_far(pose, prediction, self.options):
+            return found
+        return replace(found, pose=pose)
 
     def _wall_sigma(self) -> float:
         """Return the walls' heading measurement's standard deviation, radians.

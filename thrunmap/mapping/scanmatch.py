@@ -22,18 +22,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import Pose, wrap_angle
+from ..jit import loader
 
 __all__ = [
+    "DEGENERATE",
     "CloudTarget",
     "Match",
     "PointMap",
     "correlative_search",
+    "drop_degenerate",
     "icp",
+    "scan_normals",
     "scan_points",
     "transform",
     "voxel_filter",
@@ -91,11 +96,32 @@ def scan_normals(points: _F, *, window: int = 5, max_span: float = 1.0) -> _F:
     if n < window:
         return out
     half = window // 2
-    nb = np.lib.stride_tricks.sliding_window_view(points, window, axis=0).transpose(0, 2, 1)
-    normals, ok = _pca_normals(nb)
-    span = np.hypot(*(nb[:, -1] - nb[:, 0]).T)
-    ok &= span <= max_span
-    out[half : n - half][ok] = normals[ok]
+    # The window's moments by differences of running sums (the same closed form as
+    # _pca_normals, without an (n, window, 2) copy): a scan's few hundred points cost
+    # microseconds.
+    x = points[:, 0] - points[:, 0].mean()
+    y = points[:, 1] - points[:, 1].mean()
+
+    def window_sum(v: _F) -> _F:
+        c = np.concatenate(([0.0], np.cumsum(v)))
+        return c[window:] - c[:-window]
+
+    sx, sy = window_sum(x) / window, window_sum(y) / window
+    sxx = window_sum(x * x) / window - sx * sx
+    syy = window_sum(y * y) / window - sy * sy
+    sxy = window_sum(x * y) / window - sx * sy
+    half_tr = 0.5 * (sxx + syy)
+    disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy**2, 0.0))
+    small, large = half_tr - disc, half_tr + disc
+    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    span = np.hypot(
+        points[window - 1 :, 0] - points[: n - window + 1, 0],
+        points[window - 1 :, 1] - points[: n - window + 1, 1],
+    )
+    ok = (small <= 0.1 * np.maximum(large, 1e-12)) & (span <= max_span)
+    mid = out[half : n - half]
+    mid[ok, 0] = -np.sin(angle[ok])
+    mid[ok, 1] = np.cos(angle[ok])
     return out
 
 
@@ -175,6 +201,9 @@ def _pca_normals(nb: _F) -> tuple[_F, NDArray[np.bool_]]:
 # Chosen on the training offices (localize ATE over office:0-3, 5 minutes, laser: 0.011 m at
 # 1 or 3 degrees, 0.021-0.030 m at 10, 0.08-0.84 m without the check).
 _SIDED = math.sin(math.radians(3.0))
+_SIDED2 = _SIDED**2
+# icp's default for a translation direction left to the prior (see its ``degenerate``).
+DEGENERATE = 0.02
 # cos(30 degrees): the largest angle between a point's normal and its match's.
 _NORMAL_AGREE = math.cos(math.radians(30.0))
 
@@ -361,7 +390,7 @@ def icp(
     sigma: float = 0.03,
     gate: tuple[float, float] = (0.5, 0.1),
     iterations: int = 15,
-    degenerate: float = 0.02,
+    degenerate: float = DEGENERATE,
     heading: tuple[float, float] | None = None,
     source_normals: _F | None = None,
 ) -> Match:
@@ -426,7 +455,7 @@ def icp(
         w = np.where(a <= 2 * sigma, 1.0, 2 * sigma / np.maximum(a, 1e-12))
         hess = (jac * w[:, None]).T @ jac / sigma**2
         grad = (jac * w[:, None]).T @ res / sigma**2
-        hess, grad = _drop_degenerate(hess, grad, degenerate)
+        hess, grad = drop_degenerate(hess, grad, degenerate)
         if prior is not None and prior_information is not None:
             d = x - np.array([prior.x, prior.y, prior.theta])
             d[2] = float(wrap_angle(d[2]))
@@ -460,41 +489,106 @@ def _linearise(
     assert target.tree is not None
     px, py = source[:, 0], source[:, 1]
     c, s = math.cos(x[2]), math.sin(x[2])
-    wx = x[0] + c * px - s * py
-    wy = x[1] + s * px + c * py
-    dist, idx = target.tree.query(np.column_stack([wx, wy]), distance_upper_bound=gate)
-    inl = np.isfinite(dist)
+    world = source @ np.array([[c, s], [-s, c]])
+    world += (x[0], x[1])
+    wx, wy = world[:, 0], world[:, 1]
+    dist, idx = target.tree.query(world, distance_upper_bound=gate)
+    kernel = _match_kernel()
+    if kernel is not None:
+        no_normals = source_normals is None
+        inl = np.zeros(len(source), dtype=np.bool_)
+        res = np.empty(len(source))
+        jac = np.empty((len(source), 3))
+        count = kernel(
+            source, world, dist, idx, target.points, target.normals, target.sided,
+            target.oriented, source if no_normals else source_normals, not no_normals,
+            x[0], x[1], c, s, gate, _SIDED2, _NORMAL_AGREE, inl, res, jac,
+        )  # fmt: skip
+        return inl, res[:count], jac[:count]
+    found = np.flatnonzero(dist <= gate)
+    j = idx[found]
+    n = target.normals[j]
+    keep = np.ones(len(found), dtype=bool)
     if target.oriented:
         # A surface seen from its other side (the far face of a thin wall, seen from the
         # next room) is no match for a point the sensor sees now: without this, the near
         # face of a wall seen for the first time is pulled onto its far face, a wall's
         # thickness away, and the heading with it. Only clear cases count, either way: a
         # surface seen or seen now at a grazing angle may face either side.
-        near = np.where(inl, idx, 0)
-        nb = target.normals[near]
-        tx, ty = x[0] - wx, x[1] - wy
-        facing = (nb[:, 0] * tx + nb[:, 1] * ty) / np.maximum(np.hypot(tx, ty), 1e-9)
-        inl &= ~(target.sided[near] & (facing < -_SIDED))
+        tx, ty = x[0] - wx[found], x[1] - wy[found]
+        facing = n[:, 0] * tx + n[:, 1] * ty
+        # facing / |t| < -sin(3 deg), without the square root.
+        keep &= ~(
+            target.sided[j] & (facing < 0) & (facing * facing > _SIDED2 * (tx * tx + ty * ty))
+        )
     if source_normals is not None:
         # A point and its match must lie on surfaces of about the same direction: a wall's
         # end matched to the wall round the corner, or to a normal that PCA tilted there,
         # pulls along the first wall, the direction a corridor leaves weakest.
-        near = np.where(inl, idx, 0)
-        nt = target.normals[near]
-        snx, sny = source_normals[:, 0], source_normals[:, 1]
-        agree = np.abs((c * snx - s * sny) * nt[:, 0] + (s * snx + c * sny) * nt[:, 1])
-        inl &= ~(agree < _NORMAL_AGREE)  # NaN (no source normal) keeps the match
-    q = target.points[idx[inl]]
-    n = target.normals[idx[inl]]
-    res = n[:, 0] * (wx[inl] - q[:, 0]) + n[:, 1] * (wy[inl] - q[:, 1])
-    dth_x = -s * px[inl] - c * py[inl]
-    dth_y = c * px[inl] - s * py[inl]
-    jac = np.column_stack([n[:, 0], n[:, 1], n[:, 0] * dth_x + n[:, 1] * dth_y])
+        snx, sny = source_normals[found, 0], source_normals[found, 1]
+        agree = np.abs((c * snx - s * sny) * n[:, 0] + (s * snx + c * sny) * n[:, 1])
+        keep &= ~(agree < _NORMAL_AGREE)  # NaN (no source normal) keeps the match
+    if not keep.all():
+        found, j, n = found[keep], j[keep], n[keep]
+    inl = np.zeros(len(source), dtype=bool)
+    inl[found] = True
+    q = target.points[j]
+    res = n[:, 0] * (wx[found] - q[:, 0]) + n[:, 1] * (wy[found] - q[:, 1])
+    fx, fy = px[found], py[found]
+    jac = np.empty((len(found), 3))
+    jac[:, 0] = n[:, 0]
+    jac[:, 1] = n[:, 1]
+    jac[:, 2] = n[:, 0] * (-s * fx - c * fy) + n[:, 1] * (c * fx - s * fy)
     return inl, res, jac
 
 
-def _drop_degenerate(hess: _F, grad: _F, ratio: float) -> tuple[_F, _F]:
-    """Remove from the normal equations a translation direction the scan does not determine."""
+def _match_loop(
+    source: Any, world: Any, dist: Any, idx: Any, points: Any, normals: Any, sided: Any,
+    oriented: bool, source_normals: Any, use_normals: bool, x0: float, y0: float, c: float,
+    s: float, gate: float, sided2: float, agree_min: float, inl: Any, res: Any, jac: Any,
+) -> int:  # fmt: skip
+    """Do :func:`_linearise`'s work after the k-d tree query, compiled.
+
+    The same checks, residuals and Jacobian rows, in source order (numpy spends most of its
+    time there on small arrays' overheads: a scan has a few hundred points). Returns the
+    number of rows written.
+    """
+    k = 0
+    for i in range(len(source)):
+        if not dist[i] <= gate:
+            continue
+        j = idx[i]
+        nx, ny = normals[j, 0], normals[j, 1]
+        wx, wy = world[i, 0], world[i, 1]
+        if oriented and sided[j]:
+            tx, ty = x0 - wx, y0 - wy
+            facing = nx * tx + ny * ty
+            if facing < 0 and facing * facing > sided2 * (tx * tx + ty * ty):
+                continue
+        if use_normals:
+            snx, sny = source_normals[i, 0], source_normals[i, 1]
+            agree = abs((c * snx - s * sny) * nx + (s * snx + c * sny) * ny)
+            if agree < agree_min:  # False for NaN: no source normal keeps the match
+                continue
+        inl[i] = True
+        res[k] = nx * (wx - points[j, 0]) + ny * (wy - points[j, 1])
+        px, py = source[i, 0], source[i, 1]
+        jac[k, 0] = nx
+        jac[k, 1] = ny
+        jac[k, 2] = nx * (-s * px - c * py) + ny * (c * px - s * py)
+        k += 1
+    return k
+
+
+_match_kernel = loader(_match_loop)
+
+
+def drop_degenerate(hess: _F, grad: _F, ratio: float) -> tuple[_F, _F]:
+    """Remove from the normal equations a translation direction the scan does not determine.
+
+    The direction of the translation block's smallest eigenvalue, where that is below ``ratio``
+    of the largest: (H, g) projected onto its complement (see :func:`icp`).
+    """
     if ratio <= 0:
         return hess, grad
     a, b, c = hess[0, 0], hess[0, 1], hess[1, 1]
