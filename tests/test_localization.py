@@ -340,7 +340,7 @@ def test_laser_tour_of_the_loop_stays_consistent(tmp_path: Path) -> None:
     log = tmp_path / "loop.mcap"
     simulate_to_log("loop", log, SimConfig(seed=2, laser=LaserModel()))
     report = localize_log(log, tmp_path / "loc", LocalizeJob(sensor="laser")).as_dict()
-    # Measured: 0.061 m (seeds 1-15: 0.027-0.128 m); 0.22 m in the previous release, 0.21
+    # Measured: 0.060 m (seeds 1-15: 0.024-0.162 m); 0.22 m in the previous release, 0.21
     # m without the walls' heading (a4 = 0).
     assert report["localized"]["max_position"] < 0.2
     assert report["diverged"] == 0
