@@ -33,6 +33,7 @@ from ..threads import ahead
 from .occupancy import OccupancyGrid, Sample
 from .scanmatch import (
     DEGENERATE,
+    ICP_SIGMA,
     CloudTarget,
     Match,
     PointMap,
@@ -171,8 +172,6 @@ WALL_SIGMA_WINDOW = 1000
 WALL_SIGMA_SCANS = 50
 WALL_SIGMA_START = math.radians(0.5)
 WALL_SIGMA_MIN = math.radians(0.02)
-# icp's sigma of a point-to-line residual (its default), metres.
-ICP_SIGMA = 0.03
 # The gate on its disagreement with the match: 3 sigma, and at least 1 degree (a wall
 # direction's drift over a corner or two).
 WALL_GATE_SIGMAS = 3.0
@@ -699,9 +698,7 @@ class Tracker:
                 and not _too_far(found.pose, prediction, options)
             )
             if ok and theta_wall is not None and lines is not None and len(lines):
-                found = self._wall_refine(
-                    found, points, normals, prediction, prior_info, lines, theta_wall
-                )
+                found = self._wall_refine(found, prediction, prior_info, lines, theta_wall)
             if ok:
                 pose = found.pose
             else:
@@ -712,8 +709,6 @@ class Tracker:
     def _wall_refine(
         self,
         found: Match,
-        points: NDArray[np.float64],
-        normals: NDArray[np.float64] | None,
         prediction: Pose,
         prior_info: NDArray[np.float64] | None,
         lines: NDArray[np.float64],
@@ -733,7 +728,7 @@ class Tracker:
         than assumed weakens it by itself.
         """
         measured = wall_heading(found.pose.theta, lines, theta_wall)
-        if measured is None or self._target is None:
+        if measured is None:
             return found
         misfit = float(wrap_angle(measured[0] - found.pose.theta))
         sigma = self._wall_sigma()
@@ -744,7 +739,8 @@ class Tracker:
         # at the match's correspondences: its information (the point-to-line residuals' at
         # ICP's sigma, and the odometry prior's) and the measurement's on the heading. The
         # heading's correlation with the position moves the position with it. (A second ICP
-        # from the match gave the same poses to a few millimetres at 1.4 times the cost.)
+        # from the match, with the measurement as a prior, gave the same tours at 1.4 times
+        # the cost.)
         weight = self.options.a4 / sigma**2
         # (ICP's own rule for a direction the scan does not determine: left to the prior.)
         info, _ = drop_degenerate(found.information / ICP_SIGMA**2, np.zeros(3), DEGENERATE)
@@ -852,20 +848,9 @@ class Tracker:
         lines = features.lines
         result.lines += 0 if lines is None else len(lines)
         theta_wall = result.theta_wall
-        if self.use_walls and theta_wall is None and lines is not None and not self.points_mode:
-            # The wall direction comes from the first scans, placed by odometry alone.
-            self._init_lines.append(lines + prediction.theta)
-            if i + 1 >= options.wall_init_scans:
-                result.theta_wall = wall_direction(np.concatenate(self._init_lines))
         pose = prediction
         if self._cloud is not None:
             pose = self._match_points(ranges, prediction, odom, i, lines, theta_wall)
-            if self.use_walls and theta_wall is None and lines is not None:
-                self._init_lines.append(lines + pose.theta)
-                if i + 1 >= options.wall_init_scans:
-                    result.theta_wall = wall_direction(
-                        np.concatenate(self._init_lines), median=True
-                    )
         elif i > 0 and (self.use_map or theta_wall is not None):
             if self.use_map and (self._match is None or i - self._field_at >= options.field_every):
                 self._match, self._field_at = self._field(local, prediction), i
@@ -890,6 +875,16 @@ class Tracker:
                 result.diverged += 1
             else:
                 pose = found
+        if self.use_walls and theta_wall is None and lines is not None:
+            # The wall direction comes from the first scans: placed by odometry alone for the
+            # grid matcher ([Thr98]); at their matched poses, by the median, for the laser's
+            # ICP, whose precise lines show the odometry's heading error and the corner
+            # windows' pull on the mean.
+            self._init_lines.append(lines + (pose.theta if self.points_mode else prediction.theta))
+            if i + 1 >= options.wall_init_scans:
+                result.theta_wall = wall_direction(
+                    np.concatenate(self._init_lines), median=self.points_mode
+                )
         if i > 0:
             assert self.est is not None
             self._last_step = pose.relative_to(self.est)

@@ -32,6 +32,7 @@ from ..jit import loader
 
 __all__ = [
     "DEGENERATE",
+    "ICP_SIGMA",
     "CloudTarget",
     "Match",
     "PointMap",
@@ -96,9 +97,8 @@ def scan_normals(points: _F, *, window: int = 5, max_span: float = 1.0) -> _F:
     if n < window:
         return out
     half = window // 2
-    # The window's moments by differences of running sums (the same closed form as
-    # _pca_normals, without an (n, window, 2) copy): a scan's few hundred points cost
-    # microseconds.
+    # The window's moments by differences of running sums (without _pca_normals' (n, window,
+    # 2) copy): a scan's few hundred points cost microseconds.
     x = points[:, 0] - points[:, 0].mean()
     y = points[:, 1] - points[:, 1].mean()
 
@@ -110,18 +110,13 @@ def scan_normals(points: _F, *, window: int = 5, max_span: float = 1.0) -> _F:
     sxx = window_sum(x * x) / window - sx * sx
     syy = window_sum(y * y) / window - sy * sy
     sxy = window_sum(x * y) / window - sx * sy
-    half_tr = 0.5 * (sxx + syy)
-    disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy**2, 0.0))
-    small, large = half_tr - disc, half_tr + disc
-    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    normals, ok = _scatter_normals(sxx, syy, sxy)
     span = np.hypot(
         points[window - 1 :, 0] - points[: n - window + 1, 0],
         points[window - 1 :, 1] - points[: n - window + 1, 1],
     )
-    ok = (small <= 0.1 * np.maximum(large, 1e-12)) & (span <= max_span)
-    mid = out[half : n - half]
-    mid[ok, 0] = -np.sin(angle[ok])
-    mid[ok, 1] = np.cos(angle[ok])
+    ok &= span <= max_span
+    out[half : n - half][ok] = normals[ok]
     return out
 
 
@@ -188,6 +183,11 @@ def _pca_normals(nb: _F) -> tuple[_F, NDArray[np.bool_]]:
     sxx = (centred[..., 0] ** 2).mean(axis=1)
     syy = (centred[..., 1] ** 2).mean(axis=1)
     sxy = (centred[..., 0] * centred[..., 1]).mean(axis=1)
+    return _scatter_normals(sxx, syy, sxy)
+
+
+def _scatter_normals(sxx: _F, syy: _F, sxy: _F) -> tuple[_F, NDArray[np.bool_]]:
+    """Return the normals of 2 x 2 scatter matrices (closed form), and which are line-like."""
     half_tr = 0.5 * (sxx + syy)
     disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy**2, 0.0))
     small, large = half_tr - disc, half_tr + disc
@@ -202,7 +202,9 @@ def _pca_normals(nb: _F) -> tuple[_F, NDArray[np.bool_]]:
 # 1 or 3 degrees, 0.021-0.030 m at 10, 0.08-0.84 m without the check).
 _SIDED = math.sin(math.radians(3.0))
 _SIDED2 = _SIDED**2
-# icp's default for a translation direction left to the prior (see its ``degenerate``).
+# icp's defaults: a point-to-line residual's sigma (metres), and the share of information
+# below which a translation direction is left to the prior (see its ``degenerate``).
+ICP_SIGMA = 0.03
 DEGENERATE = 0.02
 # cos(30 degrees): the largest angle between a point's normal and its match's.
 _NORMAL_AGREE = math.cos(math.radians(30.0))
@@ -322,7 +324,7 @@ class PointMap:
             toward /= np.maximum(np.hypot(toward[:, 0], toward[:, 1]), 1e-9)[:, None]
             self._chunks.append(kept)
             self._view_chunks.append(toward)
-            self._all = None
+            self._all = self._views = None
 
     def near(self, pose: Pose, radius: float) -> CloudTarget:
         """Return the points within ``radius`` of ``pose`` as a target, normals from the map.
@@ -331,7 +333,7 @@ class PointMap:
         square: measured on the loop, single-scan normals lost the wall ends and left 0.14 m
         of position error where the map's give 0.04 m.)
         """
-        if self._all is None or self._views is None:
+        if self._all is None or self._views is None:  # both None after add()
             self._all = np.concatenate(self._chunks) if self._chunks else np.zeros((0, 2))
             self._views = (
                 np.concatenate(self._view_chunks) if self._view_chunks else np.zeros((0, 2))
@@ -387,20 +389,18 @@ def icp(
     *,
     prior: Pose | None = None,
     prior_information: _F | None = None,
-    sigma: float = 0.03,
+    sigma: float = ICP_SIGMA,
     gate: tuple[float, float] = (0.5, 0.1),
     iterations: int = 15,
     degenerate: float = DEGENERATE,
-    heading: tuple[float, float] | None = None,
     source_normals: _F | None = None,
 ) -> Match:
     """Point-to-line ICP of ``source`` (in its own frame) onto ``target`` from ``initial``.
 
-    Minimises sum rho(n_q . (R p + t - q)) / sigma^2 + (pose - prior)^T Lambda (pose - prior)
-    (+ w (theta - theta_h)^2 with a ``heading`` measurement (theta_h, w)), rho the Huber loss
-    at 2 sigma, over the correspondences of each iteration (each source point with its nearest
-    target point within the gate, which shrinks linearly from ``gate[0]`` to ``gate[1]``
-    metres over the first six iterations; the search stops after
+    Minimises sum rho(n_q . (R p + t - q)) / sigma^2 + (pose - prior)^T Lambda (pose - prior),
+    rho the Huber loss at 2 sigma, over the correspondences of each iteration (each source
+    point with its nearest target point within the gate, which shrinks linearly from
+    ``gate[0]`` to ``gate[1]`` metres over the first six iterations; the search stops after
     half the iterations once a step moves less than 0.01 mm and 0.01 mrad).
 
     Parameters
@@ -427,9 +427,6 @@ def icp(
         determine it, and letting noise in the correspondences move the pose there is what
         makes trackers creep along corridors (Zhang et al. 2016, "On degeneracy of
         optimization-based state estimation problems"). 0 keeps every direction.
-    heading : (float, float), optional
-        A measurement of the heading, radians, and its information, 1/rad^2 (the walls'
-        directions, :func:`thrunmap.mapping.walls.wall_heading`).
     source_normals : (N, 2) ndarray of float64, optional
         The source points' normals in the source frame (:func:`scan_normals`, NaN where
         unknown): a point is matched only to a target point whose normal lies within 30
@@ -461,9 +458,6 @@ def icp(
             d[2] = float(wrap_angle(d[2]))
             hess = hess + prior_information
             grad = grad + prior_information @ d
-        if heading is not None:
-            hess = hess + np.diag([0.0, 0.0, heading[1]])
-            grad = grad + np.array([0.0, 0.0, heading[1] * float(wrap_angle(x[2] - heading[0]))])
         try:
             step = -np.linalg.solve(hess + 1e-9 * np.eye(3), grad)
         except np.linalg.LinAlgError:
