@@ -12,7 +12,14 @@ from thrunmap.io.logs import LogReader
 from thrunmap.io.records import OdomRecord, ScanRecord
 from thrunmap.mapping.localization import LocalizeOptions, MatchField, Objective, descend, localize
 from thrunmap.mapping.occupancy import OccupancyGrid
-from thrunmap.mapping.walls import fold, scan_lines, wall_direction, wall_heading, wall_term
+from thrunmap.mapping.walls import (
+    WallFrame,
+    fold,
+    scan_lines,
+    wall_direction,
+    wall_heading,
+    wall_term,
+)
 from thrunmap.sensing.laser import LaserBeamModel
 from thrunmap.sim.simulator import SimConfig, run_simulation
 from thrunmap.sim.sonar import LaserModel
@@ -106,6 +113,67 @@ def test_wall_direction_median_ignores_a_corner_window() -> None:
     assert mean is not None and median is not None
     assert math.degrees(mean) > 0.9
     assert abs(math.degrees(median)) < 1e-9
+
+
+def _drifting_lines(
+    rng: np.random.Generator, wall: float, drift: tuple[float, float], line_sigma: float
+) -> list[tuple[float, float, np.ndarray]]:
+    """A run's steps: travel, turn, and the lines placed at a drifting odometry heading."""
+    steps, error = [], 0.0
+    for k in range(400):
+        travel, turn = (0.0, 0.0) if k == 0 else (0.12, float(rng.normal(0.0, 0.05)))
+        error += float(
+            rng.normal(0.0, math.sqrt(drift[0] ** 2 * travel + drift[1] ** 2 * abs(turn)))
+        )
+        n = int(rng.integers(0, 5))
+        walls = wall + rng.integers(0, 4, n) * math.pi / 2
+        steps.append((travel, turn, walls + error + rng.normal(0.0, line_sigma, n)))
+    return steps
+
+
+def test_wall_frame_weighs_the_lines_by_how_well_odometry_placed_them() -> None:
+    # Lines seen along a drifting odometry heading: the filter's estimate of the wall
+    # direction in the start's frame beats the first 25 scans' mean, whatever the wall, and
+    # its sigma says how far off it is.
+    drift, line_sigma = (math.radians(0.81), math.radians(0.41)), math.radians(2.2)
+    rng = np.random.default_rng(7)
+    first, filtered, z = [], [], []
+    for _ in range(60):
+        wall = math.radians(float(rng.uniform(-40.0, 40.0)))
+        steps = _drifting_lines(rng, wall, drift, line_sigma)
+        reference = wall_direction(np.concatenate([s[2] for s in steps[:25]]))
+        assert reference is not None
+        frame = WallFrame(reference, line_sigma=line_sigma, drift=drift)
+        for travel, turn, lines in steps:
+            frame.predict(travel, turn)
+            frame.update(lines)
+        first.append(float(fold(reference - wall)))
+        filtered.append(float(fold(frame.direction - wall)))
+        z.append(filtered[-1] / frame.sigma)
+    rms_first, rms_filtered = (
+        np.sqrt(np.mean(np.square(first))),
+        np.sqrt(np.mean(np.square(filtered))),
+    )
+    assert rms_filtered < rms_first
+    # Calibrated: the errors are about one sigma.
+    assert 0.6 < float(np.sqrt(np.mean(np.square(z)))) < 1.5
+    # Lines far off the walls (furniture) are left out.
+    frame = WallFrame(0.0, line_sigma=line_sigma, drift=drift)
+    frame.update(np.radians([0.5, 30.0, -20.0]))
+    assert frame.lines == 1
+
+
+def test_wall_frame_follows_the_odometry_error_but_keeps_the_start() -> None:
+    # Precise lines, and an odometry heading that turns 3 degrees off over the first 50
+    # scans: the estimate stays near the start's wall direction (the first 25 scans' mean is
+    # 0.7 degrees off), and later lines still count.
+    frame = WallFrame(0.0, line_sigma=math.radians(1.0), drift=(math.radians(0.81), 0.0))
+    for k in range(200):
+        frame.predict(0.0 if k == 0 else 0.12, 0.0)
+        error = math.radians(3.0) * min(k / 50.0, 1.0)
+        frame.update(np.array([0.0, math.pi / 2]) + error)
+    assert abs(math.degrees(frame.direction)) < 0.2
+    assert frame.lines == 400
 
 
 def test_wall_heading_lines_the_scan_up_with_the_walls() -> None:
@@ -344,3 +412,21 @@ def test_laser_tour_of_the_loop_stays_consistent(tmp_path: Path) -> None:
     # m without the walls' heading (a4 = 0).
     assert report["localized"]["max_position"] < 0.2
     assert report["diverged"] == 0
+
+
+def test_aligned_errors_take_out_a_turn_of_the_whole_trajectory_and_keep_its_distortion() -> None:
+    # A 60 m straight drive, its start's pose exact and every later pose turned by 0.6 degrees
+    # about it (a wall direction estimated 0.6 degrees off): 0.63 m off at its end, yet no
+    # distortion once aligned; a bend is still seen after alignment.
+    times = [float(k) for k in range(61)]
+    true = [Pose(float(k), 0.0, 0.0) for k in range(61)]
+    truth = Trajectory.of(times, true)
+    turn = Pose(0.0, 0.0, math.radians(0.6))
+    errors = trajectory_errors(times, true[:1] + [turn.compose(p) for p in true[1:]], truth)
+    assert errors is not None
+    assert errors.max_position == pytest.approx(2 * 60 * math.sin(math.radians(0.3)), rel=1e-9)
+    assert errors.aligned_max_position < 1e-9
+    assert errors.aligned_rotation_deg == pytest.approx(-0.6, abs=1e-9)
+    bent = [Pose(p.x, 0.3 if 25 <= p.x <= 35 else 0.0, 0.0) for p in true]
+    errors = trajectory_errors(times, bent, truth)
+    assert errors is not None and errors.aligned_max_position > 0.2

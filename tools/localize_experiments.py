@@ -5,7 +5,9 @@
 - loop (the 60 x 20 m corridor loop), one tour per seed, laser and sonar: how many runs end
   with a final position error under 0.5 m and a consistent map (no pose along the run off by
   0.5 m or more, so no wall of the map is displaced by a robot radius twice over), as [Thr98]
-  counts 5 of 5 laser runs and 2 of 4 sonar runs.
+  counts 5 of 5 laser runs and 2 of 4 sonar runs. Beside it, the wall direction the tracker
+  found and the largest error once the whole run is aligned on the truth by a rigid motion:
+  what is left when the error of the frame (the wall direction's) is taken out.
 
 - What each source contributes: map1 (seed 1, sonar) and the loop (seed 2, laser) localized
   with map matching or the wall term switched off.
@@ -84,6 +86,8 @@ def _one(args: tuple[str, int, str, Path, str]) -> dict[str, Any]:
         "scans": loc["scans"],
         "scans_per_second": loc["scans_per_second"],
         "diverged": loc["diverged"],
+        "theta_wall_deg": loc["theta_wall_deg"],
+        "theta_wall_sigma_deg": loc["theta_wall_sigma_deg"],
         "localized": loc["localized"],
         "dead_reckoning": loc["dead_reckoning"],
         "map_score": loc["map_score"],
@@ -114,9 +118,10 @@ def _map1_table(rows: list[dict[str, Any]]) -> list[str]:
 
 def _loop_table(rows: list[dict[str, Any]]) -> list[str]:
     out = [
-        "| sensor | seed | DR final (m) | localized ATE / max / final (m) | map accuracy loc / "
-        "true poses | final < 0.5 m | consistent (max < 0.5 m) |",
-        "|---|---|---|---|---|---|---|",
+        "| sensor | seed | DR final (m) | localized ATE / max / final (m) | wall direction (deg) "
+        "| aligned max (m) / turn (deg) | map accuracy loc / true poses | final < 0.5 m | "
+        "consistent (max < 0.5 m) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         d, e = r["dead_reckoning"], r["localized"]
@@ -126,17 +131,29 @@ def _loop_table(rows: list[dict[str, Any]]) -> list[str]:
         r["final_ok"], r["consistent"] = ok, consistent
         out.append(
             f"| {r['sensor']} | {r['seed']} | {d['final_position']:.2f} | {e['ate_rmse']:.2f} / "
-            f"{e['max_position']:.2f} / {e['final_position']:.2f} | {s1['accuracy']:.3f} / "
-            f"{s2['accuracy']:.3f} | {'yes' if ok else 'no'} | {'yes' if consistent else 'no'} |"
+            f"{e['max_position']:.2f} / {e['final_position']:.2f} | {_wall(r)} | "
+            f"{e['aligned_max_position']:.2f} / {e['aligned_rotation_deg']:.2f} | "
+            f"{s1['accuracy']:.3f} / {s2['accuracy']:.3f} | {'yes' if ok else 'no'} | "
+            f"{'yes' if consistent else 'no'} |"
         )
     for sensor in ("laser", "sonar"):
         mine = [r for r in rows if r["sensor"] == sensor]
         both = sum(1 for r in mine if r["final_ok"] and r["consistent"])
+        aligned = sum(1 for r in mine if r["localized"]["aligned_max_position"] < CONSISTENT)
         out.append("")
         out.append(
-            f"{sensor}: {both} of {len(mine)} runs end under {FINAL_OK} m with a consistent map."
+            f"{sensor}: {both} of {len(mine)} runs end under {FINAL_OK} m with a consistent map; "
+            f"{aligned} of {len(mine)} stay within {CONSISTENT} m once the whole run is aligned."
         )
     return out
+
+
+def _wall(r: dict[str, Any]) -> str:
+    """The run's wall direction, with its sigma where the tracker gave one."""
+    if r.get("theta_wall_deg") is None:
+        return ""
+    sigma = r.get("theta_wall_sigma_deg")
+    return f"{r['theta_wall_deg']:.2f}" + ("" if sigma is None else f" +- {sigma:.2f}")
 
 
 def _ablation_table(rows: list[dict[str, Any]]) -> list[str]:

@@ -6,6 +6,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 from ..geometry import Pose, wrap_angle
 from ..trajectory import Trajectory
 
@@ -28,6 +30,15 @@ class TrajectoryErrors:
         Absolute heading error at the last covered time, degrees.
     max_heading_deg : float
         Largest absolute heading error, degrees.
+    aligned_rmse : float
+        Position error RMSE after the rigid motion that fits the trajectory best onto the
+        truth (least squares over the positions, as TUM's ATE aligns): what is left is the
+        trajectory's own distortion, not the choice of its frame, metres.
+    aligned_max_position : float
+        Largest position error after that alignment, metres.
+    aligned_rotation_deg : float
+        The alignment's rotation, degrees: how far the whole trajectory is turned against
+        the truth about the start.
     """
 
     ate_rmse: float
@@ -35,6 +46,9 @@ class TrajectoryErrors:
     final_position: float
     final_heading_deg: float
     max_heading_deg: float
+    aligned_rmse: float = 0.0
+    aligned_max_position: float = 0.0
+    aligned_rotation_deg: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         """Return the errors as JSON values (the field names as keys).
@@ -77,6 +91,8 @@ def trajectory_errors(
     base = first.compose(poses[0].inverse())
     errs: list[float] = []
     heads: list[float] = []
+    est: list[tuple[float, float]] = []
+    ref: list[tuple[float, float]] = []
     for t, p in zip(times, poses, strict=True):
         true = truth.at(t)
         if true is None:
@@ -84,12 +100,36 @@ def trajectory_errors(
         q = base.compose(p)
         errs.append(math.hypot(q.x - true.x, q.y - true.y))
         heads.append(abs(float(wrap_angle(q.theta - true.theta))))
+        est.append((q.x, q.y))
+        ref.append((true.x, true.y))
     if not errs:
         return None
+    aligned, rotation = _aligned_errors(np.asarray(est), np.asarray(ref))
     return TrajectoryErrors(
         ate_rmse=math.sqrt(sum(e * e for e in errs) / len(errs)),
         max_position=max(errs),
         final_position=errs[-1],
         final_heading_deg=math.degrees(heads[-1]),
         max_heading_deg=math.degrees(max(heads)),
+        aligned_rmse=float(np.sqrt(np.mean(aligned**2))),
+        aligned_max_position=float(aligned.max()),
+        aligned_rotation_deg=math.degrees(rotation),
     )
+
+
+def _aligned_errors(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, float]:
+    """Return the position errors after the best rigid fit of ``est`` onto ``ref``, and its turn.
+
+    The least-squares rotation and translation between two point sets (Umeyama 1991, without
+    scale), in closed form for the plane: the rotation's angle is the atan2 of the
+    cross-covariance's antisymmetric and symmetric parts.
+    """
+    a = est - est.mean(axis=0)
+    b = ref - ref.mean(axis=0)
+    angle = math.atan2(
+        float((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()),
+        float((a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]).sum()),
+    )
+    c, s = math.cos(angle), math.sin(angle)
+    turned = np.column_stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1]])
+    return np.hypot(*(turned - b).T), angle

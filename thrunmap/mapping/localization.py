@@ -43,7 +43,7 @@ from .scanmatch import (
     scan_points,
     transform,
 )
-from .walls import scan_lines_block, wall_direction, wall_heading, wall_term
+from .walls import WallFrame, scan_lines_block, wall_direction, wall_heading, wall_term
 
 __all__ = [
     "LocalizeOptions",
@@ -56,6 +56,19 @@ __all__ = [
     "localize",
     "matched_cells",
 ]
+
+
+# The odometry's heading random walk (LocalizeOptions.odometry_drift): a differential drive
+# whose wheels each err by 5 mm per square-root metre on a 0.5 m base, the simulator's
+# Pioneer-class default, 0.81 degrees per square-root metre driven and 0.41 per square-root
+# radian turned on the spot. The line sigma of the wall direction's filter: a sonar line
+# scatters 2.2 degrees about the walls within 5 degrees of them (3 degrees over all lines),
+# at the true poses of the training offices (office:0-3), but the lines of consecutive scans
+# repeat the same view and do not average out as independent ones would. 6 degrees was
+# chosen on office:0-11 (RMS error of the wall direction: the first 25 scans' mean 1.24
+# degrees; the filter with 2.2 / 4 / 6 degrees 1.02 / 0.93 / 0.90; docs/localization.md).
+ODOMETRY_DRIFT = (math.radians(0.81), math.radians(0.41))
+WALL_LINE_SIGMA = math.radians(6.0)
 
 
 @dataclass(frozen=True)
@@ -96,7 +109,12 @@ class LocalizeOptions:
     walls : bool
         Use the wall-orientation term.
     wall_init_scans : int
-        Number of first scans whose lines give the wall direction theta_wall.
+        Number of first scans whose lines give the wall direction theta_wall (its first
+        estimate, with the grid matcher and odometry).
+    odometry_drift : tuple of (float, float)
+        The odometry's heading random walk, for the wall direction's estimate: standard
+        deviation per square-root metre of travel and per square-root radian of turning,
+        radians.
     informative : float
         Local cells with P - 0.5 above this take part in the correlation.
     max_correction : tuple of (float, float)
@@ -130,6 +148,7 @@ class LocalizeOptions:
     map_matching: bool = True
     walls: bool = True
     wall_init_scans: int = 25
+    odometry_drift: tuple[float, float] = ODOMETRY_DRIFT
     informative: float = 0.15
     max_correction: tuple[float, float] = (1.0, 0.35)
     step: tuple[float, float] = (0.02, 0.01)
@@ -200,6 +219,9 @@ class LocalizeResult:
         The corrected pose at each scan, in the tracker's frame, metres and radians.
     theta_wall : float or None
         The building's wall direction, radians; None when it was not (yet) estimated.
+    theta_wall_sigma : float or None
+        Its standard deviation, radians, where a :class:`~thrunmap.mapping.walls.WallFrame`
+        estimated it (the grid matcher with odometry); None otherwise.
     diverged : int
         Scans whose search diverged (the prediction was used instead).
     lines : int
@@ -211,6 +233,7 @@ class LocalizeResult:
     times: list[float] = field(default_factory=list)
     poses: list[Pose] = field(default_factory=list)
     theta_wall: float | None = None
+    theta_wall_sigma: float | None = None
     diverged: int = 0
     lines: int = 0
     seconds: float = 0.0
@@ -611,6 +634,10 @@ class Tracker:
         self._last_step = Pose(0.0, 0.0, 0.0)
         self._last_odom: Pose | None = None
         self._init_lines: list[NDArray[np.float64]] = []
+        self._init_steps: list[tuple[float, float, NDArray[np.float64]]] = []
+        self._wall_frame: WallFrame | None = None
+        self._wall_odom: Pose | None = None
+        self._wall_heading = 0.0
         self._match: MatchField | None = None
         self._field_at = 0
         self.points_mode = options.matcher == "points"
@@ -804,6 +831,66 @@ class Tracker:
             cells = matched_cells(local, self.res, self.options)
         return [ScanFeatures(a, b) for a, b in zip(lines, cells, strict=True)]
 
+    def _wall_direction(
+        self,
+        i: int,
+        lines: NDArray[np.float64],
+        pose: Pose,
+        prediction: Pose,
+        odom: Pose | None,
+    ) -> None:
+        """Estimate theta_wall from scan ``i``'s lines (robot frame), into ``result``.
+
+        The laser's ICP: its lines at the first scans' matched poses, by the median; the
+        matched headings are precise, and the median resists the windows spanning a corner.
+        The grid matcher with odometry: a :class:`~thrunmap.mapping.walls.WallFrame` over
+        every scan's lines placed at the odometry's heading, started from the first scans'
+        mean ([Thr98]); sonar headings are held by the wall term itself, so lines placed at
+        them would only confirm the first estimate. Without odometry: the first scans' lines
+        at the predicted poses, as [Thr98] does.
+        """
+        options, result = self.options, self.result
+        if self.points_mode or (odom is None and self._wall_frame is None):
+            if result.theta_wall is None:
+                self._init_lines.append(
+                    lines + (pose.theta if self.points_mode else prediction.theta)
+                )
+                if i + 1 >= options.wall_init_scans:
+                    result.theta_wall = wall_direction(
+                        np.concatenate(self._init_lines), median=self.points_mode
+                    )
+            return
+        if odom is None:
+            return
+        if self._wall_odom is None:
+            # The odometry's heading in the tracker's frame: the first pose's, then odometry's
+            # own turns.
+            self._wall_odom, self._wall_heading = odom, pose.theta
+            travel = turn = 0.0
+        else:
+            rel = odom.relative_to(self._wall_odom)
+            travel, turn = math.hypot(rel.x, rel.y), rel.theta
+            self._wall_odom, self._wall_heading = odom, self._wall_heading + rel.theta
+        placed = lines + self._wall_heading
+        frame = self._wall_frame
+        if frame is None:
+            self._init_steps.append((travel, turn, placed))
+            if len(self._init_steps) < options.wall_init_scans:
+                return
+            first = wall_direction(np.concatenate([z for _, _, z in self._init_steps]))
+            if first is None:
+                return
+            frame = self._wall_frame = WallFrame(
+                first, line_sigma=WALL_LINE_SIGMA, drift=options.odometry_drift
+            )
+            steps, self._init_steps = self._init_steps, []
+        else:
+            steps = [(travel, turn, placed)]
+        for travel, turn, z in steps:
+            frame.predict(travel, turn)
+            frame.update(z)
+        result.theta_wall, result.theta_wall_sigma = frame.direction, frame.sigma
+
     def step(
         self,
         ranges: NDArray[np.float32],
@@ -875,16 +962,8 @@ class Tracker:
                 result.diverged += 1
             else:
                 pose = found
-        if self.use_walls and theta_wall is None and lines is not None:
-            # The wall direction comes from the first scans: placed by odometry alone for the
-            # grid matcher ([Thr98]); at their matched poses, by the median, for the laser's
-            # ICP, whose precise lines show the odometry's heading error and the corner
-            # windows' pull on the mean.
-            self._init_lines.append(lines + (pose.theta if self.points_mode else prediction.theta))
-            if i + 1 >= options.wall_init_scans:
-                result.theta_wall = wall_direction(
-                    np.concatenate(self._init_lines), median=self.points_mode
-                )
+        if self.use_walls and lines is not None:
+            self._wall_direction(i, lines, pose, prediction, odom)
         if i > 0:
             assert self.est is not None
             self._last_step = pose.relative_to(self.est)

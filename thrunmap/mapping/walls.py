@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "WallFrame",
     "fold",
     "scan_lines",
     "scan_lines_block",
@@ -172,6 +173,79 @@ def wall_direction(line_angles_world: NDArray[np.float64], *, median: bool = Fal
     if len(near):
         first += float(np.median(fold(near - first)) if median else np.mean(fold(near - first)))
     return float(fold(first))
+
+
+class WallFrame:
+    """The wall direction in the start's frame, from every scan's lines placed by odometry.
+
+    The wall direction is only known in the frame of the start, where the heading is exact;
+    a tracker that measures it from its own tracked headings confirms whatever it first
+    believed, since those headings are held to it by the wall term. So the lines are placed
+    at the odometry's heading instead, which the tracker does not touch. A line seen at scan
+    k then lies at ``z = W + e_k + v`` (modulo 90 degrees): ``W`` the wall direction in the
+    start's frame, ``e_k`` the odometry's heading error (a random walk from 0 at the start,
+    its variance growing with the travel and the turning) and ``v`` the line's own scatter.
+    A Kalman filter over the two states ``(W, W + e_k)`` gives the best linear estimate of
+    ``W`` from all lines so far: early lines weigh most, and the estimate settles once the
+    odometry's drift outgrows what new lines add. Written here because it is a two-state
+    filter in closed form (ten lines), which no library call would make shorter.
+
+    Parameters
+    ----------
+    reference : float
+        A first estimate of the wall direction, radians (the states are kept relative to it).
+    line_sigma : float
+        Scatter of one line's direction about the walls, radians.
+    drift : tuple of (float, float)
+        The odometry's heading random walk: standard deviation per square-root metre of
+        travel and per square-root radian of turning, radians.
+    prior : float
+        Standard deviation of ``reference``, radians.
+    window : float
+        Lines farther than this from the current wall direction (plus the odometry's error)
+        are not walls of the grid and are left out, radians.
+    """
+
+    def __init__(
+        self,
+        reference: float,
+        *,
+        line_sigma: float,
+        drift: tuple[float, float],
+        prior: float = math.radians(10.0),
+        window: float = HEADING_WINDOW,
+    ) -> None:
+        self.reference, self.line_var, self.drift = reference, line_sigma**2, drift
+        self.window = window
+        self.x = np.zeros(2)
+        self.p = np.full((2, 2), prior**2)
+        self.lines = 0
+
+    def predict(self, travel: float, turn: float) -> None:
+        """Let the odometry's heading error grow by one step of ``travel`` m and ``turn`` rad."""
+        a, b = self.drift
+        self.p[1, 1] += a * a * abs(travel) + b * b * abs(turn)
+
+    def update(self, directions: NDArray[np.float64]) -> None:
+        """Take in one scan's lines, their directions placed at the odometry's heading (rad)."""
+        for z in np.asarray(directions, dtype=np.float64):
+            y = float(fold(z - self.reference - self.x[1]))
+            if abs(y) > self.window:
+                continue
+            gain = self.p[:, 1] / (self.p[1, 1] + self.line_var)
+            self.x = self.x + gain * y
+            self.p = self.p - np.outer(gain, self.p[1, :])
+            self.lines += 1
+
+    @property
+    def direction(self) -> float:
+        """The wall direction in the start's frame, radians in [-45, 45) degrees."""
+        return float(fold(self.reference + self.x[0]))
+
+    @property
+    def sigma(self) -> float:
+        """Standard deviation of :attr:`direction`, radians."""
+        return math.sqrt(max(float(self.p[0, 0]), 0.0))
 
 
 def wall_heading(

@@ -113,7 +113,10 @@ class LocalizeReport:
     lines_per_scan : float
         Mean number of straight lines found per scan (the wall term's input).
     theta_wall_deg : float or None
-        The building's wall direction, degrees in the odometry frame; None when not found.
+        The building's wall direction, degrees in the tracker's frame; None when not found.
+    theta_wall_sigma_deg : float or None
+        Its standard deviation, degrees, where the tracker estimated one (the grid matcher
+        with odometry: :class:`~thrunmap.mapping.walls.WallFrame`); None otherwise.
     options : LocalizeOptions
         The gains and budget used.
     localized : TrajectoryErrors or None
@@ -149,6 +152,7 @@ class LocalizeReport:
     smoothing: dict[str, Any] | None = None
     forward: TrajectoryErrors | None = None
     forward_map_score: MapScore | None = None
+    theta_wall_sigma_deg: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """Return the report as JSON values (the field names as keys; nested reports as dicts).
@@ -167,6 +171,7 @@ class LocalizeReport:
             "diverged": self.diverged,
             "lines_per_scan": self.lines_per_scan,
             "theta_wall_deg": self.theta_wall_deg,
+            "theta_wall_sigma_deg": self.theta_wall_sigma_deg,
             "options": asdict(self.options),
             "localized": None if self.localized is None else self.localized.as_dict(),
             "dead_reckoning": (
@@ -457,6 +462,9 @@ def localize_log(
         diverged=result.diverged,
         lines_per_scan=result.lines / len(usable),
         theta_wall_deg=None if result.theta_wall is None else math.degrees(result.theta_wall),
+        theta_wall_sigma_deg=(
+            None if result.theta_wall_sigma is None else math.degrees(result.theta_wall_sigma)
+        ),
         options=options,
         localized=localized,
         dead_reckoning=dead_errors,
