@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -574,3 +575,40 @@ def test_compiled_match_gives_the_numpy_path_correspondences(
         assert (compiled[0] == reference[0]).all()
         np.testing.assert_allclose(compiled[1], reference[1], rtol=0, atol=1e-12)
         np.testing.assert_allclose(compiled[2], reference[2], rtol=0, atol=1e-12)
+
+
+def test_heading_prior_keeps_the_tracked_headings_against_biased_closures(
+    monkeypatch: pytest.MonkeyPatch, loop: Loop
+) -> None:
+    """Headings the tracker held absolutely (the walls) are not turned by closures' bias.
+
+    The forward poses have exact headings and a 1 % scale error; every closure's heading is
+    biased by 1.5 degrees, and closures are weighed as the sonar's are. Without the prior the
+    graph bends the laps by the bias (measured: mean heading error 0.83 degrees, max position
+    error 0.24 m); with the sonar's prior on every keyframe's heading they stay near the truth
+    (0.30 degrees, 0.11 m; the forward pass 0 degrees, 0.12 m).
+    """
+    forward = drifted(loop.true, 0.0, SCALE)
+    original: Callable[..., tuple[Pose, float, str]] = posegraph._match
+
+    def biased(*args: Any, **kwargs: Any) -> tuple[Pose, float, str]:
+        pose, inliers, reason = original(*args, **kwargs)
+        return Pose(pose.x, pose.y, pose.theta + math.radians(1.5)), inliers, reason
+
+    monkeypatch.setattr(posegraph, "_match", biased)
+
+    def errors(options: SmoothOptions) -> tuple[float, float]:
+        result = smooth(forward, loop.points, options)
+        assert result.summary()["closures_accepted"] >= 10
+        heading = [
+            angle_error_deg(p.theta, q.theta) for p, q in zip(result.poses, loop.true, strict=True)
+        ]
+        return float(np.mean(heading)), float(position_errors(result.poses, loop.true).max())
+
+    sonar = SmoothOptions.for_sensor("sonar")
+    assert sonar.heading_sigma is not None
+    options = replace(loop.options, closure_sigma=sonar.closure_sigma)
+    free = errors(options)
+    held = errors(replace(options, heading_sigma=sonar.heading_sigma))
+    assert held[0] < 0.5 * free[0]
+    assert held[1] < free[1]

@@ -131,6 +131,12 @@ class SmoothOptions:
         Least correlation score of a submap match (of at most 0.25).
     min_overlap : float
         Least fraction of the source submap's informative cells on explored target cells.
+    heading_sigma : float or None
+        Standard deviation of a prior on every keyframe's heading at its tracked value,
+        radians; None leaves it out. The sonar tracker's wall term holds each heading to the
+        building's wall direction, an absolute measurement that the sequential edges, which
+        keep only relative motion, would lose: without it the closures turned whole maps
+        (campus, 40 minutes: by 3.1 degrees, ATE 0.75 m forward, 1.45 m smoothed).
     """
 
     keyframe_distance: float = 0.3
@@ -165,6 +171,7 @@ class SmoothOptions:
     submap_resolution: float = 0.1
     min_score: float = 0.05
     min_overlap: float = 0.5
+    heading_sigma: float | None = None
 
     @classmethod
     def for_sensor(cls, sensor: str) -> SmoothOptions:
@@ -207,6 +214,8 @@ class SmoothOptions:
             min_score=0.25,
             max_ambiguity=0.95,
             min_conditioning=0.2,
+            # About twice the tracker's heading jitter between keyframes (1.2 degrees).
+            heading_sigma=math.radians(2.0),
         )
 
 
@@ -382,6 +391,11 @@ class _Graph:
         self.graph.add(gtsam.PriorFactorPose2(0, _g(gtsam, poses[0]), prior))
         for k, p in enumerate(poses):
             self.values.insert(k, _g(gtsam, p))
+        if options.heading_sigma is not None:
+            # A heading-only prior: the position's sigma is so wide that it carries nothing.
+            heading = gtsam.noiseModel.Diagonal.Sigmas(np.array([1e3, 1e3, options.heading_sigma]))
+            for k in range(1, len(poses)):
+                self.graph.add(gtsam.PriorFactorPose2(k, _g(gtsam, poses[k]), heading))
         for k in range(1, len(poses)):
             rel = poses[k].relative_to(poses[k - 1])
             self.graph.add(
