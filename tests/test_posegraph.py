@@ -612,3 +612,16 @@ def test_heading_prior_keeps_the_tracked_headings_against_biased_closures(
     held = errors(replace(options, heading_sigma=sonar.heading_sigma))
     assert held[0] < 0.5 * free[0]
     assert held[1] < free[1]
+
+
+@pytest.mark.parametrize(("flags", "priors"), [((), True), (("--no-walls",), False)])
+def test_sonar_smoothing_holds_headings_only_where_the_walls_held_them(
+    tmp_path: Path, small_log: Path, flags: tuple[str, ...], priors: bool
+) -> None:
+    # The heading priors stand for the wall term's absolute headings: without it the track
+    # drifts in heading, and the closures must be free to turn it back.
+    out = tmp_path / "out"
+    result = run("localize", small_log, "--smooth", *flags, "--out", out, "--quiet")
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "localize.json").read_text())
+    assert report["smoothing"]["heading_priors"] is priors

@@ -124,7 +124,9 @@ def test_sonar_smoothing_closes_a_drifted_loop_with_submaps() -> None:
     maps = [local_map(p, LOOP_SEGMENTS) for p in true]
     # The tracked poses drift in heading and scale.
     tracked = drifted(true, math.radians(0.3), 0.01)
-    options = SmoothOptions.for_sensor("network")
+    # A tracker without the wall term (its heading drifts): no heading priors, as localize
+    # leaves them out then.
+    options = replace(SmoothOptions.for_sensor("network"), heading_sigma=None)
     assert options.matcher == "submaps"
     result = smooth(
         tracked, [np.zeros((0, 2))] * len(true), options, local_maps=maps, local_resolution=RES

@@ -267,6 +267,8 @@ class SmoothResult:
     error_before, error_after : float
         The graph's error (GTSAM's 0.5 sum of squared whitened residuals) at the tracked poses
         and at the result.
+    heading_priors : bool
+        Whether every keyframe's heading had a prior at its tracked value.
     seconds : float
         Wall-clock time, seconds.
     """
@@ -280,6 +282,7 @@ class SmoothResult:
     error_before: float = 0.0
     error_after: float = 0.0
     seconds: float = 0.0
+    heading_priors: bool = False
 
     def summary(self) -> dict[str, Any]:
         """Return the counts as JSON values (no timings: they go to the caller).
@@ -288,7 +291,7 @@ class SmoothResult:
         -------
         dict of str to Any
             keyframes, candidates, closures found / accepted / rejected by reason, iterations,
-            optimisations, graph error before and after.
+            optimisations, graph error before and after, whether headings had priors.
         """
         rejected: dict[str, int] = {}
         for c in self.closures:
@@ -304,6 +307,7 @@ class SmoothResult:
             "optimisations": self.optimisations,
             "graph_error_before": self.error_before,
             "graph_error_after": self.error_after,
+            "heading_priors": self.heading_priors,
         }
 
 
@@ -565,6 +569,7 @@ def smooth(
     travel = travel_all[keys]
     key_poses = [poses[k] for k in keys]
     graph = _Graph(gtsam, key_poses, options)
+    result.heading_priors = options.heading_sigma is not None
     result.error_before = float(graph.graph.error(graph.values))
     estimate = list(key_poses)
     submaps: dict[int, Submap] = {}

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -375,6 +375,10 @@ def localize_log(
     forward_grid: OccupancyGrid | None = None
     if job.smooth:
         smooth_options = job.smooth_options or SmoothOptions.for_sensor(job.sensor)
+        if result.theta_wall is None or not (options.walls and options.a4 > 0):
+            # The heading priors stand for the wall term's absolute headings; a track that
+            # had no wall term drifts in heading, and closures must be free to correct it.
+            smooth_options = replace(smooth_options, heading_sigma=None)
         local_maps = None
         sub_interp = interp
         if smooth_options.matcher == "submaps":
