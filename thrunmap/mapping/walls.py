@@ -217,35 +217,40 @@ class WallFrame:
     ) -> None:
         self.reference, self.line_var, self.drift = reference, line_sigma**2, drift
         self.window = window
-        self.x = np.zeros(2)
-        self.p = np.full((2, 2), prior**2)
+        # The states (W, W + e_k) relative to the reference and their covariance, as plain
+        # floats: a scan's update is a few multiplications, cheaper than numpy's 2 x 2 calls.
+        self.x0 = self.x1 = 0.0
+        self.p00 = self.p01 = self.p11 = prior**2
         self.lines = 0
 
     def predict(self, travel: float, turn: float) -> None:
         """Let the odometry's heading error grow by one step of ``travel`` m and ``turn`` rad."""
         a, b = self.drift
-        self.p[1, 1] += a * a * abs(travel) + b * b * abs(turn)
+        self.p11 += a * a * abs(travel) + b * b * abs(turn)
 
     def update(self, directions: NDArray[np.float64]) -> None:
         """Take in one scan's lines, their directions placed at the odometry's heading (rad)."""
-        for z in np.asarray(directions, dtype=np.float64):
-            y = float(fold(z - self.reference - self.x[1]))
+        for z in np.asarray(directions, dtype=np.float64).tolist():
+            y = (z - self.reference - self.x1 + _QUARTER / 2) % _QUARTER - _QUARTER / 2
             if abs(y) > self.window:
                 continue
-            gain = self.p[:, 1] / (self.p[1, 1] + self.line_var)
-            self.x = self.x + gain * y
-            self.p = self.p - np.outer(gain, self.p[1, :])
+            s = self.p11 + self.line_var
+            k0, k1 = self.p01 / s, self.p11 / s
+            self.x0 += k0 * y
+            self.x1 += k1 * y
+            p00, p01, p11 = self.p00, self.p01, self.p11
+            self.p00, self.p01, self.p11 = p00 - k0 * p01, p01 - k0 * p11, p11 - k1 * p11
             self.lines += 1
 
     @property
     def direction(self) -> float:
         """The wall direction in the start's frame, radians in [-45, 45) degrees."""
-        return float(fold(self.reference + self.x[0]))
+        return float(fold(self.reference + self.x0))
 
     @property
     def sigma(self) -> float:
         """Standard deviation of :attr:`direction`, radians."""
-        return math.sqrt(max(float(self.p[0, 0]), 0.0))
+        return math.sqrt(max(self.p00, 0.0))
 
 
 def wall_heading(
