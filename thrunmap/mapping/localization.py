@@ -637,7 +637,7 @@ class Tracker:
         self._init_steps: list[tuple[float, float, NDArray[np.float64]]] = []
         self._wall_frame: WallFrame | None = None
         self._wall_odom: Pose | None = None
-        self._wall_heading = 0.0
+        self._wall_offset = 0.0
         self._match: MatchField | None = None
         self._field_at = 0
         self.points_mode = options.matcher == "points"
@@ -863,15 +863,15 @@ class Tracker:
         if odom is None:
             return
         if self._wall_odom is None:
-            # The odometry's heading in the tracker's frame: the first pose's, then odometry's
-            # own turns.
-            self._wall_odom, self._wall_heading = odom, pose.theta
+            # The odometry's heading in the tracker's frame: odometry's own, turned to start
+            # at the first pose's (the lines count modulo 90 degrees, so no unwrapping).
+            self._wall_offset = pose.theta - odom.theta
             travel = turn = 0.0
         else:
             rel = odom.relative_to(self._wall_odom)
             travel, turn = math.hypot(rel.x, rel.y), rel.theta
-            self._wall_odom, self._wall_heading = odom, self._wall_heading + rel.theta
-        placed = lines + self._wall_heading
+        self._wall_odom = odom
+        placed = lines + (odom.theta + self._wall_offset)
         frame = self._wall_frame
         if frame is None:
             self._init_steps.append((travel, turn, placed))

@@ -375,9 +375,10 @@ def localize_log(
     forward_grid: OccupancyGrid | None = None
     if job.smooth:
         smooth_options = job.smooth_options or SmoothOptions.for_sensor(job.sensor)
-        if result.theta_wall is None or not (options.walls and options.a4 > 0):
+        if result.theta_wall is None:
             # The heading priors stand for the wall term's absolute headings; a track that
-            # had no wall term drifts in heading, and closures must be free to correct it.
+            # had no wall term (no theta_wall: --no-walls, a4 = 0, or no wall direction
+            # found) drifts in heading, and closures must be free to correct it.
             smooth_options = replace(smooth_options, heading_sigma=None)
         local_maps = None
         sub_interp = interp
