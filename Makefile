@@ -179,7 +179,7 @@ loss-tables: $(foreach w,map1 map2 map3,$(LOSS)/$(w)_unpruned/loss.json $(LOSS)/
 # docs/localization.md (map1 15 minutes, the loop with laser and sonar).
 tune-localize: install
 	mkdir -p results
-	$(BIN)/python tools/tune_localize.py --seeds 0,1,2 --out results/tune_localize | tee results/tune_localize.md
+	$(BIN)/python tools/tune_localize.py --seeds 0,1,2,3,4,5 --out results/tune_localize | tee results/tune_localize.md
 localize-experiments: install
 	$(BIN)/python tools/localize_experiments.py --out results
 # Forward tracking against localize --smooth on the same runs (docs/localization.md).

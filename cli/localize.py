@@ -81,6 +81,15 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
     default=None,
     help="Evaluations of J per scan: the anytime budget.  [default: 25]",
 )
+@click.option(
+    "--wall-reward",
+    type=click.Choice(["gaussian", "paper"]),
+    default="gaussian",
+    show_default=True,
+    help="The sonar's wall reward in J: a Gaussian of 5 degrees, which weighs each line "
+    "against the odometry, or the paper's phi = (|Delta| - 15 deg)^2, which turns the heading "
+    "until a line lies on the walls (each with its own default --a4: 10 or 3).",
+)
 @click.option("--no-map-matching", is_flag=True, help="Leave the map correlation out of J.")
 @click.option("--no-walls", is_flag=True, help="Leave the wall-orientation term out of J.")
 @click.option(
@@ -113,6 +122,7 @@ def localize(
     a3: float | None,
     a4: float | None,
     iterations: int | None,
+    wall_reward: str,
     no_map_matching: bool,
     no_walls: bool,
     no_odometry: bool,
@@ -132,7 +142,8 @@ def localize(
     For each scan the pose predicted by odometry is corrected by gradient descent on
     J = a1 |xy - xy*|^2 + a2 (theta - theta*)^2 - a3 corr - a4 sum phi: the odometry terms,
     the correlation of the scan's local map with the map built so far, and the reward for
-    walls parallel or orthogonal to the building's wall direction. The scan is then
+    walls parallel or orthogonal to the building's wall direction (per line, a Gaussian of
+    5 degrees; --wall-reward paper for the paper's phi). The scan is then
     integrated at the corrected pose. With the laser the search is point-to-line ICP against
     the scans' end points, refined by the walls' heading. Writes OUT/trajectory.tum (TUM, at
     scan times), OUT/dead_reckoning.tum, the map as build-grid writes it, OUT/localize.json
@@ -167,7 +178,9 @@ def localize(
         for k, v in {"a1": a1, "a2": a2, "a3": a3, "a4": a4, "iterations": iterations}.items()
         if v is not None
     }
-    tuned = LocalizeOptions.tuned("laser" if sensor == "laser" else "sonar")
+    tuned = LocalizeOptions.tuned(
+        "laser" if sensor == "laser" else "sonar", wall_reward=wall_reward
+    )
     options = replace(tuned, map_matching=not no_map_matching, walls=not no_walls, **changes)
     job = LocalizeJob(
         sensor=sensor,

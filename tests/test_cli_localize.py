@@ -70,6 +70,25 @@ def test_switching_sources_off_changes_the_estimate(tmp_path: Path, small_log: P
         assert (a.x, a.y, a.theta) == pytest.approx((b.x, b.y, b.theta), abs=1e-9)
 
 
+def test_wall_reward_paper_is_the_papers_phi_with_its_own_gain(
+    tmp_path: Path, small_log: Path
+) -> None:
+    reports = {}
+    for flags in ((), ("--wall-reward", "paper"), ("--wall-reward", "paper", "--a4", "10")):
+        out = tmp_path / ("w" + "".join(flags).replace("-", ""))
+        result = run("localize", small_log, "--out", out, "--quiet", "--no-score", *flags)
+        assert result.exit_code == 0, result.output
+        report = json.loads((out / "localize.json").read_text())
+        reports[flags] = (report["options"], (out / "trajectory.tum").read_text())
+    default, paper, paper10 = reports.values()
+    assert default[0]["wall_scale"] > 0 and default[0]["a4"] == 10.0
+    assert paper[0]["wall_scale"] is None and paper[0]["a4"] == 3.0
+    assert paper10[0]["wall_scale"] is None and paper10[0]["a4"] == 10.0
+    assert len({default[1], paper[1], paper10[1]}) == 3
+    result = run("localize", small_log, "--out", tmp_path / "bad", "--wall-reward", "cusp")
+    assert result.exit_code == 2 and "wall-reward" in result.output
+
+
 def _copy_without_odometry(src: Path, dst: Path, *, drop_before: float | None = None) -> None:
     reader = LogReader(src)
     with LogWriter(dst, world_text=reader.world_text()) as w:

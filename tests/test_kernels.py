@@ -95,7 +95,11 @@ def test_compiled_integration_equals_the_numpy_one(
     assert fast[1].any() and (fast[0] > 2.0).any() and (fast[0] < -2.0).any()
 
 
-def _objective(rng: np.random.Generator, lines: int) -> tuple[localization.Objective, Pose]:
+def _objective(
+    rng: np.random.Generator,
+    lines: int,
+    options: localization.LocalizeOptions | None = None,
+) -> tuple[localization.Objective, Pose]:
     """A scan's J over a random match field, with wall lines; and its prediction."""
     match = localization.MatchField.__new__(localization.MatchField)
     match.spec = GridSpec(0.15, -3.0, -2.0, 80, 90)
@@ -110,22 +114,24 @@ def _objective(rng: np.random.Generator, lines: int) -> tuple[localization.Objec
         prediction,
         rng.uniform(-np.pi, np.pi, lines),
         float(rng.uniform(-0.7, 0.7)),
-        localization.LocalizeOptions(),
+        options or localization.LocalizeOptions(),
     )
     return objective, prediction
 
 
+@pytest.mark.parametrize("wall_scale", [localization.WALL_SCALE, None])
 @pytest.mark.parametrize("lines", [0, 3, 7, 20])
 def test_compiled_descent_equals_the_python_one(
-    monkeypatch: pytest.MonkeyPatch, lines: int
+    monkeypatch: pytest.MonkeyPatch, lines: int, wall_scale: float | None
 ) -> None:
-    """The same search (J, gradient, steps), from the prediction and from off it."""
+    """The same search (J, gradient, steps), from the prediction and from off it, with the
+    Gaussian wall reward and with the paper's phi."""
     rng = np.random.default_rng(lines)
-    problems = [_objective(rng, lines) for _ in range(25)]
+    options = localization.LocalizeOptions(wall_scale=wall_scale)
+    problems = [_objective(rng, lines, options) for _ in range(25)]
     starts = [Pose(p.x + 0.2, p.y - 0.1, p.theta + 0.05) for _, p in problems]
 
     def run() -> list[Pose | None]:
-        options = localization.LocalizeOptions()
         return [
             localization.descend(o, s, options) for (o, _), s in zip(problems, starts, strict=True)
         ]

@@ -210,6 +210,58 @@ def test_wall_term_matches_its_formula_and_derivative() -> None:
         assert grad == pytest.approx(fd, rel=1e-4, abs=1e-6)
 
 
+def test_gaussian_wall_reward_matches_its_formula_and_derivative() -> None:
+    lines = np.radians([10.0, 95.0, -30.0, 44.0])
+    scale = math.radians(5.0)
+    for theta_deg in (-7.0, 0.0, 3.0, 12.0, 45.5):
+        th = math.radians(theta_deg)
+        value, grad = wall_term(th, lines, 0.0, scale)
+        delta = fold(th + lines)
+        assert value == pytest.approx(float((scale**2 * np.exp(-0.5 * (delta / scale) ** 2)).sum()))
+        h = 1e-7
+        fd = (wall_term(th + h, lines, 0.0, scale)[0] - wall_term(th - h, lines, 0.0, scale)[0]) / (
+            2 * h
+        )
+        assert grad == pytest.approx(fd, rel=1e-4, abs=1e-9)
+    # Near the walls the reward is a line's quadratic log-likelihood: s^2 - Delta^2 / 2.
+    small = math.radians(0.5)
+    value, _ = wall_term(small, np.zeros(1), 0.0, scale)
+    assert value == pytest.approx(scale**2 - small**2 / 2, rel=1e-4)
+
+
+def test_gaussian_wall_reward_weighs_the_lines_against_the_prediction() -> None:
+    """With n lines on the walls and the prediction 2 degrees off, the search ends at the
+    weighted mean (a2 theta* + n a4 / 2 theta_true) / (a2 + n a4 / 2), as a Kalman update
+    would; the paper's phi (a cusp at the walls) takes the heading all the way to the lines."""
+    true, off = 0.3, math.radians(2.0)
+    lines = np.array([-0.3, -0.3 + math.pi / 2, -0.3 + math.pi])  # walls at theta_wall 0
+    start = Pose(1.0, 2.0, true + off)
+    gaussian = LocalizeOptions(map_matching=False, a2=8.0, a4=4.0, iterations=200)
+    objective = Objective(None, np.full((3, 3), 0.5), RES, start, lines, 0.0, gaussian)
+    found = descend(objective, start, gaussian)
+    assert found is not None
+    weight = len(lines) * gaussian.a4 / 2  # the reward's curvature at the walls, per line a4
+    expected = (gaussian.a2 * (true + off) + weight * true) / (gaussian.a2 + weight)
+    # (The Gaussian is quadratic to within 1 % over 2 degrees at a 5 degree scale.)
+    assert found.theta == pytest.approx(expected, abs=math.radians(0.05))
+    assert abs(found.theta - true) > math.radians(0.5)
+    paper = LocalizeOptions(map_matching=False, a2=8.0, a4=4.0, iterations=200, wall_scale=None)
+    objective = Objective(None, np.full((3, 3), 0.5), RES, start, lines, 0.0, paper)
+    found = descend(objective, start, paper)
+    assert found is not None
+    assert found.theta == pytest.approx(true, abs=math.radians(0.01))
+
+
+def test_wall_scale_must_be_a_positive_angle() -> None:
+    for bad in (0.0, -0.1, math.nan, math.inf):
+        with pytest.raises(ValueError, match="wall_scale"):
+            LocalizeOptions(wall_scale=bad)
+    assert LocalizeOptions.tuned("sonar", wall_reward="paper").wall_scale is None
+    assert LocalizeOptions.tuned("sonar", wall_reward="paper").a4 == 3.0
+    with pytest.raises(ValueError, match="wall_reward"):
+        LocalizeOptions.tuned("sonar", wall_reward="cusp")
+
+
 def test_gradient_of_j_matches_finite_differences(
     laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
     truth_map: tuple[OccupancyGrid, np.ndarray, LaserBeamModel],
@@ -260,7 +312,8 @@ def test_wall_term_brings_a_rotated_pose_back_within_a_degree(
     laser_run: tuple[list[ScanRecord], Trajectory, Trajectory],
 ) -> None:
     scans, _, truth = laser_run
-    options = LocalizeOptions(map_matching=False, a2=8.0, a4=1.0, iterations=60)
+    # The paper's phi: its 15 degree reach turns a heading 8 degrees off back onto the walls.
+    options = LocalizeOptions(map_matching=False, a2=8.0, a4=1.0, iterations=60, wall_scale=None)
     for i in (20, 50, 80):
         scan = scans[i]
         true = truth.at(scan.t)

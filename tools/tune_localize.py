@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -24,10 +25,12 @@ from thrunmap.pipeline import LocalizeJob, localize_log, simulate_to_log
 from thrunmap.sim.simulator import SimConfig
 from thrunmap.sim.sonar import LaserModel
 
-# The laser's points matcher uses a4 alone (the walls' heading); a1 and a3 weigh the grid
-# matcher's terms.
-GRIDS = {
-    "network": {"a1": (40.0, 200.0, 1000.0), "a3": (0.0, 0.3, 1.0), "a4": (1.0, 3.0)},
+# The laser's points matcher uses a4 alone (the walls' heading). The sonar's wall reward: its
+# gain a4 and the Gaussian's scale in degrees (None: the paper's phi); a1 200 and a3 0.3 were
+# chosen on a grid of a1 (40, 200, 1000), a3 (0, 0.3, 1) and a4 (1, 3) with the paper's phi
+# (docs/localization.md, "The gains").
+GRIDS: dict[str, dict[str, tuple[float | None, ...]]] = {
+    "network": {"a4": (3.0, 10.0, 30.0), "wall_scale_deg": (None, 3.0, 5.0, 8.0)},
     "laser": {"a4": (0.0, 0.1, 0.3, 1.0, 3.0, 10.0)},
 }
 
@@ -41,15 +44,21 @@ def _simulate(args: tuple[int, float, Path]) -> Path:
     return log
 
 
-def _run(args: tuple[Path, str, dict[str, float], Path]) -> tuple[str, dict[str, float], float]:
+def _run(
+    args: tuple[Path, str, dict[str, float | None], Path],
+) -> tuple[str, dict[str, float | None], float]:
     log, sensor, gains, folder = args
+    changes: dict[str, float | None] = {k: v for k, v in gains.items() if k != "wall_scale_deg"}
+    if "wall_scale_deg" in gains:
+        deg = gains["wall_scale_deg"]
+        changes["wall_scale"] = None if deg is None else math.radians(deg)
     job = LocalizeJob(
         sensor=sensor,
         score=False,
         force=True,
-        options=replace(LocalizeOptions.tuned(sensor), **gains),
+        options=replace(LocalizeOptions.tuned(sensor), **changes),
     )
-    name = "_".join(f"{k}{v:g}" for k, v in gains.items())
+    name = "_".join(f"{k}{'paper' if v is None else f'{v:g}'}" for k, v in gains.items())
     out = folder / f"{log.stem}_{sensor}_{name}"
     report = localize_log(log, out, job).as_dict()
     return sensor, gains, float(report["localized"]["ate_rmse"])
@@ -81,7 +90,7 @@ def main() -> int:
             for log in logs
         ]
         results = list(pool.map(_run, work))
-    table: dict[tuple[str, str], list[float]] = {}
+    table: dict[tuple[str, str], list[float]] = {}  # (sensor, gains as JSON) -> ATE per run
     for sensor, gains, ate in results:
         table.setdefault((sensor, json.dumps(gains, sort_keys=True)), []).append(ate)
     rows = sorted(table.items(), key=lambda kv: (kv[0][0], sum(kv[1]) / len(kv[1])))

@@ -69,6 +69,12 @@ __all__ = [
 # degrees; the filter with 2.2 / 4 / 6 degrees 1.02 / 0.93 / 0.90; docs/localization.md).
 ODOMETRY_DRIFT = (math.radians(0.81), math.radians(0.41))
 WALL_LINE_SIGMA = math.radians(6.0)
+# The grid matcher's Gaussian wall reward: its standard deviation, and the gain the sonar
+# takes with it (chosen on the training offices, docs/localization.md "The gains"); the
+# sonar's gain for the paper's phi, tuned the same way before.
+WALL_SCALE = math.radians(5.0)
+PAPER_WALL_GAIN = 3.0
+WALL_REWARDS = ("gaussian", "paper")
 
 
 @dataclass(frozen=True)
@@ -98,7 +104,9 @@ class LocalizeOptions:
     a3 : float
         Gain of the map correlation.
     a4 : float
-        "grid": gain of the wall-orientation reward, per rad^2 and line. "points": weight of
+        "grid": gain of the wall-orientation reward, per rad^2 and line (the Gaussian
+        reward's curvature at the walls is ``a4``, the paper's phi's slope ``a4`` times 30
+        degrees). "points": weight of
         the walls' heading measurement (:func:`thrunmap.mapping.walls.wall_heading`), whose
         information is ``a4 / sigma^2``, sigma its measured precision (``Tracker``); 0 leaves
         it out.
@@ -108,6 +116,9 @@ class LocalizeOptions:
         Use the correlation term.
     walls : bool
         Use the wall-orientation term.
+    wall_scale : float or None
+        "grid": the Gaussian wall reward's standard deviation, radians
+        (:func:`thrunmap.mapping.walls.wall_term`); None for the paper's phi.
     wall_init_scans : int
         Number of first scans whose lines give the wall direction theta_wall (its first
         estimate, with the grid matcher and odometry).
@@ -147,6 +158,7 @@ class LocalizeOptions:
     iterations: int = 25
     map_matching: bool = True
     walls: bool = True
+    wall_scale: float | None = WALL_SCALE
     wall_init_scans: int = 25
     odometry_drift: tuple[float, float] = ODOMETRY_DRIFT
     informative: float = 0.15
@@ -159,27 +171,49 @@ class LocalizeOptions:
     point_radius: float = 15.0
     point_voxel: float = 0.05
 
+    def __post_init__(self) -> None:
+        """Refuse a wall reward scale that is not a positive number of radians."""
+        if self.wall_scale is not None and not (
+            math.isfinite(self.wall_scale) and self.wall_scale > 0
+        ):
+            raise ValueError(
+                f"wall_scale must be a positive angle in radians or None, not {self.wall_scale!r}"
+            )
+
     @classmethod
-    def tuned(cls, sensor: str) -> LocalizeOptions:
+    def tuned(cls, sensor: str, *, wall_reward: str = "gaussian") -> LocalizeOptions:
         """Return the default gains for "sonar" (the network or the classic model) or "laser".
 
         Parameters
         ----------
         sensor : str
             ``"laser"`` for the laser's gains; anything else gives the sonar's.
+        wall_reward : {"gaussian", "paper"}
+            The grid matcher's wall reward: the Gaussian (the default) or the paper's phi,
+            each with the sonar gain a4 chosen for it.
 
         Returns
         -------
         LocalizeOptions
             The tuned a1..a4, every other option at its default.
+
+        Raises
+        ------
+        ValueError
+            For another ``wall_reward``.
         """
-        gains = TUNED["laser" if sensor == "laser" else "sonar"]
+        if wall_reward not in WALL_REWARDS:
+            raise ValueError(f"wall_reward must be one of {WALL_REWARDS}, not {wall_reward!r}")
+        laser = sensor == "laser"
+        gains = TUNED["laser" if laser else "sonar"]
+        paper = wall_reward == "paper"
         return cls(
             a1=gains["a1"],
             a2=gains["a2"],
             a3=gains["a3"],
-            a4=gains["a4"],
-            matcher="points" if sensor == "laser" else "grid",
+            a4=PAPER_WALL_GAIN if paper and not laser else gains["a4"],
+            wall_scale=None if paper else WALL_SCALE,
+            matcher="points" if laser else "grid",
         )
 
 
@@ -197,12 +231,14 @@ WALL_GATE_SIGMAS = 3.0
 WALL_GATE_MIN = math.radians(1.0)
 
 
-# The best of a grid of gains by mean position error over three 5-minute runs in training
-# worlds (office:0..2), tools/tune_localize.py: sonar 0.335 m. The laser's a4 (its points
+# The best of a grid of gains by mean position error over 5-minute runs in training worlds,
+# tools/tune_localize.py: sonar a1, a3 on office:0..2 with the paper's phi (0.335 m, a4 3);
+# then a2, a4 and the Gaussian reward's scale on office:0..5 (a4 10 at 5 degrees: 0.202 m
+# against the paper's phi at a4 3, 0.279 m). The laser's a4 (its points
 # matcher uses no other gain; a1 and a3 are the grid matcher's): office:0..3, a4 0, 0.1 and
 # 0.3 all 0.011 m, 1 0.015 m, 10 0.017 m; the largest of the best.
 TUNED: dict[str, dict[str, float]] = {
-    "sonar": {"a1": 200.0, "a2": 8.0, "a3": 0.3, "a4": 3.0},
+    "sonar": {"a1": 200.0, "a2": 8.0, "a3": 0.3, "a4": 10.0},
     "laser": {"a1": 1000.0, "a2": 8.0, "a3": 3.0, "a4": 0.3},
 }
 
@@ -522,7 +558,7 @@ class Objective:
             j -= o.a3 * corr
             grad = grad - o.a3 * dcorr
         if o.walls and self.theta_wall is not None and len(self.lines):
-            phi, dphi = wall_term(th, self.lines, self.theta_wall)
+            phi, dphi = wall_term(th, self.lines, self.theta_wall, o.wall_scale)
             j -= o.a4 * phi
             grad[2] -= o.a4 * dphi
         return j, grad
@@ -1115,6 +1151,7 @@ def _descend_compiled(
         objective.qx, objective.qy, np.asarray(objective.w_norm, dtype=np.float64),
         p.x, p.y, p.theta, o.a1, o.a2, o.a3, o.a4,
         use_walls, lines, objective.theta_wall if objective.theta_wall is not None else 0.0,
+        0.0 if o.wall_scale is None else o.wall_scale,
         start.x, start.y, start.theta, o.step[0], o.step[1], o.iterations, out,
     )  # fmt: skip
     if status == _LEFT_WINDOW:
@@ -1152,6 +1189,7 @@ def _descend_loop(
     use_walls: bool,
     lines: NDArray[np.float64],
     theta_wall: float,
+    wall_scale: float,
     x: float,
     y: float,
     th: float,
@@ -1226,7 +1264,11 @@ def _descend_loop(
             dphi = 0.0
             for n in range(lines.shape[0]):
                 delta = (th + lines[n] - theta_wall + quarter / 2) % quarter - quarter / 2
-                if abs(delta) <= window:
+                if wall_scale > 0:  # the Gaussian reward (0: the paper's phi)
+                    e = math.exp(-0.5 * (delta / wall_scale) ** 2)
+                    phi += wall_scale**2 * e
+                    dphi += -delta * e
+                elif abs(delta) <= window:
                     gap = abs(delta) - window
                     phi += gap**2
                     dphi += 2.0 * gap * (1.0 if delta > 0 else -1.0 if delta < 0 else 0.0)

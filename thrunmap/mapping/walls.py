@@ -8,7 +8,8 @@ dominant direction modulo 90 degrees is the global wall direction theta_wall. La
 seen at angle psi from the robot at heading theta is off by
 ``Delta = (theta + psi - theta_wall)`` folded into [-45, 45) degrees, and
 ``phi(Delta) = (|Delta| - 15 deg)^2`` for ``|Delta| <= 15 deg`` (0 beyond) rewards headings that
-make walls parallel or orthogonal.
+make walls parallel or orthogonal ([Thr98]); the tracker's default is a Gaussian reward of the
+same sign, whose quadratic top weighs the lines against the odometry (:func:`wall_term`).
 """
 
 from __future__ import annotations
@@ -295,13 +296,22 @@ def wall_heading(
 
 
 def wall_term(
-    theta: float, line_angles: NDArray[np.float64], theta_wall: float
+    theta: float,
+    line_angles: NDArray[np.float64],
+    theta_wall: float,
+    scale: float | None = None,
 ) -> tuple[float, float]:
-    """Sum phi over the lines at heading ``theta``, with its derivative in theta.
+    """Sum the wall reward over the lines at heading ``theta``, with its derivative in theta.
 
-    The wall term of the localization objective ([Thr98] section 2.3):
-    ``phi(Delta) = (|Delta| - 15 deg)^2`` for ``|Delta| <= 15 deg``, 0 beyond, with
-    ``Delta = theta + psi - theta_wall`` folded into [-45, 45) degrees.
+    ``Delta = theta + psi - theta_wall`` folded into [-45, 45) degrees. With ``scale`` None,
+    the paper's ``phi(Delta) = (|Delta| - 15 deg)^2`` for ``|Delta| <= 15 deg``, 0 beyond
+    ([Thr98] section 2.3). Its slope does not fall as ``Delta`` shrinks (a cusp at 0), so the
+    search turns the heading until one line lies exactly on the walls whenever that is within
+    a few degrees, and the heading jumps with each scan's line scatter. With a ``scale`` s,
+    the Gaussian reward ``s^2 exp(-Delta^2 / (2 s^2))``: near the walls it is
+    ``s^2 - Delta^2 / 2``, a line's quadratic log-likelihood, so that the search weighs the
+    lines against the odometry's prediction as a Kalman update would; lines several s off
+    (furniture, a corner) fade out.
 
     Parameters
     ----------
@@ -311,15 +321,20 @@ def wall_term(
         Directions psi of the lines seen, radians, robot frame.
     theta_wall : float
         The wall direction, radians, world frame (as :func:`wall_direction` gives it).
+    scale : float, optional
+        The Gaussian reward's standard deviation, radians; None for the paper's phi.
 
     Returns
     -------
     value : float
-        Sum of phi over the lines, radians squared.
+        Sum of the reward over the lines, radians squared.
     grad : float
         Its derivative in ``theta``, radians.
     """
     delta = fold(theta + np.asarray(line_angles) - theta_wall)
+    if scale is not None:
+        e = np.exp(-0.5 * (delta / scale) ** 2)
+        return float((scale**2 * e).sum()), float((-delta * e).sum())
     inside = np.abs(delta) <= _WINDOW
     gap = np.abs(delta[inside]) - _WINDOW
     value = float((gap**2).sum())
