@@ -84,11 +84,11 @@ def _print_errors(console: Any, name: str, e: TrajectoryErrors | None) -> None:
 @click.option(
     "--wall-reward",
     type=click.Choice(["gaussian", "paper"]),
-    default="gaussian",
-    show_default=True,
+    default=None,
     help="The sonar's wall reward in J: a Gaussian of 5 degrees, which weighs each line "
     "against the odometry, or the paper's phi = (|Delta| - 15 deg)^2, which turns the heading "
-    "until a line lies on the walls (each with its own default --a4: 10 or 3).",
+    "until a line lies on the walls (each with its own default --a4: 10 or 3). Not with "
+    "--sensor laser, whose ICP takes the walls' heading as a measurement.  [default: gaussian]",
 )
 @click.option("--no-map-matching", is_flag=True, help="Leave the map correlation out of J.")
 @click.option("--no-walls", is_flag=True, help="Leave the wall-orientation term out of J.")
@@ -122,7 +122,7 @@ def localize(
     a3: float | None,
     a4: float | None,
     iterations: int | None,
-    wall_reward: str,
+    wall_reward: str | None,
     no_map_matching: bool,
     no_walls: bool,
     no_odometry: bool,
@@ -173,13 +173,18 @@ def localize(
 
     if sensor == "laser" and model is not None:
         raise click.UsageError("--model applies to the sonar network, not to --sensor laser.")
+    if sensor == "laser" and wall_reward is not None:
+        raise click.UsageError(
+            "--wall-reward applies to the sonar's search, not to --sensor laser (its ICP takes "
+            "the walls' heading as a measurement, weighted by --a4)."
+        )
     changes: dict[str, Any] = {
         k: v
         for k, v in {"a1": a1, "a2": a2, "a3": a3, "a4": a4, "iterations": iterations}.items()
         if v is not None
     }
     tuned = LocalizeOptions.tuned(
-        "laser" if sensor == "laser" else "sonar", wall_reward=wall_reward
+        "laser" if sensor == "laser" else "sonar", wall_reward=wall_reward or "gaussian"
     )
     options = replace(tuned, map_matching=not no_map_matching, walls=not no_walls, **changes)
     job = LocalizeJob(

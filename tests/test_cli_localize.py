@@ -87,6 +87,11 @@ def test_wall_reward_paper_is_the_papers_phi_with_its_own_gain(
     assert len({default[1], paper[1], paper10[1]}) == 3
     result = run("localize", small_log, "--out", tmp_path / "bad", "--wall-reward", "cusp")
     assert result.exit_code == 2 and "wall-reward" in result.output
+    # The laser's search has no such term: asking for one is wrong usage, and writes nothing.
+    out = tmp_path / "laser"
+    result = run("localize", small_log, "--sensor", "laser", "--wall-reward", "paper", "--out", out)
+    assert result.exit_code == 2 and "--wall-reward" in result.output
+    assert not out.exists()
 
 
 def _copy_without_odometry(src: Path, dst: Path, *, drop_before: float | None = None) -> None:
