@@ -252,10 +252,13 @@ def test_gaussian_wall_reward_weighs_the_lines_against_the_prediction() -> None:
     assert found.theta == pytest.approx(true, abs=math.radians(0.01))
 
 
-def test_wall_scale_must_be_a_positive_angle() -> None:
+def test_wall_scale_and_odometry_drift_must_be_usable_angles() -> None:
     for bad in (0.0, -0.1, math.nan, math.inf):
         with pytest.raises(ValueError, match="wall_scale"):
             LocalizeOptions(wall_scale=bad)
+    for drift in ((math.nan, 0.0), (0.01, -0.01), (0.01, math.inf), (0.01,)):
+        with pytest.raises(ValueError, match="odometry_drift"):
+            LocalizeOptions(odometry_drift=drift)  # type: ignore[arg-type]
     assert LocalizeOptions.tuned("sonar", wall_reward="paper").wall_scale is None
     assert LocalizeOptions.tuned("sonar", wall_reward="paper").a4 == 3.0
     with pytest.raises(ValueError, match="wall_reward"):

@@ -172,12 +172,18 @@ class LocalizeOptions:
     point_voxel: float = 0.05
 
     def __post_init__(self) -> None:
-        """Refuse a wall reward scale that is not a positive number of radians."""
+        """Refuse a wall reward scale or an odometry drift that is not a usable angle."""
         if self.wall_scale is not None and not (
             math.isfinite(self.wall_scale) and self.wall_scale > 0
         ):
             raise ValueError(
                 f"wall_scale must be a positive angle in radians or None, not {self.wall_scale!r}"
+            )
+        drift = tuple(self.odometry_drift)
+        if len(drift) != 2 or not all(math.isfinite(d) and d >= 0 for d in drift):
+            raise ValueError(
+                "odometry_drift must be two finite, non-negative angles in radians (per "
+                f"square-root metre and per square-root radian), not {self.odometry_drift!r}"
             )
 
     @classmethod
