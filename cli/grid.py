@@ -200,11 +200,19 @@ def build_grid(
 @click.command("score-map")
 @click.argument("map_folder", type=click.Path(path_type=Path))
 @click.argument("log", type=click.Path(path_type=Path))
+@click.option(
+    "--align",
+    is_flag=True,
+    help="Place the map by the best rigid fit of its own trajectory (MAP/trajectory.tum, as "
+    "localize writes it) onto the true poses, not by its first pose: the map's shape without "
+    "its frame's error, as an aligned ATE.",
+)
 @topic_options
 @json_option
 def score_map(
     map_folder: Path,
     log: Path,
+    align: bool,
     sonar_topic: str,
     laser_topic: str,
     odom_topic: str,
@@ -213,17 +221,28 @@ def score_map(
 ) -> None:
     """Score a map folder against the ground truth of a simulated log.
 
+    The map is placed in the world by its first pose (the anchor in map.npz) unless
+    --align is given.
+
     \b
     Examples:
       thrunmap score-map maps/map1 sample_logs/map1_sonar.mcap
       thrunmap score-map maps/localized run.mcap --json
+      thrunmap score-map maps/localized run.mcap --align
     """
     from thrunmap.io.records import TopicNames
     from thrunmap.pipeline import score_map_files
 
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
-    score = score_map_files(map_folder, log, topics=topics)
+    score = score_map_files(map_folder, log, topics=topics, align=align)
     if as_json:
-        emit_json(score.as_dict())
+        emit_json({**score.as_dict(), "frame": "aligned" if align else "anchor"})
         return
-    _print_score(out_console(), score)
+    console = out_console()
+    if align:
+        x, y, theta = score.map_to_world
+        console.print(
+            f"map frame aligned on the truth: ({x:.3f} m, {y:.3f} m, "
+            f"{math.degrees(theta):.2f} degrees)"
+        )
+    _print_score(console, score)

@@ -177,3 +177,27 @@ def test_the_walls_integration_claims_no_free_space_through_known_walls(tmp_path
     assert walls["free_explored_fraction"] > 0.85 * paper["free_explored_fraction"]
     seen_free = walls["free_explored_fraction"] * walls["truth_free_cells"]
     assert walls["largest_free_component"] > 0.8 * seen_free
+
+
+def test_score_map_aligns_on_the_folders_trajectory(tmp_path: Path, small_log: Path) -> None:
+    out = tmp_path / "map"
+    assert run("build-grid", small_log, "--poses", "truth", "--out", out).exit_code == 0
+    result = run("score-map", out, small_log, "--align")
+    assert result.exit_code == 1
+    assert "trajectory.tum' is missing" in result.output and "--align" in result.output
+    # With the true poses as the map's trajectory, the fit is the identity: the same score.
+    truth = LogReader(small_log).read(truth=True).truth
+    assert truth is not None
+    write_tum(out / "trajectory.tum", truth)
+    anchored = json.loads(run("score-map", out, small_log, "--json").output)
+    result = run("score-map", out, small_log, "--align", "--json")
+    assert result.exit_code == 0, result.output
+    aligned = json.loads(result.output)
+    assert (anchored["frame"], aligned["frame"]) == ("anchor", "aligned")
+    assert aligned["map_to_world"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-6)
+    assert aligned["cross_entropy"] == pytest.approx(anchored["cross_entropy"], rel=1e-6)
+    # A trajectory from another time is refused, in one line.
+    shifted = Trajectory.of([t + 1e4 for t in truth.times], truth.poses)
+    write_tum(out / "trajectory.tum", shifted)
+    result = run("score-map", out, small_log, "--align")
+    assert result.exit_code == 1 and "is the trajectory from this log?" in result.output

@@ -5,13 +5,14 @@ moves exactly the score meant to catch it."""
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from thrunmap.evaluation.scoring import MapScore, score_map
+from thrunmap.evaluation.scoring import MapScore, aligned_map_to_world, score_map
 from thrunmap.geometry import GridSpec, Pose
 from thrunmap.io.maps import MapData
 from thrunmap.sim.generator import OfficePlan, office_plan
@@ -117,3 +118,48 @@ def test_a_closed_door_shrinks_the_largest_free_component() -> None:
     score = _score(plan, spec, shut)
     assert score.largest_free_component < 0.97 * score.grid_free_cells
     assert score.false_openings == 0
+
+
+def test_aligning_on_the_trajectory_takes_out_a_frame_error_the_anchor_carries() -> None:
+    # A perfect map (built in the world frame) whose anchor says the first pose lay 0.4 m and
+    # 3 degrees off: placed by the anchor, it is turned against the truth; placed by the best
+    # rigid fit of its own trajectory onto the true poses, it scores perfectly again.
+    plan, spec, free = _plan(_seed_with_neighbours()[0])
+    p = np.where(free, 0.02, 0.98).astype(np.float32)
+    anchor = Pose(0.4, -0.2, math.radians(3.0))
+    data = MapData(
+        spec,
+        p,
+        np.log(p / (1 - p)),
+        np.ones(spec.shape, dtype=bool),
+        {"poses": "localized", "anchor": {"t": 0.0, "pose": [anchor.x, anchor.y, anchor.theta]}},
+    )
+    (x0, y0, x1, y1) = plan.rooms[0]
+    times = [0.0, 1.0, 2.0, 3.0]
+    poses = [Pose(x0 + 1, y0 + 1, 0.0), Pose(x1 - 1, y0 + 1, 0.0), Pose(x1 - 1, y1 - 1, 0.0)]
+    poses.append(Pose(x0 + 1, y1 - 1, 0.0))
+    walked = Trajectory.of(times, poses)
+    # The truth: the same poses, with the anchor's first pose at the world's origin pose.
+    truth = Trajectory.of(
+        times, [Pose(0.0, 0.0, 0.0).compose(anchor.inverse()).compose(q) for q in poses]
+    )
+    turned = score_map(data, plan.world, Trajectory.of(times, poses))
+    assert turned.false_free_beyond > 0 and turned.wall_recall < 0.9
+    aligned = score_map(data, plan.world, walked, trajectory=walked)
+    perfect = _score(plan, spec, free)
+    assert aligned.map_to_world == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+    assert aligned.false_free_beyond == perfect.false_free_beyond == 0
+    assert aligned.wall_recall == perfect.wall_recall == 1.0
+    assert aligned.accuracy == pytest.approx(perfect.accuracy)
+    # The fit does not depend on the anchor: the same trajectory against a moved truth
+    # gives the motion between them.
+    moved = score_map(data, plan.world, truth, trajectory=walked)
+    assert moved.map_to_world == pytest.approx(
+        (anchor.inverse().x, anchor.inverse().y, anchor.inverse().theta), abs=1e-9
+    )
+
+
+def test_aligning_needs_a_trajectory_that_meets_the_truth_in_time() -> None:
+    walked = Trajectory.of([100.0, 101.0], [Pose(0.0, 0.0, 0.0), Pose(1.0, 0.0, 0.0)])
+    with pytest.raises(ValueError, match="only 0 of the trajectory's 2 poses"):
+        aligned_map_to_world(walked, TRUTH)

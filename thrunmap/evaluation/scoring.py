@@ -46,8 +46,9 @@ from ..sim.raster import distance_field, reachable_free, world_grid_spec
 from ..sim.world import World
 from ..trajectory import Trajectory
 from .metrics import accuracy, auc, cross_entropy
+from .trajectory import rigid_fit
 
-__all__ = ["MapScore", "score_map"]
+__all__ = ["MapScore", "aligned_map_to_world", "score_map"]
 
 
 @dataclass(frozen=True)
@@ -158,7 +159,48 @@ def _map_to_world(data: MapData, truth: Trajectory) -> Pose:
     return true.compose(Pose(x, y, theta).inverse())
 
 
-def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
+def aligned_map_to_world(trajectory: Trajectory, truth: Trajectory) -> Pose:
+    """Return the map frame in the world frame that best lays the map's trajectory on the truth.
+
+    The least-squares rigid motion of the trajectory's positions onto the true ones at the
+    same times (:func:`thrunmap.evaluation.trajectory.rigid_fit`), as an aligned ATE aligns:
+    the map frame's error as a whole (a start's heading off, a turned wall direction) taken
+    out, so that what is left is the map's own shape.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The poses the map was built from, map frame.
+    truth : Trajectory
+        The true poses.
+
+    Returns
+    -------
+    Pose
+        The map frame in the world frame.
+
+    Raises
+    ------
+    ValueError
+        When fewer than two of the trajectory's times lie within 0.5 s of a true pose.
+    """
+    est, ref = [], []
+    for t, p in zip(trajectory.times, trajectory.poses, strict=True):
+        true = truth.at(float(t), tolerance=0.5)
+        if true is not None:
+            est.append((p.x, p.y))
+            ref.append((true.x, true.y))
+    if len(est) < 2:
+        raise ValueError(
+            f"only {len(est)} of the trajectory's {len(trajectory.times)} poses lie within 0.5 s "
+            "of a true pose; a frame cannot be fitted"
+        )
+    return rigid_fit(np.asarray(est), np.asarray(ref))
+
+
+def score_map(
+    data: MapData, world: World, truth: Trajectory, *, trajectory: Trajectory | None = None
+) -> MapScore:
     """Score a map's explored cells against the ground-truth C-space at their centres.
 
     Parameters
@@ -170,6 +212,10 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
         The log's world.
     truth : Trajectory
         The true poses, map frame.
+    trajectory : Trajectory, optional
+        The poses the map was built from (map frame): when given, the map frame is tied to
+        the world by the best rigid fit of these poses onto the truth
+        (:func:`aligned_map_to_world`) instead of by the anchor.
 
     Returns
     -------
@@ -183,7 +229,11 @@ def score_map(data: MapData, world: World, truth: Trajectory) -> MapScore:
     free_fine = reachable_free(world, fine)
     # Distance of every fine cell from the true free C-space, metres (0 on it).
     gap_fine = ndimage.distance_transform_edt(~free_fine) * fine.resolution
-    transform = _map_to_world(data, truth)
+    transform = (
+        _map_to_world(data, truth)
+        if trajectory is None
+        else aligned_map_to_world(trajectory, truth)
+    )
     rows_all, cols_all = np.indices(spec.shape)
     mx = spec.xs_of_cols(cols_all)
     my = spec.ys_of_rows(rows_all)

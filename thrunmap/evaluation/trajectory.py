@@ -11,7 +11,7 @@ import numpy as np
 from ..geometry import Pose, wrap_angle
 from ..trajectory import Trajectory
 
-__all__ = ["TrajectoryErrors", "trajectory_errors"]
+__all__ = ["TrajectoryErrors", "rigid_fit", "trajectory_errors"]
 
 
 @dataclass(frozen=True)
@@ -117,19 +117,41 @@ def trajectory_errors(
     )
 
 
-def _aligned_errors(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, float]:
-    """Return the position errors after the best rigid fit of ``est`` onto ``ref``, and its turn.
+def rigid_fit(est: np.ndarray, ref: np.ndarray) -> Pose:
+    """Return the rigid motion that best lays the points ``est`` onto ``ref``.
 
     The least-squares rotation and translation between two point sets (Umeyama 1991, without
     scale), in closed form for the plane: the rotation's angle is the atan2 of the
     cross-covariance's antisymmetric and symmetric parts.
+
+    Parameters
+    ----------
+    est, ref : (N, 2) ndarray of float64
+        Corresponding points, metres; N >= 1.
+
+    Returns
+    -------
+    Pose
+        The motion T with ``T.compose`` of each ``est`` point as close to its ``ref`` point
+        as a rigid motion allows (sum of squared distances).
     """
-    a = est - est.mean(axis=0)
-    b = ref - ref.mean(axis=0)
+    ma, mb = est.mean(axis=0), ref.mean(axis=0)
+    a, b = est - ma, ref - mb
     angle = math.atan2(
         float((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()),
         float((a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]).sum()),
     )
     c, s = math.cos(angle), math.sin(angle)
-    turned = np.column_stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1]])
-    return np.hypot(*(turned - b).T), angle
+    return Pose(
+        float(mb[0] - (c * ma[0] - s * ma[1])), float(mb[1] - (s * ma[0] + c * ma[1])), angle
+    )
+
+
+def _aligned_errors(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, float]:
+    """Return the position errors after the best rigid fit of ``est`` onto ``ref``, and its turn."""
+    fit = rigid_fit(est, ref)
+    c, s = math.cos(fit.theta), math.sin(fit.theta)
+    moved = np.column_stack(
+        [fit.x + c * est[:, 0] - s * est[:, 1], fit.y + s * est[:, 0] + c * est[:, 1]]
+    )
+    return np.hypot(*(moved - ref).T), fit.theta

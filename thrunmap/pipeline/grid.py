@@ -409,7 +409,9 @@ def build_grid(
     )
 
 
-def score_map_files(map_folder: Path, log: Path, *, topics: TopicNames | None = None) -> MapScore:
+def score_map_files(
+    map_folder: Path, log: Path, *, topics: TopicNames | None = None, align: bool = False
+) -> MapScore:
     """Score a map folder against a log's world and true poses.
 
     Parameters
@@ -420,6 +422,10 @@ def score_map_files(map_folder: Path, log: Path, *, topics: TopicNames | None = 
         A simulated log: it carries its world and ground truth.
     topics : TopicNames, optional
         Where the streams live in the log.
+    align : bool
+        Tie the map frame to the world by the best rigid fit of the map's own trajectory
+        (``trajectory.tum`` in the folder, as localize writes it) onto the true poses, instead
+        of by the map's anchor: the map's shape without its frame's error.
 
     Returns
     -------
@@ -429,7 +435,8 @@ def score_map_files(map_folder: Path, log: Path, *, topics: TopicNames | None = 
     Raises
     ------
     ThrunmapError
-        When the log carries no world or no ground truth.
+        When the log carries no world or no ground truth; with ``align``, when the folder has
+        no trajectory or it does not overlap the truth in time.
     """
     from ..evaluation.scoring import score_map
     from ..sim.world import world_from_text  # evaluation reads ground truth as data
@@ -442,4 +449,18 @@ def score_map_files(map_folder: Path, log: Path, *, topics: TopicNames | None = 
     truth = reader.read(truth=True).truth
     if truth is None:
         raise ThrunmapError(f"Log '{log}' has no ground truth ('{reader.topics.truth}').")
-    return score_map(data, world_from_text(world_text), truth)
+    trajectory = None
+    if align:
+        path = map_folder / "trajectory.tum"
+        if not path.is_file():
+            raise ThrunmapError(
+                f"'{path}' is missing: --align fits the map's own trajectory onto the truth; "
+                "score a folder that localize wrote, or leave out --align."
+            )
+        trajectory = read_tum(path)
+    try:
+        return score_map(data, world_from_text(world_text), truth, trajectory=trajectory)
+    except ValueError as err:
+        raise ThrunmapError(
+            f"Cannot align '{map_folder}' on '{log}': {err}; is the trajectory from this log?"
+        ) from err
