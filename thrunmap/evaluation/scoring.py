@@ -2,7 +2,9 @@
 
 A map built from odometry or estimated poses lives in its own frame; it is tied to the world
 by its anchor (the first integrated scan's time and pose, recorded in map.npz) and the true
-pose at that time. Every explored cell is compared with the ground-truth C-space at its
+pose at that time, or, given the map's own trajectory, by the best rigid fit of that trajectory
+onto the true poses (:func:`aligned_map_to_world`, ``score-map --align``): the map's shape
+apart from its frame's error. Every explored cell is compared with the ground-truth C-space at its
 centre (occupied unless the robot can reach it and stand there).
 
 Beside the per-cell scores, four figures say what matters to a planner (docs/occupancy.md,
