@@ -291,11 +291,18 @@ $(FIG)/fig19_map2_loss.png: $(MAPPED)/map2_unpruned/loss.json
 	mkdir -p $(FIG) && cp $(<D)/loss.png $@
 $(FIG)/fig20_map3_loss.png: $(MAPPED)/map3_unpruned/loss.json
 	mkdir -p $(FIG) && cp $(<D)/loss.png $@
+# Where map2's localized map is wrong for a planner, placed by its first pose and aligned on
+# the truth (score-map --png, docs/occupancy.md).
+$(FIG)/map2_errors_anchor.png: $(MAPPED)/map2_loc/map.npz
+	mkdir -p $(FIG) && $(BIN)/thrunmap score-map $(<D) $(MAPPING_LOGS)/map2.mcap --png $@ --force > /dev/null
+$(FIG)/map2_errors_aligned.png: $(MAPPED)/map2_loc/map.npz
+	mkdir -p $(FIG) && $(BIN)/thrunmap score-map $(<D) $(MAPPING_LOGS)/map2.mcap --align --png $@ --force > /dev/null
 FIGURES := $(FIG)/fig3_interpretations.png $(FIG)/fig4_map1_relief.png \
 	$(FIG)/fig5_map1_localization.png $(FIG)/fig9_map2_map.png $(FIG)/fig9_map3_map.png \
 	$(FIG)/fig10_loop_laser.png $(FIG)/fig12_map1_exploration.png \
 	$(foreach w,map1 map2 map3,$(FIG)/fig13-16_$(w)_topology_mapped.png $(FIG)/fig13-16_$(w)_topology_ground_truth.png) \
-	$(FIG)/fig18_map1_loss.png $(FIG)/fig19_map2_loss.png $(FIG)/fig20_map3_loss.png
+	$(FIG)/fig18_map1_loss.png $(FIG)/fig19_map2_loss.png $(FIG)/fig20_map3_loss.png \
+	$(FIG)/map2_errors_anchor.png $(FIG)/map2_errors_aligned.png
 figures: $(FIGURES)
 
 # The regression figures of the sample logs (tests/test_regression.py compares against them).

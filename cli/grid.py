@@ -207,12 +207,22 @@ def build_grid(
     "localize writes it) onto the true poses, not by its first pose: the map's shape without "
     "its frame's error, as an aligned ATE.",
 )
+@click.option(
+    "--png",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    help="Draw the map with where it is wrong for a planner: free cells beyond walls red, "
+    "wall faces it does not call occupied orange, the true free C-space's edge blue.",
+)
+@force_option("Replace an existing --png file.")
 @topic_options
 @json_option
 def score_map(
     map_folder: Path,
     log: Path,
     align: bool,
+    png: Path | None,
+    force: bool,
     sonar_topic: str,
     laser_topic: str,
     odom_topic: str,
@@ -228,13 +238,13 @@ def score_map(
     Examples:
       thrunmap score-map maps/map1 sample_logs/map1_sonar.mcap
       thrunmap score-map maps/localized run.mcap --json
-      thrunmap score-map maps/localized run.mcap --align
+      thrunmap score-map maps/localized run.mcap --align --png errors.png
     """
     from thrunmap.io.records import TopicNames
     from thrunmap.pipeline import score_map_files
 
     topics = TopicNames(sonar=sonar_topic, laser=laser_topic, odom=odom_topic, truth=truth_topic)
-    score = score_map_files(map_folder, log, topics=topics, align=align)
+    score = score_map_files(map_folder, log, topics=topics, align=align, picture=png, force=force)
     if as_json:
         emit_json({**score.as_dict(), "frame": "aligned" if align else "anchor"})
         return

@@ -201,3 +201,24 @@ def test_score_map_aligns_on_the_folders_trajectory(tmp_path: Path, small_log: P
     write_tum(out / "trajectory.tum", shifted)
     result = run("score-map", out, small_log, "--align")
     assert result.exit_code == 1 and "is the trajectory from this log?" in result.output
+
+
+def test_score_map_draws_where_the_map_is_wrong(tmp_path: Path, small_log: Path) -> None:
+    from PIL import Image
+
+    out = tmp_path / "map"
+    assert run("build-grid", small_log, "--poses", "truth", "--out", out).exit_code == 0
+    png = tmp_path / "errors.png"
+    result = run("score-map", out, small_log, "--png", png)
+    assert result.exit_code == 0, result.output
+    first = png.read_bytes()
+    with Image.open(png) as image:
+        assert image.mode == "RGB"
+    # An existing picture is refused before any work, and kept; --force replaces it with
+    # the same bytes.
+    result = run("score-map", out, small_log, "--png", png)
+    assert result.exit_code == 1 and "pass --force" in result.output
+    assert png.read_bytes() == first
+    assert run("score-map", out, small_log, "--png", png, "--force").exit_code == 0
+    assert png.read_bytes() == first
+    assert not list(tmp_path.glob("*.part"))

@@ -163,3 +163,28 @@ def test_aligning_needs_a_trajectory_that_meets_the_truth_in_time() -> None:
     walked = Trajectory.of([100.0, 101.0], [Pose(0.0, 0.0, 0.0), Pose(1.0, 0.0, 0.0)])
     with pytest.raises(ValueError, match="only 0 of the trajectory's 2 poses"):
         aligned_map_to_world(walked, TRUTH)
+
+
+def test_the_error_picture_marks_false_free_cells_red_and_wall_gaps_orange() -> None:
+    from thrunmap.evaluation.scoring import score_and_errors
+    from thrunmap.render.maps import render_map_errors
+
+    seed, hole = _seed_with_neighbours()
+    plan, spec, free = _plan(seed)
+    holed = free | _box(spec, *hole)
+    p = np.where(holed, 0.02, 0.98).astype(np.float32)
+    data = MapData(
+        spec, p, np.log(p / (1 - p)), np.ones(spec.shape, dtype=bool), {"poses": "truth"}
+    )
+    score, errors = score_and_errors(data, plan.world, TRUTH)
+    assert score == score_map(data, plan.world, TRUTH)
+    assert errors.false_free_beyond.sum() == score.false_free_beyond > 0
+    wall_gaps = round((1.0 - score.wall_recall) * score.wall_cells)
+    assert errors.wall_gaps.sum() == wall_gaps > 0
+    # The true free space is the world's, not the map's: the hole is not in it.
+    assert (errors.true_free == free).mean() > 0.99
+    assert not (errors.true_free & errors.false_free_beyond).any()
+    rgb = np.asarray(render_map_errors(p, data.explored, errors, scale=1))[::-1]
+    assert (rgb[errors.false_free_beyond] == (220, 0, 0)).all()
+    assert (rgb[errors.wall_gaps & ~errors.false_free_beyond] == (255, 150, 0)).all()
+    assert not (rgb[~errors.false_free_beyond] == (220, 0, 0)).all(axis=-1).any()

@@ -50,7 +50,7 @@ from ..trajectory import Trajectory
 from .metrics import accuracy, auc, cross_entropy
 from .trajectory import rigid_fit
 
-__all__ = ["MapScore", "aligned_map_to_world", "score_map"]
+__all__ = ["MapErrors", "MapScore", "aligned_map_to_world", "score_and_errors", "score_map"]
 
 
 @dataclass(frozen=True)
@@ -200,6 +200,27 @@ def aligned_map_to_world(trajectory: Trajectory, truth: Trajectory) -> Pose:
     return rigid_fit(np.asarray(est), np.asarray(ref))
 
 
+@dataclass(frozen=True)
+class MapErrors:
+    """Where a map is wrong for a planner, cell by cell on the map's own grid (for pictures).
+
+    Attributes
+    ----------
+    true_free : (rows, cols) ndarray of bool
+        Cells whose centre lies in the true reachable free C-space, the map placed as scored.
+    false_free_beyond : (rows, cols) ndarray of bool
+        Cells the map calls free that lie beyond walls (:class:`MapScore`'s
+        ``false_free_beyond``).
+    wall_gaps : (rows, cols) ndarray of bool
+        Faces of the walls the map has seen that it does not call occupied (the cells
+        ``wall_recall`` misses).
+    """
+
+    true_free: NDArray[np.bool_]
+    false_free_beyond: NDArray[np.bool_]
+    wall_gaps: NDArray[np.bool_]
+
+
 def score_map(
     data: MapData, world: World, truth: Trajectory, *, trajectory: Trajectory | None = None
 ) -> MapScore:
@@ -225,6 +246,26 @@ def score_map(
         Cross-entropy, accuracy (threshold 0.5) and AUC on explored cells, the fraction of
         the ground-truth free C-space (at the map's resolution) that the map explored, and
         the planner's figures of the module docstring.
+    """
+    return score_and_errors(data, world, truth, trajectory=trajectory)[0]
+
+
+def score_and_errors(
+    data: MapData, world: World, truth: Trajectory, *, trajectory: Trajectory | None = None
+) -> tuple[MapScore, MapErrors]:
+    """:func:`score_map`, and where the map is wrong (:class:`MapErrors`), from one pass.
+
+    Parameters
+    ----------
+    data, world, truth, trajectory
+        As :func:`score_map`.
+
+    Returns
+    -------
+    score : MapScore
+        As :func:`score_map` returns it.
+    errors : MapErrors
+        The cells behind its planner's figures.
     """
     spec = data.spec
     fine = world_grid_spec(world, min(0.05, spec.resolution / 3.0))
@@ -270,7 +311,7 @@ def score_map(
     wall_cells = int(walls.sum())
     components, _ = ndimage.label(map_free)
     sizes = np.bincount(components.ravel())[1:]
-    return MapScore(
+    score = MapScore(
         explored_cells=int(explored.sum()),
         cross_entropy=cross_entropy(p, target),
         accuracy=accuracy(p, target),
@@ -290,6 +331,7 @@ def score_map(
         largest_free_component=int(sizes.max()) if len(sizes) else 0,
         grid_free_cells=int(true_free.sum()),
     )
+    return score, MapErrors(true_free, map_free & beyond, walls & ~map_occupied)
 
 
 # A piece of false free space is an opening when it joins true free cells whose shortest path

@@ -410,7 +410,13 @@ def build_grid(
 
 
 def score_map_files(
-    map_folder: Path, log: Path, *, topics: TopicNames | None = None, align: bool = False
+    map_folder: Path,
+    log: Path,
+    *,
+    topics: TopicNames | None = None,
+    align: bool = False,
+    picture: Path | None = None,
+    force: bool = False,
 ) -> MapScore:
     """Score a map folder against a log's world and true poses.
 
@@ -426,6 +432,11 @@ def score_map_files(
         Tie the map frame to the world by the best rigid fit of the map's own trajectory
         (``trajectory.tum`` in the folder, as localize writes it) onto the true poses, instead
         of by the map's anchor: the map's shape without its frame's error.
+    picture : Path, optional
+        A PNG to draw the map on with where it is wrong (free cells beyond walls red, wall
+        gaps orange, the true free C-space's edge blue; :func:`render_map_errors`).
+    force : bool
+        Replace an existing ``picture``.
 
     Returns
     -------
@@ -436,11 +447,15 @@ def score_map_files(
     ------
     ThrunmapError
         When the log carries no world or no ground truth; with ``align``, when the folder has
-        no trajectory or it does not overlap the truth in time.
+        no trajectory or it does not overlap the truth in time; when ``picture`` exists
+        without ``force``.
     """
-    from ..evaluation.scoring import score_map
+    from ..evaluation.scoring import score_and_errors
+    from ..render.common import atomic_save_image
+    from ..render.maps import render_map_errors
     from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
+    check_outputs(picture, force=force)
     data = read_map(map_folder)
     reader = LogReader(log, topics or TopicNames())
     world_text = reader.world_text()
@@ -459,8 +474,13 @@ def score_map_files(
             )
         trajectory = read_tum(path)
     try:
-        return score_map(data, world_from_text(world_text), truth, trajectory=trajectory)
+        score, errors = score_and_errors(
+            data, world_from_text(world_text), truth, trajectory=trajectory
+        )
     except ValueError as err:
         raise ThrunmapError(
             f"Cannot align '{map_folder}' on '{log}': {err}; is the trajectory from this log?"
         ) from err
+    if picture is not None:
+        atomic_save_image(render_map_errors(data.probabilities, data.explored, errors), picture)
+    return score

@@ -7,16 +7,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw
+from scipy import ndimage
 
 from ..geometry import GridSpec
 from .common import _grey
 
-__all__ = ["render_localization", "render_map", "render_relief"]
+if TYPE_CHECKING:
+    from ..evaluation.scoring import MapErrors
+
+__all__ = ["render_localization", "render_map", "render_map_errors", "render_relief"]
 
 
 def render_map(
@@ -63,6 +67,48 @@ def render_map(
             list(zip(u.tolist(), v.tolist(), strict=True)), fill=(255, 120, 0), width=max(1, k // 2)
         )
     return img
+
+
+def render_map_errors(
+    probabilities: NDArray[np.floating],
+    explored: NDArray[np.bool_],
+    errors: MapErrors,
+    *,
+    scale: int | None = None,
+) -> Image.Image:
+    """Draw a map with where it is wrong for a planner (``score-map --png``).
+
+    The map as :func:`render_map` draws it; over it the edge of the true free C-space in blue,
+    free cells beyond walls in red, and faces of walls the map does not call occupied in
+    orange.
+
+    Parameters
+    ----------
+    probabilities : (H, W) ndarray of float
+        P(occupied) per cell, row 0 the lowest y.
+    explored : (H, W) ndarray of bool
+        Cells that have been observed.
+    errors : MapErrors
+        The scored cells (:func:`thrunmap.evaluation.scoring.score_and_errors`).
+    scale : int or None
+        Pixels per cell; None: about 1200 pixels on the larger side (1 to 6).
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB, north up.
+    """
+    g = _grey(np.asarray(probabilities, dtype=np.float32))
+    rgb = np.stack([g, g, g], axis=-1)
+    rgb[~explored[::-1]] = (215, 228, 240)
+    free = errors.true_free
+    edge = free & ~ndimage.binary_erosion(free, structure=np.ones((3, 3), dtype=bool))
+    rgb[edge[::-1]] = (40, 110, 230)
+    rgb[errors.wall_gaps[::-1]] = (255, 150, 0)
+    rgb[errors.false_free_beyond[::-1]] = (220, 0, 0)
+    rows, cols = g.shape
+    k = scale or max(1, min(6, 1200 // max(rows, cols)))
+    return Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST)
 
 
 def render_relief(probabilities: NDArray[np.floating], *, scale: int | None = None) -> Image.Image:
