@@ -200,7 +200,7 @@ def test_score_map_aligns_on_the_folders_trajectory(tmp_path: Path, small_log: P
     shifted = Trajectory.of([t + 1e4 for t in truth.times], truth.poses)
     write_tum(out / "trajectory.tum", shifted)
     result = run("score-map", out, small_log, "--align")
-    assert result.exit_code == 1 and "is the trajectory from this log?" in result.output
+    assert result.exit_code == 1 and "was the map made from this log?" in result.output
 
 
 def test_score_map_draws_where_the_map_is_wrong(tmp_path: Path, small_log: Path) -> None:
@@ -222,3 +222,14 @@ def test_score_map_draws_where_the_map_is_wrong(tmp_path: Path, small_log: Path)
     assert run("score-map", out, small_log, "--png", png, "--force").exit_code == 0
     assert png.read_bytes() == first
     assert not list(tmp_path.glob("*.part"))
+
+
+def test_score_map_refuses_a_log_of_another_world(tmp_path: Path, small_log: Path) -> None:
+    out = tmp_path / "map"
+    assert run("build-grid", small_log, "--out", out).exit_code == 0
+    assert len(read_map(out).metadata["world_sha256"]) == 16
+    other = Path(__file__).resolve().parents[1] / "sample_logs" / "map1_sonar.mcap"
+    result = run("score-map", out, other)
+    assert result.exit_code == 1
+    assert "made in another world than the log's ('map1'" in result.output
+    assert run("score-map", out, small_log).exit_code == 0

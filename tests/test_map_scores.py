@@ -188,3 +188,19 @@ def test_the_error_picture_marks_false_free_cells_red_and_wall_gaps_orange() -> 
     assert (rgb[errors.false_free_beyond] == (220, 0, 0)).all()
     assert (rgb[errors.wall_gaps & ~errors.false_free_beyond] == (255, 150, 0)).all()
     assert not (rgb[~errors.false_free_beyond] == (220, 0, 0)).all(axis=-1).any()
+
+
+def test_a_map_whose_first_scan_lies_outside_the_truth_is_refused() -> None:
+    # Placed by its anchor at a time the truth does not cover, a map has no frame: it was
+    # made from another log. (It used to be scored as if its frame were the world's.)
+    plan, spec, free = _plan(_seed_with_neighbours()[0])
+    p = np.where(free, 0.02, 0.98).astype(np.float32)
+    data = MapData(
+        spec,
+        p,
+        np.log(p / (1 - p)),
+        np.ones(spec.shape, dtype=bool),
+        {"poses": "localized", "anchor": {"t": 50.0, "pose": [0.0, 0.0, 0.0]}},
+    )
+    with pytest.raises(ValueError, match=r"t = 50\.000 s, lies outside the ground truth"):
+        score_map(data, plan.world, TRUTH)

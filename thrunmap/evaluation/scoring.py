@@ -156,7 +156,10 @@ def _map_to_world(data: MapData, truth: Trajectory) -> Pose:
         return Pose(0.0, 0.0, 0.0)
     true = truth.at(float(anchor["t"]), tolerance=0.5)
     if true is None:
-        return Pose(0.0, 0.0, 0.0)
+        raise ValueError(
+            f"its first scan, at t = {float(anchor['t']):.3f} s, lies outside the ground truth "
+            f"(t = {truth.times[0]:.3f} .. {truth.times[-1]:.3f} s)"
+        )
     x, y, theta = anchor["pose"]
     return true.compose(Pose(x, y, theta).inverse())
 

@@ -24,6 +24,27 @@ if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
 
 
+def world_digest(world_text: str) -> str:
+    """Return which world a map was made in: the first 16 hex digits of its text's SHA-256.
+
+    Maps from simulated logs keep it in their metadata (``world_sha256``), so that score-map
+    can refuse a log of another world instead of scoring the map against the wrong walls.
+
+    Parameters
+    ----------
+    world_text : str
+        The world's YAML text, as the log's ``world.yaml`` attachment holds it.
+
+    Returns
+    -------
+    str
+        16 lowercase hex digits.
+    """
+    import hashlib
+
+    return hashlib.sha256(world_text.encode()).hexdigest()[:16]
+
+
 def check_outputs(*paths: Path | None, force: bool) -> None:
     """Refuse outputs that exist (unless ``force``) or whose parent is not a folder.
 

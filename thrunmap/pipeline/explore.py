@@ -643,7 +643,7 @@ def write_driver_outputs(
         Replace an existing ``map_out`` folder.
     """
     from ..render import atomic_save_image, render_exploration, render_map
-    from ._files import write_map_folder
+    from ._files import world_digest, write_map_folder
 
     driver = watch.driver
     driver.grid.flush()  # the free evidence still held back, before the map is written
@@ -661,6 +661,8 @@ def write_driver_outputs(
         }
         if driver.model_file is not None:
             metadata["model"] = driver.model_file
+        if watch.world.source:
+            metadata["world_sha256"] = world_digest(watch.world.source)
         picture = render_map(
             driver.grid.probabilities, driver.grid.explored, path_xy=est_xy, spec=driver.grid.spec
         )

@@ -20,7 +20,7 @@ from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import read_tum
 from ..mapping.occupancy import OccupancyGrid, occupancy_grid
 from ..trajectory import Trajectory
-from ._files import check_outputs, map_data, staged_outputs, write_map_folder
+from ._files import check_outputs, map_data, staged_outputs, world_digest, write_map_folder
 from .sensors import interpreter_for
 
 if TYPE_CHECKING:
@@ -379,9 +379,11 @@ def build_grid(
         "anchor": {"t": first_scan.t, "pose": [first_pose.x, first_pose.y, first_pose.theta]},
         "thrunmap": __version__,
     }
+    world_text = reader.world_text()
+    if world_text is not None:
+        metadata["world_sha256"] = world_digest(world_text)
     score: MapScore | None = None
-    world_text = reader.world_text() if options.score else None
-    if world_text is not None and truth is not None:
+    if options.score and world_text is not None and truth is not None:
         from ..evaluation.scoring import score_map
         from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
@@ -446,9 +448,10 @@ def score_map_files(
     Raises
     ------
     ThrunmapError
-        When the log carries no world or no ground truth; with ``align``, when the folder has
-        no trajectory or it does not overlap the truth in time; when ``picture`` exists
-        without ``force``.
+        When the log carries no world or no ground truth; when the map was made in another
+        world (its ``world_sha256``) or its first scan lies outside the log's truth; with
+        ``align``, when the folder has no trajectory or it does not overlap the truth in
+        time; when ``picture`` exists without ``force``.
     """
     from ..evaluation.scoring import score_and_errors
     from ..render.common import atomic_save_image
@@ -464,6 +467,13 @@ def score_map_files(
     truth = reader.read(truth=True).truth
     if truth is None:
         raise ThrunmapError(f"Log '{log}' has no ground truth ('{reader.topics.truth}').")
+    world = world_from_text(world_text)
+    made_in = data.metadata.get("world_sha256")
+    if made_in is not None and made_in != world_digest(world_text):
+        raise ThrunmapError(
+            f"'{map_folder}' was made in another world than the log's ('{world.name}' in "
+            f"'{log}'); score a map against a log of the world it was made in."
+        )
     trajectory = None
     if align:
         path = map_folder / "trajectory.tum"
@@ -474,12 +484,10 @@ def score_map_files(
             )
         trajectory = read_tum(path)
     try:
-        score, errors = score_and_errors(
-            data, world_from_text(world_text), truth, trajectory=trajectory
-        )
+        score, errors = score_and_errors(data, world, truth, trajectory=trajectory)
     except ValueError as err:
         raise ThrunmapError(
-            f"Cannot align '{map_folder}' on '{log}': {err}; is the trajectory from this log?"
+            f"Cannot place '{map_folder}' in '{log}': {err}; was the map made from this log?"
         ) from err
     if picture is not None:
         atomic_save_image(render_map_errors(data.probabilities, data.explored, errors), picture)
