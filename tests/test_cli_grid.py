@@ -227,9 +227,28 @@ def test_score_map_draws_where_the_map_is_wrong(tmp_path: Path, small_log: Path)
 def test_score_map_refuses_a_log_of_another_world(tmp_path: Path, small_log: Path) -> None:
     out = tmp_path / "map"
     assert run("build-grid", small_log, "--out", out).exit_code == 0
-    assert len(read_map(out).metadata["world_sha256"]) == 16
+    assert read_map(out).metadata["world"] == "two_rooms"
     other = Path(__file__).resolve().parents[1] / "sample_logs" / "map1_sonar.mcap"
     result = run("score-map", out, other)
     assert result.exit_code == 1
     assert "made in another world than the log's ('map1'" in result.output
     assert run("score-map", out, small_log).exit_code == 0
+    # Nor is a map of another world continued.
+    result = run("build-grid", other, "--out", tmp_path / "b", "--init-map", out)
+    assert result.exit_code == 1
+    assert "was made in world 'two_rooms'" in result.output and "'map1'" in result.output
+    assert not (tmp_path / "b").exists()
+    result = run(
+        "explore",
+        "--world",
+        "map1",
+        "--init-map",
+        out,
+        "--duration",
+        "5",
+        "--out",
+        tmp_path / "e.mcap",
+    )
+    assert result.exit_code == 1
+    assert "was made in world 'two_rooms', not 'map1'" in result.output
+    assert not (tmp_path / "e.mcap").exists()

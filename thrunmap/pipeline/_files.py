@@ -24,25 +24,54 @@ if TYPE_CHECKING:
     from ..evaluation.scoring import MapScore
 
 
-def world_digest(world_text: str) -> str:
-    """Return which world a map was made in: the first 16 hex digits of its text's SHA-256.
+def world_name(world_text: str | None) -> str | None:
+    """Return the name a world's text gives itself (its ``name:``), or None.
 
-    Maps from simulated logs keep it in their metadata (``world_sha256``), so that score-map
-    can refuse a log of another world instead of scoring the map against the wrong walls.
+    Maps from simulated logs keep it in their metadata (``world``), so that score-map and
+    ``--init-map`` can refuse a map of another world instead of using it against the wrong
+    walls. The name, not the text: a variant of a world (doors open or closed, people left
+    out, another robot radius) is the same building.
 
     Parameters
     ----------
-    world_text : str
-        The world's YAML text, as the log's ``world.yaml`` attachment holds it.
+    world_text : str or None
+        The world's YAML text, as a log's ``world.yaml`` attachment holds it.
 
     Returns
     -------
-    str
-        16 lowercase hex digits.
+    str or None
+        The name; None without a text, or when the text names no world.
     """
-    import hashlib
+    if not world_text:
+        return None
+    import yaml
 
-    return hashlib.sha256(world_text.encode()).hexdigest()[:16]
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    try:
+        data = yaml.load(world_text, Loader=loader)  # a safe loader, the C one where built
+    except yaml.YAMLError:
+        return None
+    name = data.get("name") if isinstance(data, dict) else None
+    return str(name) if name is not None else None
+
+
+def other_world(data: MapData, name: str | None) -> bool:
+    """Tell whether a map was made in another world than the one named.
+
+    Parameters
+    ----------
+    data : MapData
+        The map; its metadata's ``world`` says where it was made.
+    name : str or None
+        The world's name; None when unknown.
+
+    Returns
+    -------
+    bool
+        True only when both are known and differ.
+    """
+    made_in = data.metadata.get("world")
+    return made_in is not None and name is not None and str(made_in) != name
 
 
 def check_outputs(*paths: Path | None, force: bool) -> None:

@@ -33,6 +33,7 @@ from ..sensing.network import SonarNetwork
 from ..sim.raster import cspace_grid, reachable_free, world_grid_spec
 from ..sim.simulator import SimConfig
 from ..sim.world import World
+from ._files import other_world
 from .grid import GAMMA, RESOLUTION
 
 __all__ = [
@@ -136,7 +137,14 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
         )
     init = None
     if options.init_map is not None:
-        init = init_log_odds(read_map(options.init_map), spec)
+        data = read_map(options.init_map)
+        if other_world(data, world.name):
+            raise ThrunmapError(
+                f"Initial map '{options.init_map}' was made in world "
+                f"'{data.metadata['world']}', not '{world.name}'; start from a map of the "
+                "world to drive in."
+            )
+        init = init_log_odds(data, spec)
     net = SonarNetwork.load(options.model, count=config.sonar.count, resolution=options.resolution)
     common: dict[str, Any] = {
         "start": start,
@@ -643,7 +651,7 @@ def write_driver_outputs(
         Replace an existing ``map_out`` folder.
     """
     from ..render import atomic_save_image, render_exploration, render_map
-    from ._files import world_digest, write_map_folder
+    from ._files import write_map_folder
 
     driver = watch.driver
     driver.grid.flush()  # the free evidence still held back, before the map is written
@@ -661,8 +669,6 @@ def write_driver_outputs(
         }
         if driver.model_file is not None:
             metadata["model"] = driver.model_file
-        if watch.world.source:
-            metadata["world_sha256"] = world_digest(watch.world.source)
         picture = render_map(
             driver.grid.probabilities, driver.grid.explored, path_xy=est_xy, spec=driver.grid.spec
         )

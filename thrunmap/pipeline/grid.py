@@ -20,7 +20,14 @@ from ..io.records import ScanKind, ScanRecord, TopicNames
 from ..io.tum import read_tum
 from ..mapping.occupancy import OccupancyGrid, occupancy_grid
 from ..trajectory import Trajectory
-from ._files import check_outputs, map_data, staged_outputs, world_digest, write_map_folder
+from ._files import (
+    check_outputs,
+    map_data,
+    other_world,
+    staged_outputs,
+    world_name,
+    write_map_folder,
+)
 from .sensors import interpreter_for
 
 if TYPE_CHECKING:
@@ -337,6 +344,12 @@ def build_grid(
             f"{init.spec.resolution:g} m; pass --resolution "
             f"{init.spec.resolution:g} to continue it."
         )
+    if init is not None and other_world(init, world_name(reader.world_text())):
+        raise ThrunmapError(
+            f"Initial map '{options.init_map}' was made in world '{init.metadata['world']}', "
+            f"'{log}' in '{world_name(reader.world_text())}'; continue a map with a log of "
+            "the world it was made in."
+        )
     scans, track, truth = _scan_poses(log, reader, options, kind)
     interp = interpreter_for(
         log, scans[0], sensor=options.sensor, model=options.model, resolution=options.resolution
@@ -380,8 +393,8 @@ def build_grid(
         "thrunmap": __version__,
     }
     world_text = reader.world_text()
-    if world_text is not None:
-        metadata["world_sha256"] = world_digest(world_text)
+    if world_name(world_text) is not None:
+        metadata["world"] = world_name(world_text)
     score: MapScore | None = None
     if options.score and world_text is not None and truth is not None:
         from ..evaluation.scoring import score_map
@@ -449,7 +462,7 @@ def score_map_files(
     ------
     ThrunmapError
         When the log carries no world or no ground truth; when the map was made in another
-        world (its ``world_sha256``) or its first scan lies outside the log's truth; with
+        world (its metadata's ``world`` name) or its first scan lies outside the log's truth; with
         ``align``, when the folder has no trajectory or it does not overlap the truth in
         time; when ``picture`` exists without ``force``.
     """
@@ -468,8 +481,7 @@ def score_map_files(
     if truth is None:
         raise ThrunmapError(f"Log '{log}' has no ground truth ('{reader.topics.truth}').")
     world = world_from_text(world_text)
-    made_in = data.metadata.get("world_sha256")
-    if made_in is not None and made_in != world_digest(world_text):
+    if other_world(data, world_name(world_text)):
         raise ThrunmapError(
             f"'{map_folder}' was made in another world than the log's ('{world.name}' in "
             f"'{log}'); score a map against a log of the world it was made in."

@@ -27,7 +27,7 @@ from ..mapping.occupancy import OccupancyGrid, occupancy_grid
 from ..mapping.posegraph import SmoothOptions, SmoothResult, smooth
 from ..mapping.scanmatch import scan_points
 from ..trajectory import Trajectory
-from ._files import check_outputs, map_data, output_folder, world_digest, write_map_files
+from ._files import check_outputs, map_data, output_folder, world_name, write_map_files
 from .grid import (
     GAMMA,
     RESOLUTION,
@@ -443,8 +443,8 @@ def localize_log(
         "thrunmap": __version__,
     }
     world_text = reader.world_text()
-    if world_text is not None:
-        metadata["world_sha256"] = world_digest(world_text)
+    if world_name(world_text) is not None:
+        metadata["world"] = world_name(world_text)
     map_score: MapScore | None = None
     dead_score: MapScore | None = None
     forward_score: MapScore | None = None
