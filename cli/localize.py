@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -229,6 +230,11 @@ def localize(
     if report.map_score is not None:
         console.print("localized map:", end=" ")
         _print_score(console, report.map_score)
+    if report.aligned_map_score is not None and report.map_score is not None:
+        turn = report.aligned_map_score.map_to_world[2] - report.map_score.map_to_world[2]
+        turn = math.degrees(math.remainder(turn, math.tau))
+        console.print(f"the map aligned on the truth (turned {turn:+.2f} degrees):", end=" ")
+        _print_score(console, report.aligned_map_score)
     if report.dead_reckoning_map_score is not None:
         console.print("dead-reckoning map:", end=" ")
         _print_score(console, report.dead_reckoning_map_score)

@@ -45,6 +45,13 @@ def test_localize_writes_trajectory_map_report_and_picture(tmp_path: Path, small
     assert report["dead_reckoning_map_score"] is not None
     assert summary["scans_per_second"] > 0
     assert read_map(out).metadata["poses"] == "localized"
+    # The map placed by its trajectory's fit onto the truth: what score-map --align gives.
+    aligned = json.loads(run("score-map", out, small_log, "--align", "--json").output)
+    ours = report["aligned_map_score"]
+    for key in ("accuracy", "cross_entropy", "false_free_beyond", "wall_recall"):
+        assert ours[key] == pytest.approx(aligned[key]), key
+    # (trajectory.tum holds the poses to a micrometre)
+    assert ours["map_to_world"] == pytest.approx(aligned["map_to_world"], abs=1e-5)
 
 
 def test_localize_output_is_deterministic(tmp_path: Path, small_log: Path) -> None:

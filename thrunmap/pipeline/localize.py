@@ -134,6 +134,9 @@ class LocalizeReport:
         With ``--smooth`` and truth: the forward-tracked trajectory against the truth.
     forward_map_score : MapScore or None
         With ``--smooth``: the forward-tracked map against the world.
+    aligned_map_score : MapScore or None
+        The map placed by the best rigid fit of its trajectory onto the truth instead of by
+        its first pose (``score-map --align``): its shape apart from its frame's error.
     """
 
     log: str
@@ -153,6 +156,7 @@ class LocalizeReport:
     forward: TrajectoryErrors | None = None
     forward_map_score: MapScore | None = None
     theta_wall_sigma_deg: float | None = None
+    aligned_map_score: MapScore | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """Return the report as JSON values (the field names as keys; nested reports as dicts).
@@ -178,6 +182,9 @@ class LocalizeReport:
                 None if self.dead_reckoning is None else self.dead_reckoning.as_dict()
             ),
             "map_score": None if self.map_score is None else self.map_score.as_dict(),
+            "aligned_map_score": (
+                None if self.aligned_map_score is None else self.aligned_map_score.as_dict()
+            ),
             "dead_reckoning_map_score": (
                 None
                 if self.dead_reckoning_map_score is None
@@ -446,6 +453,7 @@ def localize_log(
     if world_name(world_text) is not None:
         metadata["world"] = world_name(world_text)
     map_score: MapScore | None = None
+    aligned_score: MapScore | None = None
     dead_score: MapScore | None = None
     forward_score: MapScore | None = None
     if job.score and world_text is not None and truth is not None:
@@ -454,6 +462,12 @@ def localize_log(
 
         world = world_from_text(world_text)
         map_score = score_map(map_data(grid, metadata), world, truth)
+        try:
+            aligned_score = score_map(
+                map_data(grid, metadata), world, truth, trajectory=Trajectory.of(times, poses)
+            )
+        except ValueError:
+            aligned_score = None  # fewer than two poses within the truth's times
         if forward_grid is not None:
             forward_score = score_map(
                 map_data(forward_grid, {**metadata, "poses": "forward"}), world, truth
@@ -480,6 +494,7 @@ def localize_log(
         smoothing=None if smoothed is None else smoothed.summary(),
         forward=forward_errors,
         forward_map_score=forward_score,
+        aligned_map_score=aligned_score,
     )
     est_xy = np.array([[p.x, p.y] for p in poses])
     true_path = [] if truth_xy is None else [(truth_xy, (0, 160, 0))]
