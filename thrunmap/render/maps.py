@@ -23,6 +23,14 @@ if TYPE_CHECKING:
 __all__ = ["render_localization", "render_map", "render_map_errors", "render_relief"]
 
 
+def _map_rgb(probabilities: NDArray[np.floating], explored: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """Return the map's cells as RGB, north up: grey by P(occupied), unexplored pale blue."""
+    g = _grey(np.asarray(probabilities, dtype=np.float32))
+    rgb = np.stack([g, g, g], axis=-1)
+    rgb[~explored[::-1]] = (215, 228, 240)
+    return rgb
+
+
 def render_map(
     probabilities: NDArray[np.floating],
     explored: NDArray[np.bool_],
@@ -54,10 +62,8 @@ def render_map(
     PIL.Image.Image
         RGB, north up.
     """
-    g = _grey(np.asarray(probabilities, dtype=np.float32))
-    rgb = np.stack([g, g, g], axis=-1)
-    rgb[~explored[::-1]] = (215, 228, 240)
-    rows, cols = g.shape
+    rgb = _map_rgb(probabilities, explored)
+    rows, cols = rgb.shape[:2]
     k = scale or max(1, min(6, 1200 // max(rows, cols)))
     img = Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST)
     if path_xy is not None and spec is not None and len(path_xy) > 1:
@@ -98,15 +104,13 @@ def render_map_errors(
     PIL.Image.Image
         RGB, north up.
     """
-    g = _grey(np.asarray(probabilities, dtype=np.float32))
-    rgb = np.stack([g, g, g], axis=-1)
-    rgb[~explored[::-1]] = (215, 228, 240)
+    rgb = _map_rgb(probabilities, explored)
     free = errors.true_free
     edge = free & ~ndimage.binary_erosion(free, structure=np.ones((3, 3), dtype=bool))
     rgb[edge[::-1]] = (40, 110, 230)
     rgb[errors.wall_gaps[::-1]] = (255, 150, 0)
     rgb[errors.false_free_beyond[::-1]] = (220, 0, 0)
-    rows, cols = g.shape
+    rows, cols = rgb.shape[:2]
     k = scale or max(1, min(6, 1200 // max(rows, cols)))
     return Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST)
 
