@@ -344,11 +344,12 @@ def build_grid(
             f"{init.spec.resolution:g} m; pass --resolution "
             f"{init.spec.resolution:g} to continue it."
         )
-    if init is not None and other_world(init, world_name(reader.world_text())):
+    world_text = reader.world_text()
+    world = world_name(world_text)
+    if init is not None and other_world(init, world):
         raise ThrunmapError(
             f"Initial map '{options.init_map}' was made in world '{init.metadata['world']}', "
-            f"'{log}' in '{world_name(reader.world_text())}'; continue a map with a log of "
-            "the world it was made in."
+            f"'{log}' in '{world}'; continue a map with a log of the world it was made in."
         )
     scans, track, truth = _scan_poses(log, reader, options, kind)
     interp = interpreter_for(
@@ -392,9 +393,8 @@ def build_grid(
         "anchor": {"t": first_scan.t, "pose": [first_pose.x, first_pose.y, first_pose.theta]},
         "thrunmap": __version__,
     }
-    world_text = reader.world_text()
-    if world_name(world_text) is not None:
-        metadata["world"] = world_name(world_text)
+    if world is not None:
+        metadata["world"] = world
     score: MapScore | None = None
     if options.score and world_text is not None and truth is not None:
         from ..evaluation.scoring import score_map

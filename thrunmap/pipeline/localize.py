@@ -450,8 +450,9 @@ def localize_log(
         "thrunmap": __version__,
     }
     world_text = reader.world_text()
-    if world_name(world_text) is not None:
-        metadata["world"] = world_name(world_text)
+    world_called = world_name(world_text)
+    if world_called is not None:
+        metadata["world"] = world_called
     map_score: MapScore | None = None
     aligned_score: MapScore | None = None
     dead_score: MapScore | None = None
