@@ -56,7 +56,8 @@ def _print_score(console: Any, score: MapScore) -> None:
         f"{score.free_explored_fraction:.1%} of the free C-space explored"
     )
     console.print(
-        f"for planning: {score.false_free_beyond_fraction:.1%} of the free cells beyond walls, "
+        f"for planning: {score.false_free_beyond_fraction:.1%} of the free cells beyond walls "
+        f"({score.false_free_outside_fraction:.1%} outside the building), "
         f"wall recall {score.wall_recall:.1%}, {score.false_openings} false opening(s), "
         f"largest free piece {score.largest_free_component:,} cells "
         f"(true free C-space {score.grid_free_cells:,} cells of this grid)"

@@ -84,6 +84,7 @@ def test_a_hole_through_a_wall_between_rooms_is_one_false_opening() -> None:
     assert score.false_openings == 1
     assert score.wall_recall < 1.0
     assert 0 < score.false_free_beyond < 30  # only the wall's own cells
+    assert score.false_free_outside == 0  # inside the building
 
 
 def test_free_space_beyond_the_outer_walls_is_false_free_but_no_opening() -> None:
@@ -92,6 +93,8 @@ def test_free_space_beyond_the_outer_walls_is_false_free_but_no_opening() -> Non
     outside = ~_box(spec, xmin - 0.05, ymin - 0.05, xmax + 0.05, ymax + 0.05)
     score = _score(plan, spec, free | outside)
     assert score.false_free_beyond == int(outside.sum())
+    # All of it outside the building.
+    assert score.false_free_outside == score.false_free_beyond
     assert score.false_free_beyond_fraction > 0.1
     assert score.false_openings == 0
     assert score.wall_recall == 1.0

@@ -14,6 +14,8 @@ Beside the per-cell scores, four figures say what matters to a planner (docs/occ
   than the robot's radius (plus half a map cell) from the true free C-space: inside or beyond
   a wall, outside the building, in a closed pocket; a C-space margin drawn a little thin does
   not count. Given as a count and as a share of the map's free cells.
+- **false free outside the building**: of those, the cells outside the region the walls
+  enclose: free space claimed through the outer walls.
 - **wall recall**: of the faces of the walls the map has seen (cells of a physical obstacle,
   less than the robot's radius plus a cell from the true free C-space, and that close to a
   cell both the truth and the map call free), the share the map calls occupied (P > 0.5). A
@@ -79,6 +81,11 @@ class MapScore:
     false_free_beyond : int
         Of those, cells farther than the robot radius plus half a cell from the true free
         C-space (inside or beyond walls).
+    false_free_outside : int
+        Of ``false_free_beyond``, the cells outside the building: not within the region its
+        walls enclose (the true obstacles with their holes filled). Free space claimed
+        through the outer walls, as specular readings do; a world whose outer walls are open
+        encloses nothing, and then every false free cell counts.
     wall_cells : int
         Cells of the faces of the walls bordering the free space the map knows.
     wall_recall : float
@@ -107,6 +114,7 @@ class MapScore:
     map_to_world: tuple[float, float, float]
     map_free_cells: int = 0
     false_free_beyond: int = 0
+    false_free_outside: int = 0
     wall_cells: int = 0
     wall_recall: float = 1.0
     margin_cells: int = 0
@@ -119,6 +127,11 @@ class MapScore:
     def false_free_beyond_fraction(self) -> float:
         """``false_free_beyond`` over ``map_free_cells`` (0 when the map has no free cell)."""
         return self.false_free_beyond / self.map_free_cells if self.map_free_cells else 0.0
+
+    @property
+    def false_free_outside_fraction(self) -> float:
+        """``false_free_outside`` over ``map_free_cells`` (0 when the map has no free cell)."""
+        return self.false_free_outside / self.map_free_cells if self.map_free_cells else 0.0
 
     def as_dict(self) -> dict[str, Any]:
         """Return the score as JSON values (the field names as keys; ``map_to_world`` a list).
@@ -139,6 +152,8 @@ class MapScore:
             "map_free_cells": self.map_free_cells,
             "false_free_beyond": self.false_free_beyond,
             "false_free_beyond_fraction": self.false_free_beyond_fraction,
+            "false_free_outside": self.false_free_outside,
+            "false_free_outside_fraction": self.false_free_outside_fraction,
             "wall_cells": self.wall_cells,
             "wall_recall": self.wall_recall,
             "margin_cells": self.margin_cells,
@@ -307,6 +322,10 @@ def score_and_errors(
     reach = world.robot_radius + spec.resolution
     solid_fine = distance_field(fine, world.obstacles(0.0), max_distance=spec.resolution)
     solid = fine.lookup(solid_fine, wx, wy, outside=math.inf) < spec.resolution / 2.0
+    # The building: what its walls enclose, on the fine grid (a 4-connected flood from the
+    # grid's edge cannot pass a wall drawn 8-connected).
+    enclosed_fine = ndimage.binary_fill_holes(solid_fine < fine.resolution / 2.0)
+    enclosed = fine.lookup(enclosed_fine.astype(np.float64), wx, wy, outside=0.0) > 0.5
     k = math.ceil(reach / spec.resolution)
     yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
     disc = np.hypot(yy, xx) * spec.resolution <= reach + 1e-9
@@ -324,6 +343,7 @@ def score_and_errors(
         map_to_world=(transform.x, transform.y, transform.theta),
         map_free_cells=int(map_free.sum()),
         false_free_beyond=int((map_free & beyond).sum()),
+        false_free_outside=int((map_free & beyond & ~enclosed).sum()),
         wall_cells=wall_cells,
         wall_recall=float((walls & map_occupied).sum()) / wall_cells if wall_cells else 1.0,
         margin_cells=margin_cells,
