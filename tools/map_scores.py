@@ -34,6 +34,7 @@ MEASURES = (
     ("accuracy", "accuracy", "{:.3f}"),
     ("auc", "AUC", "{:.3f}"),
     ("false_free_beyond_fraction", "false free beyond walls", "{:.1%}"),
+    ("false_free_outside_fraction", "of which outside the building", "{:.1%}"),
     ("wall_recall", "wall recall", "{:.1%}"),
     ("false_openings", "false openings", "{}"),
     ("largest_free_component", "largest free / true free", None),
