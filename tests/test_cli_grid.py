@@ -252,3 +252,28 @@ def test_score_map_refuses_a_log_of_another_world(tmp_path: Path, small_log: Pat
     assert result.exit_code == 1
     assert "was made in world 'two_rooms', not 'map1'" in result.output
     assert not (tmp_path / "e.mcap").exists()
+
+
+def test_a_log_whose_truth_starts_late_gives_maps_without_scores(
+    tmp_path: Path, small_log: Path
+) -> None:
+    # The truth begins 5 s after the first scan: the maps cannot be placed in the world, so
+    # build-grid and localize write them unscored, and score-map says why.
+    log = tmp_path / "late.mcap"
+    reader = LogReader(small_log)
+    with LogWriter(log, world_text=reader.world_text()) as w:
+        for rec in reader.records():
+            if not (isinstance(rec, OdomRecord) and rec.source == "truth" and rec.t < 5.0):
+                w.write(rec)
+    result = run("build-grid", log, "--out", tmp_path / "m", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["score"] is None
+    result = run("localize", log, "--out", tmp_path / "loc", "--json", "--quiet")
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    assert report["map_score"] is None and report["dead_reckoning_map_score"] is None
+    # Its own trajectory still places it, by the true poses it meets.
+    assert report["aligned_map_score"]["accuracy"] > 0.5
+    result = run("score-map", tmp_path / "m", log)
+    assert result.exit_code == 1
+    assert "lies outside the ground truth (t = 5.000" in result.output

@@ -207,3 +207,19 @@ def test_a_map_whose_first_scan_lies_outside_the_truth_is_refused() -> None:
     )
     with pytest.raises(ValueError, match=r"t = 50\.000 s, lies outside the ground truth"):
         score_map(data, plan.world, TRUTH)
+
+
+def test_truth_rasters_made_once_score_as_those_made_for_each_map() -> None:
+    from thrunmap.evaluation.scoring import TruthRasters
+
+    seed, hole = _seed_with_neighbours()
+    plan, spec, free = _plan(seed)
+    holed = free | _box(spec, *hole)
+    p = np.where(holed, 0.02, 0.98).astype(np.float32)
+    data = MapData(
+        spec, p, np.log(p / (1 - p)), np.ones(spec.shape, dtype=bool), {"poses": "truth"}
+    )
+    rasters = TruthRasters.of(plan.world, RES)
+    assert score_map(data, plan.world, TRUTH, rasters=rasters) == score_map(data, plan.world, TRUTH)
+    with pytest.raises(ValueError, match=r"cannot score a map of 0\.15 m cells"):
+        score_map(data, plan.world, TRUTH, rasters=TruthRasters.of(plan.world, 0.3))

@@ -52,7 +52,83 @@ from ..trajectory import Trajectory
 from .metrics import accuracy, auc, cross_entropy
 from .trajectory import rigid_fit
 
-__all__ = ["MapErrors", "MapScore", "aligned_map_to_world", "score_and_errors", "score_map"]
+__all__ = [
+    "MapErrors",
+    "MapScore",
+    "TruthRasters",
+    "UnplacedMap",
+    "aligned_map_to_world",
+    "score_and_errors",
+    "score_if_placed",
+    "score_map",
+]
+
+
+class UnplacedMap(ValueError):
+    """A map cannot be placed in the world: the truth does not cover its anchor or trajectory."""
+
+
+@dataclass(frozen=True)
+class TruthRasters:
+    """A world's ground truth on a fine grid, for scoring maps of one cell size.
+
+    What :func:`score_map` needs of the world whatever the map says or where it lies, computed
+    once (:meth:`of`) for the several maps a command scores (localize: the map, aligned, the
+    forward and the dead-reckoning maps).
+
+    Attributes
+    ----------
+    resolution : float
+        The maps' cell size these are for, metres.
+    fine : GridSpec
+        The fine grid: the world's bounds at ``min(0.05, resolution / 3)``.
+    gap : ndarray of float64
+        Distance of each fine cell from the true reachable free C-space, metres (0 on it).
+    solid : ndarray of float64
+        Distance of each fine cell from the obstacles, metres, up to ``resolution``.
+    enclosed : ndarray of bool
+        Fine cells within the region the walls enclose (the obstacles, holes filled).
+    truth_free_cells : int
+        Reachable free cells of the world at ``resolution``.
+    """
+
+    resolution: float
+    fine: GridSpec
+    gap: NDArray[np.float64]
+    solid: NDArray[np.float64]
+    enclosed: NDArray[np.bool_]
+    truth_free_cells: int
+
+    @classmethod
+    def of(cls, world: World, resolution: float) -> TruthRasters:
+        """Rasterise ``world``'s truth for maps of ``resolution`` metres.
+
+        Parameters
+        ----------
+        world : World
+            The world.
+        resolution : float
+            The maps' cell size, metres.
+
+        Returns
+        -------
+        TruthRasters
+            The fine grids.
+        """
+        fine = world_grid_spec(world, min(0.05, resolution / 3.0))
+        free_fine = reachable_free(world, fine)
+        solid = distance_field(fine, world.obstacles(0.0), max_distance=resolution)
+        # The building: what its walls enclose (a 4-connected flood from the grid's edge
+        # cannot pass a wall drawn 8-connected).
+        enclosed = ndimage.binary_fill_holes(solid < fine.resolution / 2.0)
+        return cls(
+            resolution=resolution,
+            fine=fine,
+            gap=ndimage.distance_transform_edt(~free_fine) * fine.resolution,
+            solid=solid,
+            enclosed=np.asarray(enclosed, dtype=bool),
+            truth_free_cells=int(reachable_free(world, world_grid_spec(world, resolution)).sum()),
+        )
 
 
 @dataclass(frozen=True)
@@ -171,7 +247,7 @@ def _map_to_world(data: MapData, truth: Trajectory) -> Pose:
         return Pose(0.0, 0.0, 0.0)
     true = truth.at(float(anchor["t"]), tolerance=0.5)
     if true is None:
-        raise ValueError(
+        raise UnplacedMap(
             f"its first scan, at t = {float(anchor['t']):.3f} s, lies outside the ground truth "
             f"(t = {truth.times[0]:.3f} .. {truth.times[-1]:.3f} s)"
         )
@@ -201,7 +277,7 @@ def aligned_map_to_world(trajectory: Trajectory, truth: Trajectory) -> Pose:
 
     Raises
     ------
-    ValueError
+    UnplacedMap
         When fewer than two of the trajectory's times lie within 0.5 s of a true pose.
     """
     est, ref = [], []
@@ -211,7 +287,7 @@ def aligned_map_to_world(trajectory: Trajectory, truth: Trajectory) -> Pose:
             est.append((p.x, p.y))
             ref.append((true.x, true.y))
     if len(est) < 2:
-        raise ValueError(
+        raise UnplacedMap(
             f"only {len(est)} of the trajectory's {len(trajectory.times)} poses lie within 0.5 s "
             "of a true pose; a frame cannot be fitted"
         )
@@ -240,7 +316,12 @@ class MapErrors:
 
 
 def score_map(
-    data: MapData, world: World, truth: Trajectory, *, trajectory: Trajectory | None = None
+    data: MapData,
+    world: World,
+    truth: Trajectory,
+    *,
+    trajectory: Trajectory | None = None,
+    rasters: TruthRasters | None = None,
 ) -> MapScore:
     """Score a map's explored cells against the ground-truth C-space at their centres.
 
@@ -257,6 +338,9 @@ def score_map(
         The poses the map was built from (map frame): when given, the map frame is tied to
         the world by the best rigid fit of these poses onto the truth
         (:func:`aligned_map_to_world`) instead of by the anchor.
+    rasters : TruthRasters, optional
+        ``world``'s truth at the map's resolution, when several maps are scored (computed
+        here otherwise).
 
     Returns
     -------
@@ -264,18 +348,59 @@ def score_map(
         Cross-entropy, accuracy (threshold 0.5) and AUC on explored cells, the fraction of
         the ground-truth free C-space (at the map's resolution) that the map explored, and
         the planner's figures of the module docstring.
+
+    Raises
+    ------
+    UnplacedMap
+        When the truth does not cover the map's anchor (or ``trajectory``).
+    ValueError
+        When ``rasters`` are for another cell size.
     """
-    return score_and_errors(data, world, truth, trajectory=trajectory)[0]
+    return score_and_errors(data, world, truth, trajectory=trajectory, rasters=rasters)[0]
+
+
+def score_if_placed(
+    data: MapData,
+    world: World,
+    truth: Trajectory,
+    *,
+    trajectory: Trajectory | None = None,
+    rasters: TruthRasters | None = None,
+) -> MapScore | None:
+    """:func:`score_map`, or None where the truth cannot place the map (:class:`UnplacedMap`).
+
+    For the commands that score what they build when they can: a log whose truth starts
+    after its first scan gives a map but no score.
+
+    Parameters
+    ----------
+    data, world, truth, trajectory, rasters
+        As :func:`score_map`.
+
+    Returns
+    -------
+    MapScore or None
+        The score; None when the map cannot be placed.
+    """
+    try:
+        return score_map(data, world, truth, trajectory=trajectory, rasters=rasters)
+    except UnplacedMap:
+        return None
 
 
 def score_and_errors(
-    data: MapData, world: World, truth: Trajectory, *, trajectory: Trajectory | None = None
+    data: MapData,
+    world: World,
+    truth: Trajectory,
+    *,
+    trajectory: Trajectory | None = None,
+    rasters: TruthRasters | None = None,
 ) -> tuple[MapScore, MapErrors]:
     """:func:`score_map`, and where the map is wrong (:class:`MapErrors`), from one pass.
 
     Parameters
     ----------
-    data, world, truth, trajectory
+    data, world, truth, trajectory, rasters
         As :func:`score_map`.
 
     Returns
@@ -286,10 +411,14 @@ def score_and_errors(
         The cells behind its planner's figures.
     """
     spec = data.spec
-    fine = world_grid_spec(world, min(0.05, spec.resolution / 3.0))
-    free_fine = reachable_free(world, fine)
-    # Distance of every fine cell from the true free C-space, metres (0 on it).
-    gap_fine = ndimage.distance_transform_edt(~free_fine) * fine.resolution
+    if rasters is None:
+        rasters = TruthRasters.of(world, spec.resolution)
+    elif not math.isclose(rasters.resolution, spec.resolution):
+        raise ValueError(
+            f"rasters for {rasters.resolution:g} m cells cannot score a map of "
+            f"{spec.resolution:g} m cells"
+        )
+    fine = rasters.fine
     transform = (
         _map_to_world(data, truth)
         if trajectory is None
@@ -301,13 +430,13 @@ def score_and_errors(
     c, s = math.cos(transform.theta), math.sin(transform.theta)
     wx = transform.x + c * mx - s * my
     wy = transform.y + s * mx + c * my
-    gap = fine.lookup(gap_fine, wx, wy, outside=math.inf)
+    gap = fine.lookup(rasters.gap, wx, wy, outside=math.inf)
     true_free = gap == 0.0
     explored = data.explored
     prob = data.probabilities
     occupied = ~true_free[explored]
     p = prob[explored].astype(np.float64)
-    truth_free_cells = int(reachable_free(world, world_grid_spec(world, spec.resolution)).sum())
+    truth_free_cells = rasters.truth_free_cells
     explored_free = int((~occupied).sum())
     target = occupied.astype(np.float64)
     map_free = explored & (prob < 0.5)
@@ -320,12 +449,8 @@ def score_and_errors(
     # Faces of the physical walls: obstacle cells within a radius and a cell of the true free
     # space, and that close to free space the map knows.
     reach = world.robot_radius + spec.resolution
-    solid_fine = distance_field(fine, world.obstacles(0.0), max_distance=spec.resolution)
-    solid = fine.lookup(solid_fine, wx, wy, outside=math.inf) < spec.resolution / 2.0
-    # The building: what its walls enclose, on the fine grid (a 4-connected flood from the
-    # grid's edge cannot pass a wall drawn 8-connected).
-    enclosed_fine = ndimage.binary_fill_holes(solid_fine < fine.resolution / 2.0)
-    enclosed = fine.lookup(enclosed_fine.astype(np.float64), wx, wy, outside=0.0) > 0.5
+    solid = fine.lookup(rasters.solid, wx, wy, outside=math.inf) < spec.resolution / 2.0
+    enclosed = fine.lookup(rasters.enclosed.astype(np.float64), wx, wy, outside=0.0) > 0.5
     k = math.ceil(reach / spec.resolution)
     yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
     disc = np.hypot(yy, xx) * spec.resolution <= reach + 1e-9

@@ -397,10 +397,10 @@ def build_grid(
         metadata["world"] = world
     score: MapScore | None = None
     if options.score and world_text is not None and truth is not None:
-        from ..evaluation.scoring import score_map
+        from ..evaluation.scoring import score_if_placed
         from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
-        score = score_map(map_data(grid, metadata), world_from_text(world_text), truth)
+        score = score_if_placed(map_data(grid, metadata), world_from_text(world_text), truth)
     picture = render_map(grid.probabilities, grid.explored, path_xy=xy, spec=spec)
     # The map folder and the --mcap log appear together, or neither does.
     with staged_outputs(out, options.mcap, force=options.force) as staged:
@@ -466,7 +466,7 @@ def score_map_files(
         ``align``, when the folder has no trajectory or it does not overlap the truth in
         time; when ``picture`` exists without ``force``.
     """
-    from ..evaluation.scoring import score_and_errors
+    from ..evaluation.scoring import UnplacedMap, score_and_errors
     from ..render.common import atomic_save_image
     from ..render.maps import render_map_errors
     from ..sim.world import world_from_text  # evaluation reads ground truth as data
@@ -497,7 +497,7 @@ def score_map_files(
         trajectory = read_tum(path)
     try:
         score, errors = score_and_errors(data, world, truth, trajectory=trajectory)
-    except ValueError as err:
+    except UnplacedMap as err:
         raise ThrunmapError(
             f"Cannot place '{map_folder}' in '{log}': {err}; was the map made from this log?"
         ) from err

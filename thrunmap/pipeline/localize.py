@@ -458,23 +458,29 @@ def localize_log(
     dead_score: MapScore | None = None
     forward_score: MapScore | None = None
     if job.score and world_text is not None and truth is not None:
-        from ..evaluation.scoring import score_map
+        from ..evaluation.scoring import TruthRasters, score_if_placed
         from ..sim.world import world_from_text  # evaluation reads ground truth as data
 
         world = world_from_text(world_text)
-        map_score = score_map(map_data(grid, metadata), world, truth)
-        try:
-            aligned_score = score_map(
-                map_data(grid, metadata), world, truth, trajectory=Trajectory.of(times, poses)
-            )
-        except ValueError:
-            aligned_score = None  # fewer than two poses within the truth's times
+        # One rasterised truth for every map scored here (all of the same grid), and a map
+        # the truth cannot place (its first scan before the truth starts) gets no score.
+        rasters = TruthRasters.of(world, grid.spec.resolution)
+        written_map = map_data(grid, metadata)
+        map_score = score_if_placed(written_map, world, truth, rasters=rasters)
+        aligned_score = score_if_placed(
+            written_map, world, truth, trajectory=Trajectory.of(times, poses), rasters=rasters
+        )
         if forward_grid is not None:
-            forward_score = score_map(
-                map_data(forward_grid, {**metadata, "poses": "forward"}), world, truth
+            forward_score = score_if_placed(
+                map_data(forward_grid, {**metadata, "poses": "forward"}),
+                world,
+                truth,
+                rasters=rasters,
             )
         if dead is not None:
-            dead_score = score_map(map_data(dead, {**metadata, "poses": "odom"}), world, truth)
+            dead_score = score_if_placed(
+                map_data(dead, {**metadata, "poses": "odom"}), world, truth, rasters=rasters
+            )
     report = LocalizeReport(
         log=str(log),
         sensor=job.sensor,

@@ -31,6 +31,16 @@ def _map_rgb(probabilities: NDArray[np.floating], explored: NDArray[np.bool_]) -
     return rgb
 
 
+def _enlarge(rgb: NDArray[np.uint8], scale: int | None) -> tuple[Image.Image, int]:
+    """Return the cells as an image of ``scale`` pixels per cell, and that scale.
+
+    None: about 1200 pixels on the larger side (1 to 6 per cell).
+    """
+    rows, cols = rgb.shape[:2]
+    k = scale or max(1, min(6, 1200 // max(rows, cols)))
+    return Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST), k
+
+
 def render_map(
     probabilities: NDArray[np.floating],
     explored: NDArray[np.bool_],
@@ -62,10 +72,8 @@ def render_map(
     PIL.Image.Image
         RGB, north up.
     """
-    rgb = _map_rgb(probabilities, explored)
-    rows, cols = rgb.shape[:2]
-    k = scale or max(1, min(6, 1200 // max(rows, cols)))
-    img = Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST)
+    rows = probabilities.shape[0]
+    img, k = _enlarge(_map_rgb(probabilities, explored), scale)
     if path_xy is not None and spec is not None and len(path_xy) > 1:
         u = (path_xy[:, 0] - spec.origin_x) / spec.resolution * k
         v = (rows - (path_xy[:, 1] - spec.origin_y) / spec.resolution) * k
@@ -110,9 +118,7 @@ def render_map_errors(
     rgb[edge[::-1]] = (40, 110, 230)
     rgb[errors.wall_gaps[::-1]] = (255, 150, 0)
     rgb[errors.false_free_beyond[::-1]] = (220, 0, 0)
-    rows, cols = rgb.shape[:2]
-    k = scale or max(1, min(6, 1200 // max(rows, cols)))
-    return Image.fromarray(rgb).resize((cols * k, rows * k), Image.Resampling.NEAREST)
+    return _enlarge(rgb, scale)[0]
 
 
 def render_relief(probabilities: NDArray[np.floating], *, scale: int | None = None) -> Image.Image:
