@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
+from typing import Any
 
 import numpy as np
 import pytest
@@ -30,13 +31,23 @@ def _plan(seed: int) -> tuple[OfficePlan, GridSpec, NDArray[np.bool_]]:
     return plan, spec, reachable_free(plan.world, spec)
 
 
-def _score(plan: OfficePlan, spec: GridSpec, free: NDArray[np.bool_]) -> MapScore:
-    """Score a map that calls ``free`` free (P 0.02) and every other cell occupied (0.98)."""
+def _map(
+    spec: GridSpec, free: NDArray[np.bool_], metadata: dict[str, Any] | None = None
+) -> MapData:
+    """A map that calls ``free`` free (P 0.02) and every other cell occupied (0.98)."""
     p = np.where(free, 0.02, 0.98).astype(np.float32)
-    data = MapData(
-        spec, p, np.log(p / (1 - p)), np.ones(spec.shape, dtype=bool), {"poses": "truth"}
+    return MapData(
+        spec,
+        p,
+        np.log(p / (1 - p)),
+        np.ones(spec.shape, dtype=bool),
+        metadata or {"poses": "truth"},
     )
-    return score_map(data, plan.world, TRUTH)
+
+
+def _score(plan: OfficePlan, spec: GridSpec, free: NDArray[np.bool_]) -> MapScore:
+    """Score :func:`_map` of ``free``."""
+    return score_map(_map(spec, free), plan.world, TRUTH)
 
 
 def _box(spec: GridSpec, x0: float, y0: float, x1: float, y1: float) -> NDArray[np.bool_]:
@@ -128,15 +139,9 @@ def test_aligning_on_the_trajectory_takes_out_a_frame_error_the_anchor_carries()
     # 3 degrees off: placed by the anchor, it is turned against the truth; placed by the best
     # rigid fit of its own trajectory onto the true poses, it scores perfectly again.
     plan, spec, free = _plan(_seed_with_neighbours()[0])
-    p = np.where(free, 0.02, 0.98).astype(np.float32)
     anchor = Pose(0.4, -0.2, math.radians(3.0))
-    data = MapData(
-        spec,
-        p,
-        np.log(p / (1 - p)),
-        np.ones(spec.shape, dtype=bool),
-        {"poses": "localized", "anchor": {"t": 0.0, "pose": [anchor.x, anchor.y, anchor.theta]}},
-    )
+    placed = {"t": 0.0, "pose": [anchor.x, anchor.y, anchor.theta]}
+    data = _map(spec, free, {"poses": "localized", "anchor": placed})
     (x0, y0, x1, y1) = plan.rooms[0]
     times = [0.0, 1.0, 2.0, 3.0]
     poses = [Pose(x0 + 1, y0 + 1, 0.0), Pose(x1 - 1, y0 + 1, 0.0), Pose(x1 - 1, y1 - 1, 0.0)]
@@ -174,11 +179,7 @@ def test_the_error_picture_marks_false_free_cells_red_and_wall_gaps_orange() -> 
 
     seed, hole = _seed_with_neighbours()
     plan, spec, free = _plan(seed)
-    holed = free | _box(spec, *hole)
-    p = np.where(holed, 0.02, 0.98).astype(np.float32)
-    data = MapData(
-        spec, p, np.log(p / (1 - p)), np.ones(spec.shape, dtype=bool), {"poses": "truth"}
-    )
+    data = _map(spec, free | _box(spec, *hole))
     score, errors = score_and_errors(data, plan.world, TRUTH)
     assert score == score_map(data, plan.world, TRUTH)
     assert errors.false_free_beyond.sum() == score.false_free_beyond > 0
@@ -187,7 +188,7 @@ def test_the_error_picture_marks_false_free_cells_red_and_wall_gaps_orange() -> 
     # The true free space is the world's, not the map's: the hole is not in it.
     assert (errors.true_free == free).mean() > 0.99
     assert not (errors.true_free & errors.false_free_beyond).any()
-    rgb = np.asarray(render_map_errors(p, data.explored, errors, scale=1))[::-1]
+    rgb = np.asarray(render_map_errors(data.probabilities, data.explored, errors, scale=1))[::-1]
     assert (rgb[errors.false_free_beyond] == (220, 0, 0)).all()
     assert (rgb[errors.wall_gaps & ~errors.false_free_beyond] == (255, 150, 0)).all()
     assert not (rgb[~errors.false_free_beyond] == (220, 0, 0)).all(axis=-1).any()
@@ -197,14 +198,7 @@ def test_a_map_whose_first_scan_lies_outside_the_truth_is_refused() -> None:
     # Placed by its anchor at a time the truth does not cover, a map has no frame: it was
     # made from another log. (It used to be scored as if its frame were the world's.)
     plan, spec, free = _plan(_seed_with_neighbours()[0])
-    p = np.where(free, 0.02, 0.98).astype(np.float32)
-    data = MapData(
-        spec,
-        p,
-        np.log(p / (1 - p)),
-        np.ones(spec.shape, dtype=bool),
-        {"poses": "localized", "anchor": {"t": 50.0, "pose": [0.0, 0.0, 0.0]}},
-    )
+    data = _map(spec, free, {"poses": "localized", "anchor": {"t": 50.0, "pose": [0.0, 0.0, 0.0]}})
     with pytest.raises(ValueError, match=r"t = 50\.000 s, lies outside the ground truth"):
         score_map(data, plan.world, TRUTH)
 
@@ -214,11 +208,7 @@ def test_truth_rasters_made_once_score_as_those_made_for_each_map() -> None:
 
     seed, hole = _seed_with_neighbours()
     plan, spec, free = _plan(seed)
-    holed = free | _box(spec, *hole)
-    p = np.where(holed, 0.02, 0.98).astype(np.float32)
-    data = MapData(
-        spec, p, np.log(p / (1 - p)), np.ones(spec.shape, dtype=bool), {"poses": "truth"}
-    )
+    data = _map(spec, free | _box(spec, *hole))
     rasters = TruthRasters.of(plan.world, RES)
     assert score_map(data, plan.world, TRUTH, rasters=rasters) == score_map(data, plan.world, TRUTH)
     with pytest.raises(ValueError, match=r"cannot score a map of 0\.15 m cells"):
