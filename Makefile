@@ -235,9 +235,13 @@ endif
 $(EXPLORED)/%.mcap: | install
 	mkdir -p $(@D)
 	$(BIN)/thrunmap explore -q --world $* --seed 1 --duration 1800 --png $(EXPLORED)/$*_fig12.png --out $@ --force
+# The mapping runs are localized forward and then re-estimated backwards with loop closures
+# (localize --smooth, docs/localization.md); LOCALIZE_SMOOTH= localizes forward only, as the
+# paper did.
+LOCALIZE_SMOOTH ?= --smooth
 $(MAPPED)/%_loc/map.npz: $(MAPPING_LOGS)/%.mcap
 	mkdir -p $(MAPPED)
-	$(BIN)/thrunmap localize $< -q --resolution $(RES_$*) --out $(@D) --force
+	$(BIN)/thrunmap localize $< -q --resolution $(RES_$*) $(LOCALIZE_SMOOTH) --out $(@D) --force
 $(MAPPED)/%_topo/topology.json: $(MAPPED)/%_loc/map.npz
 	$(BIN)/thrunmap extract-topology $(<D) --prune --out $(@D) --force
 $(MAPPED)/%_unpruned/loss.json: $(MAPPED)/%_topo/topology.json
