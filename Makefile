@@ -13,7 +13,7 @@ SAMPLE_SEED := 7
 THRUNMAP_DATA ?= ../shared/data
 export THRUNMAP_DATA
 
-.PHONY: install lock test test-fast lint demo demo-figures bench bench-rooms sample-logs model map-scores topology topology-truth topology-figures tune-localize localize-experiments smooth-experiments explore intel loss-tables regen-golden table2 table3 figures clean
+.PHONY: install lock test test-fast lint demo demo-figures bench bench-rooms sample-logs model map-scores topology topology-truth topology-mapped topology-figures tune-localize localize-experiments smooth-experiments explore intel loss-tables regen-golden table2 table3 figures clean
 
 # The package in editable mode with the extras dev (test and lint tools) and train (torch, for
 # train-net), every dependency at its pinned version.
@@ -155,6 +155,12 @@ TRUTH_SEEDS := 60
 topology-truth: install
 	mkdir -p results
 	$(BIN)/python tools/topology_truth.py --seeds $(TRUTH_SEEDS) --resolutions 0.10,0.15 | tee results/topology_truth.md
+# The same checks on sonar maps of the five held-out offices (one tour each, seed 1, localize
+# --smooth; the logs are map-scores'), placed by their anchor and aligned on the truth.
+MAPPED_OFFICES := 2000,2001,2002,2003,2004
+topology-mapped: install
+	mkdir -p results
+	$(BIN)/python tools/topology_truth.py --mapped $(MAPPED_OFFICES) --runs $(RUNS) | tee results/topology_mapped.md
 
 # The pictures of docs/topology.md: each step of extract-topology on office floors (fixed seeds).
 topology-figures: install

@@ -47,10 +47,12 @@ line and where it is. At 0.15 m a few wide doors onto narrow corridors are misse
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
@@ -58,10 +60,12 @@ from thrunmap.evaluation.topology_truth import (
     TRANSFORMS,
     FloorCheck,
     check_floor,
+    check_map,
     corridor_centre_line,
     corridor_cuts,
     door_zone,
     fused_regions,
+    labels_at,
     lines_at_door,
     room_crossings,
     room_scores,
@@ -69,10 +73,11 @@ from thrunmap.evaluation.topology_truth import (
     segments_intersect,
     truth_labels,
 )
-from thrunmap.geometry import GridSpec
+from thrunmap.geometry import GridSpec, Pose
 from thrunmap.planning.loss import evaluate_loss
-from thrunmap.sim import Obstacles, OfficePlan, office_plan, office_world
+from thrunmap.sim import Obstacles, OfficePlan, World, office_plan, office_world
 from thrunmap.sim.raster import distance_field, independent_cycles, reachable_free, world_grid_spec
+from thrunmap.sim.world import world_from_dict
 from thrunmap.topology import CriticalLine, extract_topology, prune
 
 # One corridor with a two-door room (0), a corridor ring (1, 8 taller than wide), two corridors
@@ -293,6 +298,68 @@ def test_random_floors(seed: int, resolution: float, transform: str) -> None:
     check = check_floor(office_plan(seed), resolution, transforms=(transform,))
     problems = check.door_problems() + check.crossing_problems() + check.transform_problems()
     assert not problems, report(problems)
+
+
+# --- built maps: a topology in its own frame, laid into the world ---------------------------
+
+
+def turned(world: World, degrees: float) -> World:
+    """The world turned by ``degrees`` about its origin (floor patches, axis-aligned, dropped)."""
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+
+    def turn(p: list[float]) -> list[float]:
+        return [c * p[0] - s * p[1], s * p[0] + c * p[1]]
+
+    doc = yaml.safe_load(world.source)
+    for wall in doc.get("walls", []):
+        wall["points"] = [turn(p) for p in wall["points"]]
+    for box in doc.get("boxes", []):
+        box["center"] = turn(box["center"])
+        box["yaw_deg"] = box.get("yaw_deg", 0.0) + degrees
+    for door in doc.get("doors", []):
+        door["from"], door["to"] = turn(door["from"]), turn(door["to"])
+    for person in doc.get("people", []):
+        person["waypoints"] = [turn(p) for p in person["waypoints"]]
+    doc.pop("floor", None)
+    if "tour" in doc:
+        doc["tour"] = [turn(p) for p in doc["tour"]]
+    start = doc["robot"]["start"]
+    start["x"], start["y"] = turn([start["x"], start["y"]])
+    start["heading_deg"] = start.get("heading_deg", 0.0) + degrees
+    return world_from_dict(doc, origin=f"{world.name} turned")
+
+
+def test_labels_at_points_are_the_grid_labels() -> None:
+    plan = office_plan(4)
+    spec = world_grid_spec(plan.world, 0.15)
+    free = reachable_free(plan.world, spec)
+    rows, cols = np.indices(spec.shape)
+    at = labels_at(plan, spec.xs_of_cols(cols), spec.ys_of_rows(rows))
+    at[~free] = -1
+    assert np.array_equal(at, truth_labels(plan, spec, free))
+    assert labels_at(plan, np.array([-50.0]), np.array([-50.0]))[0] == -1
+
+
+@pytest.mark.parametrize("degrees", [0.0, 30.0, 90.0])
+def test_a_map_in_its_own_frame_is_judged_where_it_lies_in_the_world(degrees: float) -> None:
+    # The floor's C-space rasterised in a frame turned by `degrees` (as a map whose first pose
+    # was turned): laid back into the world by the inverse turn, every door has its one line,
+    # no line crosses a room or a corridor, and the regions are the rooms.
+    plan = office_plan(0)
+    world = turned(plan.world, degrees)
+    spec = world_grid_spec(world, 0.10)
+    topo = extract_topology(reachable_free(world, spec), spec)
+    back = Pose(0.0, 0.0, math.radians(-degrees))
+    check = check_map(plan, topo, back)
+    problems = check.door_problems() + check.crossing_problems() + check.fusion_problems()
+    assert not problems, report(problems)
+    assert check.doors == len(plan.doors) and check.recall > 0.98 and check.precision > 0.98
+    # Laid 0.8 m off (a map placed by a wrong anchor), the lines miss their doors.
+    off = check_map(plan, topo, Pose(0.8, 0.8, 0.0).compose(back))
+    assert off.doors_found < off.doors and off.recall < check.recall
+    # Laid beside the floor, nothing is found and the room scores are 0 (not NaN).
+    away = check_map(plan, topo, Pose(500.0, 0.0, 0.0).compose(back))
+    assert (away.doors_found, away.recall, away.precision) == (0, 0.0, 0.0)
 
 
 # --- a broader sweep -----------------------------------------------------------------------

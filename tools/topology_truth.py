@@ -5,7 +5,16 @@ options) against the floor's plan, with the definitions of thrunmap.evaluation.t
 (tests/test_topology_truth.py checks the same on a few floors). Prints a Markdown table, then
 the problems of the floors that have any.
 
+With --mapped SEEDS (`make topology-mapped`): the same checks on maps built from sonar, as a
+user builds them. Each office:SEED is toured once (seed 1, the log kept in --runs as
+office_SEED.mcap, the one `make map-scores` uses), localized with the 24-sonar network and
+--smooth (office_SEED_loc) and its topology extracted as `extract-topology` does; the topology
+is laid into the world by the map's anchor (its first pose) and by the rigid fit of its
+trajectory (the frame's error taken out, the map's own shape left), and checked against the
+floor's plan in both frames.
+
     .venv/bin/python tools/topology_truth.py --seeds 40 --resolutions 0.10,0.15
+    .venv/bin/python tools/topology_truth.py --mapped 2000,2001,2002,2003,2004
 """
 
 from __future__ import annotations
@@ -13,11 +22,22 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from thrunmap.evaluation.topology_truth import FloorCheck, check_floor
+from thrunmap.evaluation.scoring import aligned_map_to_world, anchored_map_to_world
+from thrunmap.evaluation.topology_truth import FloorCheck, check_floor, check_map
+from thrunmap.evaluation.trajectory import trajectory_errors
+from thrunmap.io.logs import LogReader
+from thrunmap.io.maps import read_map
+from thrunmap.io.records import TopicNames
+from thrunmap.io.tum import read_tum
+from thrunmap.pipeline import LocalizeJob, localize_log, simulate_to_log
+from thrunmap.pipeline.topo import load_free_space
 from thrunmap.sim.generator import office_plan
+from thrunmap.sim.simulator import SimConfig
+from thrunmap.topology import extract_topology
 
 
 def row(resolution: float, checks: list[FloorCheck]) -> str:
@@ -43,11 +63,99 @@ def row(resolution: float, checks: list[FloorCheck]) -> str:
     )
 
 
+def counts(checks: list[FloorCheck]) -> str:
+    """The door, crossing, cut, fusion and room figures of ``checks`` as table cells."""
+    doors = sum(c.doors for c in checks)
+    found = sum(c.doors_found for c in checks)
+    multiple = sum(c.doors_multiple for c in checks)
+    crossing = sum(len({i for i, _ in c.room_crossings}) for c in checks)
+    cuts = sum(len({i for i, _ in c.corridor_cuts}) for c in checks)
+    fused = sum(len(c.fused) for c in checks)
+    recall = float(np.mean([c.recall for c in checks]))
+    precision = float(np.mean([c.precision for c in checks]))
+    return (
+        f"{found} / {doors} ({found / doors:.1%}) | {multiple} | {crossing} | {cuts} | {fused} | "
+        f"{recall:.2%} | {precision:.2%}"
+    )
+
+
+def mapped(seeds: list[int], runs: Path) -> int:
+    """Check the topologies of sonar maps of ``seeds`` (module docstring); print the tables."""
+    t0 = time.perf_counter()
+    runs.mkdir(parents=True, exist_ok=True)
+    frames: dict[str, list[FloorCheck]] = {"anchor": [], "aligned": []}
+    rows = []
+    for seed in seeds:
+        plan = office_plan(seed)
+        log = runs / f"office_{seed}.mcap"
+        if not log.exists():
+            simulate_to_log(f"office:{seed}", log, SimConfig(seed=1))
+        loc = runs / f"office_{seed}_loc"
+        if not (loc / "map.npz").exists():
+            localize_log(log, loc, LocalizeJob(smooth=True, force=True))
+        space = load_free_space(loc)
+        topo = extract_topology(space.free, space.spec, largest_only=True)
+        data = read_map(loc)
+        truth = LogReader(log, TopicNames()).read(truth=True).truth
+        assert truth is not None
+        trajectory = read_tum(loc / "trajectory.tum")
+        errors = trajectory_errors(trajectory.times, trajectory.poses, truth)
+        assert errors is not None
+        checks = {
+            "anchor": check_map(plan, topo, anchored_map_to_world(data, truth)),
+            "aligned": check_map(plan, topo, aligned_map_to_world(trajectory, truth)),
+        }
+        for frame, check in checks.items():
+            frames[frame].append(check)
+        a, b = checks["anchor"], checks["aligned"]
+        rows.append(
+            f"| office:{seed} | {topo.regions} ({len(plan.rooms) + 1}) | "
+            f"{errors.ate_rmse:.2f} / {errors.aligned_rmse:.2f} | "
+            f"{errors.aligned_rotation_deg:+.2f} | {a.doors_found} / {a.doors} | "
+            f"{b.doors_found} / {b.doors} | {len(a.corridor_cuts)} / {len(b.corridor_cuts)} |"
+        )
+    print(
+        "The topology of sonar maps (one tour, seed 1, the 24-sonar network, localize --smooth, "
+        "extract-topology's defaults) against the floors' plans.\n"
+    )
+    print(
+        "| frame | floors | doors with exactly one line | doors with 2+ lines "
+        "| lines crossing a room | corridor cuts | fused regions | room recall | room precision |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for frame, judged in frames.items():
+        name = "by its anchor" if frame == "anchor" else "aligned on the truth"
+        print(f"| {name} | {len(judged)} | {counts(judged)} |")
+    print(
+        "\n| floor | regions (rooms + corridors) | position error, m: ATE / aligned RMSE "
+        "| rotation of the fit, degrees | doors found, anchor | doors found, aligned "
+        "| corridor cuts, anchor / aligned |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for row_text in rows:
+        print(row_text)
+    problems = [p for c in frames["aligned"] for p in c.problems()]
+    if problems:
+        print(f"\n{len(problems)} problems, aligned:\n")
+        for p in problems:
+            print(f"- {p}")
+    print(f"\n{time.perf_counter() - t0:.0f} s in all.")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=40, help="floors office:0 .. office:N-1")
     parser.add_argument("--resolutions", default="0.10,0.15", help="comma-separated, metres")
+    parser.add_argument(
+        "--mapped", help="comma-separated office seeds: check sonar maps of them instead"
+    )
+    parser.add_argument(
+        "--runs", type=Path, default=Path("results/runs"), help="logs and maps of --mapped"
+    )
     args = parser.parse_args()
+    if args.mapped:
+        return mapped([int(k) for k in args.mapped.split(",")], args.runs)
     resolutions = [float(r) for r in args.resolutions.split(",")]
     t0 = time.perf_counter()
     results: dict[float, list[FloorCheck]] = {

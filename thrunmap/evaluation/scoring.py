@@ -58,6 +58,7 @@ __all__ = [
     "TruthRasters",
     "UnplacedMap",
     "aligned_map_to_world",
+    "anchored_map_to_world",
     "score_and_errors",
     "score_if_placed",
     "score_map",
@@ -240,8 +241,29 @@ class MapScore:
         }
 
 
-def _map_to_world(data: MapData, truth: Trajectory) -> Pose:
-    """Return the map frame in the world frame, from the map's anchor and the true poses."""
+def anchored_map_to_world(data: MapData, truth: Trajectory) -> Pose:
+    """Return the map frame in the world frame, from the map's anchor and the true poses.
+
+    The map's first scan (its metadata's ``anchor``) is laid on the true pose at its time; a
+    map made from the true poses is in the world frame already.
+
+    Parameters
+    ----------
+    data : MapData
+        The map.
+    truth : Trajectory
+        The true poses of the log it was made from.
+
+    Returns
+    -------
+    Pose
+        The map frame in the world frame.
+
+    Raises
+    ------
+    UnplacedMap
+        When the truth does not cover the anchor's time (within 0.5 s).
+    """
     anchor = data.metadata.get("anchor")
     if data.metadata.get("poses") == "truth" or not anchor:
         return Pose(0.0, 0.0, 0.0)
@@ -420,7 +442,7 @@ def score_and_errors(
         )
     fine = rasters.fine
     transform = (
-        _map_to_world(data, truth)
+        anchored_map_to_world(data, truth)
         if trajectory is None
         else aligned_map_to_world(trajectory, truth)
     )

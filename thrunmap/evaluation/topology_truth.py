@@ -32,6 +32,10 @@ the basis points' cell centres):
   overlap with a region over the label's cells, precision the mean over regions of the
   largest overlap with a truth label over all the region's cells. A region is *fused* when it
   holds more than half of the cells of two or more truth labels.
+- **Built maps** (:func:`check_map`): a map's topology lies in the map's own frame; its lines'
+  points and its cells' centres are laid into the world by the map frame's pose there (by the
+  map's anchor, or by the fit of its trajectory onto the truth), and judged as above (no
+  transforms).
 - **Transforms**: the free mask rotated by 90, 180 and 270 degrees (``np.rot90``) and mirrored
   (``np.fliplr``, ``np.flipud``), on a grid of the transformed shape (same resolution, origin
   0). It *agrees* when it gives as many regions and lines as the original and its critical
@@ -42,14 +46,15 @@ the basis points' cell centres):
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..geometry import GridSpec
+from ..geometry import GridSpec, Pose
 from ..sim.generator import OfficeDoor, OfficePlan
 from ..sim.raster import reachable_free, world_grid_spec
 from ..topology import CriticalLine, TopologyOptions, TopoMap, extract_topology
@@ -63,11 +68,13 @@ __all__ = [
     "FloorCheck",
     "TransformCheck",
     "check_floor",
+    "check_map",
     "check_transform",
     "corridor_centre_line",
     "corridor_cuts",
     "door_zone",
     "fused_regions",
+    "labels_at",
     "lines_at_door",
     "room_crossings",
     "room_scores",
@@ -356,6 +363,33 @@ def corridor_cuts(
     ]
 
 
+def labels_at(
+    plan: OfficePlan, x: NDArray[np.float64], y: NDArray[np.float64]
+) -> NDArray[np.int32]:
+    """Label points by the room (or the corridors) they lie in.
+
+    Parameters
+    ----------
+    plan : OfficePlan
+        The floor.
+    x, y : ndarray of float64
+        The points, world frame, metres (any shapes that broadcast together).
+
+    Returns
+    -------
+    ndarray of int32
+        Room k is label k, the corridors together ``len(plan.rooms)``; -1 elsewhere (in a
+        wall or a door passage, outside the building). The broadcast shape of ``x`` and ``y``.
+    """
+    x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
+    out = np.full(x.shape, -1, dtype=np.int32)
+    n = len(plan.rooms)
+    for label, rect in [*enumerate(plan.rooms), *((n, c) for c in plan.corridors)]:
+        xmin, ymin, xmax, ymax = rect
+        out[(x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)] = label
+    return out
+
+
 def truth_labels(plan: OfficePlan, spec: GridSpec, free: NDArray[np.bool_]) -> NDArray[np.int32]:
     """Label the free cells by the room (or the corridors) their centres lie in.
 
@@ -376,13 +410,7 @@ def truth_labels(plan: OfficePlan, spec: GridSpec, free: NDArray[np.bool_]) -> N
     """
     xs = spec.xs_of_cols(np.arange(spec.cols))
     ys = spec.ys_of_rows(np.arange(spec.rows))
-    out = np.full(spec.shape, -1, dtype=np.int32)
-    n = len(plan.rooms)
-    for label, rect in [*enumerate(plan.rooms), *((n, c) for c in plan.corridors)]:
-        xmin, ymin, xmax, ymax = rect
-        cols = (xs >= xmin) & (xs <= xmax)
-        rows = (ys >= ymin) & (ys <= ymax)
-        out[np.ix_(rows, cols)] = label
+    out = labels_at(plan, xs[None, :], ys[:, None])
     out[~free] = -1
     return out
 
@@ -415,8 +443,17 @@ def room_scores(regions: NDArray[np.int32], truth: NDArray[np.int32]) -> tuple[f
     t_sizes = np.bincount(truth[truth >= 0], minlength=n_t)
     r_sizes = np.bincount(regions[regions >= 0], minlength=n_r)
     t_keep, r_keep = t_sizes > 0, r_sizes > 0
-    recall = float(np.mean(overlap.max(axis=0)[t_keep] / t_sizes[t_keep])) if n_r else 0.0
-    precision = float(np.mean(overlap.max(axis=1)[r_keep] / r_sizes[r_keep])) if n_t else 0.0
+    # No truth label among the cells (a map laid beside its floor) or no region: 0, not NaN.
+    recall = (
+        float(np.mean(overlap.max(axis=0)[t_keep] / t_sizes[t_keep]))
+        if n_r and t_keep.any()
+        else 0.0
+    )
+    precision = (
+        float(np.mean(overlap.max(axis=1)[r_keep] / r_sizes[r_keep]))
+        if n_t and r_keep.any()
+        else 0.0
+    )
     return recall, precision
 
 
@@ -734,6 +771,41 @@ class FloorCheck:
         )
 
 
+def _judge(
+    plan: OfficePlan,
+    topo: TopoMap,
+    lines: Sequence[CriticalLine],
+    truth: NDArray[np.int32],
+    *,
+    name: str,
+    checks: tuple[TransformCheck, ...],
+    seconds: float,
+) -> FloorCheck:
+    """Check a topology, its lines in the world frame, against the floor's plan (checks a-d)."""
+    resolution = topo.spec.resolution
+    zones = tuple(
+        door_zone(d, k, resolution=resolution, radius=plan.world.robot_radius)
+        for k, d in enumerate(plan.doors)
+    )
+    recall, precision = room_scores(topo.labels, truth)
+    return FloorCheck(
+        name=name,
+        resolution=resolution,
+        plan=plan,
+        topo=replace(topo, lines=list(lines)),
+        truth=truth,
+        zones=zones,
+        door_lines=tuple(tuple(lines_at_door(lines, z)) for z in zones),
+        room_crossings=tuple(room_crossings(lines, plan.rooms)),
+        corridor_cuts=tuple(corridor_cuts(lines, plan.corridors)),
+        recall=recall,
+        precision=precision,
+        fused=tuple(fused_regions(topo.labels, truth)),
+        transforms=checks,
+        seconds=seconds,
+    )
+
+
 def check_floor(
     plan: OfficePlan,
     resolution: float,
@@ -764,25 +836,60 @@ def check_floor(
     t0 = time.perf_counter()
     topo = extract_topology(free, spec, options=options)
     seconds = time.perf_counter() - t0
-    zones = tuple(
-        door_zone(d, k, resolution=resolution, radius=world.robot_radius)
-        for k, d in enumerate(plan.doors)
-    )
-    truth = truth_labels(plan, spec, free)
-    recall, precision = room_scores(topo.labels, truth)
-    return FloorCheck(
+    return _judge(
+        plan,
+        topo,
+        topo.lines,
+        truth_labels(plan, spec, free),
         name=world.name,
-        resolution=resolution,
-        plan=plan,
-        topo=topo,
-        truth=truth,
-        zones=zones,
-        door_lines=tuple(tuple(lines_at_door(topo.lines, z)) for z in zones),
-        room_crossings=tuple(room_crossings(topo.lines, plan.rooms)),
-        corridor_cuts=tuple(corridor_cuts(topo.lines, plan.corridors)),
-        recall=recall,
-        precision=precision,
-        fused=tuple(fused_regions(topo.labels, truth)),
-        transforms=tuple(check_transform(topo, name, options=options) for name in transforms),
+        checks=tuple(check_transform(topo, name, options=options) for name in transforms),
         seconds=seconds,
     )
+
+
+def check_map(plan: OfficePlan, topo: TopoMap, map_to_world: Pose) -> FloorCheck:
+    """Check the topology of a map built of a floor against the floor's plan.
+
+    The map's topology (``extract_topology`` of its free cells, in the map's own frame) is
+    laid into the world by ``map_to_world``: its lines' points for the door, room and
+    corridor checks, its cells' centres for the truth labels (the rooms their centres fall
+    in). A map localized from sonar is placed by its anchor
+    (:func:`~thrunmap.evaluation.scoring.anchored_map_to_world`) or by the fit of its
+    trajectory (:func:`~thrunmap.evaluation.scoring.aligned_map_to_world`), which takes the
+    frame's error out and leaves the map's own shape to judge. No transforms are checked.
+
+    Parameters
+    ----------
+    plan : OfficePlan
+        The floor the map was made in.
+    topo : TopoMap
+        The map's topology, map frame.
+    map_to_world : Pose
+        The map frame in the world frame.
+
+    Returns
+    -------
+    FloorCheck
+        Its ``topo`` holds the lines in the world frame (its grid and labels stay the map's),
+        ``truth`` the labels of the map's cells.
+    """
+    c, s = math.cos(map_to_world.theta), math.sin(map_to_world.theta)
+
+    def place(p: tuple[float, float]) -> Point:
+        x, y = p
+        return (map_to_world.x + c * x - s * y, map_to_world.y + s * x + c * y)
+
+    lines = [
+        replace(
+            line,
+            critical_point=place(line.critical_point),
+            ends=(place(line.ends[0]), place(line.ends[1])),
+        )
+        for line in topo.lines
+    ]
+    spec = topo.spec
+    rows, cols = np.indices(spec.shape)
+    mx, my = spec.xs_of_cols(cols), spec.ys_of_rows(rows)
+    truth = labels_at(plan, map_to_world.x + c * mx - s * my, map_to_world.y + s * mx + c * my)
+    truth[~topo.free] = -1
+    return _judge(plan, topo, lines, truth, name=f"{plan.world.name} (map)", checks=(), seconds=0.0)
