@@ -152,9 +152,10 @@ topology: $(foreach w,map1 map2 map3,$(TOPO)/$(w)/topology.json)
 # 0.10 and 0.15 m, against the rooms, doors and corridors they were drawn from (doors found,
 # lines across rooms and corridors, rotations and mirrors, room recall and precision).
 TRUTH_SEEDS := 60
+TRUTH_TURNS := 0,1,2,3,5,10,20,30,45
 topology-truth: install
 	mkdir -p results
-	$(BIN)/python tools/topology_truth.py --seeds $(TRUTH_SEEDS) --resolutions 0.10,0.15 | tee results/topology_truth.md
+	$(BIN)/python tools/topology_truth.py --seeds $(TRUTH_SEEDS) --resolutions 0.10,0.15 --turns $(TRUTH_TURNS) | tee results/topology_truth.md
 # The same checks on sonar maps of the five held-out offices (one tour each, seed 1, localize
 # --smooth; the logs are map-scores'), placed by their anchor and aligned on the truth.
 MAPPED_OFFICES := 2000,2001,2002,2003,2004

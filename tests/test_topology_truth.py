@@ -52,7 +52,6 @@ from functools import cache
 
 import numpy as np
 import pytest
-import yaml
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
@@ -75,9 +74,9 @@ from thrunmap.evaluation.topology_truth import (
 )
 from thrunmap.geometry import GridSpec, Pose
 from thrunmap.planning.loss import evaluate_loss
-from thrunmap.sim import Obstacles, OfficePlan, World, office_plan, office_world
+from thrunmap.sim import Obstacles, OfficePlan, office_plan, office_world
 from thrunmap.sim.raster import distance_field, independent_cycles, reachable_free, world_grid_spec
-from thrunmap.sim.world import world_from_dict
+from thrunmap.sim.world import world_variant
 from thrunmap.topology import CriticalLine, extract_topology, prune
 
 # One corridor with a two-door room (0), a corridor ring (1, 8 taller than wide), two corridors
@@ -303,32 +302,6 @@ def test_random_floors(seed: int, resolution: float, transform: str) -> None:
 # --- built maps: a topology in its own frame, laid into the world ---------------------------
 
 
-def turned(world: World, degrees: float) -> World:
-    """The world turned by ``degrees`` about its origin (floor patches, axis-aligned, dropped)."""
-    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
-
-    def turn(p: list[float]) -> list[float]:
-        return [c * p[0] - s * p[1], s * p[0] + c * p[1]]
-
-    doc = yaml.safe_load(world.source)
-    for wall in doc.get("walls", []):
-        wall["points"] = [turn(p) for p in wall["points"]]
-    for box in doc.get("boxes", []):
-        box["center"] = turn(box["center"])
-        box["yaw_deg"] = box.get("yaw_deg", 0.0) + degrees
-    for door in doc.get("doors", []):
-        door["from"], door["to"] = turn(door["from"]), turn(door["to"])
-    for person in doc.get("people", []):
-        person["waypoints"] = [turn(p) for p in person["waypoints"]]
-    doc.pop("floor", None)
-    if "tour" in doc:
-        doc["tour"] = [turn(p) for p in doc["tour"]]
-    start = doc["robot"]["start"]
-    start["x"], start["y"] = turn([start["x"], start["y"]])
-    start["heading_deg"] = start.get("heading_deg", 0.0) + degrees
-    return world_from_dict(doc, origin=f"{world.name} turned")
-
-
 def test_labels_at_points_are_the_grid_labels() -> None:
     plan = office_plan(4)
     spec = world_grid_spec(plan.world, 0.15)
@@ -346,7 +319,7 @@ def test_a_map_in_its_own_frame_is_judged_where_it_lies_in_the_world(degrees: fl
     # was turned): laid back into the world by the inverse turn, every door has its one line,
     # no line crosses a room or a corridor, and the regions are the rooms.
     plan = office_plan(0)
-    world = turned(plan.world, degrees)
+    world = world_variant(plan.world, turn_deg=degrees)
     spec = world_grid_spec(world, 0.10)
     topo = extract_topology(reachable_free(world, spec), spec)
     back = Pose(0.0, 0.0, math.radians(-degrees))
@@ -360,6 +333,25 @@ def test_a_map_in_its_own_frame_is_judged_where_it_lies_in_the_world(degrees: fl
     # Laid beside the floor, nothing is found and the room scores are 0 (not NaN).
     away = check_map(plan, topo, Pose(500.0, 0.0, 0.0).compose(back))
     assert (away.doors_found, away.recall, away.precision) == (0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("seed", [0, 4, 6])
+@pytest.mark.parametrize("degrees", [2.0, 30.0])
+def test_floors_turned_off_the_axes_keep_their_doors_at_ten_centimetres(
+    seed: int, degrees: float
+) -> None:
+    # Turned off the grid's axes, walls rasterise as staircases. At 0.10 m these floors keep
+    # every door's line and no cut. Not every floor does: `make topology-truth` measures 60
+    # floors at nine angles (at 0.10 m one door missed and one corridor cut in all; at 0.15 m
+    # the staircases' steps cost 1-2 % of the doors and cut up to 15 corridors;
+    # docs/topology.md).
+    plan = office_plan(seed)
+    world = world_variant(plan.world, turn_deg=degrees)
+    spec = world_grid_spec(world, 0.10)
+    topo = extract_topology(reachable_free(world, spec), spec)
+    check = check_map(plan, topo, Pose(0.0, 0.0, math.radians(-degrees)))
+    problems = check.door_problems() + check.crossing_problems() + check.fusion_problems()
+    assert not problems, report(problems)
 
 
 # --- a broader sweep -----------------------------------------------------------------------

@@ -121,3 +121,30 @@ def test_bad_world_specs(tmp_path: Path) -> None:
         load_world(tmp_path / "missing.yaml")
     with pytest.raises(WorldError, match="seed must be an integer"):
         load_world("office:abc")
+
+
+@pytest.mark.parametrize("degrees", [30.0, -90.0])
+def test_a_turned_world_is_the_same_building_turned(degrees: float) -> None:
+    from thrunmap.sim.world import world_variant
+
+    world = load_world("door")
+    turned = world_variant(world, turn_deg=degrees)
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    rng = np.random.default_rng(0)
+    x0, y0, x1, y1 = world.bounds()
+    for x, y in zip(rng.uniform(x0, x1, 40), rng.uniform(y0, y1, 40), strict=True):
+        for t in (0.0, 30.0, 90.0):  # doors open and shut on their schedules alike
+            assert turned.obstacles(t).distance(c * x - s * y, s * x + c * y) == pytest.approx(
+                world.obstacles(t).distance(x, y), abs=1e-9
+            )
+    start, moved = world.start, turned.start
+    assert (moved.x, moved.y) == pytest.approx(
+        (c * start.x - s * start.y, s * start.x + c * start.y)
+    )
+    assert math.remainder(
+        moved.theta - start.theta - math.radians(degrees), math.tau
+    ) == pytest.approx(0.0, abs=1e-12)
+    # the attached text says what was simulated
+    assert world_from_text(turned.source).obstacles(0.0).distance(
+        moved.x, moved.y
+    ) == pytest.approx(world.obstacles(0.0).distance(start.x, start.y))

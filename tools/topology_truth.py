@@ -5,6 +5,10 @@ options) against the floor's plan, with the definitions of thrunmap.evaluation.t
 (tests/test_topology_truth.py checks the same on a few floors). Prints a Markdown table, then
 the problems of the floors that have any.
 
+With --turns DEGREES, the floors are also turned by each angle (world_variant turn_deg),
+rasterised in the turned frame and their topologies laid back into the plan's frame
+(check_map): a table of the same checks per resolution and angle.
+
 With --mapped SEEDS (`make topology-mapped`): the same checks on maps built from sonar, as a
 user builds them. Each office:SEED is toured once (seed 1, the log kept in --runs as
 office_SEED.mcap, the one `make map-scores` uses), localized with the 24-sonar network and
@@ -14,6 +18,7 @@ trajectory (the frame's error taken out, the map's own shape left), and checked 
 floor's plan in both frames.
 
     .venv/bin/python tools/topology_truth.py --seeds 40 --resolutions 0.10,0.15
+    .venv/bin/python tools/topology_truth.py --seeds 60 --turns 0,1,2,3,5,10,20,30,45
     .venv/bin/python tools/topology_truth.py --mapped 2000,2001,2002,2003,2004
 """
 
@@ -29,6 +34,7 @@ import numpy as np
 from thrunmap.evaluation.scoring import aligned_map_to_world, anchored_map_to_world
 from thrunmap.evaluation.topology_truth import FloorCheck, check_floor, check_map
 from thrunmap.evaluation.trajectory import trajectory_errors
+from thrunmap.geometry import Pose
 from thrunmap.io.logs import LogReader
 from thrunmap.io.maps import read_map
 from thrunmap.io.records import TopicNames
@@ -36,7 +42,9 @@ from thrunmap.io.tum import read_tum
 from thrunmap.pipeline import LocalizeJob, localize_log, simulate_to_log
 from thrunmap.pipeline.topo import load_free_space
 from thrunmap.sim.generator import office_plan
+from thrunmap.sim.raster import reachable_free, world_grid_spec
 from thrunmap.sim.simulator import SimConfig
+from thrunmap.sim.world import world_variant
 from thrunmap.topology import extract_topology
 
 
@@ -77,6 +85,30 @@ def counts(checks: list[FloorCheck]) -> str:
         f"{found} / {doors} ({found / doors:.1%}) | {multiple} | {crossing} | {cuts} | {fused} | "
         f"{recall:.2%} | {precision:.2%}"
     )
+
+
+def turned(seeds: int, resolutions: list[float], turns: list[float]) -> None:
+    """Print the checks on the floors turned by each of ``turns`` degrees (module docstring)."""
+    print(
+        "\nThe floors turned by an angle, rasterised in the turned frame, their topologies laid "
+        "back into the plan's frame:\n"
+    )
+    print(
+        "| resolution | turn, degrees | floors | doors with exactly one line "
+        "| doors with 2+ lines | lines crossing a room | corridor cuts | fused regions "
+        "| room recall | room precision |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for res in resolutions:
+        for degrees in turns:
+            checks = []
+            for seed in range(seeds):
+                plan = office_plan(seed)
+                world = world_variant(plan.world, turn_deg=degrees)
+                spec = world_grid_spec(world, res)
+                topo = extract_topology(reachable_free(world, spec), spec)
+                checks.append(check_map(plan, topo, Pose(0.0, 0.0, -np.radians(degrees))))
+            print(f"| {res:.2f} m | {degrees:g} | {len(checks)} | {counts(checks)} |")
 
 
 def mapped(seeds: list[int], runs: Path) -> int:
@@ -148,6 +180,9 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=40, help="floors office:0 .. office:N-1")
     parser.add_argument("--resolutions", default="0.10,0.15", help="comma-separated, metres")
     parser.add_argument(
+        "--turns", help="comma-separated angles, degrees: also check the floors turned by each"
+    )
+    parser.add_argument(
         "--mapped", help="comma-separated office seeds: check sonar maps of them instead"
     )
     parser.add_argument(
@@ -176,6 +211,8 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for res in resolutions:
         print(row(res, results[res]))
+    if args.turns:
+        turned(args.seeds, resolutions, [float(d) for d in args.turns.split(",")])
     problems = [p for res in resolutions for c in results[res] for p in c.problems()]
     if problems:
         print(f"\n{len(problems)} problems:\n")

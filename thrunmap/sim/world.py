@@ -622,12 +622,16 @@ def world_variant(
     robot_radius: float | None = None,
     people: bool = True,
     doors: str = "schedule",
+    turn_deg: float = 0.0,
 ) -> World:
-    """Return ``world`` with the robot, people or doors changed.
+    """Return ``world`` with the robot, people or doors changed, or the whole world turned.
 
-    ``world`` with the robot's radius replaced, its people left out (``people=False``) or
-    every door held ``"open"`` or ``"closed"`` for the whole run; the YAML text is edited
-    the same way, so the log's attached world says what was simulated.
+    ``world`` with the robot's radius replaced, its people left out (``people=False``),
+    every door held ``"open"`` or ``"closed"`` for the whole run, or everything turned by
+    ``turn_deg`` about the world's origin (the same building in another orientation, to
+    check that what is made of it does not depend on how it lies on a grid); the YAML text
+    is edited the same way, so the log's attached world says what was simulated. Floor
+    patches are axis-aligned boxes: turned, each keeps its size about its turned centre.
 
     Parameters
     ----------
@@ -639,6 +643,8 @@ def world_variant(
         Keep the world's people.
     doors : {"schedule", "open", "closed"}
         Keep the doors' schedules, or hold every door open or closed.
+    turn_deg : float
+        Degrees to turn the world by, counter-clockwise about its origin (0: as it is).
 
     Returns
     -------
@@ -661,5 +667,34 @@ def world_variant(
         for d in data.get("doors") or []:
             d["open"] = doors == "open"
             d.pop("schedule", None)
+    if turn_deg:
+        _turn(data, turn_deg)
     text = yaml.safe_dump(data, sort_keys=False)
     return world_from_dict(data, origin=world.name, source=text)
+
+
+def _turn(data: dict[str, Any], degrees: float) -> None:
+    """Turn a parsed world document by ``degrees`` about its origin, in place."""
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+
+    def turn(p: Any) -> list[float]:
+        x, y = float(p[0]), float(p[1])
+        return [c * x - s * y, s * x + c * y]
+
+    for wall in data.get("walls") or []:
+        wall["points"] = [turn(p) for p in wall["points"]]
+    for box in data.get("boxes") or []:
+        box["center"] = turn(box["center"])
+        box["yaw_deg"] = float(box.get("yaw_deg", 0.0)) + degrees
+    for door in data.get("doors") or []:
+        door["from"], door["to"] = turn(door["from"]), turn(door["to"])
+    for person in data.get("people") or []:
+        person["waypoints"] = [turn(p) for p in person["waypoints"]]
+    for patch in data.get("floor") or []:
+        patch["center"] = turn(patch["center"])
+    if data.get("tour"):
+        data["tour"] = [turn(p) for p in data["tour"]]
+    start = (data.get("robot") or {}).get("start")
+    if start:
+        start["x"], start["y"] = turn([start["x"], start["y"]])
+        start["heading_deg"] = float(start.get("heading_deg", 0.0)) + degrees
