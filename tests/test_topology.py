@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from PIL import Image
+from scipy import ndimage
 
 from thrunmap.geometry import GridSpec
 from thrunmap.sim.generator import office_world
@@ -203,3 +204,41 @@ def test_cli_on_a_ground_truth_map(tmp_path: Path) -> None:
     )
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["unpruned"]["regions"] == stats["regions"]
+
+
+@pytest.mark.parametrize("width", [5, 6, 7, 8])
+def test_half_widths_are_half_the_distance_between_the_walls(width: int) -> None:
+    from thrunmap.topology.critical import passage_half_widths
+    from thrunmap.topology.voronoi import distance_and_basis
+
+    free = np.zeros((width + 2, 30), dtype=bool)
+    free[1 : width + 1, :] = True  # a corridor of `width` cells between two walls
+    clearance, _ = distance_and_basis(free)
+    diagram = np.zeros_like(free)
+    diagram[1 : width + 1, 15] = True
+    half = passage_half_widths(clearance, free, diagram)
+    across = half[1 : width + 1, 15]
+    # the walls' cells lie width + 1 apart: the middle's half-width is (width + 1) / 2, at
+    # the middle cell (odd) or at both middle cells (even), half a cell above their clearance
+    assert across.max() == pytest.approx((width + 1) / 2)
+    middle = np.flatnonzero(np.isclose(across, (width + 1) / 2))
+    assert len(middle) == (1 if width % 2 else 2)
+    assert np.all(half <= clearance + 0.5 + 1e-12) and np.all(half >= clearance - 1e-12)
+    assert np.array_equal(half[~diagram], clearance[~diagram])
+
+
+def test_half_widths_turn_and_mirror_with_the_grid() -> None:
+    from thrunmap.topology.critical import passage_half_widths
+    from thrunmap.topology.voronoi import distance_and_basis
+
+    rng = np.random.default_rng(3)
+    free = ndimage.binary_opening(rng.random((40, 50)) > 0.3, iterations=1)
+    free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False
+    diagram = free.copy()
+    half = passage_half_widths(distance_and_basis(free)[0], free, diagram)
+    for turn in (np.rot90, np.fliplr, np.flipud, lambda a: np.rot90(a, 3)):
+        other = np.ascontiguousarray(turn(free))
+        mine = passage_half_widths(
+            distance_and_basis(other)[0], other, np.ascontiguousarray(turn(diagram))
+        )
+        assert np.allclose(mine, turn(half), atol=1e-9)

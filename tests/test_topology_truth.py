@@ -354,6 +354,19 @@ def test_floors_turned_off_the_axes_keep_their_doors_at_ten_centimetres(
     assert not problems, report(problems)
 
 
+@pytest.mark.parametrize("degrees", [1.0, 3.0])
+def test_a_corridor_with_staircase_walls_is_not_cut(degrees: float) -> None:
+    # office:4 turned by 1 or 3 degrees at 0.15 m: its 1.5 m corridors run 6 cells wide for a
+    # stretch and 7 for the next. Measured by clearance, the 6-cell stretch was a cell narrower
+    # and its line cut the corridor; by half-width it is half a cell narrower, no passage.
+    plan = office_plan(4)
+    world = world_variant(plan.world, turn_deg=degrees)
+    spec = world_grid_spec(world, 0.15)
+    topo = extract_topology(reachable_free(world, spec), spec)
+    check = check_map(plan, topo, Pose(0.0, 0.0, math.radians(-degrees)))
+    assert not check.crossing_problems(), report(check.crossing_problems())
+
+
 # --- a broader sweep -----------------------------------------------------------------------
 
 

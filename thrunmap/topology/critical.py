@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LineCells", "critical_lines", "critical_points"]
+__all__ = ["LineCells", "critical_lines", "critical_points", "passage_half_widths"]
 
 
 class LineCells(NamedTuple):
@@ -105,7 +105,10 @@ def critical_points(
     cells = np.flatnonzero(diagram.ravel())
     if len(cells) == 0:
         return []
-    c = clearance.ravel()
+    # With the free space, passages are measured by their half-widths, not by the clearance
+    # of a diagram cell, which is half a cell short across a passage an even number of cells
+    # wide (passage_half_widths).
+    c = (passage_half_widths(clearance, free, diagram) if free is not None else clearance).ravel()
     index = np.full(rows * cols, -1, dtype=np.int64)
     index[cells] = np.arange(len(cells))
     nbrs = _diagram_neighbours(cells, index, rows, cols)
@@ -145,6 +148,70 @@ def critical_points(
         chosen.append((int(rr[best]), int(cc[best])))
     chosen.sort(key=lambda rc: (clearance[rc], rc[0], rc[1]))
     return chosen
+
+
+def passage_half_widths(
+    clearance: NDArray[np.float64], free: NDArray[np.bool_], diagram: NDArray[np.bool_]
+) -> NDArray[np.float64]:
+    """Return the half-width of free space at each diagram cell, cells; the clearance elsewhere.
+
+    The clearance of a cell is its centre's distance to the nearest occupied cell's centre.
+    Across a passage of k free cells between two walls, the distance between the walls'
+    cells is k + 1 and the half-width (k + 1) / 2: the clearance of the middle cell when k is
+    odd, but half a cell more than either middle cell's when k is even, where the middle
+    lies between two cells. A building turned off the grid's axes rasterises its walls as
+    staircases, and its corridors run an even number of cells wide for a stretch and an odd
+    number for the next; by clearance alone each even stretch is a cell narrower than the
+    odd ones instead of half a cell, a minimum whose rise level the corridor's junctions
+    exceed, so that the stretch passes for a passage and its line cuts the corridor.
+
+    So at a diagram cell p of clearance d, for each free 8-neighbour q that lies uphill
+    across the passage (its offset has a positive component s along the clearance's
+    gradient at p), the middle between the two walls is at ``(d + d_q + s) / 2``; the
+    half-width is the largest of those and d, and at most d + 1/2 (the most the middle can
+    lie off a cell's centre). On a plateau or a ridge the gradient is 0 and the half-width
+    is the clearance. The gradient is a central difference, so the half-widths turn and
+    mirror with the grid.
+
+    Parameters
+    ----------
+    clearance : (rows, cols) ndarray of float64
+        Cells: distance to the nearest occupied cell.
+    free : (rows, cols) ndarray of bool
+        The free-space mask.
+    diagram : (rows, cols) ndarray of bool
+        The cells to measure.
+
+    Returns
+    -------
+    (rows, cols) ndarray of float64
+        The half-widths at the diagram's cells, ``clearance`` elsewhere.
+    """
+    rows, cols = free.shape
+    out = np.array(clearance, dtype=np.float64, copy=True)
+    r, c = np.nonzero(diagram)
+    if len(r) == 0:
+        return out
+    g_r, g_c = np.gradient(np.where(free, clearance, 0.0))
+    gr, gc = g_r[r, c], g_c[r, c]
+    norm = np.hypot(gr, gc)
+    sloped = norm > 1e-9
+    safe = np.where(sloped, norm, 1.0)
+    ur, uc = gr / safe, gc / safe
+    d = clearance[r, c]
+    best = d.copy()
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if not (dr or dc):
+                continue
+            qr, qc = r + dr, c + dc
+            inside = (qr >= 0) & (qr < rows) & (qc >= 0) & (qc < cols)
+            qr, qc = np.clip(qr, 0, rows - 1), np.clip(qc, 0, cols - 1)
+            step = dr * ur + dc * uc
+            ok = inside & sloped & free[qr, qc] & (step > 1e-9)
+            best = np.where(ok, np.maximum(best, (d + clearance[qr, qc] + step) / 2.0), best)
+    out[r, c] = np.minimum(best, d + 0.5)
+    return out
 
 
 def _section_width(
