@@ -71,6 +71,15 @@ def row(resolution: float, checks: list[FloorCheck]) -> str:
     )
 
 
+def report(problems: list[str], title: str, t0: float) -> None:
+    """Print the problems as a list under ``title``, then the time since ``t0``."""
+    if problems:
+        print(f"\n{len(problems)} {title}:\n")
+        for p in problems:
+            print(f"- {p}")
+    print(f"\n{time.perf_counter() - t0:.0f} s in all.")
+
+
 def counts(checks: list[FloorCheck]) -> str:
     """The door, crossing, cut, fusion and room figures of ``checks`` as table cells."""
     doors = sum(c.doors for c in checks)
@@ -166,12 +175,7 @@ def mapped(seeds: list[int], runs: Path) -> int:
     print("|---|---|---|---|---|---|---|")
     for row_text in rows:
         print(row_text)
-    problems = [p for c in frames["aligned"] for p in c.problems()]
-    if problems:
-        print(f"\n{len(problems)} problems, aligned:\n")
-        for p in problems:
-            print(f"- {p}")
-    print(f"\n{time.perf_counter() - t0:.0f} s in all.")
+    report([p for c in frames["aligned"] for p in c.problems()], "problems, aligned", t0)
     return 0
 
 
@@ -213,12 +217,7 @@ def main() -> int:
         print(row(res, results[res]))
     if args.turns:
         turned(args.seeds, resolutions, [float(d) for d in args.turns.split(",")])
-    problems = [p for res in resolutions for c in results[res] for p in c.problems()]
-    if problems:
-        print(f"\n{len(problems)} problems:\n")
-        for p in problems:
-            print(f"- {p}")
-    print(f"\n{time.perf_counter() - t0:.0f} s in all.")
+    report([p for res in resolutions for c in results[res] for p in c.problems()], "problems", t0)
     return 0
 
 
