@@ -269,7 +269,8 @@ def duration_option(help_text: str) -> Callable[[F], F]:
 
 def robot_options(*, no_sonar: bool) -> Callable[[F], F]:
     """The simulated robot and world variant: --sonars, --laser, --laser-fov, (--no-sonar),
-    --odom-noise, --max-speed, --scan-rate, --odom-rate, --robot-radius, --no-people, --doors.
+    --odom-noise, --max-speed, --scan-rate, --odom-rate, --robot-radius, --no-people, --doors,
+    --turn.
     Their values go to :func:`sim_setup` as they are; the defaults are the simulator's."""
     from thrunmap.sim.robot import DriveLimits
     from thrunmap.sim.simulator import SimConfig
@@ -344,6 +345,15 @@ def robot_options(*, no_sonar: bool) -> Callable[[F], F]:
             show_default=True,
             help="Doors as the world's schedule says, or all open, or all closed, for the "
             "whole run.",
+        ),
+        click.option(
+            "--turn",
+            type=FiniteFloatRange(min=-360.0, max=360.0),
+            default=0.0,
+            show_default=True,
+            help="Turn the whole world by this many degrees about its origin (the same "
+            "building in another orientation, to check that what is made of it does not "
+            "depend on how it lies on the grid).",
         ),
     ]
 
@@ -425,6 +435,7 @@ def sim_setup(
     no_people: bool,
     doors: str,
     no_sonar: bool = False,
+    turn: float = 0.0,
 ) -> tuple[World, SimConfig]:
     """The world (with its variant applied) and the ``SimConfig`` the options describe.
 
@@ -433,13 +444,13 @@ def sim_setup(
     world : str
         A bundled world's name, ``office:SEED`` or a world file.
     seed, duration, sonars, laser, laser_fov, odom_noise, max_speed, scan_rate, odom_rate, \
-robot_radius, no_people, doors, no_sonar
+robot_radius, no_people, doors, no_sonar, turn
         The option values of :func:`robot_options` and ``--seed``, ``--duration``.
 
     Returns
     -------
     world : thrunmap.sim.world.World
-        The loaded world (radius, people and doors as the options say).
+        The loaded world (radius, people, doors and orientation as the options say).
     config : thrunmap.sim.simulator.SimConfig
         The run's settings.
     """
@@ -452,8 +463,10 @@ robot_radius, no_people, doors, no_sonar
     if no_sonar and laser == "none":
         raise click.UsageError("--no-sonar needs --laser 180 or --laser 360: a log needs a sensor.")
     w = load_world(world)
-    if robot_radius is not None or no_people or doors != "schedule":
-        w = world_variant(w, robot_radius=robot_radius, people=not no_people, doors=doors)
+    if robot_radius is not None or no_people or doors != "schedule" or turn:
+        w = world_variant(
+            w, robot_radius=robot_radius, people=not no_people, doors=doors, turn_deg=turn
+        )
     config = SimConfig(
         seed=seed,
         duration=duration,

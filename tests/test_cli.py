@@ -56,6 +56,44 @@ def test_simulate_then_info(runner: CliRunner, tmp_path: Path) -> None:
     assert text.exit_code == 0 and "dead reckoning vs truth" in text.output
 
 
+def test_simulate_a_turned_world(runner: CliRunner, tmp_path: Path) -> None:
+    # --turn runs the same building turned about its origin: the log's world is the turned
+    # one (its start turned), named for its frame, and a map of it is not scored against
+    # the unturned log. (The drive itself differs: the route is planned on the turned grid.)
+    import math
+
+    from thrunmap.io.logs import LogReader
+    from thrunmap.io.records import TopicNames
+    from thrunmap.sim.world import world_from_text
+
+    world = str(DATA / "two_rooms.yaml")
+    logs = {}
+    for turn in ("0", "30"):
+        logs[turn] = tmp_path / f"run{turn}.mcap"
+        args = ["simulate", "-w", world, "-o", str(logs[turn]), "--duration", "10", "--turn", turn]
+        result = runner.invoke(main, args)
+        assert result.exit_code == 0, result.output
+    plain, turned = (
+        world_from_text(LogReader(logs[t], TopicNames()).world_text() or "") for t in ("0", "30")
+    )
+    assert turned.name == f"{plain.name} turned 30 deg"
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    p, q = plain.start, turned.start
+    assert (q.x, q.y) == pytest.approx((c * p.x - s * p.y, s * p.x + c * p.y))
+    assert q.theta == pytest.approx(p.theta + math.radians(30))
+    out = tmp_path / "map30"
+    result = runner.invoke(
+        main, ["build-grid", str(logs["30"]), "--poses", "truth", "-o", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    result = runner.invoke(main, ["score-map", str(out), str(logs["0"])])
+    assert result.exit_code == 1 and "another world" in result.output
+    result = runner.invoke(
+        main, ["simulate", "-w", world, "-o", str(tmp_path / "x.mcap"), "--turn", "400"]
+    )
+    assert result.exit_code == 2
+
+
 def test_same_seed_same_bytes(runner: CliRunner, tmp_path: Path) -> None:
     world = str(DATA / "two_rooms.yaml")
     for name in ("a", "b"):

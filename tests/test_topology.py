@@ -236,9 +236,11 @@ def test_half_widths_turn_and_mirror_with_the_grid() -> None:
     free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False
     diagram = free.copy()
     half = passage_half_widths(distance_and_basis(free)[0], free, diagram)
-    for turn in (np.rot90, np.fliplr, np.flipud, lambda a: np.rot90(a, 3)):
-        other = np.ascontiguousarray(turn(free))
-        mine = passage_half_widths(
-            distance_and_basis(other)[0], other, np.ascontiguousarray(turn(diagram))
-        )
+    for turns, mirror in ((1, False), (2, False), (3, False), (0, True), (1, True)):
+
+        def turn(a: np.ndarray, turns: int = turns, mirror: bool = mirror) -> np.ndarray:
+            return np.ascontiguousarray(np.rot90(np.fliplr(a) if mirror else a, turns))
+
+        other = turn(free)
+        mine = passage_half_widths(distance_and_basis(other)[0], other, turn(diagram))
         assert np.allclose(mine, turn(half), atol=1e-9)

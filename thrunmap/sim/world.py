@@ -629,7 +629,8 @@ def world_variant(
     ``world`` with the robot's radius replaced, its people left out (``people=False``),
     every door held ``"open"`` or ``"closed"`` for the whole run, or everything turned by
     ``turn_deg`` about the world's origin (the same building in another orientation, to
-    check that what is made of it does not depend on how it lies on a grid); the YAML text
+    check that what is made of it does not depend on how it lies on a grid; named
+    ``"NAME turned DEG deg"``, since its frame is another); the YAML text
     is edited the same way, so the log's attached world says what was simulated. Floor
     patches are axis-aligned boxes: turned, each keeps its size about its turned centre.
 
@@ -668,7 +669,10 @@ def world_variant(
             d["open"] = doors == "open"
             d.pop("schedule", None)
     if turn_deg:
+        # Another orientation is another frame: the world gets its own name, so that a map of
+        # it is not scored against, or continued with, a log of the world as it lay.
         _turn(data, turn_deg)
+        data["name"] = f"{world.name} turned {turn_deg:g} deg"
     text = yaml.safe_dump(data, sort_keys=False)
     return world_from_dict(data, origin=world.name, source=text)
 
