@@ -249,6 +249,11 @@ def info(
         )
 
 
+def _file_name(world_name: str) -> str:
+    """A world's name as a file name: ':' and spaces to '_' ("office:3 turned 30 deg")."""
+    return world_name.replace(":", "_").replace(" ", "_")
+
+
 @click.command()
 @click.argument("names", nargs=-1)
 @click.option(
@@ -285,6 +290,13 @@ def info(
     show_default=True,
     help="Time (s) at which to show doors.",
 )
+@click.option(
+    "--turn",
+    type=FiniteFloatRange(min=-360.0, max=360.0),
+    default=0.0,
+    show_default=True,
+    help="Turn each world by this many degrees about its origin (as simulate --turn).",
+)
 @json_option
 def worlds(
     names: tuple[str, ...],
@@ -294,6 +306,7 @@ def worlds(
     resolution: float,
     stats: bool,
     at_time: float,
+    turn: float,
     as_json: bool,
 ) -> None:
     """List the bundled worlds, or show and render the named ones.
@@ -307,6 +320,7 @@ def worlds(
       thrunmap worlds map1 --png map1.png --resolution 0.05
       thrunmap worlds office:3 --png office3.png
       thrunmap worlds map1 --export-map maps/gt_map1 --resolution 0.15
+      thrunmap worlds office:3 --turn 30 --export-map maps/office3_turned --resolution 0.15
     """
     from thrunmap.pipeline import check_outputs
     from thrunmap.pipeline.pictures import world_picture
@@ -317,16 +331,20 @@ def worlds(
     selected = list(names) or bundled_world_names()
     many = len(selected) > 1
     loaded = [load_world(name) for name in selected]
+    if turn:
+        from thrunmap.sim.world import world_variant
+
+        loaded = [world_variant(w, turn_deg=turn) for w in loaded]
 
     def png_of(w: Any) -> Path | None:
         if png is None:
             return None
-        return png / f"{w.name.replace(':', '_')}.png" if many else png
+        return png / f"{_file_name(w.name)}.png" if many else png
 
     def map_of(w: Any) -> Path | None:
         if export_map is None:
             return None
-        return export_map / w.name.replace(":", "_") if many else export_map
+        return export_map / _file_name(w.name) if many else export_map
 
     # Every output is checked before the first is written.
     check_outputs(*(png_of(w) for w in loaded), *(map_of(w) for w in loaded), force=force)

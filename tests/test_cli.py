@@ -94,6 +94,18 @@ def test_simulate_a_turned_world(runner: CliRunner, tmp_path: Path) -> None:
     assert result.exit_code == 2
 
 
+def test_worlds_turned_by_a_quarter_are_the_same_floor(runner: CliRunner) -> None:
+    args = ["worlds", "office:0", "--stats", "--json", "--resolution", "0.1"]
+    plain = runner.invoke(main, args)
+    turned = runner.invoke(main, [*args, "--turn", "90"])
+    assert plain.exit_code == 0 and turned.exit_code == 0, plain.output + turned.output
+    (a,), (b,) = json.loads(plain.output), json.loads(turned.output)
+    assert b["name"] == "office:0 turned 90 deg"
+    assert (b["rows"], b["cols"]) == (a["cols"], a["rows"])
+    for key in ("free_cells", "all_free_cells", "cycles", "components"):
+        assert b[key] == a[key], key
+
+
 def test_same_seed_same_bytes(runner: CliRunner, tmp_path: Path) -> None:
     world = str(DATA / "two_rooms.yaml")
     for name in ("a", "b"):
