@@ -157,11 +157,13 @@ topology-truth: install
 	mkdir -p results
 	$(BIN)/python tools/topology_truth.py --seeds $(TRUTH_SEEDS) --resolutions 0.10,0.15 --turns $(TRUTH_TURNS) | tee results/topology_truth.md
 # The same checks on sonar maps of the five held-out offices (one tour each, seed 1, localize
-# --smooth; the logs are map-scores'), placed by their anchor and aligned on the truth.
+# --smooth; the logs are map-scores'), placed by their anchor and aligned on the truth; and
+# the same offices turned by 20 degrees before they are toured.
 MAPPED_OFFICES := 2000,2001,2002,2003,2004
+MAPPED_TURNS := 0,20
 topology-mapped: install
 	mkdir -p results
-	$(BIN)/python tools/topology_truth.py --mapped $(MAPPED_OFFICES) --runs $(RUNS) | tee results/topology_mapped.md
+	$(BIN)/python tools/topology_truth.py --mapped $(MAPPED_OFFICES) --turns $(MAPPED_TURNS) --runs $(RUNS) | tee results/topology_mapped.md
 
 # The pictures of docs/topology.md: each step of extract-topology on office floors (fixed seeds).
 topology-figures: install

@@ -15,7 +15,8 @@ office_SEED.mcap, the one `make map-scores` uses), localized with the 24-sonar n
 --smooth (office_SEED_loc) and its topology extracted as `extract-topology` does; the topology
 is laid into the world by the map's anchor (its first pose) and by the rigid fit of its
 trajectory (the frame's error taken out, the map's own shape left), and checked against the
-floor's plan in both frames.
+floor's plan in both frames. With --turns too, each floor is turned by each angle before
+it is toured (office_SEED_turned_DEG.mcap).
 
     .venv/bin/python tools/topology_truth.py --seeds 40 --resolutions 0.10,0.15
     .venv/bin/python tools/topology_truth.py --seeds 60 --turns 0,1,2,3,5,10,20,30,45
@@ -120,18 +121,24 @@ def turned(seeds: int, resolutions: list[float], turns: list[float]) -> None:
             print(f"| {res:.2f} m | {degrees:g} | {len(checks)} | {counts(checks)} |")
 
 
-def mapped(seeds: list[int], runs: Path) -> int:
-    """Check the topologies of sonar maps of ``seeds`` (module docstring); print the tables."""
+def mapped(seeds: list[int], runs: Path, turn: float = 0.0) -> int:
+    """Check the topologies of sonar maps of ``seeds`` (module docstring); print the tables.
+
+    With ``turn``, each floor is turned by that many degrees (``world_variant``) before it is
+    toured, and its maps are laid back into the plan's frame."""
     t0 = time.perf_counter()
     runs.mkdir(parents=True, exist_ok=True)
     frames: dict[str, list[FloorCheck]] = {"anchor": [], "aligned": []}
     rows = []
+    back = Pose(0.0, 0.0, -np.radians(turn))
     for seed in seeds:
         plan = office_plan(seed)
-        log = runs / f"office_{seed}.mcap"
+        name = f"office_{seed}" + (f"_turned_{turn:g}" if turn else "")
+        log = runs / f"{name}.mcap"
         if not log.exists():
-            simulate_to_log(f"office:{seed}", log, SimConfig(seed=1))
-        loc = runs / f"office_{seed}_loc"
+            world = world_variant(plan.world, turn_deg=turn) if turn else f"office:{seed}"
+            simulate_to_log(world, log, SimConfig(seed=1))
+        loc = runs / f"{name}_loc"
         if not (loc / "map.npz").exists():
             localize_log(log, loc, LocalizeJob(smooth=True, force=True))
         space = load_free_space(loc)
@@ -143,8 +150,8 @@ def mapped(seeds: list[int], runs: Path) -> int:
         errors = trajectory_errors(trajectory.times, trajectory.poses, truth)
         assert errors is not None
         checks = {
-            "anchor": check_map(plan, topo, anchored_map_to_world(data, truth)),
-            "aligned": check_map(plan, topo, aligned_map_to_world(trajectory, truth)),
+            "anchor": check_map(plan, topo, back.compose(anchored_map_to_world(data, truth))),
+            "aligned": check_map(plan, topo, back.compose(aligned_map_to_world(trajectory, truth))),
         }
         for frame, check in checks.items():
             frames[frame].append(check)
@@ -157,7 +164,9 @@ def mapped(seeds: list[int], runs: Path) -> int:
         )
     print(
         "The topology of sonar maps (one tour, seed 1, the 24-sonar network, localize --smooth, "
-        "extract-topology's defaults) against the floors' plans.\n"
+        "extract-topology's defaults) against the floors' plans"
+        + (f", the floors turned by {turn:g} degrees" if turn else "")
+        + ".\n"
     )
     print(
         "| frame | floors | doors with exactly one line | doors with 2+ lines "
@@ -194,7 +203,10 @@ def main() -> int:
     )
     args = parser.parse_args()
     if args.mapped:
-        return mapped([int(k) for k in args.mapped.split(",")], args.runs)
+        turns = [float(d) for d in args.turns.split(",")] if args.turns else [0.0]
+        for turn in turns:
+            mapped([int(k) for k in args.mapped.split(",")], args.runs, turn)
+        return 0
     resolutions = [float(r) for r in args.resolutions.split(",")]
     t0 = time.perf_counter()
     results: dict[float, list[FloorCheck]] = {
