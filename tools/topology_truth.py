@@ -49,26 +49,35 @@ from thrunmap.sim.world import world_variant
 from thrunmap.topology import extract_topology
 
 
-def row(resolution: float, checks: list[FloorCheck]) -> str:
+def _door_cells(checks: list[FloorCheck]) -> str:
+    """Doors with one line, with two or more, lines crossing a room, corridor cuts: cells."""
     doors = sum(c.doors for c in checks)
     found = sum(c.doors_found for c in checks)
     multiple = sum(c.doors_multiple for c in checks)
     crossing = sum(len({i for i, _ in c.room_crossings}) for c in checks)
     cuts = sum(len({i for i, _ in c.corridor_cuts}) for c in checks)
-    agree = sum(c.transforms_agree for c in checks)
-    worst = max((t.worst_cells for c in checks for t in c.transforms), default=0.0)
+    return f"{found} / {doors} ({found / doors:.1%}) | {multiple} | {crossing} | {cuts}"
+
+
+def _room_cells(checks: list[FloorCheck]) -> str:
+    """Fused regions, mean room recall and precision: table cells."""
     fused = sum(len(c.fused) for c in checks)
     recall = float(np.mean([c.recall for c in checks]))
     precision = float(np.mean([c.precision for c in checks]))
+    return f"{fused} | {recall:.2%} | {precision:.2%}"
+
+
+def row(resolution: float, checks: list[FloorCheck]) -> str:
+    agree = sum(c.transforms_agree for c in checks)
+    worst = max((t.worst_cells for c in checks for t in c.transforms), default=0.0)
     regions = float(np.mean([c.topo.regions for c in checks]))
     rooms = float(np.mean([len(c.plan.rooms) + 1 for c in checks]))
     seconds = float(np.mean([c.seconds for c in checks]))
     clean = sum(not c.problems() for c in checks)
     return (
-        f"| {resolution:.2f} m | {len(checks)} | {found} / {doors} ({found / doors:.1%}) | "
-        f"{multiple} | {crossing} | {cuts} | {agree} / {len(checks)} | {worst:.2f} | {fused} | "
-        f"{recall:.2%} | {precision:.2%} | {regions:.1f} ({rooms:.1f}) | {seconds:.3f} | "
-        f"{clean} / {len(checks)} |"
+        f"| {resolution:.2f} m | {len(checks)} | {_door_cells(checks)} | "
+        f"{agree} / {len(checks)} | {worst:.2f} | {_room_cells(checks)} | "
+        f"{regions:.1f} ({rooms:.1f}) | {seconds:.3f} | {clean} / {len(checks)} |"
     )
 
 
@@ -83,18 +92,7 @@ def report(problems: list[str], title: str, t0: float) -> None:
 
 def counts(checks: list[FloorCheck]) -> str:
     """The door, crossing, cut, fusion and room figures of ``checks`` as table cells."""
-    doors = sum(c.doors for c in checks)
-    found = sum(c.doors_found for c in checks)
-    multiple = sum(c.doors_multiple for c in checks)
-    crossing = sum(len({i for i, _ in c.room_crossings}) for c in checks)
-    cuts = sum(len({i for i, _ in c.corridor_cuts}) for c in checks)
-    fused = sum(len(c.fused) for c in checks)
-    recall = float(np.mean([c.recall for c in checks]))
-    precision = float(np.mean([c.precision for c in checks]))
-    return (
-        f"{found} / {doors} ({found / doors:.1%}) | {multiple} | {crossing} | {cuts} | {fused} | "
-        f"{recall:.2%} | {precision:.2%}"
-    )
+    return f"{_door_cells(checks)} | {_room_cells(checks)}"
 
 
 def turned(seeds: int, resolutions: list[float], turns: list[float]) -> None:
@@ -121,7 +119,7 @@ def turned(seeds: int, resolutions: list[float], turns: list[float]) -> None:
             print(f"| {res:.2f} m | {degrees:g} | {len(checks)} | {counts(checks)} |")
 
 
-def mapped(seeds: list[int], runs: Path, turn: float = 0.0) -> int:
+def mapped(seeds: list[int], runs: Path, turn: float = 0.0) -> None:
     """Check the topologies of sonar maps of ``seeds`` (module docstring); print the tables.
 
     With ``turn``, each floor is turned by that many degrees (``world_variant``) before it is
@@ -185,7 +183,6 @@ def mapped(seeds: list[int], runs: Path, turn: float = 0.0) -> int:
     for row_text in rows:
         print(row_text)
     report([p for c in frames["aligned"] for p in c.problems()], "problems, aligned", t0)
-    return 0
 
 
 def main() -> int:

@@ -74,6 +74,30 @@ def other_world(data: MapData, name: str | None) -> bool:
     return made_in is not None and name is not None and str(made_in) != name
 
 
+def refuse_other_world(init: MapData, name: str | None, folder: Path | None) -> None:
+    """Refuse to continue a map (``--init-map``) made in another world than the one named.
+
+    Parameters
+    ----------
+    init : MapData
+        The initial map.
+    name : str or None
+        The world the run is in (None when unknown: nothing is refused).
+    folder : Path or None
+        Where the map was read from, for the message.
+
+    Raises
+    ------
+    ThrunmapError
+        When the map's metadata names another world.
+    """
+    if other_world(init, name):
+        raise ThrunmapError(
+            f"Initial map '{folder}' was made in world '{init.metadata['world']}', not "
+            f"'{name}'; continue a map in the world it was made in."
+        )
+
+
 def check_outputs(*paths: Path | None, force: bool) -> None:
     """Refuse outputs that exist (unless ``force``) or whose parent is not a folder.
 

@@ -33,7 +33,7 @@ from ..sensing.network import SonarNetwork
 from ..sim.raster import cspace_grid, reachable_free, world_grid_spec
 from ..sim.simulator import SimConfig
 from ..sim.world import World
-from ._files import other_world
+from ._files import refuse_other_world
 from .grid import GAMMA, RESOLUTION
 
 __all__ = [
@@ -138,12 +138,7 @@ def make_driver(world: World, config: SimConfig, options: DriveOptions) -> Mappi
     init = None
     if options.init_map is not None:
         data = read_map(options.init_map)
-        if other_world(data, world.name):
-            raise ThrunmapError(
-                f"Initial map '{options.init_map}' was made in world "
-                f"'{data.metadata['world']}', not '{world.name}'; start from a map of the "
-                "world to drive in."
-            )
+        refuse_other_world(data, world.name, options.init_map)
         init = init_log_odds(data, spec)
     net = SonarNetwork.load(options.model, count=config.sonar.count, resolution=options.resolution)
     common: dict[str, Any] = {

@@ -24,6 +24,7 @@ from ._files import (
     check_outputs,
     map_data,
     other_world,
+    refuse_other_world,
     staged_outputs,
     world_name,
     write_map_folder,
@@ -346,11 +347,8 @@ def build_grid(
         )
     world_text = reader.world_text()
     world = world_name(world_text)
-    if init is not None and other_world(init, world):
-        raise ThrunmapError(
-            f"Initial map '{options.init_map}' was made in world '{init.metadata['world']}', "
-            f"'{log}' in '{world}'; continue a map with a log of the world it was made in."
-        )
+    if init is not None:
+        refuse_other_world(init, world, options.init_map)
     scans, track, truth = _scan_poses(log, reader, options, kind)
     interp = interpreter_for(
         log, scans[0], sensor=options.sensor, model=options.model, resolution=options.resolution
